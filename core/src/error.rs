@@ -1,0 +1,56 @@
+//! The one error type of wingfit-core. Every variant that comes from a file names the file and, where
+//! it can, the line (1-based, as an editor shows it) and the column or field.
+
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A problem at a known place in an input file.
+    #[error("{path}{}: {message}", location(*line, field.as_deref()))]
+    Parse {
+        path: PathBuf,
+        line: Option<usize>,
+        field: Option<String>,
+        message: String,
+    },
+    /// Inputs that parse but cannot be used together or for the computation asked for.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+fn location(line: Option<usize>, field: Option<&str>) -> String {
+    match (line, field) {
+        (Some(l), Some(f)) => format!(", line {l}, field `{f}`"),
+        (Some(l), None) => format!(", line {l}"),
+        (None, Some(f)) => format!(", field `{f}`"),
+        (None, None) => String::new(),
+    }
+}
+
+impl Error {
+    pub fn parse(
+        path: impl Into<PathBuf>,
+        line: Option<usize>,
+        field: Option<&str>,
+        message: impl Into<String>,
+    ) -> Self {
+        Error::Parse {
+            path: path.into(),
+            line,
+            field: field.map(str::to_owned),
+            message: message.into(),
+        }
+    }
+
+    pub fn invalid(message: impl Into<String>) -> Self {
+        Error::Invalid(message.into())
+    }
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;

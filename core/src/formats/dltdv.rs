@@ -1,0 +1,462 @@
+//! DLTdv's CSV files (Hedrick lab). No frame column: row k is frame k (0-based here, frame 1 in
+//! MATLAB). Missing values are `NaN`. Headers are parsed by name, so both generations work:
+//! DLTdv 5-8.3 write `pt1_cam1_X,pt1_cam1_Y,...`, DLTdv 8.4+ write `<name>_cam1_U,<name>_cam1_V,...`.
+
+use std::io::Write;
+use std::path::Path;
+
+use super::{num, table};
+use crate::camera::Dlt;
+use crate::error::{Error, Result};
+use crate::reconstruct::Offsets;
+use crate::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
+
+/// Which header generation to write.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HeaderStyle {
+    /// `pt1_cam1_X` (DLTdv 5 to 8.3). Point names are written as pt1, pt2, ...
+    Legacy,
+    /// `<name>_cam1_U` (DLTdv 8.4+).
+    Named,
+}
+
+impl HeaderStyle {
+    /// Legacy when the names are exactly pt1, pt2, ... (so nothing is lost), else Named.
+    pub fn for_names(names: &[String]) -> HeaderStyle {
+        let legacy = names
+            .iter()
+            .enumerate()
+            .all(|(i, n)| *n == format!("pt{}", i + 1));
+        if legacy {
+            HeaderStyle::Legacy
+        } else {
+            HeaderStyle::Named
+        }
+    }
+}
+
+/// Index of `name` in `names`, appending it when new.
+fn intern(names: &mut Vec<String>, name: &str) -> usize {
+    names.iter().position(|n| n == name).unwrap_or_else(|| {
+        names.push(name.to_owned());
+        names.len() - 1
+    })
+}
+
+/// Splits `<name>_cam<k>_<axis>` into (name, camera 0-based, axis 0 for X/U or 1 for Y/V).
+fn split_xy_column(col: &str) -> Option<(&str, usize, usize)> {
+    let at = col.rfind("_cam")?;
+    let (name, rest) = (&col[..at], &col[at + 4..]);
+    let (cam, axis) = rest.split_once('_')?;
+    let cam: usize = cam.parse().ok()?;
+    let axis = match axis.to_ascii_uppercase().as_str() {
+        "X" | "U" => 0,
+        "Y" | "V" => 1,
+        _ => return None,
+    };
+    (cam >= 1 && !name.is_empty()).then_some((name, cam - 1, axis))
+}
+
+pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
+    let t = table::read(path, true)?;
+    let mut names = Vec::new();
+    let mut cols = Vec::with_capacity(t.header.len());
+    for h in &t.header {
+        let (name, cam, axis) = split_xy_column(h).ok_or_else(|| {
+            Error::parse(
+                path,
+                Some(1),
+                Some(h),
+                "expected a DLTdv xypts column such as pt1_cam1_X or wrist_cam1_U",
+            )
+        })?;
+        cols.push((intern(&mut names, name), cam, axis));
+    }
+    tracks_from_columns(path, &t, names, &cols, |uv| uv)
+}
+
+/// Builds 2D tracks from parsed columns (point, camera, axis), checking that every point has both
+/// axes in every camera. `map` converts each (u, v) as it is read.
+pub(crate) fn tracks_from_columns(
+    path: &Path,
+    t: &table::Table,
+    names: Vec<String>,
+    cols: &[(usize, usize, usize)],
+    map: impl Fn([f64; 2]) -> [f64; 2],
+) -> Result<Tracks2d> {
+    let n_cams = cols.iter().map(|c| c.1 + 1).max().unwrap_or(0);
+    if n_cams == 0 {
+        return Err(Error::parse(
+            path,
+            Some(1),
+            None,
+            "the header names no columns",
+        ));
+    }
+    let mut slot = vec![None; names.len() * n_cams * 2];
+    for (k, &(p, c, a)) in cols.iter().enumerate() {
+        let s = &mut slot[(p * n_cams + c) * 2 + a];
+        if s.is_some() {
+            return Err(Error::parse(
+                path,
+                Some(1),
+                Some(&t.header[k]),
+                "this column appears twice",
+            ));
+        }
+        *s = Some(k);
+    }
+    if let Some(i) = slot.iter().position(Option::is_none) {
+        let (p, c, a) = (i / (2 * n_cams), (i / 2) % n_cams, i % 2);
+        return Err(Error::parse(
+            path,
+            Some(1),
+            None,
+            format!(
+                "point `{}` has no {} column for camera {} (the file has {n_cams} cameras)",
+                names[p],
+                ["X/U", "Y/V"][a],
+                c + 1
+            ),
+        ));
+    }
+    let slot: Vec<usize> = slot.into_iter().flatten().collect();
+    let mut tracks = Tracks2d::new(names, n_cams, t.rows.len());
+    for (f, row) in t.rows.iter().enumerate() {
+        for p in 0..tracks.n_points() {
+            for c in 0..n_cams {
+                let i = (p * n_cams + c) * 2;
+                let uv = [row[slot[i]], row[slot[i + 1]]];
+                if uv[0].is_finite() && uv[1].is_finite() {
+                    tracks.set(p, c, f, map(uv), Provenance::Measured);
+                }
+            }
+        }
+    }
+    Ok(tracks)
+}
+
+pub fn write_xypts(w: &mut impl Write, t: &Tracks2d, style: HeaderStyle) -> std::io::Result<()> {
+    let mut header = Vec::new();
+    for (p, name) in t.point_names.iter().enumerate() {
+        for c in 1..=t.n_cameras {
+            match style {
+                HeaderStyle::Legacy => {
+                    header.push(format!("pt{}_cam{c}_X", p + 1));
+                    header.push(format!("pt{}_cam{c}_Y", p + 1));
+                }
+                HeaderStyle::Named => {
+                    header.push(format!("{name}_cam{c}_U"));
+                    header.push(format!("{name}_cam{c}_V"));
+                }
+            }
+        }
+    }
+    writeln!(w, "{}", header.join(","))?;
+    let mut row = Vec::with_capacity(header.len());
+    for f in 0..t.n_frames {
+        row.clear();
+        for p in 0..t.n_points() {
+            for c in 0..t.n_cameras {
+                let uv = t.get(p, c, f).unwrap_or([f64::NAN; 2]);
+                row.push(num(uv[0]));
+                row.push(num(uv[1]));
+            }
+        }
+        writeln!(w, "{}", row.join(","))?;
+    }
+    Ok(())
+}
+
+/// Splits `<name>_<suffix>` at the last underscore.
+fn split_suffix(col: &str) -> Option<(&str, &str)> {
+    col.rsplit_once('_').filter(|(n, _)| !n.is_empty())
+}
+
+/// Reads xyzpts, optionally with its xyzres beside it. Samples are flagged measured: the file does
+/// not say otherwise (wingfit's provenance file does, see `provenance::read_3d`).
+pub fn read_xyzpts(path: &Path, xyzres: Option<&Path>) -> Result<Tracks3d> {
+    let t = table::read(path, true)?;
+    let mut names = Vec::new();
+    let mut slot: Vec<[Option<usize>; 3]> = Vec::new();
+    for (k, h) in t.header.iter().enumerate() {
+        let bad = || {
+            Error::parse(
+                path,
+                Some(1),
+                Some(h),
+                "expected an xyzpts column such as pt1_X",
+            )
+        };
+        let (name, axis) = split_suffix(h).ok_or_else(bad)?;
+        let a = match axis.to_ascii_uppercase().as_str() {
+            "X" => 0,
+            "Y" => 1,
+            "Z" => 2,
+            _ => return Err(bad()),
+        };
+        let p = intern(&mut names, name);
+        if slot.len() < names.len() {
+            slot.push([None; 3]);
+        }
+        if slot[p][a].replace(k).is_some() {
+            return Err(Error::parse(
+                path,
+                Some(1),
+                Some(h),
+                "this column appears twice",
+            ));
+        }
+    }
+    let mut cols = Vec::with_capacity(names.len());
+    for (p, s) in slot.iter().enumerate() {
+        match s {
+            [Some(x), Some(y), Some(z)] => cols.push([*x, *y, *z]),
+            _ => {
+                return Err(Error::parse(
+                    path,
+                    Some(1),
+                    None,
+                    format!("point `{}` lacks one of its _X, _Y, _Z columns", names[p]),
+                ));
+            }
+        }
+    }
+    let res = match xyzres {
+        Some(rp) => Some(read_xyzres(rp, &names, t.rows.len())?),
+        None => None,
+    };
+    let mut out = Tracks3d::new(names, t.rows.len());
+    for (f, row) in t.rows.iter().enumerate() {
+        for (p, c) in cols.iter().enumerate() {
+            let xyz = [row[c[0]], row[c[1]], row[c[2]]];
+            if xyz.iter().all(|v| v.is_finite()) {
+                out.set(
+                    p,
+                    f,
+                    Sample3 {
+                        xyz,
+                        provenance: Provenance::Measured,
+                        cameras: 0,
+                        residual: res.as_ref().map_or(f64::NAN, |r| r[f][p]),
+                    },
+                );
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// An xyzres file: the point names (from `<name>_dltres`) and the residuals [frame][point].
+pub fn read_residuals(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
+    let t = table::read(path, true)?;
+    let names = t
+        .header
+        .iter()
+        .map(|h| {
+            h.strip_suffix("_dltres")
+                .filter(|n| !n.is_empty())
+                .map(str::to_owned)
+                .ok_or_else(|| {
+                    Error::parse(
+                        path,
+                        Some(1),
+                        Some(h),
+                        "expected an xyzres column such as pt1_dltres",
+                    )
+                })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok((names, t.rows))
+}
+
+/// Residuals [frame][point] in the order of `names`.
+fn read_xyzres(path: &Path, names: &[String], n_frames: usize) -> Result<Vec<Vec<f64>>> {
+    let (have, rows) = read_residuals(path)?;
+    let mut idx = Vec::with_capacity(names.len());
+    for n in names {
+        idx.push(
+            have.iter().position(|h| h == n).ok_or_else(|| {
+                Error::parse(path, Some(1), None, format!("no column `{n}_dltres`"))
+            })?,
+        );
+    }
+    if rows.len() != n_frames {
+        return Err(Error::parse(
+            path,
+            None,
+            None,
+            format!("{} rows where xyzpts has {n_frames}", rows.len()),
+        ));
+    }
+    Ok(rows
+        .iter()
+        .map(|r| idx.iter().map(|&k| r[k]).collect())
+        .collect())
+}
+
+fn xyz_header(t: &Tracks3d, style: HeaderStyle, suffixes: &[&str]) -> String {
+    let mut h = Vec::new();
+    for (p, name) in t.point_names.iter().enumerate() {
+        let n = match style {
+            HeaderStyle::Legacy => format!("pt{}", p + 1),
+            HeaderStyle::Named => name.clone(),
+        };
+        for s in suffixes {
+            h.push(format!("{n}_{s}"));
+        }
+    }
+    h.join(",")
+}
+
+pub fn write_xyzpts(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std::io::Result<()> {
+    writeln!(w, "{}", xyz_header(t, style, &["X", "Y", "Z"]))?;
+    for f in 0..t.n_frames {
+        let row: Vec<String> = (0..t.n_points())
+            .flat_map(|p| t.get(p, f).xyz.map(num))
+            .collect();
+        writeln!(w, "{}", row.join(","))?;
+    }
+    Ok(())
+}
+
+pub fn write_xyzres(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std::io::Result<()> {
+    writeln!(w, "{}", xyz_header(t, style, &["dltres"]))?;
+    for f in 0..t.n_frames {
+        let row: Vec<String> = (0..t.n_points())
+            .map(|p| num(t.get(p, f).residual))
+            .collect();
+        writeln!(w, "{}", row.join(","))?;
+    }
+    Ok(())
+}
+
+/// DLTdv's xyzCI: the half-width of the 95% interval per axis. Writes NaN where none was computed.
+pub fn write_xyzci(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std::io::Result<()> {
+    writeln!(w, "{}", xyz_header(t, style, &["X+-CI", "Y+-CI", "Z+-CI"]))?;
+    for f in 0..t.n_frames {
+        let row: Vec<String> = (0..t.n_points())
+            .flat_map(|p| t.ci(p, f).unwrap_or([f64::NAN; 3]).map(num))
+            .collect();
+        writeln!(w, "{}", row.join(","))?;
+    }
+    Ok(())
+}
+
+pub fn read_offsets(path: &Path) -> Result<Offsets> {
+    let t = table::read(path, true)?;
+    for (k, h) in t.header.iter().enumerate() {
+        if *h != format!("cam{}_offset", k + 1) {
+            return Err(Error::parse(
+                path,
+                Some(1),
+                Some(h),
+                format!("expected `cam{}_offset`", k + 1),
+            ));
+        }
+    }
+    let mut rows = t.rows;
+    for r in &mut rows {
+        // DLTdv writes a missing offset as 0; accept NaN the same way.
+        for v in r.iter_mut().filter(|v| v.is_nan()) {
+            *v = 0.0;
+        }
+    }
+    Ok(Offsets {
+        n_cameras: t.header.len(),
+        rows,
+    })
+}
+
+pub fn write_offsets(w: &mut impl Write, o: &Offsets, n_frames: usize) -> std::io::Result<()> {
+    let h: Vec<String> = (1..=o.n_cameras)
+        .map(|c| format!("cam{c}_offset"))
+        .collect();
+    writeln!(w, "{}", h.join(","))?;
+    for f in 0..n_frames {
+        let r = o.rows.get(f).or(o.rows.last());
+        let row: Vec<String> = (0..o.n_cameras)
+            .map(|c| num(r.map_or(0.0, |r| r[c])))
+            .collect();
+        writeln!(w, "{}", row.join(","))?;
+    }
+    Ok(())
+}
+
+/// The 11 x ncam coefficient file of DLTdv, easyWand and Argus: no header, one column per camera.
+pub fn read_coefficients(path: &Path) -> Result<Vec<Dlt>> {
+    let t = table::read(path, false)?;
+    if t.rows.len() != 11 {
+        return Err(Error::parse(
+            path,
+            None,
+            None,
+            format!(
+                "a DLT coefficient file has 11 rows (one coefficient each) but this one has {}",
+                t.rows.len()
+            ),
+        ));
+    }
+    let n = t.rows[0].len();
+    let mut out = vec![Dlt([0.0; 11]); n];
+    for (i, row) in t.rows.iter().enumerate() {
+        for (c, v) in row.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(Error::parse(
+                    path,
+                    Some(t.lines[i]),
+                    Some(&format!("column {} (camera {})", c + 1, c + 1)),
+                    "a DLT coefficient must be a finite number",
+                ));
+            }
+            out[c].0[i] = *v;
+        }
+    }
+    Ok(out)
+}
+
+pub fn write_coefficients(w: &mut impl Write, dlts: &[Dlt]) -> std::io::Result<()> {
+    for i in 0..11 {
+        let row: Vec<String> = dlts.iter().map(|d| num(d.0[i])).collect();
+        writeln!(w, "{}", row.join(","))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_header_generations_parse_alike() {
+        let old = "pt1_cam1_X,pt1_cam1_Y,pt1_cam2_X,pt1_cam2_Y\n1,2,3,4\nNaN,NaN,5,6\n";
+        let new = "wrist_cam1_U,wrist_cam1_V,wrist_cam2_U,wrist_cam2_V\n1,2,3,4\nNaN,NaN,5,6\n";
+        let dir = std::env::temp_dir().join(format!("wingfit-hdr-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (a, b) = (dir.join("a.csv"), dir.join("b.csv"));
+        std::fs::write(&a, old).unwrap();
+        std::fs::write(&b, new).unwrap();
+        let ta = read_xypts(&a).unwrap();
+        let tb = read_xypts(&b).unwrap();
+        assert_eq!(ta.point_names, ["pt1"]);
+        assert_eq!(tb.point_names, ["wrist"]);
+        assert_eq!((ta.n_cameras, ta.n_frames), (2, 2));
+        assert_eq!(ta.get(0, 1, 1), Some([5.0, 6.0]));
+        assert_eq!(ta.get(0, 0, 1), None);
+        assert_eq!(tb.get(0, 1, 1), ta.get(0, 1, 1));
+        let mut out = Vec::new();
+        write_xypts(&mut out, &tb, HeaderStyle::Named).unwrap();
+        assert_eq!(String::from_utf8(out).unwrap(), new);
+        std::fs::remove_dir_all(dir).ok();
+    }
+
+    #[test]
+    fn ten_camera_columns_parse() {
+        assert_eq!(split_xy_column("pt3_cam10_Y"), Some(("pt3", 9, 1)));
+        assert_eq!(
+            split_xy_column("my_cam_pt_cam2_U"),
+            Some(("my_cam_pt", 1, 0))
+        );
+        assert_eq!(split_xy_column("pt3_X"), None);
+    }
+}

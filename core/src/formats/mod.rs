@@ -1,0 +1,37 @@
+//! Capture interchange formats: DLTdv CSV (xypts, xyzpts, xyzres, offsets, xyzCI, coefficient files),
+//! Argus Clicker xypts, easyWand/Argus camera profiles, calibration-object CSVs, and wingfit's own
+//! provenance files. Readers take a path so that every error names the file, the line and the field;
+//! writers take any `Write`, so the binary decides how files are made (atomically).
+
+pub mod argus;
+pub mod calib;
+pub mod dltdv;
+pub mod profile;
+pub mod provenance;
+mod table;
+
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+pub(crate) fn read_text(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| Error::parse(path, None, None, "the file is not UTF-8 text"))?;
+    Ok(text
+        .strip_prefix('\u{feff}')
+        .map(str::to_owned)
+        .unwrap_or(text))
+}
+
+/// Formats a number for CSV: NaN as DLTdv writes it, otherwise the shortest exact representation.
+pub(crate) fn num(v: f64) -> String {
+    if v.is_nan() {
+        "NaN".to_owned()
+    } else {
+        format!("{v}")
+    }
+}

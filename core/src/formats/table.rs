@@ -1,0 +1,91 @@
+//! A numeric CSV table with an optional header: the common shape of every DLTdv-family file.
+
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+pub(crate) struct Table {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+    /// File line of each row (1-based), for errors found after parsing.
+    pub lines: Vec<usize>,
+}
+
+/// Reads a comma-separated numeric table. `NaN` (any case) and empty cells are missing values;
+/// anything else that is not a number is an error naming the line and the column.
+pub(crate) fn read(path: &Path, has_header: bool) -> Result<Table> {
+    let text = super::read_text(path)?;
+    parse(path, &text, has_header)
+}
+
+pub(crate) fn parse(path: &Path, text: &str, has_header: bool) -> Result<Table> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let mut header: Option<Vec<String>> = None;
+    let mut width: Option<usize> = None;
+    let mut rows = Vec::new();
+    let mut lines = Vec::new();
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| {
+            let line = e.position().map(|p| p.line() as usize);
+            Error::parse(path, line, None, format!("not valid CSV: {e}"))
+        })?;
+        let line = rec.position().map_or(0, |p| p.line() as usize);
+        if rec.iter().all(str::is_empty) {
+            continue;
+        }
+        if has_header && header.is_none() {
+            header = Some(rec.iter().map(str::to_owned).collect());
+            width = Some(rec.len());
+            continue;
+        }
+        let w = *width.get_or_insert(rec.len());
+        if rec.len() != w {
+            return Err(Error::parse(
+                path,
+                Some(line),
+                None,
+                format!(
+                    "{} fields where the {} has {w}",
+                    rec.len(),
+                    if has_header { "header" } else { "first row" }
+                ),
+            ));
+        }
+        let mut row = Vec::with_capacity(w);
+        for (k, cell) in rec.iter().enumerate() {
+            let v = if cell.is_empty() || cell.eq_ignore_ascii_case("nan") {
+                f64::NAN
+            } else {
+                cell.parse::<f64>().map_err(|_| {
+                    let field = header
+                        .as_ref()
+                        .map_or_else(|| format!("column {}", k + 1), |h| h[k].clone());
+                    Error::parse(
+                        path,
+                        Some(line),
+                        Some(&field),
+                        format!("`{cell}` is not a number"),
+                    )
+                })?
+            };
+            row.push(v);
+        }
+        rows.push(row);
+        lines.push(line);
+    }
+    if has_header && header.is_none() {
+        return Err(Error::parse(path, None, None, "the file is empty"));
+    }
+    if !has_header && rows.is_empty() {
+        return Err(Error::parse(path, None, None, "the file is empty"));
+    }
+    Ok(Table {
+        header: header.unwrap_or_default(),
+        rows,
+        lines,
+    })
+}

@@ -1,0 +1,220 @@
+//! Gap filling of 2D tracks with smoothing splines. Each (point, camera) series is fitted on its
+//! measured samples (u and v separately, frame number as the abscissa, unit weights), and only the
+//! gaps of at most `max_gap` frames that lie between measured samples are filled: nothing is
+//! extrapolated. Filled samples are flagged `Filled`; measured samples keep their values unless
+//! `replace_measured` is set, and then they are flagged `Smoothed`.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::error::Result;
+use crate::progress::Progress;
+use crate::spline::{Degree, SmoothingSpline};
+use crate::tracks::{Provenance, Tracks2d};
+
+#[derive(Debug, Clone, Copy)]
+pub struct FillOptions {
+    /// The longest gap to fill, in frames.
+    pub max_gap: usize,
+    pub degree: Degree,
+    /// csaps' p; None for csaps' automatic value, computed per series from its data sites.
+    pub smooth: Option<f64>,
+    /// Replace measured samples by the spline's values (flagged `Smoothed`).
+    pub replace_measured: bool,
+}
+
+impl Default for FillOptions {
+    fn default() -> Self {
+        FillOptions {
+            max_gap: 30,
+            degree: Degree::Cubic,
+            smooth: None,
+            replace_measured: false,
+        }
+    }
+}
+
+/// What happened to one (point, camera) series.
+#[derive(Debug, Clone, Serialize)]
+pub struct SeriesReport {
+    pub point: String,
+    pub camera: usize,
+    pub measured: usize,
+    pub filled: usize,
+    /// Gaps inside the measured range left open because they are longer than `max_gap`.
+    pub gaps_left: usize,
+    pub longest_gap_left: usize,
+    /// The smoothing parameter used (None when the series had too few samples to fit).
+    pub p: Option<f64>,
+}
+
+/// Fills gaps in place and reports per series.
+pub fn fill_gaps(
+    tracks: &mut Tracks2d,
+    opts: &FillOptions,
+    progress: &dyn Progress,
+) -> Result<Vec<SeriesReport>> {
+    let n_cameras = tracks.n_cameras;
+    let names = tracks.point_names.clone();
+    let n_frames = tracks.n_frames as u64;
+    progress.start("filling gaps", (names.len() * n_cameras) as u64 * n_frames);
+    let reports: Vec<Result<SeriesReport>> = tracks
+        .series_mut()
+        .enumerate()
+        .par_bridge()
+        .map(|(k, (uv, prov))| {
+            let r = fill_series(uv, prov, opts).map(|mut r| {
+                r.point = names[k / n_cameras].clone();
+                r.camera = k % n_cameras;
+                r
+            });
+            progress.advance(n_frames);
+            r
+        })
+        .collect();
+    progress.finish();
+    let mut reports = reports.into_iter().collect::<Result<Vec<_>>>()?;
+    reports.sort_by_key(|r| {
+        (
+            names.iter().position(|n| *n == r.point).unwrap_or(0),
+            r.camera,
+        )
+    });
+    Ok(reports)
+}
+
+fn fill_series(
+    uv: &mut [[f64; 2]],
+    prov: &mut [Provenance],
+    opts: &FillOptions,
+) -> Result<SeriesReport> {
+    let measured: Vec<usize> = (0..uv.len())
+        .filter(|&f| prov[f] == Provenance::Measured)
+        .collect();
+    let mut report = SeriesReport {
+        point: String::new(),
+        camera: 0,
+        measured: measured.len(),
+        filled: 0,
+        gaps_left: 0,
+        longest_gap_left: 0,
+        p: None,
+    };
+    // Open gaps between consecutive measured frames: (first missing frame, length).
+    let gaps: Vec<(usize, usize)> = measured
+        .windows(2)
+        .filter(|w| w[1] - w[0] > 1)
+        .map(|w| (w[0] + 1, w[1] - w[0] - 1))
+        .collect();
+    let to_fill: Vec<(usize, usize)> = gaps
+        .iter()
+        .copied()
+        .filter(|&(_, len)| len <= opts.max_gap)
+        .collect();
+    for &(_, len) in gaps.iter().filter(|g| g.1 > opts.max_gap) {
+        report.gaps_left += 1;
+        report.longest_gap_left = report.longest_gap_left.max(len);
+    }
+    if measured.len() < 2 || (to_fill.is_empty() && !opts.replace_measured) {
+        return Ok(report);
+    }
+    let x: Vec<f64> = measured.iter().map(|&f| f as f64).collect();
+    let u: Vec<f64> = measured.iter().map(|&f| uv[f][0]).collect();
+    let v: Vec<f64> = measured.iter().map(|&f| uv[f][1]).collect();
+    let degree = if measured.len() < 3 {
+        Degree::Cubic
+    } else {
+        opts.degree
+    };
+    let spline = SmoothingSpline::fit(&x, &[&u, &v], None, degree, opts.smooth)?;
+    report.p = Some(spline.p());
+    let value = |f: usize| -> Option<[f64; 2]> {
+        Some([spline.eval(0, f as f64)?, spline.eval(1, f as f64)?])
+    };
+    for &(start, len) in &to_fill {
+        for f in start..start + len {
+            if let Some(val) = value(f) {
+                uv[f] = val;
+                prov[f] = Provenance::Filled;
+                report.filled += 1;
+            }
+        }
+    }
+    if opts.replace_measured {
+        for &f in &measured {
+            if let Some(val) = value(f) {
+                uv[f] = val;
+                prov[f] = Provenance::Smoothed;
+            }
+        }
+    }
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::progress::Silent;
+
+    fn track(values: &[Option<f64>]) -> Tracks2d {
+        let mut t = Tracks2d::new(vec!["pt1".into()], 1, values.len());
+        for (f, v) in values.iter().enumerate() {
+            if let Some(v) = v {
+                t.set(0, 0, f, [*v, 2.0 * v], Provenance::Measured);
+            }
+        }
+        t
+    }
+
+    #[test]
+    fn fills_short_interior_gaps_only() {
+        let mut vals: Vec<Option<f64>> = (0..40).map(|i| Some((i as f64 * 0.2).sin())).collect();
+        vals[0] = None; // leading: never extrapolated
+        vals[39] = None; // trailing: never extrapolated
+        for v in &mut vals[5..8] {
+            *v = None; // 3-frame gap: filled
+        }
+        for v in &mut vals[20..30] {
+            *v = None; // 10-frame gap: too long
+        }
+        let mut t = track(&vals);
+        let opts = FillOptions {
+            max_gap: 5,
+            smooth: Some(1.0),
+            ..Default::default()
+        };
+        let r = fill_gaps(&mut t, &opts, &Silent).unwrap();
+        assert_eq!(r[0].filled, 3);
+        assert_eq!((r[0].gaps_left, r[0].longest_gap_left), (1, 10));
+        assert_eq!(t.provenance(0, 0, 0), Provenance::Missing);
+        assert_eq!(t.provenance(0, 0, 39), Provenance::Missing);
+        assert_eq!(t.provenance(0, 0, 25), Provenance::Missing);
+        for f in 5..8 {
+            assert_eq!(t.provenance(0, 0, f), Provenance::Filled);
+            let truth = (f as f64 * 0.2).sin();
+            // Cubic interpolation across 4 frames of a 0.2 rad/frame sine: error ~ h^4/384.
+            assert!((t.get(0, 0, f).unwrap()[0] - truth).abs() < 5e-3);
+        }
+        // Measured samples are untouched.
+        assert_eq!(
+            t.get(0, 0, 4).unwrap(),
+            [(0.8f64).sin(), 2.0 * (0.8f64).sin()]
+        );
+        assert_eq!(t.provenance(0, 0, 4), Provenance::Measured);
+    }
+
+    #[test]
+    fn smoothing_replaces_and_flags_measured_samples() {
+        let vals: Vec<Option<f64>> = (0..30).map(|i| Some((i % 2) as f64)).collect();
+        let mut t = track(&vals);
+        let opts = FillOptions {
+            smooth: Some(0.5),
+            replace_measured: true,
+            ..Default::default()
+        };
+        fill_gaps(&mut t, &opts, &Silent).unwrap();
+        assert_eq!(t.provenance(0, 0, 10), Provenance::Smoothed);
+        let v = t.get(0, 0, 11).unwrap()[0];
+        assert!(v < 0.9 && v > 0.1, "smoothed value {v}");
+    }
+}

@@ -1,0 +1,200 @@
+//! Summaries of capture files for `wingfit info`: what a file is, its points, cameras and frames,
+//! and per track its coverage and gaps. The kind is recognised from the content, not the name.
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::formats::{argus, dltdv, profile, read_text};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    DltdvXypts,
+    ArgusXypts,
+    Xyzpts,
+    Xyzres,
+    Offsets,
+    DltCoefficients,
+    CameraProfile,
+}
+
+/// Coverage of one track: a point (3D) or a point in one camera (2D).
+#[derive(Debug, Clone, Serialize)]
+pub struct TrackSummary {
+    pub point: String,
+    /// 1-based camera, for 2D tracks.
+    pub camera: Option<usize>,
+    pub present: usize,
+    pub first_frame: Option<usize>,
+    pub last_frame: Option<usize>,
+    /// Runs of missing frames between the first and the last present one.
+    pub gaps: usize,
+    pub longest_gap: usize,
+}
+
+impl TrackSummary {
+    fn of(point: &str, camera: Option<usize>, present: impl Iterator<Item = bool>) -> Self {
+        let mut s = TrackSummary {
+            point: point.to_owned(),
+            camera,
+            present: 0,
+            first_frame: None,
+            last_frame: None,
+            gaps: 0,
+            longest_gap: 0,
+        };
+        for (f, p) in present.enumerate() {
+            if !p {
+                continue;
+            }
+            if let Some(last) = s.last_frame
+                && f > last + 1
+            {
+                s.gaps += 1;
+                s.longest_gap = s.longest_gap.max(f - last - 1);
+            }
+            s.first_frame.get_or_insert(f);
+            s.last_frame = Some(f);
+            s.present += 1;
+        }
+        s
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub kind: Kind,
+    pub points: Vec<String>,
+    pub cameras: usize,
+    pub frames: usize,
+    pub tracks: Vec<TrackSummary>,
+}
+
+fn detect(path: &Path) -> Result<Kind> {
+    let text = read_text(path)?;
+    let first = text
+        .lines()
+        .find(|l| !l.trim().is_empty())
+        .ok_or_else(|| Error::parse(path, None, None, "the file is empty"))?;
+    let cells: Vec<&str> = first.split(',').map(str::trim).collect();
+    let c0 = cells[0];
+    let kind = if c0.contains("_cam_") {
+        Kind::ArgusXypts
+    } else if c0.contains("_cam") {
+        Kind::DltdvXypts
+    } else if c0.ends_with("_dltres") {
+        Kind::Xyzres
+    } else if c0.ends_with("_offset") {
+        Kind::Offsets
+    } else if c0.ends_with("_X") || c0.ends_with("_x") {
+        Kind::Xyzpts
+    } else if first.split_whitespace().count() == 12 && !first.contains(',') {
+        Kind::CameraProfile
+    } else if c0.parse::<f64>().is_ok() {
+        Kind::DltCoefficients
+    } else {
+        return Err(Error::parse(
+            path,
+            Some(1),
+            None,
+            "not a capture file wingfit reads (DLTdv or Argus xypts, xyzpts, xyzres, offsets, DLT coefficients, camera profile)",
+        ));
+    };
+    Ok(kind)
+}
+
+pub fn summarise(path: &Path) -> Result<Summary> {
+    let kind = detect(path)?;
+    let summary = match kind {
+        Kind::DltdvXypts | Kind::ArgusXypts => {
+            let t = if kind == Kind::ArgusXypts {
+                argus::read_xypts(path)?
+            } else {
+                dltdv::read_xypts(path)?
+            };
+            let mut tracks = Vec::new();
+            for (p, name) in t.point_names.iter().enumerate() {
+                for c in 0..t.n_cameras {
+                    let (_, prov) = t.series(p, c);
+                    tracks.push(TrackSummary::of(
+                        name,
+                        Some(c + 1),
+                        prov.iter()
+                            .map(|s| *s != crate::tracks::Provenance::Missing),
+                    ));
+                }
+            }
+            Summary {
+                kind,
+                points: t.point_names.clone(),
+                cameras: t.n_cameras,
+                frames: t.n_frames,
+                tracks,
+            }
+        }
+        Kind::Xyzpts => {
+            let t = dltdv::read_xyzpts(path, None)?;
+            let tracks = t
+                .point_names
+                .iter()
+                .enumerate()
+                .map(|(p, n)| TrackSummary::of(n, None, t.series(p).iter().map(|s| s.is_present())))
+                .collect();
+            Summary {
+                kind,
+                points: t.point_names.clone(),
+                cameras: 0,
+                frames: t.n_frames,
+                tracks,
+            }
+        }
+        Kind::Xyzres => {
+            let (names, rows) = dltdv::read_residuals(path)?;
+            let tracks = names
+                .iter()
+                .enumerate()
+                .map(|(p, n)| TrackSummary::of(n, None, rows.iter().map(|r| r[p].is_finite())))
+                .collect();
+            Summary {
+                kind,
+                points: names,
+                cameras: 0,
+                frames: rows.len(),
+                tracks,
+            }
+        }
+        Kind::Offsets => {
+            let o = dltdv::read_offsets(path)?;
+            Summary {
+                kind,
+                points: vec![],
+                cameras: o.n_cameras,
+                frames: o.rows.len(),
+                tracks: vec![],
+            }
+        }
+        Kind::DltCoefficients => {
+            let d = dltdv::read_coefficients(path)?;
+            Summary {
+                kind,
+                points: vec![],
+                cameras: d.len(),
+                frames: 0,
+                tracks: vec![],
+            }
+        }
+        Kind::CameraProfile => {
+            let p = profile::read(path)?;
+            Summary {
+                kind,
+                points: vec![],
+                cameras: p.len(),
+                frames: 0,
+                tracks: vec![],
+            }
+        }
+    };
+    Ok(summary)
+}

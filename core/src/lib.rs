@@ -1,0 +1,24 @@
+//! wingfit-core: the capture model and every computation of wingfit.
+//!
+//! Conventions, everywhere in this crate:
+//! - lengths are in the calibration frame's units (`tracks::LengthUnit`, metres by default);
+//! - image coordinates are pixels in each camera's `camera::ImageConvention` (origin corner and the
+//!   coordinate of the first pixel centre), which the DLT coefficients were made in;
+//! - frames are 0-based indices (row k of a DLTdv file is frame k); the frame rate is a field.
+
+// Numerical loops here follow published algorithms index by index; iterator rewrites obscure them.
+#![allow(clippy::needless_range_loop)]
+
+pub mod calibrate;
+pub mod camera;
+pub mod error;
+pub mod formats;
+pub mod gapfill;
+pub mod info;
+pub mod progress;
+pub mod reconstruct;
+pub mod spline;
+pub mod synth;
+pub mod tracks;
+
+pub use error::{Error, Result};

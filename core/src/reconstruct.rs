@@ -1,0 +1,315 @@
+//! 3D reconstruction from two or more cameras, exactly as DLTdv does it: for each frame and point, the
+//! cameras whose 2D sample is present are stacked into an unweighted linear least-squares problem, and
+//! the residual is DLTdv's sqrt(SSE / (2n - 3)) in pixels. Also per-camera frame offsets (DLTdv's
+//! sub-frame interpolation) and DLTdv's bootstrap 95% intervals, seeded so that runs repeat.
+
+use nalgebra::{Matrix3, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+
+use crate::camera::Camera;
+use crate::error::{Error, Result};
+use crate::progress::Progress;
+use crate::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
+
+/// Triangulates one point from (camera index, ideal image point) pairs. Returns the point and DLTdv's
+/// residual, or None with fewer than two cameras or a degenerate geometry.
+pub fn triangulate(cameras: &[Camera], obs: &[(usize, [f64; 2])]) -> Option<([f64; 3], f64)> {
+    if obs.len() < 2 {
+        return None;
+    }
+    // The 3x3 normal equations of DLTdv's 2n x 3 system: the same least-squares solution as its QR
+    // solve, without allocating, which is what makes a million point-frames cheap. Jacobi scaling in
+    // solve_sym3 keeps the squared condition number harmless (checked against DLTdv's own output).
+    let mut ata = Matrix3::<f64>::zeros();
+    let mut atb = Vector3::<f64>::zeros();
+    for &(c, [u, v]) in obs {
+        let l = &cameras[c].dlt.0;
+        let ru = Vector3::new(u * l[8] - l[0], u * l[9] - l[1], u * l[10] - l[2]);
+        let rv = Vector3::new(v * l[8] - l[4], v * l[9] - l[5], v * l[10] - l[6]);
+        ata += ru * ru.transpose() + rv * rv.transpose();
+        atb += ru * (l[3] - u) + rv * (l[7] - v);
+    }
+    let x = solve_sym3(&ata, &atb)?;
+    let xyz = [x[0], x[1], x[2]];
+    let mut sse = 0.0;
+    for &(c, [u, v]) in obs {
+        let p = cameras[c].dlt.project(xyz);
+        sse += (p[0] - u).powi(2) + (p[1] - v).powi(2);
+    }
+    let dof = (2 * obs.len() - 3) as f64;
+    Some((xyz, (sse / dof).sqrt()))
+}
+
+/// Solves a symmetric 3x3 system with Jacobi-preconditioned Cholesky; None when singular.
+fn solve_sym3(a: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
+    let d = Vector3::new(a[(0, 0)], a[(1, 1)], a[(2, 2)]);
+    if d.iter().any(|&x| x <= 0.0 || !x.is_finite()) {
+        return None;
+    }
+    let s = d.map(|x| 1.0 / x.sqrt());
+    let sa = Matrix3::from_fn(|i, j| a[(i, j)] * s[i] * s[j]);
+    let sb = b.component_mul(&s);
+    let chol = sa.cholesky()?;
+    let y = chol.solve(&sb);
+    let x = y.component_mul(&s);
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// Gathers the present, undistorted samples of one point in one frame.
+fn observations(
+    cameras: &[Camera],
+    tracks: &Tracks2d,
+    point: usize,
+    frame: usize,
+    obs: &mut Vec<(usize, [f64; 2])>,
+) -> Provenance {
+    obs.clear();
+    let mut prov = Provenance::Measured;
+    for (c, cam) in cameras.iter().enumerate() {
+        if let Some(uv) = tracks.get(point, c, frame) {
+            obs.push((c, cam.undistort(uv)));
+            prov = prov.combine(tracks.provenance(point, c, frame));
+        }
+    }
+    prov
+}
+
+fn check_cameras(cameras: &[Camera], tracks: &Tracks2d) -> Result<()> {
+    if cameras.len() != tracks.n_cameras {
+        return Err(Error::invalid(format!(
+            "the 2D tracks have {} cameras but there are {} sets of DLT coefficients",
+            tracks.n_cameras,
+            cameras.len()
+        )));
+    }
+    if cameras.len() > 64 {
+        return Err(Error::invalid("at most 64 cameras are supported"));
+    }
+    Ok(())
+}
+
+/// Reconstructs every point in every frame seen by at least two cameras.
+pub fn reconstruct(
+    cameras: &[Camera],
+    tracks: &Tracks2d,
+    progress: &dyn Progress,
+) -> Result<Tracks3d> {
+    check_cameras(cameras, tracks)?;
+    let mut out = Tracks3d::new(tracks.point_names.clone(), tracks.n_frames);
+    out.fps = tracks.fps;
+    let n_frames = tracks.n_frames;
+    progress.start("reconstructing", (tracks.n_points() * n_frames) as u64);
+    out.series_mut()
+        .enumerate()
+        .par_bridge()
+        .for_each(|(p, series)| {
+            let mut obs = Vec::with_capacity(cameras.len());
+            for (f, s) in series.iter_mut().enumerate() {
+                let prov = observations(cameras, tracks, p, f, &mut obs);
+                if let Some((xyz, residual)) = triangulate(cameras, &obs) {
+                    *s = Sample3 {
+                        xyz,
+                        provenance: prov,
+                        cameras: obs.iter().fold(0u64, |m, &(c, _)| m | 1 << c),
+                        residual,
+                    };
+                }
+            }
+            progress.advance(n_frames as u64);
+        });
+    progress.finish();
+    Ok(out)
+}
+
+/// How the rows of a 2D track file relate to the frame offsets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OffsetRows {
+    /// DLTdv: row k already holds every camera's point for master frame k (DLTdv applies the whole
+    /// part of an offset when it shows the video), so only the fractional part is applied here.
+    #[default]
+    Master,
+    /// Row k of camera c is that camera's own frame k: master frame f is camera frame f + offset.
+    Camera,
+}
+
+/// Per-camera frame offsets, one row per frame (DLTdv's offsets file).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Offsets {
+    pub n_cameras: usize,
+    /// [frame][camera]
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Offsets {
+    fn get(&self, frame: usize, camera: usize) -> f64 {
+        // DLTdv writes one row per frame; a shorter file keeps its last row's offsets.
+        self.rows
+            .get(frame)
+            .or(self.rows.last())
+            .map_or(0.0, |r| r[camera])
+    }
+}
+
+/// Resamples each camera's tracks at master frame f + offset, by linear interpolation between the
+/// two camera frames around it (DLTdv's sub-frame interpolation; beyond the last sample it
+/// extrapolates from the previous one, as DLTdv does). A sample that was missing at the camera frame
+/// under the master frame stays missing: DLTdv would invent one there, wingfit leaves that to the
+/// gap filler, which flags what it makes.
+pub fn apply_offsets(tracks: &Tracks2d, offsets: &Offsets, rows: OffsetRows) -> Result<Tracks2d> {
+    if offsets.n_cameras != tracks.n_cameras {
+        return Err(Error::invalid(format!(
+            "the offsets have {} cameras but the 2D tracks have {}",
+            offsets.n_cameras, tracks.n_cameras
+        )));
+    }
+    let mut out = Tracks2d::new(
+        tracks.point_names.clone(),
+        tracks.n_cameras,
+        tracks.n_frames,
+    );
+    out.fps = tracks.fps;
+    let n = tracks.n_frames as i64;
+    for p in 0..tracks.n_points() {
+        for c in 0..tracks.n_cameras {
+            for f in 0..tracks.n_frames {
+                let o = offsets.get(f, c);
+                let o = match rows {
+                    OffsetRows::Master => o - o.floor(),
+                    OffsetRows::Camera => o,
+                };
+                let t = f as f64 + o;
+                let i = t.floor() as i64;
+                let a = t - i as f64;
+                let at = |k: i64| {
+                    (0..n)
+                        .contains(&k)
+                        .then(|| tracks.get(p, c, k as usize).map(|v| (v, k)))
+                        .flatten()
+                };
+                let Some((v0, _)) = at(i) else { continue };
+                let p0 = tracks.provenance(p, c, i as usize);
+                if a == 0.0 {
+                    out.set(p, c, f, v0, p0);
+                    continue;
+                }
+                // Prefer interpolation; fall back to extrapolation from the frame before.
+                let (va, vb, s, pk) = if let Some((v1, k)) = at(i + 1) {
+                    (v0, v1, a, tracks.provenance(p, c, k as usize))
+                } else if let Some((vm, k)) = at(i - 1) {
+                    (vm, v0, 1.0 + a, tracks.provenance(p, c, k as usize))
+                } else {
+                    // A lone sample cannot be moved in time.
+                    continue;
+                };
+                let v = [va[0] + s * (vb[0] - va[0]), va[1] + s * (vb[1] - va[1])];
+                out.set(p, c, f, v, p0.combine(pk));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Options of DLTdv's bootstrap 95% intervals.
+#[derive(Debug, Clone, Copy)]
+pub struct CiOptions {
+    /// DLTdv uses 250.
+    pub draws: usize,
+    pub seed: u64,
+}
+
+impl Default for CiOptions {
+    fn default() -> Self {
+        CiOptions {
+            draws: 250,
+            seed: 0,
+        }
+    }
+}
+
+/// DLTdv's bootstrap: every 2D sample is perturbed by N(0, s) with s = rmse * sqrt(2) / n, where
+/// rmse is the point's residual in that frame (for two-camera frames, whose residual DLTdv does not
+/// trust, the mean over the point's two-camera frames), the point is reconstructed again, and the
+/// half-width is 1.96 x the standard deviation over the draws. Each point has its own random stream
+/// derived from the seed, so the result does not depend on thread scheduling.
+pub fn bootstrap_ci(
+    cameras: &[Camera],
+    tracks: &Tracks2d,
+    recon: &mut Tracks3d,
+    opts: CiOptions,
+    progress: &dyn Progress,
+) -> Result<()> {
+    check_cameras(cameras, tracks)?;
+    let n_frames = tracks.n_frames;
+    progress.start(
+        "bootstrap 95% intervals",
+        (tracks.n_points() * n_frames) as u64,
+    );
+    let per_point: Vec<Vec<[f64; 3]>> = (0..tracks.n_points())
+        .into_par_iter()
+        .map(|p| {
+            let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+            rng.set_stream(p as u64);
+            let series = recon.series(p);
+            let two_cam: Vec<f64> = series
+                .iter()
+                .filter(|s| s.is_present() && s.n_cameras() == 2)
+                .map(|s| s.residual)
+                .collect();
+            let two_cam_mean = two_cam.iter().sum::<f64>() / two_cam.len().max(1) as f64;
+            let mut ci = vec![[f64::NAN; 3]; n_frames];
+            let mut raw = Vec::with_capacity(cameras.len());
+            let mut obs = Vec::with_capacity(cameras.len());
+            let mut draws = Vec::with_capacity(opts.draws);
+            for (f, s) in series.iter().enumerate() {
+                if !s.is_present() {
+                    continue;
+                }
+                raw.clear();
+                for c in 0..cameras.len() {
+                    if let Some(uv) = tracks.get(p, c, f) {
+                        raw.push((c, uv));
+                    }
+                }
+                let n = raw.len() as f64;
+                let rmse = if raw.len() == 2 {
+                    two_cam_mean
+                } else {
+                    s.residual
+                };
+                let sd = rmse * std::f64::consts::SQRT_2 / n;
+                draws.clear();
+                for _ in 0..opts.draws {
+                    obs.clear();
+                    for &(c, uv) in &raw {
+                        let du: f64 = StandardNormal.sample(&mut rng);
+                        let dv: f64 = StandardNormal.sample(&mut rng);
+                        obs.push((c, cameras[c].undistort([uv[0] + du * sd, uv[1] + dv * sd])));
+                    }
+                    if let Some((x, _)) = triangulate(cameras, &obs) {
+                        draws.push(x);
+                    }
+                }
+                ci[f] = std::array::from_fn(|k| 1.96 * sample_sd(draws.iter().map(|x| x[k])));
+            }
+            progress.advance(n_frames as u64);
+            ci
+        })
+        .collect();
+    progress.finish();
+    recon.ci = Some(per_point.into_iter().flatten().collect());
+    Ok(())
+}
+
+/// Sample standard deviation (n - 1), as MATLAB's std.
+fn sample_sd(it: impl Iterator<Item = f64> + Clone) -> f64 {
+    let (n, sum) = it.clone().fold((0usize, 0.0), |(n, s), x| (n + 1, s + x));
+    if n < 2 {
+        return f64::NAN;
+    }
+    let mean = sum / n as f64;
+    let ss: f64 = it.map(|x| (x - mean).powi(2)).sum();
+    (ss / (n - 1) as f64).sqrt()
+}

@@ -1,0 +1,61 @@
+//! The wingfit command line: argument parsing, progress, reading and writing files. Every
+//! computation lives in wingfit-core.
+
+mod calibrate;
+mod convention;
+mod info;
+mod output;
+mod progress;
+mod reconstruct;
+mod synth;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "wingfit",
+    version,
+    about = "Multi-camera bird-wing motion capture: DLT calibration, gap filling, 3D reconstruction"
+)]
+struct Cli {
+    /// How to show progress on long work (JSON lines go to stderr).
+    #[arg(long, value_enum, default_value_t = progress::Mode::Auto, global = true)]
+    progress: progress::Mode,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// DLT-calibrate cameras from a calibration object and its digitised image points.
+    Calibrate(calibrate::Args),
+    /// Reconstruct 3D trajectories from 2D tracks and DLT coefficients, as DLTdv does.
+    Reconstruct(reconstruct::Args),
+    /// Fill gaps in 2D tracks with smoothing splines, flagging what was filled.
+    Fill(reconstruct::FillArgs),
+    /// Summarise any capture file wingfit reads: points, cameras, frames, coverage and gaps.
+    Info(info::Args),
+    /// Write a synthetic capture (cameras, calibration object, 2D tracks, ground truth).
+    Synth(synth::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let reporter = progress::Reporter::new(cli.progress);
+    let result = match cli.command {
+        Command::Calibrate(a) => calibrate::run(a),
+        Command::Reconstruct(a) => reconstruct::run(a, &reporter),
+        Command::Fill(a) => reconstruct::run_fill(a, &reporter),
+        Command::Info(a) => info::run(a),
+        Command::Synth(a) => synth::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,366 @@
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::ValueEnum;
+use serde::Serialize;
+use wingfit_core::camera::Camera;
+use wingfit_core::formats::{argus, dltdv, profile, provenance};
+use wingfit_core::gapfill::{FillOptions, SeriesReport, fill_gaps};
+use wingfit_core::progress::Progress;
+use wingfit_core::reconstruct::{CiOptions, OffsetRows, apply_offsets, bootstrap_ci, reconstruct};
+use wingfit_core::spline::Degree;
+use wingfit_core::tracks::{LengthUnit, ProvenanceCounts, Tracks2d};
+
+use crate::convention::ConventionArgs;
+use crate::output::Outputs;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum SplineArg {
+    /// MATLAB's 4th order (the study's choice).
+    Cubic,
+    Quintic,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum OffsetRowsArg {
+    /// Rows are master frames, as DLTdv stores them: only sub-frame parts are applied.
+    Master,
+    /// Rows are each camera's own frames: master frame f is camera frame f + offset.
+    Camera,
+}
+
+/// The gap-filling flags shared by `reconstruct` and `fill`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SplineArgs {
+    /// Smoothing parameter p in [0, 1], defined as MATLAB's csaps with the frame number as the
+    /// abscissa (1 interpolates). Default: csaps' automatic value for each track.
+    #[arg(long)]
+    smooth: Option<f64>,
+    #[arg(long, value_enum, default_value = "cubic")]
+    spline: SplineArg,
+    /// Also replace measured samples with the spline's values (flagged `smoothed`).
+    #[arg(long)]
+    replace_measured: bool,
+}
+
+impl SplineArgs {
+    fn options(&self, max_gap: usize) -> FillOptions {
+        FillOptions {
+            max_gap,
+            degree: match self.spline {
+                SplineArg::Cubic => Degree::Cubic,
+                SplineArg::Quintic => Degree::Quintic,
+            },
+            smooth: self.smooth,
+            replace_measured: self.replace_measured,
+        }
+    }
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// DLT coefficient file (11 rows x one column per camera).
+    #[arg(long)]
+    dlt: PathBuf,
+    /// 2D tracks: DLTdv xypts (either header generation) or Argus Clicker xypts.
+    #[arg(long)]
+    xypts: PathBuf,
+    /// DLTdv offsets file (cam1_offset, ...), one row per frame.
+    #[arg(long)]
+    offsets: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "master")]
+    offset_rows: OffsetRowsArg,
+    /// Fill 2D gaps of up to this many frames before reconstructing.
+    #[arg(long, value_name = "MAX")]
+    fill_gaps: Option<usize>,
+    #[command(flatten)]
+    spline: SplineArgs,
+    /// easyWand/Argus camera profile: undistort the 2D points before reconstruction.
+    #[arg(long)]
+    profile: Option<PathBuf>,
+    /// Bootstrap 95% intervals in DLTdv's scheme (writes PREFIXxyzCI.csv).
+    #[arg(long)]
+    ci: bool,
+    #[arg(long, default_value_t = 250)]
+    ci_draws: usize,
+    /// Seed of the bootstrap; the same seed gives the same intervals.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Frame rate of the capture, recorded in the summary.
+    #[arg(long)]
+    fps: Option<f64>,
+    /// Length unit of the calibration frame.
+    #[arg(long, default_value = "m", value_parser = ["m", "cm", "mm"])]
+    units: String,
+    #[command(flatten)]
+    convention: ConventionArgs,
+    /// Output prefix: writes PREFIXxyzpts.csv, PREFIXxyzres.csv, PREFIXprovenance.csv (and, with
+    /// gap filling, the filled PREFIXxypts.csv and PREFIXxyprovenance.csv).
+    #[arg(long)]
+    out: String,
+    /// Print a JSON summary.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+pub struct FillArgs {
+    /// 2D tracks: DLTdv or Argus xypts.
+    #[arg(long)]
+    xypts: PathBuf,
+    /// The longest gap to fill, in frames.
+    #[arg(long)]
+    max_gap: usize,
+    #[command(flatten)]
+    spline: SplineArgs,
+    /// Output prefix: writes PREFIXxypts.csv and PREFIXxyprovenance.csv.
+    #[arg(long)]
+    out: String,
+    #[arg(long)]
+    json: bool,
+}
+
+fn read_tracks(path: &Path) -> Result<Tracks2d> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let first = text.lines().next().unwrap_or_default();
+    Ok(if first.contains("_cam_") {
+        argus::read_xypts(path)?
+    } else {
+        dltdv::read_xypts(path)?
+    })
+}
+
+#[derive(Serialize)]
+struct FillSummary {
+    options: FillOptionsJson,
+    counts: ProvenanceCounts,
+    series: Vec<SeriesReport>,
+}
+
+#[derive(Serialize)]
+struct FillOptionsJson {
+    max_gap: usize,
+    degree: Degree,
+    smooth: Option<f64>,
+    replace_measured: bool,
+}
+
+fn fill(tracks: &mut Tracks2d, opts: &FillOptions, progress: &dyn Progress) -> Result<FillSummary> {
+    let series = fill_gaps(tracks, opts, progress)?;
+    Ok(FillSummary {
+        options: FillOptionsJson {
+            max_gap: opts.max_gap,
+            degree: opts.degree,
+            smooth: opts.smooth,
+            replace_measured: opts.replace_measured,
+        },
+        counts: tracks.counts(),
+        series,
+    })
+}
+
+fn add_xypts(out: &mut Outputs, prefix: &str, t: &Tracks2d) -> Result<()> {
+    let style = dltdv::HeaderStyle::for_names(&t.point_names);
+    out.add(format!("{prefix}xypts.csv"), |w| {
+        dltdv::write_xypts(w, t, style)
+    })?;
+    out.add(format!("{prefix}xyprovenance.csv"), |w| {
+        provenance::write_2d(w, t)
+    })
+}
+
+pub fn run_fill(a: FillArgs, progress: &dyn Progress) -> Result<()> {
+    let mut tracks = read_tracks(&a.xypts)?;
+    let summary = fill(&mut tracks, &a.spline.options(a.max_gap), progress)?;
+    let mut out = Outputs::default();
+    add_xypts(&mut out, &a.out, &tracks)?;
+    let written: Vec<String> = out.paths().map(|p| p.display().to_string()).collect();
+    out.commit()?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &serde_json::json!({ "written": written, "fill": summary })
+            )?
+        );
+    } else {
+        let c = summary.counts;
+        println!(
+            "filled {} samples ({} measured, {} still missing)",
+            c.filled, c.measured, c.missing
+        );
+        for w in written {
+            println!("wrote {w}");
+        }
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct Summary {
+    written: Vec<String>,
+    points: Vec<String>,
+    cameras: usize,
+    frames: usize,
+    fps: Option<f64>,
+    units: &'static str,
+    image_convention: wingfit_core::camera::ImageConvention,
+    undistorted: bool,
+    reconstructed: ProvenanceCounts,
+    per_point: Vec<PointSummary>,
+    fill: Option<FillSummary>,
+}
+
+#[derive(Serialize)]
+struct PointSummary {
+    point: String,
+    reconstructed: usize,
+    filled: usize,
+    /// Mean DLTdv residual over reconstructed frames, pixels.
+    mean_residual_px: f64,
+}
+
+pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
+    let dlts = dltdv::read_coefficients(&a.dlt)?;
+    let mut tracks = read_tracks(&a.xypts)?;
+    tracks.fps = a.fps;
+    if dlts.len() != tracks.n_cameras {
+        bail!(
+            "{} has {} cameras but {} has coefficients for {}",
+            a.xypts.display(),
+            tracks.n_cameras,
+            a.dlt.display(),
+            dlts.len()
+        );
+    }
+    let convention = a.convention.convention();
+    let mut cameras: Vec<Camera> = dlts
+        .iter()
+        .enumerate()
+        .map(|(k, d)| {
+            let mut c = Camera::new(format!("cam{}", k + 1), *d);
+            c.convention = convention;
+            c
+        })
+        .collect();
+    if let Some(p) = &a.profile {
+        let profiles = profile::read(p)?;
+        for pr in profiles {
+            let cam = cameras
+                .get_mut(pr.camera.wrapping_sub(1))
+                .with_context(|| {
+                    format!(
+                        "{}: camera {} is not among the {} cameras of {}",
+                        p.display(),
+                        pr.camera,
+                        dlts.len(),
+                        a.dlt.display()
+                    )
+                })?;
+            cam.image_size = Some([pr.width, pr.height]);
+            cam.distortion = Some(pr.distortion());
+        }
+    }
+    if let Some(o) = &a.offsets {
+        let offsets = dltdv::read_offsets(o)?;
+        let rows = match a.offset_rows {
+            OffsetRowsArg::Master => OffsetRows::Master,
+            OffsetRowsArg::Camera => OffsetRows::Camera,
+        };
+        tracks = apply_offsets(&tracks, &offsets, rows)
+            .with_context(|| format!("applying {}", o.display()))?;
+    }
+    let fill_summary = match a.fill_gaps {
+        Some(max) => Some(fill(&mut tracks, &a.spline.options(max), progress)?),
+        None => None,
+    };
+    let mut recon = reconstruct(&cameras, &tracks, progress)?;
+    recon.units = LengthUnit::parse(&a.units).unwrap_or_default();
+    if a.ci {
+        let opts = CiOptions {
+            draws: a.ci_draws,
+            seed: a.seed,
+        };
+        bootstrap_ci(&cameras, &tracks, &mut recon, opts, progress)?;
+    }
+
+    let style = dltdv::HeaderStyle::for_names(&recon.point_names);
+    let mut out = Outputs::default();
+    out.add(format!("{}xyzpts.csv", a.out), |w| {
+        dltdv::write_xyzpts(w, &recon, style)
+    })?;
+    out.add(format!("{}xyzres.csv", a.out), |w| {
+        dltdv::write_xyzres(w, &recon, style)
+    })?;
+    out.add(format!("{}provenance.csv", a.out), |w| {
+        provenance::write_3d(w, &recon)
+    })?;
+    if a.ci {
+        out.add(format!("{}xyzCI.csv", a.out), |w| {
+            dltdv::write_xyzci(w, &recon, style)
+        })?;
+    }
+    if fill_summary.is_some() {
+        add_xypts(&mut out, &a.out, &tracks)?;
+    }
+    let written: Vec<String> = out.paths().map(|p| p.display().to_string()).collect();
+    out.commit()?;
+
+    let per_point: Vec<PointSummary> = recon
+        .point_names
+        .iter()
+        .enumerate()
+        .map(|(p, name)| {
+            let s = recon.series(p);
+            let present: Vec<_> = s.iter().filter(|x| x.is_present()).collect();
+            PointSummary {
+                point: name.clone(),
+                reconstructed: present.len(),
+                filled: present
+                    .iter()
+                    .filter(|x| x.provenance == wingfit_core::tracks::Provenance::Filled)
+                    .count(),
+                mean_residual_px: present.iter().map(|x| x.residual).sum::<f64>()
+                    / present.len().max(1) as f64,
+            }
+        })
+        .collect();
+    let summary = Summary {
+        written,
+        points: recon.point_names.clone(),
+        cameras: cameras.len(),
+        frames: recon.n_frames,
+        fps: a.fps,
+        units: recon.units.as_str(),
+        image_convention: convention,
+        undistorted: a.profile.is_some(),
+        reconstructed: recon.counts(),
+        per_point,
+        fill: fill_summary,
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "{} points x {} frames from {} cameras: {} reconstructed ({} from filled 2D samples)",
+            summary.points.len(),
+            summary.frames,
+            summary.cameras,
+            summary.reconstructed.measured
+                + summary.reconstructed.filled
+                + summary.reconstructed.smoothed,
+            summary.reconstructed.filled
+        );
+        for p in &summary.per_point {
+            println!(
+                "  {:<16} {:>6} frames, {:>5} filled, mean residual {:.3} px",
+                p.point, p.reconstructed, p.filled, p.mean_residual_px
+            );
+        }
+        for w in &summary.written {
+            println!("wrote {w}");
+        }
+    }
+    Ok(())
+}
