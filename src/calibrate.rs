@@ -86,15 +86,13 @@ pub fn run(a: Args) -> Result<()> {
                 })
                 .collect(),
         };
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
-    println!("wrote {} ({} cameras)", a.out.display(), dlts.len());
-    println!(
-        "RMSE in pixels: Euclidean RMS over points, and per u/v component (easyWand's dltRMSE)"
-    );
+    outln!("wrote {} ({} cameras)", a.out.display(), dlts.len());
+    outln!("RMSE in pixels: Euclidean RMS over points, and per u/v component (easyWand's dltRMSE)");
     for (k, c) in results.iter().enumerate() {
-        println!(
+        outln!(
             "camera {}: {} points, RMSE {:.4} px (component {:.4} px)",
             k + 1,
             c.n_points,
@@ -110,7 +108,7 @@ pub fn run(a: Args) -> Result<()> {
                 }
                 _ => String::new(),
             };
-            println!(
+            outln!(
                 "  point {} ({}): residual {:.4} px{loo}",
                 p.index + 1,
                 object.names[p.index],

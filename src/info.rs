@@ -15,26 +15,32 @@ pub struct Args {
 pub fn run(a: Args) -> Result<()> {
     let s = summarise(&a.file)?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&s)?);
+        outln!("{}", serde_json::to_string_pretty(&s)?);
         return Ok(());
     }
     let kind = serde_json::to_value(s.kind)?;
-    println!("{}: {}", a.file.display(), kind.as_str().unwrap_or("?"));
-    println!(
+    outln!("{}: {}", a.file.display(), kind.as_str().unwrap_or("?"));
+    outln!(
         "  points: {}  cameras: {}  frames: {}",
         s.points.len(),
         s.cameras,
         s.frames
     );
     if !s.tracks.is_empty() {
-        println!(
+        outln!(
             "  {:<20} {:>6} {:>8} {:>7} {:>7} {:>5} {:>8}",
-            "point", "camera", "present", "first", "last", "gaps", "longest"
+            "point",
+            "camera",
+            "present",
+            "first",
+            "last",
+            "gaps",
+            "longest"
         );
         for t in &s.tracks {
             let cam = t.camera.map_or("-".to_owned(), |c| c.to_string());
             let opt = |v: Option<usize>| v.map_or("-".to_owned(), |v| v.to_string());
-            println!(
+            outln!(
                 "  {:<20} {:>6} {:>8} {:>7} {:>7} {:>5} {:>8}",
                 t.point,
                 cam,

@@ -1,6 +1,14 @@
 //! The wingfit command line: argument parsing, progress, reading and writing files. Every
 //! computation lives in wingfit-core.
 
+/// println! that does not panic when the reader of stdout has gone (`wingfit info X | head`).
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 mod calibrate;
 mod convention;
 mod info;

@@ -178,7 +178,7 @@ pub fn run_fill(a: FillArgs, progress: &dyn Progress) -> Result<()> {
     let written: Vec<String> = out.paths().map(|p| p.display().to_string()).collect();
     out.commit()?;
     if a.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(
                 &serde_json::json!({ "written": written, "fill": summary })
@@ -186,12 +186,14 @@ pub fn run_fill(a: FillArgs, progress: &dyn Progress) -> Result<()> {
         );
     } else {
         let c = summary.counts;
-        println!(
+        outln!(
             "filled {} samples ({} measured, {} still missing)",
-            c.filled, c.measured, c.missing
+            c.filled,
+            c.measured,
+            c.missing
         );
         for w in written {
-            println!("wrote {w}");
+            outln!("wrote {w}");
         }
     }
     Ok(())
@@ -340,9 +342,9 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         fill: fill_summary,
     };
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        outln!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
-        println!(
+        outln!(
             "{} points x {} frames from {} cameras: {} reconstructed ({} from filled 2D samples)",
             summary.points.len(),
             summary.frames,
@@ -353,13 +355,16 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             summary.reconstructed.filled
         );
         for p in &summary.per_point {
-            println!(
+            outln!(
                 "  {:<16} {:>6} frames, {:>5} filled, mean residual {:.3} px",
-                p.point, p.reconstructed, p.filled, p.mean_residual_px
+                p.point,
+                p.reconstructed,
+                p.filled,
+                p.mean_residual_px
             );
         }
         for w in &summary.written {
-            println!("wrote {w}");
+            outln!("wrote {w}");
         }
     }
     Ok(())

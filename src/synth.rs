@@ -103,7 +103,7 @@ pub fn run(a: Args) -> Result<()> {
     let written: Vec<String> = out.paths().map(|p| p.display().to_string()).collect();
     out.commit()?;
     for w in written {
-        println!("wrote {w}");
+        outln!("wrote {w}");
     }
     Ok(())
 }

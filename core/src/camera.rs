@@ -102,10 +102,10 @@ impl Dlt {
     /// Projects a world point to image coordinates (in the coefficients' convention).
     pub fn project(&self, x: [f64; 3]) -> [f64; 2] {
         let l = &self.0;
-        let d = l[8] * x[0] + l[9] * x[1] + l[10] * x[2] + 1.0;
+        let inv = 1.0 / (l[8] * x[0] + l[9] * x[1] + l[10] * x[2] + 1.0);
         [
-            (l[0] * x[0] + l[1] * x[1] + l[2] * x[2] + l[3]) / d,
-            (l[4] * x[0] + l[5] * x[1] + l[6] * x[2] + l[7]) / d,
+            (l[0] * x[0] + l[1] * x[1] + l[2] * x[2] + l[3]) * inv,
+            (l[4] * x[0] + l[5] * x[1] + l[6] * x[2] + l[7]) * inv,
         ]
     }
 

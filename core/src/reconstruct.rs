@@ -3,7 +3,6 @@
 //! the residual is DLTdv's sqrt(SSE / (2n - 3)) in pixels. Also per-camera frame offsets (DLTdv's
 //! sub-frame interpolation) and DLTdv's bootstrap 95% intervals, seeded so that runs repeat.
 
-use nalgebra::{Matrix3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -23,16 +22,33 @@ pub fn triangulate(cameras: &[Camera], obs: &[(usize, [f64; 2])]) -> Option<([f6
     // The 3x3 normal equations of DLTdv's 2n x 3 system: the same least-squares solution as its QR
     // solve, without allocating, which is what makes a million point-frames cheap. Jacobi scaling in
     // solve_sym3 keeps the squared condition number harmless (checked against DLTdv's own output).
-    let mut ata = Matrix3::<f64>::zeros();
-    let mut atb = Vector3::<f64>::zeros();
+    // Symmetric sums: a = [a00 a01 a02 a11 a12 a22].
+    let mut a = [0.0f64; 6];
+    let mut b = [0.0f64; 3];
     for &(c, [u, v]) in obs {
         let l = &cameras[c].dlt.0;
-        let ru = Vector3::new(u * l[8] - l[0], u * l[9] - l[1], u * l[10] - l[2]);
-        let rv = Vector3::new(v * l[8] - l[4], v * l[9] - l[5], v * l[10] - l[6]);
-        ata += ru * ru.transpose() + rv * rv.transpose();
-        atb += ru * (l[3] - u) + rv * (l[7] - v);
+        for (r, rhs) in [
+            (
+                [u * l[8] - l[0], u * l[9] - l[1], u * l[10] - l[2]],
+                l[3] - u,
+            ),
+            (
+                [v * l[8] - l[4], v * l[9] - l[5], v * l[10] - l[6]],
+                l[7] - v,
+            ),
+        ] {
+            a[0] += r[0] * r[0];
+            a[1] += r[0] * r[1];
+            a[2] += r[0] * r[2];
+            a[3] += r[1] * r[1];
+            a[4] += r[1] * r[2];
+            a[5] += r[2] * r[2];
+            b[0] += r[0] * rhs;
+            b[1] += r[1] * rhs;
+            b[2] += r[2] * rhs;
+        }
     }
-    let x = solve_sym3(&ata, &atb)?;
+    let x = solve_sym3(a, b)?;
     let xyz = [x[0], x[1], x[2]];
     let mut sse = 0.0;
     for &(c, [u, v]) in obs {
@@ -43,18 +59,29 @@ pub fn triangulate(cameras: &[Camera], obs: &[(usize, [f64; 2])]) -> Option<([f6
     Some((xyz, (sse / dof).sqrt()))
 }
 
-/// Solves a symmetric 3x3 system with Jacobi-preconditioned Cholesky; None when singular.
-fn solve_sym3(a: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
-    let d = Vector3::new(a[(0, 0)], a[(1, 1)], a[(2, 2)]);
-    if d.iter().any(|&x| x <= 0.0 || !x.is_finite()) {
+/// Solves a symmetric positive definite 3x3 system (upper triangle `a`) by its adjugate: one
+/// division instead of a factorisation's several, which is most of the cost of a point. The
+/// normal matrices here are well conditioned enough (checked against DLTdv on real data) for this
+/// to agree with a QR solve far below a micrometre. None when singular.
+fn solve_sym3(a: [f64; 6], b: [f64; 3]) -> Option<[f64; 3]> {
+    let [a00, a01, a02, a11, a12, a22] = a;
+    let c00 = a11 * a22 - a12 * a12;
+    let c01 = a02 * a12 - a01 * a22;
+    let c02 = a01 * a12 - a02 * a11;
+    let c11 = a00 * a22 - a02 * a02;
+    let c12 = a01 * a02 - a00 * a12;
+    let c22 = a00 * a11 - a01 * a01;
+    let det = a00 * c00 + a01 * c01 + a02 * c02;
+    // Relative to the scale of the matrix: a singular geometry (cameras on one ray) gives ~0.
+    if det.is_nan() || det <= 1e-14 * a00 * a11 * a22 {
         return None;
     }
-    let s = d.map(|x| 1.0 / x.sqrt());
-    let sa = Matrix3::from_fn(|i, j| a[(i, j)] * s[i] * s[j]);
-    let sb = b.component_mul(&s);
-    let chol = sa.cholesky()?;
-    let y = chol.solve(&sb);
-    let x = y.component_mul(&s);
+    let inv = 1.0 / det;
+    let x = [
+        (c00 * b[0] + c01 * b[1] + c02 * b[2]) * inv,
+        (c01 * b[0] + c11 * b[1] + c12 * b[2]) * inv,
+        (c02 * b[0] + c12 * b[1] + c22 * b[2]) * inv,
+    ];
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
@@ -69,9 +96,9 @@ fn observations(
     obs.clear();
     let mut prov = Provenance::Measured;
     for (c, cam) in cameras.iter().enumerate() {
-        if let Some(uv) = tracks.get(point, c, frame) {
+        if let (Some(uv), p) = tracks.sample(point, c, frame) {
             obs.push((c, cam.undistort(uv)));
-            prov = prov.combine(tracks.provenance(point, c, frame));
+            prov = prov.combine(p);
         }
     }
     prov

@@ -120,6 +120,18 @@ impl Tracks2d {
         (self.provenance[i] != Provenance::Missing).then_some(self.uv[i])
     }
 
+    /// The value (None when missing) and provenance in one look-up.
+    pub fn sample(
+        &self,
+        point: usize,
+        camera: usize,
+        frame: usize,
+    ) -> (Option<[f64; 2]>, Provenance) {
+        let i = self.index(point, camera, frame);
+        let p = self.provenance[i];
+        ((p != Provenance::Missing).then_some(self.uv[i]), p)
+    }
+
     pub fn provenance(&self, point: usize, camera: usize, frame: usize) -> Provenance {
         self.provenance[self.index(point, camera, frame)]
     }

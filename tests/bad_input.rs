@@ -1,0 +1,191 @@
+//! Bad input: a clear message naming the file and the line or field, a non-zero exit, and no
+//! output file left behind.
+
+mod common;
+
+use std::path::Path;
+
+use common::{files_in, run, stderr};
+
+const COEFS_2CAM: &str =
+    "1000,900\n10,20\n5,6\n320,300\n3,4\n1000,950\n7,8\n240,250\n0.01,0.02\n0.03,0.01\n0.02,0.03\n";
+const XYPTS_2CAM: &str = "pt1_cam1_X,pt1_cam1_Y,pt1_cam2_X,pt1_cam2_Y\n1,2,3,4\n5,6,7,8\n";
+
+/// Runs `reconstruct` on the given files in a fresh folder and checks the failure.
+fn reconstruct_fails(coefs: &str, xypts: &str, expect: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let (c, x) = (
+        dir.path().join("coefs.csv"),
+        dir.path().join("trial_xypts.csv"),
+    );
+    std::fs::write(&c, coefs).unwrap();
+    std::fs::write(&x, xypts).unwrap();
+    let before = files_in(dir.path());
+    let prefix = format!("{}/out_", dir.path().display());
+    let o = run(&[
+        "reconstruct",
+        "--dlt",
+        c.to_str().unwrap(),
+        "--xypts",
+        x.to_str().unwrap(),
+        "--out",
+        &prefix,
+    ]);
+    check_failure(&o, dir.path(), &before, expect);
+}
+
+fn check_failure(o: &std::process::Output, dir: &Path, before: &[String], expect: &[&str]) {
+    let err = stderr(o);
+    assert!(
+        !o.status.success(),
+        "expected failure, got success; stderr: {err}"
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(!err.contains("panicked"), "{err}");
+    for e in expect {
+        assert!(err.contains(e), "`{e}` not in: {err}");
+    }
+    assert_eq!(files_in(dir), before, "outputs were left behind");
+}
+
+#[test]
+fn ragged_rows_name_the_line() {
+    reconstruct_fails(
+        COEFS_2CAM,
+        "pt1_cam1_X,pt1_cam1_Y,pt1_cam2_X,pt1_cam2_Y\n1,2,3,4\n5,6,7\n",
+        &["trial_xypts.csv", "line 3", "3 fields"],
+    );
+}
+
+#[test]
+fn text_in_a_numeric_cell_names_line_and_field() {
+    reconstruct_fails(
+        COEFS_2CAM,
+        "pt1_cam1_X,pt1_cam1_Y,pt1_cam2_X,pt1_cam2_Y\n1,2,3,4\n5,six,7,8\n",
+        &["trial_xypts.csv", "line 3", "pt1_cam1_Y", "`six`"],
+    );
+    let bad = COEFS_2CAM.replacen("320,300", "320,abc", 1);
+    reconstruct_fails(
+        &bad,
+        XYPTS_2CAM,
+        &["coefs.csv", "line 4", "column 2", "`abc`"],
+    );
+}
+
+#[test]
+fn empty_files_are_refused() {
+    reconstruct_fails(COEFS_2CAM, "", &["trial_xypts.csv", "empty"]);
+    reconstruct_fails("", XYPTS_2CAM, &["coefs.csv", "empty"]);
+}
+
+#[test]
+fn a_coefficient_file_with_ten_rows() {
+    let ten: String = COEFS_2CAM
+        .lines()
+        .take(10)
+        .map(|l| format!("{l}\n"))
+        .collect();
+    reconstruct_fails(&ten, XYPTS_2CAM, &["coefs.csv", "11 rows", "has 10"]);
+}
+
+#[test]
+fn camera_count_mismatch() {
+    let three = "pt1_cam1_X,pt1_cam1_Y,pt1_cam2_X,pt1_cam2_Y,pt1_cam3_X,pt1_cam3_Y\n1,2,3,4,5,6\n";
+    reconstruct_fails(
+        COEFS_2CAM,
+        three,
+        &["trial_xypts.csv", "3 cameras", "coefs.csv", "2"],
+    );
+}
+
+#[test]
+fn a_point_missing_a_camera_column() {
+    let bad = "pt1_cam1_X,pt1_cam1_Y,pt1_cam2_X\n1,2,3\n";
+    reconstruct_fails(
+        COEFS_2CAM,
+        bad,
+        &["trial_xypts.csv", "line 1", "pt1", "camera 2"],
+    );
+}
+
+fn calibrate_fails(object: &str, image: &str, expect: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let (ob, im) = (dir.path().join("object.csv"), dir.path().join("cam1.csv"));
+    std::fs::write(&ob, object).unwrap();
+    std::fs::write(&im, image).unwrap();
+    let before = files_in(dir.path());
+    let out = dir.path().join("coefs.csv");
+    let o = run(&[
+        "calibrate",
+        "--object",
+        ob.to_str().unwrap(),
+        "--image",
+        im.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    check_failure(&o, dir.path(), &before, expect);
+}
+
+fn object_and_image(points: &[[f64; 3]]) -> (String, String) {
+    let mut ob = String::from("x,y,z\n");
+    let mut im = String::from("u,v\n");
+    for p in points {
+        ob += &format!("{},{},{}\n", p[0], p[1], p[2]);
+        // Any camera will do: a simple perspective division.
+        let d = 3.0 + p[2];
+        im += &format!(
+            "{},{}\n",
+            640.0 + 1000.0 * p[0] / d,
+            512.0 + 1000.0 * p[1] / d
+        );
+    }
+    (ob, im)
+}
+
+#[test]
+fn five_control_points_are_too_few() {
+    let pts = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [1.0, 1.0, 1.0],
+    ];
+    let (ob, im) = object_and_image(&pts);
+    calibrate_fails(
+        &ob,
+        &im,
+        &["cam1.csv", "5 usable control points", "at least 6"],
+    );
+}
+
+#[test]
+fn coplanar_control_points_are_refused() {
+    let pts: Vec<[f64; 3]> = (0..12)
+        .map(|i| [(i % 4) as f64 * 0.1, (i / 4) as f64 * 0.1, 0.5])
+        .collect();
+    let (ob, im) = object_and_image(&pts);
+    calibrate_fails(&ob, &im, &["cam1.csv", "coplanar"]);
+}
+
+#[test]
+fn calibration_files_with_bad_cells_and_counts() {
+    let pts: Vec<[f64; 3]> = (0..8)
+        .map(|i| [(i % 2) as f64, ((i / 2) % 2) as f64, (i / 4) as f64])
+        .collect();
+    let (ob, im) = object_and_image(&pts);
+    calibrate_fails(
+        &ob.replacen("x,y,z", "x,y", 1),
+        &im,
+        &["object.csv", "line 1", "x,y,z"],
+    );
+    let bad = ob.replacen("\n1,0,0\n", "\n1,zero,0\n", 1);
+    calibrate_fails(&bad, &im, &["object.csv", "line 3", "`y`", "`zero`"]);
+    let short: String = im.lines().take(5).map(|l| format!("{l}\n")).collect();
+    calibrate_fails(
+        &ob,
+        &short,
+        &["cam1.csv", "4 image points", "8 control points"],
+    );
+}

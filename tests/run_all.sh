@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# The whole wingfit test suite, on a fresh machine: formatting and lints, the Rust unit and
+# end-to-end tests, then the Python checks (csaps) in a local venv that this script makes.
+# Real-data tests read ../shared/data (or $WINGFIT_DATA); under CI=true a missing folder fails.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+cargo fmt --all -- --check
+cargo clippy --workspace --all-targets --release -- -D warnings
+cargo test --workspace --release
+
+if [[ ! -x .venv/bin/python ]]; then
+  python3 -m venv .venv
+fi
+.venv/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
+WINGFIT_BIN="$PWD/target/release/wingfit" .venv/bin/python -m pytest tests/python -q -rs
