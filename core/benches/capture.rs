@@ -1,6 +1,7 @@
 //! Speed targets of the capture core (issue 2), on the 2-core reference machine:
 //! - reconstruct 1,000,000 point-frames seen by 4 cameras in under 0.1 s;
 //! - fill gaps in 1,000,000 2D samples in under 0.1 s.
+//!
 //! Run with `cargo bench -p wingfit-core`.
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
@@ -53,7 +54,7 @@ fn bench_fill(c: &mut Criterion) {
     );
     for p in 0..n_points {
         for k in 0..2 {
-            let phase: f64 = rng.gen_range(0.0..6.28);
+            let phase: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
             for f in 0..n_frames {
                 let a = 0.16 * f as f64 + phase;
                 t.set(
