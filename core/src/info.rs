@@ -15,6 +15,7 @@ pub enum Kind {
     ArgusXypts,
     Xyzpts,
     Xyzres,
+    XyzCi,
     Offsets,
     DltCoefficients,
     CameraProfile,
@@ -84,6 +85,8 @@ fn detect(path: &Path) -> Result<Kind> {
         Kind::ArgusXypts
     } else if c0.contains("_cam") {
         Kind::DltdvXypts
+    } else if c0.ends_with("+-CI") {
+        Kind::XyzCi
     } else if c0.ends_with("_dltres") {
         Kind::Xyzres
     } else if c0.ends_with("_offset") {
@@ -99,7 +102,7 @@ fn detect(path: &Path) -> Result<Kind> {
             path,
             Some(1),
             None,
-            "not a capture file wingfit reads (DLTdv or Argus xypts, xyzpts, xyzres, offsets, DLT coefficients, camera profile)",
+            "not a capture file wingfit reads (DLTdv or Argus xypts, xyzpts, xyzres, xyzCI, offsets, DLT coefficients, camera profile)",
         ));
     };
     Ok(kind)
@@ -156,6 +159,27 @@ pub fn summarise(path: &Path) -> Result<Summary> {
                 .iter()
                 .enumerate()
                 .map(|(p, n)| TrackSummary::of(n, None, rows.iter().map(|r| r[p].is_finite())))
+                .collect();
+            Summary {
+                kind,
+                points: names,
+                cameras: 0,
+                frames: rows.len(),
+                tracks,
+            }
+        }
+        Kind::XyzCi => {
+            let (names, rows) = dltdv::read_xyzci(path)?;
+            let tracks = names
+                .iter()
+                .enumerate()
+                .map(|(p, n)| {
+                    TrackSummary::of(
+                        n,
+                        None,
+                        rows.iter().map(|r| r[p].iter().all(|v| v.is_finite())),
+                    )
+                })
                 .collect();
             Summary {
                 kind,

@@ -343,6 +343,77 @@ pub fn write_xyzci(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std:
     Ok(())
 }
 
+/// Reads an xyzCI file: the point names and the half-widths [frame][point] per axis.
+pub fn read_xyzci(path: &Path) -> Result<(Vec<String>, Vec<Vec<[f64; 3]>>)> {
+    let t = table::read(path, true)?;
+    if t.header.len() % 3 != 0 {
+        return Err(Error::parse(
+            path,
+            Some(1),
+            None,
+            "an xyzCI file has three columns per point",
+        ));
+    }
+    let mut names = Vec::new();
+    for (k, h) in t.header.iter().enumerate() {
+        let axis = ["X", "Y", "Z"][k % 3];
+        let name = h
+            .strip_suffix(&format!("_{axis}+-CI"))
+            .filter(|n| !n.is_empty())
+            .ok_or_else(|| {
+                Error::parse(
+                    path,
+                    Some(1),
+                    Some(h),
+                    format!("expected `<point>_{axis}+-CI`"),
+                )
+            })?;
+        if k % 3 == 0 {
+            names.push(name.to_owned());
+        } else if names.last().is_none_or(|n| n != name) {
+            return Err(Error::parse(
+                path,
+                Some(1),
+                Some(h),
+                "the three columns of a point must be adjacent",
+            ));
+        }
+    }
+    let rows = t
+        .rows
+        .iter()
+        .map(|r| r.chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
+        .collect();
+    Ok((names, rows))
+}
+
+/// Attaches an xyzCI file to tracks read from the matching xyzpts.
+pub fn attach_xyzci(path: &Path, tracks: &mut Tracks3d) -> Result<()> {
+    let (names, rows) = read_xyzci(path)?;
+    if names != tracks.point_names || rows.len() != tracks.n_frames {
+        return Err(Error::parse(
+            path,
+            None,
+            None,
+            format!(
+                "{} points x {} frames, but the xyzpts has {} x {}",
+                names.len(),
+                rows.len(),
+                tracks.n_points(),
+                tracks.n_frames
+            ),
+        ));
+    }
+    let mut ci = vec![[f64::NAN; 3]; tracks.n_points() * tracks.n_frames];
+    for (f, row) in rows.iter().enumerate() {
+        for (p, v) in row.iter().enumerate() {
+            ci[p * tracks.n_frames + f] = *v;
+        }
+    }
+    tracks.ci = Some(ci);
+    Ok(())
+}
+
 pub fn read_offsets(path: &Path) -> Result<Offsets> {
     let t = table::read(path, true)?;
     for (k, h) in t.header.iter().enumerate() {
@@ -448,6 +519,26 @@ mod tests {
         write_xypts(&mut out, &tb, HeaderStyle::Named).unwrap();
         assert_eq!(String::from_utf8(out).unwrap(), new);
         std::fs::remove_dir_all(dir).ok();
+    }
+
+    #[test]
+    fn xyzci_round_trips() {
+        let mut t = Tracks3d::new(vec!["wrist".into(), "elbow".into()], 3);
+        let mut ci = vec![[f64::NAN; 3]; 6];
+        ci[1] = [0.001, 0.002, 0.003];
+        ci[5] = [0.5, 0.25, 0.125];
+        t.ci = Some(ci.clone());
+        let mut buf = Vec::new();
+        write_xyzci(&mut buf, &t, HeaderStyle::Named).unwrap();
+        let path = std::env::temp_dir().join(format!("wingfit-ci-{}.csv", std::process::id()));
+        std::fs::write(&path, &buf).unwrap();
+        let mut u = Tracks3d::new(t.point_names.clone(), 3);
+        attach_xyzci(&path, &mut u).unwrap();
+        std::fs::remove_file(&path).ok();
+        let got = u.ci.unwrap();
+        for (a, b) in got.iter().flatten().zip(ci.iter().flatten()) {
+            assert!(a == b || (a.is_nan() && b.is_nan()));
+        }
     }
 
     #[test]
