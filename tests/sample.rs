@@ -185,6 +185,29 @@ fn info_summarises_every_kind_of_file() {
         assert_eq!(v["kind"], kind);
         assert_eq!(v["cameras"], if kind == "xyzpts" { 0 } else { 2 });
     }
+    // The files reconstruct writes are recognised too.
+    let out = tempfile::tempdir().unwrap();
+    let prefix = format!("{}/i_", out.path().display());
+    let dlt = s.join("cal_dltCoefs.csv");
+    let xy = s.join("trial_xypts.csv");
+    let o = run(&[
+        "reconstruct",
+        "--dlt",
+        dlt.to_str().unwrap(),
+        "--xypts",
+        xy.to_str().unwrap(),
+        "--ci",
+        "--out",
+        &prefix,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for (f, kind) in [("i_xyzres.csv", "xyzres"), ("i_xyzCI.csv", "xyz_ci")] {
+        let o = run(&["info", "--json", out.path().join(f).to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["kind"], kind);
+        assert_eq!(v["points"].as_array().unwrap().len(), 5);
+    }
     let o = run(&[
         "info",
         "--json",

@@ -1,7 +1,7 @@
 //! Cameras: the 11 DLT coefficients, the image convention they were made in, the image size, and the
 //! optional lens distortion that is kept outside the DLT (as DLTdv, easyWand and Argus do).
 
-use nalgebra::{Matrix3x4, Vector3};
+use nalgebra::Matrix3x4;
 use serde::{Deserialize, Serialize};
 
 /// Where image coordinates start. DLT coefficients are valid only in the convention they were made in.
@@ -107,12 +107,6 @@ impl Dlt {
             (l[0] * x[0] + l[1] * x[1] + l[2] * x[2] + l[3]) * inv,
             (l[4] * x[0] + l[5] * x[1] + l[6] * x[2] + l[7]) * inv,
         ]
-    }
-
-    /// Depth sign of a point: positive in front of a camera with the conventional sign of P.
-    pub fn denominator(&self, x: &Vector3<f64>) -> f64 {
-        let l = &self.0;
-        l[8] * x[0] + l[9] * x[1] + l[10] * x[2] + 1.0
     }
 }
 

@@ -139,55 +139,19 @@ pub fn summarise(path: &Path) -> Result<Summary> {
         }
         Kind::Xyzpts => {
             let t = dltdv::read_xyzpts(path, None)?;
-            let tracks = t
-                .point_names
-                .iter()
-                .enumerate()
-                .map(|(p, n)| TrackSummary::of(n, None, t.series(p).iter().map(|s| s.is_present())))
-                .collect();
-            Summary {
-                kind,
-                points: t.point_names.clone(),
-                cameras: 0,
-                frames: t.n_frames,
-                tracks,
-            }
+            per_point(kind, t.point_names.clone(), t.n_frames, |p, f| {
+                t.get(p, f).is_present()
+            })
         }
         Kind::Xyzres => {
-            let (names, rows) = dltdv::read_residuals(path)?;
-            let tracks = names
-                .iter()
-                .enumerate()
-                .map(|(p, n)| TrackSummary::of(n, None, rows.iter().map(|r| r[p].is_finite())))
-                .collect();
-            Summary {
-                kind,
-                points: names,
-                cameras: 0,
-                frames: rows.len(),
-                tracks,
-            }
+            let t = dltdv::read_residuals(path)?;
+            per_point(kind, t.names, t.rows.len(), |p, f| t.rows[f][p].is_finite())
         }
         Kind::XyzCi => {
-            let (names, rows) = dltdv::read_xyzci(path)?;
-            let tracks = names
-                .iter()
-                .enumerate()
-                .map(|(p, n)| {
-                    TrackSummary::of(
-                        n,
-                        None,
-                        rows.iter().map(|r| r[p].iter().all(|v| v.is_finite())),
-                    )
-                })
-                .collect();
-            Summary {
-                kind,
-                points: names,
-                cameras: 0,
-                frames: rows.len(),
-                tracks,
-            }
+            let t = dltdv::read_xyzci(path)?;
+            per_point(kind, t.names, t.rows.len(), |p, f| {
+                t.rows[f][p].iter().all(|v| v.is_finite())
+            })
         }
         Kind::Offsets => {
             let o = dltdv::read_offsets(path)?;
@@ -221,4 +185,25 @@ pub fn summarise(path: &Path) -> Result<Summary> {
         }
     };
     Ok(summary)
+}
+
+/// The summary of a file with one track per point (3D files).
+fn per_point(
+    kind: Kind,
+    points: Vec<String>,
+    frames: usize,
+    present: impl Fn(usize, usize) -> bool,
+) -> Summary {
+    let tracks = points
+        .iter()
+        .enumerate()
+        .map(|(p, n)| TrackSummary::of(n, None, (0..frames).map(|f| present(p, f))))
+        .collect();
+    Summary {
+        kind,
+        points,
+        cameras: 0,
+        frames,
+        tracks,
+    }
 }

@@ -106,7 +106,11 @@ impl SmoothingSpline {
             )));
         }
         let kind = match degree {
-            Degree::Cubic => Kind::Cubic(ys.iter().map(|y| cubic(x, y, w, p)).collect()),
+            Degree::Cubic => Kind::Cubic(
+                ys.iter()
+                    .map(|y| cubic(x, y, w, p))
+                    .collect::<Result<_>>()?,
+            ),
             Degree::Quintic => {
                 if !(p > 0.0 && p < 1.0) {
                     return Err(Error::invalid(
@@ -168,12 +172,12 @@ fn interval(x: &[f64], t: f64) -> usize {
 }
 
 /// de Boor's cubic smoothing spline, as csaps computes it.
-fn cubic(x: &[f64], y: &[f64], w: Option<&[f64]>, p: f64) -> Vec<[f64; 4]> {
+fn cubic(x: &[f64], y: &[f64], w: Option<&[f64]>, p: f64) -> Result<Vec<[f64; 4]>> {
     let n = x.len();
     let h: Vec<f64> = x.windows(2).map(|s| s[1] - s[0]).collect();
     let slope: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect();
     if n == 2 {
-        return vec![[0.0, 0.0, slope[0], y[0]]];
+        return Ok(vec![[0.0, 0.0, slope[0], y[0]]]);
     }
     let wi = |j: usize| 1.0 / w.map_or(1.0, |w| w[j]);
     let m = n - 2;
@@ -200,7 +204,7 @@ fn cubic(x: &[f64], y: &[f64], w: Option<&[f64]>, p: f64) -> Vec<[f64; 4]> {
         }
     }
     let mut u: Vec<f64> = (0..m).map(|i| slope[i + 1] - slope[i]).collect();
-    band.solve_in_place(&mut u);
+    band.factor()?.solve(&mut u);
     // Padded second-derivative-like unknowns, then the smoothed values at the sites.
     let uu = |j: usize| if j == 0 || j == n - 1 { 0.0 } else { u[j - 1] };
     let d1: Vec<f64> = (0..n - 1).map(|i| (uu(i + 1) - uu(i)) / h[i]).collect();
@@ -208,7 +212,7 @@ fn cubic(x: &[f64], y: &[f64], w: Option<&[f64]>, p: f64) -> Vec<[f64; 4]> {
     let yi: Vec<f64> = (0..n)
         .map(|j| y[j] - pp * wi(j) * (dd1(j + 1) - dd1(j)))
         .collect();
-    (0..n - 1)
+    Ok((0..n - 1)
         .map(|i| {
             let (a, b) = (p * uu(i), p * uu(i + 1));
             [
@@ -218,7 +222,7 @@ fn cubic(x: &[f64], y: &[f64], w: Option<&[f64]>, p: f64) -> Vec<[f64; 4]> {
                 yi[i],
             ]
         })
-        .collect()
+        .collect())
 }
 
 /// The smoothing spline of order 2m on B-splines of degree 2m - 1 with simple knots at the interior
@@ -437,14 +441,6 @@ impl Band {
             for j in i + 1..=(i + bw).min(n - 1) {
                 b[i] -= self.a[i * s + (j - i)] * b[j];
             }
-        }
-    }
-
-    fn solve_in_place(self, b: &mut [f64]) {
-        // The cubic system is diagonally dominant for p > 0 and positive definite for all p in
-        // [0, 1] with n >= 3, so factoring cannot fail there.
-        if let Ok(f) = self.factor() {
-            f.solve(b);
         }
     }
 }

@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use super::table;
+use super::{dltdv, table};
 use crate::camera::Origin;
 use crate::error::{Error, Result};
 use crate::tracks::Tracks2d;
@@ -13,25 +13,12 @@ use crate::tracks::Tracks2d;
 /// The image origin of Argus Clicker's coordinates.
 pub const ORIGIN: Origin = Origin::BottomLeft;
 
-fn split_column(col: &str) -> Option<(&str, usize, usize)> {
-    let at = col.rfind("_cam_")?;
-    let (name, rest) = (&col[..at], &col[at + 5..]);
-    let (cam, axis) = rest.split_once('_')?;
-    let cam: usize = cam.parse().ok()?;
-    let axis = match axis {
-        "x" | "X" => 0,
-        "y" | "Y" => 1,
-        _ => return None,
-    };
-    (cam >= 1 && !name.is_empty()).then_some((name, cam - 1, axis))
-}
-
 pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
     let t = table::read(path, true)?;
     let mut names: Vec<String> = Vec::new();
     let mut cols = Vec::with_capacity(t.header.len());
     for h in &t.header {
-        let (name, cam, axis) = split_column(h).ok_or_else(|| {
+        let (name, cam, axis) = dltdv::split_camera_column(h, "_cam_").ok_or_else(|| {
             Error::parse(
                 path,
                 Some(1),
@@ -39,13 +26,9 @@ pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
                 "expected an Argus column such as track1_cam_1_x",
             )
         })?;
-        let p = names.iter().position(|n| n == name).unwrap_or_else(|| {
-            names.push(name.to_owned());
-            names.len() - 1
-        });
-        cols.push((p, cam, axis));
+        cols.push((dltdv::intern(&mut names, name), cam, axis));
     }
-    super::dltdv::tracks_from_columns(path, &t, names, &cols, |uv| uv)
+    dltdv::tracks_from_columns(path, &t, names, &cols)
 }
 
 #[cfg(test)]

@@ -36,17 +36,21 @@ impl HeaderStyle {
 }
 
 /// Index of `name` in `names`, appending it when new.
-fn intern(names: &mut Vec<String>, name: &str) -> usize {
+pub(crate) fn intern(names: &mut Vec<String>, name: &str) -> usize {
     names.iter().position(|n| n == name).unwrap_or_else(|| {
         names.push(name.to_owned());
         names.len() - 1
     })
 }
 
-/// Splits `<name>_cam<k>_<axis>` into (name, camera 0-based, axis 0 for X/U or 1 for Y/V).
-fn split_xy_column(col: &str) -> Option<(&str, usize, usize)> {
-    let at = col.rfind("_cam")?;
-    let (name, rest) = (&col[..at], &col[at + 4..]);
+/// Splits `<name><marker><k>_<axis>` (marker `_cam` for DLTdv, `_cam_` for Argus) into (name,
+/// camera 0-based, axis 0 for X/U or 1 for Y/V).
+pub(crate) fn split_camera_column<'a>(
+    col: &'a str,
+    marker: &str,
+) -> Option<(&'a str, usize, usize)> {
+    let at = col.rfind(marker)?;
+    let (name, rest) = (&col[..at], &col[at + marker.len()..]);
     let (cam, axis) = rest.split_once('_')?;
     let cam: usize = cam.parse().ok()?;
     let axis = match axis.to_ascii_uppercase().as_str() {
@@ -62,7 +66,7 @@ pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
     let mut names = Vec::new();
     let mut cols = Vec::with_capacity(t.header.len());
     for h in &t.header {
-        let (name, cam, axis) = split_xy_column(h).ok_or_else(|| {
+        let (name, cam, axis) = split_camera_column(h, "_cam").ok_or_else(|| {
             Error::parse(
                 path,
                 Some(1),
@@ -72,17 +76,16 @@ pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
         })?;
         cols.push((intern(&mut names, name), cam, axis));
     }
-    tracks_from_columns(path, &t, names, &cols, |uv| uv)
+    tracks_from_columns(path, &t, names, &cols)
 }
 
 /// Builds 2D tracks from parsed columns (point, camera, axis), checking that every point has both
-/// axes in every camera. `map` converts each (u, v) as it is read.
+/// axes in every camera.
 pub(crate) fn tracks_from_columns(
     path: &Path,
     t: &table::Table,
     names: Vec<String>,
     cols: &[(usize, usize, usize)],
-    map: impl Fn([f64; 2]) -> [f64; 2],
 ) -> Result<Tracks2d> {
     let n_cams = cols.iter().map(|c| c.1 + 1).max().unwrap_or(0);
     if n_cams == 0 {
@@ -128,7 +131,7 @@ pub(crate) fn tracks_from_columns(
                 let i = (p * n_cams + c) * 2;
                 let uv = [row[slot[i]], row[slot[i + 1]]];
                 if uv[0].is_finite() && uv[1].is_finite() {
-                    tracks.set(p, c, f, map(uv), Provenance::Measured);
+                    tracks.set(p, c, f, uv, Provenance::Measured);
                 }
             }
         }
@@ -247,8 +250,15 @@ pub fn read_xyzpts(path: &Path, xyzres: Option<&Path>) -> Result<Tracks3d> {
     Ok(out)
 }
 
-/// An xyzres file: the point names (from `<name>_dltres`) and the residuals [frame][point].
-pub fn read_residuals(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
+/// One value per point per frame, as in xyzres and xyzCI files.
+pub struct PointTable<T> {
+    pub names: Vec<String>,
+    /// [frame][point]
+    pub rows: Vec<Vec<T>>,
+}
+
+/// An xyzres file: the point names (from `<name>_dltres`) and the residuals.
+pub fn read_residuals(path: &Path) -> Result<PointTable<f64>> {
     let t = table::read(path, true)?;
     let names = t
         .header
@@ -267,12 +277,15 @@ pub fn read_residuals(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
                 })
         })
         .collect::<Result<Vec<_>>>()?;
-    Ok((names, t.rows))
+    Ok(PointTable {
+        names,
+        rows: t.rows,
+    })
 }
 
 /// Residuals [frame][point] in the order of `names`.
 fn read_xyzres(path: &Path, names: &[String], n_frames: usize) -> Result<Vec<Vec<f64>>> {
-    let (have, rows) = read_residuals(path)?;
+    let PointTable { names: have, rows } = read_residuals(path)?;
     let mut idx = Vec::with_capacity(names.len());
     for n in names {
         idx.push(
@@ -343,8 +356,8 @@ pub fn write_xyzci(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std:
     Ok(())
 }
 
-/// Reads an xyzCI file: the point names and the half-widths [frame][point] per axis.
-pub fn read_xyzci(path: &Path) -> Result<(Vec<String>, Vec<Vec<[f64; 3]>>)> {
+/// Reads an xyzCI file: the point names and the half-widths per axis.
+pub fn read_xyzci(path: &Path) -> Result<PointTable<[f64; 3]>> {
     let t = table::read(path, true)?;
     if t.header.len() % 3 != 0 {
         return Err(Error::parse(
@@ -384,12 +397,12 @@ pub fn read_xyzci(path: &Path) -> Result<(Vec<String>, Vec<Vec<[f64; 3]>>)> {
         .iter()
         .map(|r| r.chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
         .collect();
-    Ok((names, rows))
+    Ok(PointTable { names, rows })
 }
 
 /// Attaches an xyzCI file to tracks read from the matching xyzpts.
 pub fn attach_xyzci(path: &Path, tracks: &mut Tracks3d) -> Result<()> {
-    let (names, rows) = read_xyzci(path)?;
+    let PointTable { names, rows } = read_xyzci(path)?;
     if names != tracks.point_names || rows.len() != tracks.n_frames {
         return Err(Error::parse(
             path,
@@ -543,11 +556,13 @@ mod tests {
 
     #[test]
     fn ten_camera_columns_parse() {
-        assert_eq!(split_xy_column("pt3_cam10_Y"), Some(("pt3", 9, 1)));
+        let split = |c| split_camera_column(c, "_cam");
+        assert_eq!(split("pt3_cam10_Y"), Some(("pt3", 9, 1)));
+        assert_eq!(split("my_cam_pt_cam2_U"), Some(("my_cam_pt", 1, 0)));
+        assert_eq!(split("pt3_X"), None);
         assert_eq!(
-            split_xy_column("my_cam_pt_cam2_U"),
-            Some(("my_cam_pt", 1, 0))
+            split_camera_column("wing_cam_10_x", "_cam_"),
+            Some(("wing", 9, 0))
         );
-        assert_eq!(split_xy_column("pt3_X"), None);
     }
 }
