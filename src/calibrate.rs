@@ -5,6 +5,7 @@ use serde::Serialize;
 use wingfit_core::calibrate::{CameraCalibration, calibrate_camera};
 use wingfit_core::camera::ImageConvention;
 use wingfit_core::formats::{calib, dltdv};
+use wingfit_core::progress::Progress;
 
 use crate::convention::ConventionArgs;
 use crate::output::Outputs;
@@ -49,7 +50,7 @@ struct CameraReport<'a> {
     calibration: &'a CameraCalibration,
 }
 
-pub fn run(a: Args) -> Result<()> {
+pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     let object = calib::read_object(&a.object)?;
     let mut results = Vec::with_capacity(a.images.len());
     for (k, path) in a.images.iter().enumerate() {
@@ -63,7 +64,7 @@ pub fn run(a: Args) -> Result<()> {
                 object.points.len()
             );
         }
-        let cal = calibrate_camera(&object.points, &image, !a.no_leave_one_out)
+        let cal = calibrate_camera(&object.points, &image, !a.no_leave_one_out, progress)
             .with_context(|| format!("camera {} ({})", k + 1, path.display()))?;
         results.push(cal);
     }

@@ -53,7 +53,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let reporter = progress::Reporter::new(cli.progress);
     let result = match cli.command {
-        Command::Calibrate(a) => calibrate::run(a),
+        Command::Calibrate(a) => calibrate::run(a, &reporter),
         Command::Reconstruct(a) => reconstruct::run(a, &reporter),
         Command::Fill(a) => reconstruct::run_fill(a, &reporter),
         Command::Info(a) => info::run(a),

@@ -189,3 +189,39 @@ fn calibration_files_with_bad_cells_and_counts() {
         &["cam1.csv", "4 image points", "8 control points"],
     );
 }
+
+#[test]
+fn a_camera_profile_with_the_wrong_column_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let (c, x, p) = (
+        dir.path().join("coefs.csv"),
+        dir.path().join("trial_xypts.csv"),
+        dir.path().join("cams_profile.txt"),
+    );
+    std::fs::write(&c, COEFS_2CAM).unwrap();
+    std::fs::write(&x, XYPTS_2CAM).unwrap();
+    std::fs::write(
+        &p,
+        "1 1177 1272 1024 636 512 1 0 0 0 0 0\n2 1647 1264 1024 632 512 1 0 0 0 0\n",
+    )
+    .unwrap();
+    let before = files_in(dir.path());
+    let prefix = format!("{}/out_", dir.path().display());
+    let o = run(&[
+        "reconstruct",
+        "--dlt",
+        c.to_str().unwrap(),
+        "--xypts",
+        x.to_str().unwrap(),
+        "--profile",
+        p.to_str().unwrap(),
+        "--out",
+        &prefix,
+    ]);
+    check_failure(
+        &o,
+        dir.path(),
+        &before,
+        &["cams_profile.txt", "line 2", "11 columns", "12"],
+    );
+}

@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use crate::camera::Dlt;
 use crate::error::{Error, Result};
+use crate::progress::Progress;
 
 /// A DLT needs at least this many non-coplanar control points (11 unknowns, 2 equations a point).
 pub const MIN_POINTS: usize = 6;
@@ -45,6 +46,7 @@ pub fn calibrate_camera(
     object: &[[f64; 3]],
     image: &[Option<[f64; 2]>],
     leave_one_out: bool,
+    progress: &dyn Progress,
 ) -> Result<CameraCalibration> {
     if object.len() != image.len() {
         return Err(Error::invalid(format!(
@@ -67,21 +69,26 @@ pub fn calibrate_camera(
     let rmse = rms(&residuals);
 
     let loo: Vec<(Option<f64>, Option<f64>)> = if leave_one_out && xs.len() > MIN_POINTS {
-        (0..xs.len())
+        progress.start("leave-one-out", xs.len() as u64);
+        let r = (0..xs.len())
             .into_par_iter()
             .map(|k| {
                 let xk: Vec<[f64; 3]> = (0..xs.len()).filter(|&i| i != k).map(|i| xs[i]).collect();
                 let uk: Vec<[f64; 2]> = (0..us.len()).filter(|&i| i != k).map(|i| us[i]).collect();
-                match solve(&xk, &uk, Some(&dlt)) {
+                let out = match solve(&xk, &uk, Some(&dlt)) {
                     Ok(d) => {
                         let r: Vec<f64> =
                             xk.iter().zip(&uk).map(|(x, u)| reproj(&d, x, u)).collect();
                         (Some(rms(&r)), Some(reproj(&d, &xs[k], &us[k])))
                     }
                     Err(_) => (None, None),
-                }
+                };
+                progress.advance(1);
+                out
             })
-            .collect()
+            .collect();
+        progress.finish();
+        r
     } else {
         vec![(None, None); xs.len()]
     };

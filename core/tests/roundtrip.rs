@@ -92,7 +92,7 @@ fn calibration_recovers_a_camera_exactly_and_refuses_bad_objects() {
     let pts = random_points(30, 12);
     for cam in &cams {
         let img: Vec<Option<[f64; 2]>> = pts.iter().map(|x| Some(cam.dlt.project(*x))).collect();
-        let cal = calibrate_camera(&pts, &img, false).unwrap();
+        let cal = calibrate_camera(&pts, &img, false, &Silent).unwrap();
         assert!(cal.rmse_px < 1e-7, "rmse {}", cal.rmse_px);
         for x in random_points(50, 99) {
             let (a, b) = (cal.dlt.project(x), cam.dlt.project(x));
@@ -104,12 +104,12 @@ fn calibration_recovers_a_camera_exactly_and_refuses_bad_objects() {
         p.iter().map(|x| Some(cam.dlt.project(*x))).collect()
     };
     let five = &pts[..5];
-    let e = calibrate_camera(five, &img(five), false)
+    let e = calibrate_camera(five, &img(five), false, &Silent)
         .unwrap_err()
         .to_string();
     assert!(e.contains("at least 6"), "{e}");
     let flat: Vec<[f64; 3]> = pts.iter().map(|p| [p[0], p[1], 0.2]).collect();
-    let e = calibrate_camera(&flat, &img(&flat), false)
+    let e = calibrate_camera(&flat, &img(&flat), false, &Silent)
         .unwrap_err()
         .to_string();
     assert!(e.contains("coplanar"), "{e}");
@@ -132,7 +132,7 @@ fn leave_one_out_singles_out_a_bad_point() {
     if let Some(uv) = img[13].as_mut() {
         uv[0] += 8.0;
     }
-    let cal = calibrate_camera(&pts, &img, true).unwrap();
+    let cal = calibrate_camera(&pts, &img, true, &Silent).unwrap();
     let best = cal
         .points
         .iter()
@@ -191,4 +191,55 @@ fn fractional_offsets_interpolate_linearly_and_camera_rows_shift() {
     let c = apply_offsets(&t, &off, OffsetRows::Camera).unwrap();
     assert_eq!(c.get(0, 1, 4), Some([62.5, 0.0])); // frame 4 + 2.25
     assert_eq!(c.get(0, 1, 8), None); // camera frame 10.25 does not exist
+}
+
+#[test]
+fn distorted_points_are_undistorted_before_reconstruction() {
+    use wingfit_core::camera::Distortion;
+    let mut cams = random_cameras(3, 41);
+    for (k, c) in cams.iter_mut().enumerate() {
+        c.distortion = Some(Distortion {
+            fx: 1500.0,
+            fy: 1500.0,
+            cx: 640.0,
+            cy: 512.0,
+            k1: -0.2 + 0.05 * k as f64,
+            k2: 0.05,
+            p1: 0.0005,
+            p2: -0.0003,
+            k3: 0.0,
+        });
+    }
+    let pts = random_points(100, 42);
+    let mut t = Tracks2d::new(vec!["p".into()], 3, pts.len());
+    for (f, x) in pts.iter().enumerate() {
+        for (c, cam) in cams.iter().enumerate() {
+            t.set(0, c, f, cam.project_raw(*x), Provenance::Measured);
+        }
+    }
+    let r = reconstruct(&cams, &t, &Silent).unwrap();
+    for (f, x) in pts.iter().enumerate() {
+        let e = (0..3)
+            .map(|k| (r.get(0, f).xyz[k] - x[k]).abs())
+            .fold(0.0, f64::max);
+        assert!(e < 1e-9, "frame {f}: {e:e} m");
+    }
+    // Without undistortion the same points are off: the test would notice a skipped step.
+    let plain: Vec<_> = cams
+        .iter()
+        .cloned()
+        .map(|mut c| {
+            c.distortion = None;
+            c
+        })
+        .collect();
+    let r = reconstruct(&plain, &t, &Silent).unwrap();
+    let worst = (0..pts.len())
+        .map(|f| {
+            (0..3)
+                .map(|k| (r.get(0, f).xyz[k] - pts[f][k]).abs())
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    assert!(worst > 1e-3, "distortion made no difference ({worst:e} m)");
 }
