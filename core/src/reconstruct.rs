@@ -125,29 +125,38 @@ pub fn reconstruct(
     progress: &dyn Progress,
 ) -> Result<Tracks3d> {
     check_cameras(cameras, tracks)?;
-    let mut out = Tracks3d::new(tracks.point_names.clone(), tracks.n_frames);
-    out.fps = tracks.fps;
     let n_frames = tracks.n_frames;
-    progress.start("reconstructing", (tracks.n_points() * n_frames) as u64);
-    out.series_mut()
-        .enumerate()
-        .par_bridge()
-        .for_each(|(p, series)| {
-            let mut obs = Vec::with_capacity(cameras.len());
-            for (f, s) in series.iter_mut().enumerate() {
-                let prov = observations(cameras, tracks, p, f, &mut obs);
-                if let Some((xyz, residual)) = triangulate(cameras, &obs) {
-                    *s = Sample3 {
+    let total = tracks.n_points() * n_frames;
+    progress.start("reconstructing", total as u64);
+    // Each sample is computed straight into the output, in parallel: with a million samples,
+    // initialising the output first would cost a third of the time in page faults alone.
+    const BLOCK: usize = 4096;
+    let samples: Vec<Sample3> = (0..total)
+        .into_par_iter()
+        .with_min_len(BLOCK)
+        .map_init(
+            || Vec::with_capacity(cameras.len()),
+            |obs, i| {
+                let (p, f) = (i / n_frames, i % n_frames);
+                let prov = observations(cameras, tracks, p, f, obs);
+                if f % BLOCK == 0 {
+                    progress.advance(BLOCK.min(n_frames - f) as u64);
+                }
+                match triangulate(cameras, obs) {
+                    Some((xyz, residual)) => Sample3 {
                         xyz,
                         provenance: prov,
                         cameras: obs.iter().fold(0u64, |m, &(c, _)| m | 1 << c),
                         residual,
-                    };
+                    },
+                    None => Sample3::MISSING,
                 }
-            }
-            progress.advance(n_frames as u64);
-        });
+            },
+        )
+        .collect();
     progress.finish();
+    let mut out = Tracks3d::from_samples(tracks.point_names.clone(), n_frames, samples)?;
+    out.fps = tracks.fps;
     Ok(out)
 }
 

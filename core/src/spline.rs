@@ -106,11 +106,7 @@ impl SmoothingSpline {
             )));
         }
         let kind = match degree {
-            Degree::Cubic => Kind::Cubic(
-                ys.iter()
-                    .map(|y| cubic(x, y, w, p))
-                    .collect::<Result<_>>()?,
-            ),
+            Degree::Cubic => Kind::Cubic(cubic(x, ys, w, p)?),
             Degree::Quintic => {
                 if !(p > 0.0 && p < 1.0) {
                     return Err(Error::invalid(
@@ -172,16 +168,20 @@ fn interval(x: &[f64], t: f64) -> usize {
 }
 
 /// de Boor's cubic smoothing spline, as csaps computes it.
-fn cubic(x: &[f64], y: &[f64], w: Option<&[f64]>, p: f64) -> Result<Vec<[f64; 4]>> {
+fn cubic(x: &[f64], ys: &[&[f64]], w: Option<&[f64]>, p: f64) -> Result<Vec<Vec<[f64; 4]>>> {
     let n = x.len();
     let h: Vec<f64> = x.windows(2).map(|s| s[1] - s[0]).collect();
-    let slope: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect();
+    let slopes = |y: &[f64]| -> Vec<f64> { (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect() };
     if n == 2 {
-        return Ok(vec![[0.0, 0.0, slope[0], y[0]]]);
+        return Ok(ys
+            .iter()
+            .map(|y| vec![[0.0, 0.0, slopes(y)[0], y[0]]])
+            .collect());
     }
     let wi = |j: usize| 1.0 / w.map_or(1.0, |w| w[j]);
     let m = n - 2;
-    // A = 6 (1 - p) Q^T W^-1 Q + p R, pentadiagonal, stored as its three upper diagonals.
+    // A = 6 (1 - p) Q^T W^-1 Q + p R, pentadiagonal, stored as its three upper diagonals. It
+    // depends only on the sites, so it is factored once for all columns.
     let pp = 6.0 * (1.0 - p);
     let q = |i: usize| [1.0 / h[i], -(1.0 / h[i] + 1.0 / h[i + 1]), 1.0 / h[i + 1]];
     let mut band = Band::new(m, 2);
@@ -203,24 +203,31 @@ fn cubic(x: &[f64], y: &[f64], w: Option<&[f64]>, p: f64) -> Result<Vec<[f64; 4]
             band.set(i, j, pp * s + p * r);
         }
     }
-    let mut u: Vec<f64> = (0..m).map(|i| slope[i + 1] - slope[i]).collect();
-    band.factor()?.solve(&mut u);
-    // Padded second-derivative-like unknowns, then the smoothed values at the sites.
-    let uu = |j: usize| if j == 0 || j == n - 1 { 0.0 } else { u[j - 1] };
-    let d1: Vec<f64> = (0..n - 1).map(|i| (uu(i + 1) - uu(i)) / h[i]).collect();
-    let dd1 = |j: usize| if j == 0 || j == n { 0.0 } else { d1[j - 1] };
-    let yi: Vec<f64> = (0..n)
-        .map(|j| y[j] - pp * wi(j) * (dd1(j + 1) - dd1(j)))
-        .collect();
-    Ok((0..n - 1)
-        .map(|i| {
-            let (a, b) = (p * uu(i), p * uu(i + 1));
-            [
-                (b - a) / h[i],
-                3.0 * a,
-                (yi[i + 1] - yi[i]) / h[i] - h[i] * (2.0 * a + b),
-                yi[i],
-            ]
+    let band = band.factor()?;
+    Ok(ys
+        .iter()
+        .map(|y| {
+            let slope = slopes(y);
+            let mut u: Vec<f64> = (0..m).map(|i| slope[i + 1] - slope[i]).collect();
+            band.solve(&mut u);
+            // Padded second-derivative-like unknowns, then the smoothed values at the sites.
+            let uu = |j: usize| if j == 0 || j == n - 1 { 0.0 } else { u[j - 1] };
+            let d1: Vec<f64> = (0..n - 1).map(|i| (uu(i + 1) - uu(i)) / h[i]).collect();
+            let dd1 = |j: usize| if j == 0 || j == n { 0.0 } else { d1[j - 1] };
+            let yi: Vec<f64> = (0..n)
+                .map(|j| y[j] - pp * wi(j) * (dd1(j + 1) - dd1(j)))
+                .collect();
+            (0..n - 1)
+                .map(|i| {
+                    let (a, b) = (p * uu(i), p * uu(i + 1));
+                    [
+                        (b - a) / h[i],
+                        3.0 * a,
+                        (yi[i + 1] - yi[i]) / h[i] - h[i] * (2.0 * a + b),
+                        yi[i],
+                    ]
+                })
+                .collect()
         })
         .collect())
 }

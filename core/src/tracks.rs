@@ -244,6 +244,29 @@ impl Tracks3d {
         }
     }
 
+    /// From samples laid out point-major ([point][frame]).
+    pub fn from_samples(
+        point_names: Vec<String>,
+        n_frames: usize,
+        samples: Vec<Sample3>,
+    ) -> crate::Result<Self> {
+        if samples.len() != point_names.len() * n_frames {
+            return Err(crate::Error::invalid(format!(
+                "{} samples for {} points x {n_frames} frames",
+                samples.len(),
+                point_names.len()
+            )));
+        }
+        Ok(Tracks3d {
+            point_names,
+            n_frames,
+            fps: None,
+            units: LengthUnit::M,
+            samples,
+            ci: None,
+        })
+    }
+
     pub fn n_points(&self) -> usize {
         self.point_names.len()
     }
