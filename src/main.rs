@@ -15,6 +15,7 @@ mod info;
 mod output;
 mod progress;
 mod reconstruct;
+mod run;
 mod synth;
 
 use std::process::ExitCode;
@@ -43,6 +44,8 @@ enum Command {
     Reconstruct(reconstruct::Args),
     /// Fill gaps in 2D tracks with smoothing splines, flagging what was filled.
     Fill(reconstruct::FillArgs),
+    /// Fit the wing rig to a capture described by a session file and write the fit directory.
+    Run(run::Args),
     /// Summarise any capture file wingfit reads: points, cameras, frames, coverage and gaps.
     Info(info::Args),
     /// Write a synthetic capture (cameras, calibration object, 2D tracks, ground truth).
@@ -56,6 +59,7 @@ fn main() -> ExitCode {
         Command::Calibrate(a) => calibrate::run(a, &reporter),
         Command::Reconstruct(a) => reconstruct::run(a, &reporter),
         Command::Fill(a) => reconstruct::run_fill(a, &reporter),
+        Command::Run(a) => run::run(a, &reporter),
         Command::Info(a) => info::run(a),
         Command::Synth(a) => synth::run(a),
     };

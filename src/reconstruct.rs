@@ -120,7 +120,7 @@ pub struct FillArgs {
     json: bool,
 }
 
-fn read_tracks(path: &Path) -> Result<Tracks2d> {
+pub fn read_tracks(path: &Path) -> Result<Tracks2d> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let first = text.lines().next().unwrap_or_default();
@@ -132,7 +132,7 @@ fn read_tracks(path: &Path) -> Result<Tracks2d> {
 }
 
 #[derive(Serialize)]
-struct FillSummary {
+pub struct FillSummary {
     options: FillOptionsJson,
     counts: ProvenanceCounts,
     series: Vec<SeriesReport>,
@@ -223,32 +223,48 @@ struct PointSummary {
     mean_residual_px: f64,
 }
 
-pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
-    let dlts = dltdv::read_coefficients(&a.dlt)?;
-    let mut tracks = read_tracks(&a.xypts)?;
-    tracks.fps = a.fps;
+/// 2D tracks turned into 3D: the steps `reconstruct` and `run` share.
+pub struct Prepared {
+    pub cameras: Vec<Camera>,
+    pub tracks: Tracks2d,
+    pub recon: wingfit_core::tracks::Tracks3d,
+    pub fill: Option<FillSummary>,
+}
+
+pub struct Inputs<'a> {
+    pub dlt: &'a Path,
+    pub xypts: &'a Path,
+    pub offsets: Option<(&'a Path, OffsetRows)>,
+    pub profile: Option<&'a Path>,
+    pub convention: wingfit_core::camera::ImageConvention,
+    pub fill: Option<FillOptions>,
+    pub fps: Option<f64>,
+}
+
+pub fn prepare(i: &Inputs, progress: &dyn Progress) -> Result<Prepared> {
+    let dlts = dltdv::read_coefficients(i.dlt)?;
+    let mut tracks = read_tracks(i.xypts)?;
+    tracks.fps = i.fps;
     if dlts.len() != tracks.n_cameras {
         bail!(
             "{} has {} cameras but {} has coefficients for {}",
-            a.xypts.display(),
+            i.xypts.display(),
             tracks.n_cameras,
-            a.dlt.display(),
+            i.dlt.display(),
             dlts.len()
         );
     }
-    let convention = a.convention.convention();
     let mut cameras: Vec<Camera> = dlts
         .iter()
         .enumerate()
         .map(|(k, d)| {
             let mut c = Camera::new(format!("cam{}", k + 1), *d);
-            c.convention = convention;
+            c.convention = i.convention;
             c
         })
         .collect();
-    if let Some(p) = &a.profile {
-        let profiles = profile::read(p)?;
-        for pr in profiles {
+    if let Some(p) = i.profile {
+        for pr in profile::read(p)? {
             let cam = cameras
                 .get_mut(pr.camera.wrapping_sub(1))
                 .with_context(|| {
@@ -257,27 +273,54 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                         p.display(),
                         pr.camera,
                         dlts.len(),
-                        a.dlt.display()
+                        i.dlt.display()
                     )
                 })?;
             cam.image_size = Some([pr.width, pr.height]);
             cam.distortion = Some(pr.distortion());
         }
     }
-    if let Some(o) = &a.offsets {
+    if let Some((o, rows)) = i.offsets {
         let offsets = dltdv::read_offsets(o)?;
-        let rows = match a.offset_rows {
-            OffsetRowsArg::Master => OffsetRows::Master,
-            OffsetRowsArg::Camera => OffsetRows::Camera,
-        };
         tracks = apply_offsets(&tracks, &offsets, rows)
             .with_context(|| format!("applying {}", o.display()))?;
     }
-    let fill_summary = match a.fill_gaps {
-        Some(max) => Some(fill(&mut tracks, &a.spline.options(max), progress)?),
+    let fill = match &i.fill {
+        Some(opts) => Some(fill(&mut tracks, opts, progress)?),
         None => None,
     };
-    let mut recon = reconstruct(&cameras, &tracks, progress)?;
+    let recon = reconstruct(&cameras, &tracks, progress)?;
+    Ok(Prepared {
+        cameras,
+        tracks,
+        recon,
+        fill,
+    })
+}
+
+pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
+    let convention = a.convention.convention();
+    let rows = match a.offset_rows {
+        OffsetRowsArg::Master => OffsetRows::Master,
+        OffsetRowsArg::Camera => OffsetRows::Camera,
+    };
+    let Prepared {
+        cameras,
+        tracks,
+        mut recon,
+        fill: fill_summary,
+    } = prepare(
+        &Inputs {
+            dlt: &a.dlt,
+            xypts: &a.xypts,
+            offsets: a.offsets.as_deref().map(|o| (o, rows)),
+            profile: a.profile.as_deref(),
+            convention,
+            fill: a.fill_gaps.map(|max| a.spline.options(max)),
+            fps: a.fps,
+        },
+        progress,
+    )?;
     recon.units = LengthUnit::parse(&a.units).unwrap_or_default();
     if a.ci {
         let opts = CiOptions {

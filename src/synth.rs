@@ -5,15 +5,31 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use wingfit_core::formats::dltdv::{self, HeaderStyle};
-use wingfit_core::synth::{CaptureOptions, flapping_capture};
+use wingfit_core::formats::fit_dir;
+use wingfit_core::rig::Rig;
+use wingfit_core::synth_bird::{BirdOptions, fly};
 
 use crate::output::Outputs;
 
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum SideArg {
+    /// The rig's own side.
+    Rig,
+    /// The other side: the rig mirrored.
+    Mirrored,
+}
+
 #[derive(clap::Args)]
 pub struct Args {
+    /// The rig to fly (TOML).
+    #[arg(long)]
+    rig: PathBuf,
     /// Folder to write the capture into.
     #[arg(long)]
     out: PathBuf,
+    /// Which wing to film.
+    #[arg(long, value_enum, default_value = "rig")]
+    side: SideArg,
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Standard deviation of the pixel noise on digitised points.
@@ -21,25 +37,53 @@ pub struct Args {
     noise: f64,
     #[arg(long, default_value_t = 100)]
     frames: usize,
-    /// Mean number of occlusion gaps per marker and camera.
-    #[arg(long, default_value_t = 2.0)]
-    gaps: f64,
-    /// Longest occlusion gap, frames.
-    #[arg(long, default_value_t = 12)]
+    /// Chance that a marker is hidden in one camera during an upstroke (higher for proximal ones).
+    #[arg(long, default_value_t = 0.35)]
+    occlusion: f64,
+    /// Longest occlusion gap of the most proximal marker, frames.
+    #[arg(long, default_value_t = 10)]
     max_gap: usize,
+    /// Wingbeat frequency, Hz.
+    #[arg(long, default_value_t = 13.0)]
+    frequency: f64,
+}
+
+/// `to` relative to the folder `from`, for paths written into the session file.
+fn relative(to: &std::path::Path, from: &std::path::Path) -> PathBuf {
+    let (Ok(to), Ok(from)) = (std::fs::canonicalize(to), std::path::absolute(from)) else {
+        return to.to_path_buf();
+    };
+    let a: Vec<_> = to.components().collect();
+    let b: Vec<_> = from.components().collect();
+    let common = a.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    let mut p = PathBuf::new();
+    for _ in common..b.len() {
+        p.push("..");
+    }
+    for c in &a[common..] {
+        p.push(c);
+    }
+    p
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let opts = CaptureOptions {
+    let rig = Rig::load(&a.rig)?;
+    let side = match a.side {
+        SideArg::Rig => rig.side,
+        SideArg::Mirrored => rig.side.mirrored(),
+    };
+    let opts = BirdOptions {
         seed: a.seed,
         n_frames: a.frames,
         noise_px: a.noise,
-        gaps_per_track: a.gaps,
+        occlusion: a.occlusion,
         max_gap: a.max_gap,
+        frequency_hz: a.frequency,
+        side,
         ..Default::default()
     };
-    let cap = flapping_capture(&opts);
-    let dlts: Vec<_> = cap.cameras.iter().map(|c| c.dlt).collect();
+    let bird = fly(&rig, &opts);
+    let dlts: Vec<_> = bird.cameras.iter().map(|c| c.dlt).collect();
 
     // A calibration cube: a 3 x 3 x 3 lattice, 0.3 m on a side, digitised with the same noise.
     let cube: Vec<[f64; 3]> = (0..27)
@@ -56,7 +100,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         Ok(())
     })?;
-    for (k, cam) in cap.cameras.iter().enumerate() {
+    for (k, cam) in bird.cameras.iter().enumerate() {
         let rows: Vec<[f64; 2]> = cube
             .iter()
             .map(|p| {
@@ -80,21 +124,55 @@ pub fn run(a: Args) -> Result<()> {
         dltdv::write_coefficients(w, &dlts)
     })?;
     out.add(a.out.join("trial_xypts.csv"), |w| {
-        dltdv::write_xypts(w, &cap.xypts, HeaderStyle::Named)
+        dltdv::write_xypts(w, &bird.xypts, HeaderStyle::Named)
     })?;
+    let t = &bird.truth;
     out.add(a.out.join("truth_xyzpts.csv"), |w| {
-        dltdv::write_xyzpts(w, &cap.truth, HeaderStyle::Named)
+        dltdv::write_xyzpts(w, &t.markers, HeaderStyle::Named)
+    })?;
+    let poses: Vec<_> = t.poses.iter().copied().map(Some).collect();
+    let angles: Vec<_> = t.angles.iter().copied().map(Some).collect();
+    let feathers: Vec<_> = t.feathers.iter().cloned().map(Some).collect();
+    out.add(a.out.join("truth_joints.csv"), |w| {
+        fit_dir::write_joints(w, opts.fps, &poses)
+    })?;
+    out.add(a.out.join("truth_kinematics.csv"), |w| {
+        fit_dir::write_kinematics(w, opts.fps, &angles)
+    })?;
+    out.add(a.out.join("truth_feathers.csv"), |w| {
+        fit_dir::write_feathers(w, opts.fps, &rig, &feathers)
+    })?;
+    let rig_path = relative(&a.rig, &a.out)
+        .display()
+        .to_string()
+        .replace('\\', "/");
+    let mut session = format!(
+        "# A synthetic capture made by `wingfit synth` (seed {seed}); ground truth in truth_*.csv.\n\
+         fps = {fps}\nunits = \"m\"\nup = \"+z\"\nrig = \"{rig_path}\"\nmirror = {mirror}\n\n\
+         [capture]\ndlt = \"cal_dltCoefs.csv\"\nxypts = \"trial_xypts.csv\"\nmax_gap = 30\nsmooth = 0.5\n\n[markers]\n",
+        seed = a.seed,
+        fps = opts.fps,
+        mirror = side != rig.side,
+    );
+    for n in &bird.xypts.point_names {
+        session += &format!("{n} = \"{n}\"\n");
+    }
+    out.add(a.out.join("session.toml"), |w| {
+        w.extend_from_slice(session.as_bytes());
+        Ok(())
     })?;
     out.add(a.out.join("capture.json"), |w| {
         let meta = serde_json::json!({
             "generator": "wingfit synth",
             "seed": a.seed,
             "noise_px": a.noise,
+            "rig": rig.name,
+            "side": side,
             "fps": opts.fps,
             "units": "m",
             "up": "+z",
-            "image_convention": cap.cameras[0].convention,
-            "cameras": cap.cameras.iter().map(|c| serde_json::json!({"name": c.name, "image_size": c.image_size})).collect::<Vec<_>>(),
+            "image_convention": bird.cameras[0].convention,
+            "cameras": bird.cameras.iter().map(|c| serde_json::json!({"name": c.name, "image_size": c.image_size})).collect::<Vec<_>>(),
         });
         serde_json::to_writer_pretty(&mut *w, &meta)?;
         w.push(b'\n');

@@ -14,8 +14,14 @@ fn sample() -> &'static Path {
 #[test]
 fn the_bundled_sample_is_what_synth_makes() {
     let dir = tempfile::tempdir().unwrap();
+    let rig = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/rigs/red_winged_blackbird.toml"
+    );
     let o = run(&[
         "synth",
+        "--rig",
+        rig,
         "--out",
         dir.path().to_str().unwrap(),
         "--seed",
@@ -23,6 +29,10 @@ fn the_bundled_sample_is_what_synth_makes() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     for f in common::files_in(sample()) {
+        // The session names the rig relative to where it was written; the rest must match.
+        if f == "session.toml" {
+            continue;
+        }
         let a = std::fs::read(sample().join(&f)).unwrap();
         let b = std::fs::read(dir.path().join(&f)).unwrap_or_default();
         assert!(
@@ -78,8 +88,9 @@ fn reconstructing_the_sample_recovers_the_truth_and_flags_fills() {
         .map(|l| l.split(',').map(str::to_owned).collect())
         .collect();
     let (mut measured, mut filled) = (Vec::new(), Vec::new());
+    let n_points = truth[0].len() / 3;
     for f in 0..truth.len() {
-        for p in 0..5 {
+        for p in 0..n_points {
             let e: f64 = (0..3)
                 .map(|k| (xyz[f][3 * p + k] - truth[f][3 * p + k]).powi(2))
                 .sum::<f64>()
@@ -92,7 +103,7 @@ fn reconstructing_the_sample_recovers_the_truth_and_flags_fills() {
         }
     }
     let rms = |v: &[f64]| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt();
-    assert!(!filled.is_empty() && measured.len() > 300);
+    assert!(!filled.is_empty() && measured.len() > 600);
     // 0.5 px of noise at about 2.5 m: around a millimetre.
     assert!(
         rms(&measured) < 0.003,
@@ -105,7 +116,7 @@ fn reconstructing_the_sample_recovers_the_truth_and_flags_fills() {
     let p2 = std::fs::read_to_string(out.path().join("s_xyprovenance.csv")).unwrap();
     for (f, line) in p2.lines().skip(1).enumerate() {
         let cells: Vec<&str> = line.split(',').collect();
-        for p in 0..5 {
+        for p in 0..n_points {
             let any_filled = cells[2 * p..2 * p + 2].contains(&"filled");
             assert_eq!(
                 prov[f][2 * p] == "filled",
@@ -116,7 +127,7 @@ fn reconstructing_the_sample_recovers_the_truth_and_flags_fills() {
     }
     // The 95% intervals exist wherever a point was reconstructed.
     let (h, ci) = read_csv(&out.path().join("s_xyzCI.csv"));
-    assert_eq!(h[0], "shoulder_X+-CI");
+    assert_eq!(h[0], "p9_tip_X+-CI");
     assert!(
         ci.iter()
             .flatten()
@@ -206,7 +217,7 @@ fn info_summarises_every_kind_of_file() {
         assert!(o.status.success(), "{}", stderr(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         assert_eq!(v["kind"], kind);
-        assert_eq!(v["points"].as_array().unwrap().len(), 5);
+        assert_eq!(v["points"].as_array().unwrap().len(), 10);
     }
     let o = run(&[
         "info",
@@ -215,7 +226,7 @@ fn info_summarises_every_kind_of_file() {
     ]);
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["frames"], 100);
-    assert_eq!(v["tracks"].as_array().unwrap().len(), 10);
+    assert_eq!(v["tracks"].as_array().unwrap().len(), 20);
     assert!(
         v["tracks"]
             .as_array()
@@ -227,7 +238,7 @@ fn info_summarises_every_kind_of_file() {
 
 #[test]
 fn every_subcommand_has_help() {
-    for sub in ["calibrate", "reconstruct", "fill", "info", "synth"] {
+    for sub in ["calibrate", "reconstruct", "fill", "run", "info", "synth"] {
         let o = run(&[sub, "--help"]);
         assert!(o.status.success());
         assert!(String::from_utf8_lossy(&o.stdout).contains("Usage: wingfit"));

@@ -9,16 +9,30 @@
 // Numerical loops here follow published algorithms index by index; iterator rewrites obscure them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod body;
+pub mod bones;
 pub mod calibrate;
 pub mod camera;
 pub mod error;
+pub mod feathers;
+pub mod fit;
 pub mod formats;
 pub mod gapfill;
 pub mod info;
+pub mod kinematics;
+pub mod nurbs;
+pub mod pose;
 pub mod progress;
 pub mod reconstruct;
+pub mod rig;
+pub mod session;
 pub mod spline;
 pub mod synth;
+pub mod synth_bird;
 pub mod tracks;
+pub mod wingmesh;
 
 pub use error::{Error, Result};
+
+/// Positions and directions, metres unless a name says otherwise.
+pub type V3 = nalgebra::Vector3<f64>;

@@ -307,7 +307,7 @@ fn gauss_legendre(m: usize) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// The knot span index s with knots[s] <= t < knots[s + 1] (the last non-empty span at the end).
-fn find_span(knots: &[f64], k: usize, t: f64) -> usize {
+pub(crate) fn find_span(knots: &[f64], k: usize, t: f64) -> usize {
     let nb = knots.len() - k - 1;
     if t >= knots[nb] {
         return nb - 1;
@@ -318,7 +318,14 @@ fn find_span(knots: &[f64], k: usize, t: f64) -> usize {
 
 /// Values and derivatives up to order `nd` of the k + 1 B-splines that are non-zero on `span` at t
 /// (Piegl & Tiller, algorithm A2.3). ders[d][j] is the d-th derivative of B_{span-k+j}.
-fn basis_ders(knots: &[f64], k: usize, span: usize, t: f64, nd: usize, ders: &mut [[f64; 6]]) {
+pub(crate) fn basis_ders(
+    knots: &[f64],
+    k: usize,
+    span: usize,
+    t: f64,
+    nd: usize,
+    ders: &mut [[f64; 6]],
+) {
     let mut ndu = [[0.0f64; 6]; 6];
     let mut left = [0.0f64; 6];
     let mut right = [0.0f64; 6];

@@ -6,6 +6,7 @@
 pub mod argus;
 pub mod calib;
 pub mod dltdv;
+pub mod fit_dir;
 pub mod profile;
 pub mod provenance;
 mod table;

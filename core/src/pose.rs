@@ -1,0 +1,222 @@
+//! The per-frame pose of the arm: shoulder, elbow, wrist and manus tip, by the `analytic` solver
+//! (the study's inverse kinematics done right). The shoulder comes from its marker, or, when that
+//! marker is unreliable, from a least-squares sphere fit of the elbow path about the body; two-bone
+//! IK with fixed lengths places the elbow on its circle, turned towards the elbow marker when it is
+//! present and trusted, otherwise away from the s2_tip marker (the elbow leads, the secondary
+//! trails); the manus points at the manus marker. A frame without the markers for this is left
+//! unfitted and reported, never invented.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{Matrix4, Vector4};
+use serde::Serialize;
+
+use crate::V3;
+use crate::body::BodyFrame;
+use crate::fit::Markers;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    pub shoulder: V3,
+    pub elbow: V3,
+    pub wrist: V3,
+    pub manus_tip: V3,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SwivelSource {
+    ElbowMarker,
+    S2Plane,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct FramePose {
+    pub pose: Option<Pose>,
+    pub swivel: Option<SwivelSource>,
+    /// Distance of each marker from its fitted landmark, metres.
+    pub residuals: BTreeMap<&'static str, f64>,
+    /// Why the frame was not fitted, or what was adjusted.
+    pub note: Option<String>,
+}
+
+/// Where the shoulder joint comes from.
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShoulderModel {
+    Marker,
+    /// A fitted centre of rotation, in the frozen body frame (forward, left, up) relative to the
+    /// body reference, with the RMS misfit of the elbow path to its sphere.
+    Sphere {
+        centre: [f64; 3],
+        radius_m: f64,
+        rms_m: f64,
+    },
+}
+
+/// Least-squares sphere through points: |x|^2 = 2 c.x + k, with k = r^2 - |c|^2.
+pub fn fit_sphere(points: &[V3]) -> Option<(V3, f64, f64)> {
+    if points.len() < 4 {
+        return None;
+    }
+    let mut ata = Matrix4::<f64>::zeros();
+    let mut atb = Vector4::<f64>::zeros();
+    for p in points {
+        let row = Vector4::new(2.0 * p.x, 2.0 * p.y, 2.0 * p.z, 1.0);
+        ata += row * row.transpose();
+        atb += row * p.norm_squared();
+    }
+    let s = ata.cholesky()?.solve(&atb);
+    let c = V3::new(s[0], s[1], s[2]);
+    let r2 = s[3] + c.norm_squared();
+    if r2.is_nan() || r2 <= 0.0 {
+        return None;
+    }
+    let r = r2.sqrt();
+    let rms = (points
+        .iter()
+        .map(|p| ((p - c).norm() - r).powi(2))
+        .sum::<f64>()
+        / points.len() as f64)
+        .sqrt();
+    Some((c, r, rms))
+}
+
+/// The shoulder in one frame, if the model can place it.
+pub fn shoulder_at(
+    model: &ShoulderModel,
+    markers: &Markers,
+    body: &BodyFrame,
+    f: usize,
+) -> Option<V3> {
+    match model {
+        ShoulderModel::Marker => markers.get("shoulder", f),
+        ShoulderModel::Sphere { centre, .. } => {
+            Some(body.reference_at(f) + body.from_body(&V3::from(*centre)))
+        }
+    }
+}
+
+/// Solves every frame with fixed bone lengths [humerus, forearm, manus].
+pub fn solve_analytic(
+    markers: &Markers,
+    body: &BodyFrame,
+    lengths: [f64; 3],
+    shoulder: &ShoulderModel,
+    trust_elbow: bool,
+) -> Vec<FramePose> {
+    let [lh, lf, lm] = lengths;
+    (0..markers.n_frames)
+        .map(|f| {
+            let mut out = FramePose::default();
+            let missing: Vec<&str> = [
+                (
+                    "shoulder",
+                    shoulder_at(shoulder, markers, body, f).is_none(),
+                ),
+                ("wrist", markers.get("wrist", f).is_none()),
+                ("manus", markers.get("manus", f).is_none()),
+                (
+                    "elbow or s2_tip",
+                    markers.get("elbow", f).is_none() && markers.get("s2_tip", f).is_none(),
+                ),
+            ]
+            .into_iter()
+            .filter_map(|(n, m)| m.then_some(n))
+            .collect();
+            if !missing.is_empty() {
+                out.note = Some(format!("not fitted: no {}", missing.join(", ")));
+                return out;
+            }
+            let (Some(s), Some(w_m), Some(m_m)) = (
+                shoulder_at(shoulder, markers, body, f),
+                markers.get("wrist", f),
+                markers.get("manus", f),
+            ) else {
+                return out;
+            };
+            let d = w_m - s;
+            let dist = d.norm();
+            let dhat = d / dist;
+            // Out of reach (or folded tighter than the bones allow): the wrist goes to the nearest
+            // reachable point on the line, and the residual says by how much it moved.
+            let reach = dist.clamp(
+                (lh - lf).abs() * (1.0 + 1e-9) + 1e-9,
+                (lh + lf) * (1.0 - 1e-9),
+            );
+            if (reach - dist).abs() > 1e-12 {
+                out.note = Some(format!(
+                    "wrist moved {:.2} mm into reach",
+                    (reach - dist).abs() * 1e3
+                ));
+            }
+            let w = s + dhat * reach;
+            let a = (lh * lh - lf * lf + reach * reach) / (2.0 * reach);
+            let r = (lh * lh - a * a).max(0.0).sqrt();
+            let c = s + dhat * a;
+            let perp = |v: V3| {
+                let q = v - dhat * v.dot(&dhat);
+                (q.norm() > 1e-12).then(|| q.normalize())
+            };
+            // The elbow marker when trusted, else the s2_tip plane, else the elbow marker anyway
+            // (better an untrusted marker than no fit; the report lists it as unreliable).
+            let from_elbow = || {
+                markers
+                    .get("elbow", f)
+                    .and_then(|e| perp(e - c))
+                    .map(|u| (u, SwivelSource::ElbowMarker))
+            };
+            let from_s2 = || {
+                markers
+                    .get("s2_tip", f)
+                    .and_then(|t| perp(t - c))
+                    .map(|u| (-u, SwivelSource::S2Plane))
+            };
+            let choice = if trust_elbow {
+                from_elbow().or_else(from_s2)
+            } else {
+                from_s2().or_else(from_elbow)
+            };
+            let Some((u, src)) = choice else {
+                out.note =
+                    Some("not fitted: the swivel markers lie on the shoulder-wrist line".into());
+                return out;
+            };
+            let e = c + u * r;
+            let mdir = (m_m - w).normalize();
+            let tip = w + mdir * lm;
+            let pose = Pose {
+                shoulder: s,
+                elbow: e,
+                wrist: w,
+                manus_tip: tip,
+            };
+            for (l, p) in [("shoulder", s), ("elbow", e), ("wrist", w), ("manus", tip)] {
+                if let Some(m) = markers.get(l, f) {
+                    out.residuals.insert(l, (m - p).norm());
+                }
+            }
+            out.pose = Some(pose);
+            out.swivel = Some(src);
+            out
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sphere_fit_recovers_centre_and_radius() {
+        let c = V3::new(0.1, -0.2, 0.05);
+        let pts: Vec<V3> = (0..50)
+            .map(|i| {
+                let (a, b) = (i as f64 * 0.37, i as f64 * 0.11);
+                c + V3::new(a.cos() * b.cos(), a.sin() * b.cos(), b.sin()) * 0.025
+            })
+            .collect();
+        let (cc, r, rms) = fit_sphere(&pts).unwrap();
+        assert!((cc - c).norm() < 1e-9 && (r - 0.025).abs() < 1e-9 && rms < 1e-9);
+    }
+}

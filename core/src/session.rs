@@ -1,0 +1,199 @@
+//! Session files (TOML): everything about one capture, so that `wingfit run SESSION.toml` runs the
+//! whole pipeline. Paths are relative to the session file. Unknown keys and unknown landmark names
+//! are errors that give the line.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::error::{Error, Result};
+use crate::rig::{LANDMARKS, base_landmark, line_of, toml_error};
+use crate::tracks::LengthUnit;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Solver {
+    /// Two-bone IK from the joint markers (the study's method, done automatically).
+    #[default]
+    Analytic,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Raw {
+    fps: f64,
+    units: String,
+    up: String,
+    rig: String,
+    #[serde(default)]
+    mirror: bool,
+    #[serde(default)]
+    solver: Solver,
+    capture: RawCapture,
+    markers: BTreeMap<String, Spanned<String>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCapture {
+    dlt: Option<String>,
+    xypts: Option<String>,
+    xyzpts: Option<String>,
+    offsets: Option<String>,
+    profile: Option<String>,
+    #[serde(default = "default_max_gap")]
+    max_gap: usize,
+    /// csaps p for the 2D tracks; with it, measured samples are replaced (flagged smoothed).
+    smooth: Option<f64>,
+}
+
+fn default_max_gap() -> usize {
+    30
+}
+
+/// Where the capture's 3D markers come from.
+#[derive(Debug, Clone)]
+pub enum Input {
+    /// Reconstruct from 2D tracks first.
+    TwoD {
+        dlt: PathBuf,
+        xypts: PathBuf,
+        offsets: Option<PathBuf>,
+        profile: Option<PathBuf>,
+    },
+    ThreeD {
+        xyzpts: PathBuf,
+    },
+}
+
+#[derive(Debug, Clone)]
+pub struct Session {
+    pub path: PathBuf,
+    pub fps: f64,
+    pub units: LengthUnit,
+    /// The calibration frame's up axis as a unit vector.
+    pub up: [f64; 3],
+    pub rig: PathBuf,
+    pub mirror: bool,
+    pub solver: Solver,
+    pub input: Input,
+    pub max_gap: usize,
+    pub smooth: Option<f64>,
+    /// Capture point name -> rig landmark.
+    pub markers: BTreeMap<String, String>,
+}
+
+pub fn parse_up(s: &str) -> Option<[f64; 3]> {
+    let (sign, axis) = match s.trim().as_bytes() {
+        [b'+', a] => (1.0, *a),
+        [b'-', a] => (-1.0, *a),
+        _ => return None,
+    };
+    let k = match axis {
+        b'x' => 0,
+        b'y' => 1,
+        b'z' => 2,
+        _ => return None,
+    };
+    let mut v = [0.0; 3];
+    v[k] = sign;
+    Some(v)
+}
+
+impl Session {
+    pub fn load(path: &Path) -> Result<Session> {
+        let text = crate::formats::read_text(path)?;
+        let raw: Raw = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
+        let key_line = |key: &str| {
+            text.lines()
+                .position(|l| l.trim_start().starts_with(key))
+                .map(|i| i + 1)
+        };
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let rel = |p: &str| dir.join(p);
+        if !(raw.fps > 0.0 && raw.fps.is_finite()) {
+            return Err(Error::parse(
+                path,
+                key_line("fps"),
+                Some("fps"),
+                "must be a positive number of frames per second",
+            ));
+        }
+        let units = LengthUnit::parse(&raw.units).ok_or_else(|| {
+            Error::parse(
+                path,
+                key_line("units"),
+                Some("units"),
+                format!("`{}`: use m, cm or mm", raw.units),
+            )
+        })?;
+        let up = parse_up(&raw.up).ok_or_else(|| {
+            Error::parse(
+                path,
+                key_line("up"),
+                Some("up"),
+                format!("`{}`: use +x, -x, +y, -y, +z or -z", raw.up),
+            )
+        })?;
+        let c = &raw.capture;
+        let input = match (&c.xypts, &c.xyzpts) {
+            (Some(xy), None) => {
+                let dlt = c.dlt.as_ref().ok_or_else(|| {
+                    Error::parse(
+                        path,
+                        key_line("xypts"),
+                        Some("capture.dlt"),
+                        "2D tracks need DLT coefficients (`dlt = ...`) to reconstruct",
+                    )
+                })?;
+                Input::TwoD {
+                    dlt: rel(dlt),
+                    xypts: rel(xy),
+                    offsets: c.offsets.as_deref().map(rel),
+                    profile: c.profile.as_deref().map(rel),
+                }
+            }
+            (None, Some(xyz)) => Input::ThreeD { xyzpts: rel(xyz) },
+            _ => {
+                return Err(Error::parse(
+                    path,
+                    key_line("[capture]"),
+                    Some("capture"),
+                    "give exactly one of `xypts` (with `dlt`) or `xyzpts`",
+                ));
+            }
+        };
+        let mut markers = BTreeMap::new();
+        for (point, landmark) in raw.markers {
+            let line = line_of(&text, landmark.span().start);
+            let name = landmark.into_inner();
+            if base_landmark(&name).is_none() {
+                return Err(Error::parse(
+                    path,
+                    Some(line),
+                    Some(&format!("markers.{point}")),
+                    format!(
+                        "unknown landmark `{name}`; known: {} (a dorsal duplicate ends in _dorsal)",
+                        LANDMARKS.join(", ")
+                    ),
+                ));
+            }
+            markers.insert(point, name);
+        }
+        Ok(Session {
+            path: path.to_owned(),
+            fps: raw.fps,
+            units,
+            up,
+            rig: rel(&raw.rig),
+            mirror: raw.mirror,
+            solver: raw.solver,
+            input,
+            max_gap: c.max_gap,
+            smooth: c.smooth,
+            markers,
+        })
+    }
+}

@@ -1,0 +1,288 @@
+//! A synthetic bird that flies a rig with a parametric wingbeat, seen by the study's two cameras.
+//! Defaults come from the study: 13 Hz, 52% downstroke, 4.4 m/s descending at 13 degrees, 500 fps.
+//! Markers sit slightly off their landmarks (towards the ventral side), pixel noise is added, and
+//! occlusion gaps fall in the upstroke, longer for proximal markers. Ground truth (joints, angles,
+//! feather tips) is computed with the same definitions the fit uses, so errors can be measured.
+
+use std::f64::consts::PI;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+use crate::V3;
+use crate::body::BodyFrame;
+use crate::camera::Camera;
+use crate::feathers::{control_points, feather_tips, insertion};
+use crate::fit::Markers;
+use crate::kinematics::{Angles, angles};
+use crate::pose::Pose;
+use crate::rig::{BoneName, Rig, Side, base_landmark};
+use crate::synth::study_cameras;
+use crate::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
+
+#[derive(Debug, Clone, Copy)]
+pub struct BirdOptions {
+    pub seed: u64,
+    pub fps: f64,
+    pub n_frames: usize,
+    pub frequency_hz: f64,
+    pub downstroke_fraction: f64,
+    pub speed_m_s: f64,
+    pub descent_deg: f64,
+    pub noise_px: f64,
+    /// Chance that a marker is hidden in a camera during one upstroke (scaled up proximally).
+    pub occlusion: f64,
+    /// Longest occlusion of the most proximal marker, frames.
+    pub max_gap: usize,
+    pub side: Side,
+}
+
+impl Default for BirdOptions {
+    fn default() -> Self {
+        BirdOptions {
+            seed: 1,
+            fps: 500.0,
+            n_frames: 100,
+            frequency_hz: 13.0,
+            downstroke_fraction: 0.52,
+            speed_m_s: 4.4,
+            descent_deg: 13.0,
+            noise_px: 0.5,
+            occlusion: 0.35,
+            max_gap: 10,
+            side: Side::Right,
+        }
+    }
+}
+
+pub struct Truth {
+    pub body: BodyFrame,
+    pub poses: Vec<Pose>,
+    pub angles: Vec<Angles>,
+    pub feathers: Vec<Vec<V3>>,
+    /// Marker positions without noise, metres.
+    pub markers: Tracks3d,
+}
+
+pub struct Bird {
+    pub cameras: Vec<Camera>,
+    pub xypts: Tracks2d,
+    pub truth: Truth,
+}
+
+fn rotate(v: V3, axis: V3, angle: f64) -> V3 {
+    let k = axis.normalize();
+    v * angle.cos() + k.cross(&v) * angle.sin() + k * k.dot(&v) * (1.0 - angle.cos())
+}
+
+/// The wingbeat phase in [0, 2 pi): the downstroke fills [0, pi).
+fn phase(t: f64, o: &BirdOptions, phase0: f64) -> f64 {
+    let s = (t * o.frequency_hz + phase0).rem_euclid(1.0);
+    let d = o.downstroke_fraction;
+    if s < d {
+        PI * s / d
+    } else {
+        PI + PI * (s - d) / (1.0 - d)
+    }
+}
+
+/// Marker landmarks of the rig, ventral ones only (a synthetic bird has no dorsal duplicates).
+fn marker_landmarks(rig: &Rig) -> Vec<(&'static str, f64)> {
+    rig.markers
+        .iter()
+        .filter_map(|m| base_landmark(&m.landmark).map(|l| (l, m.offset)))
+        .collect()
+}
+
+pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
+    let mut rng = ChaCha8Rng::seed_from_u64(o.seed);
+    let phase0: f64 = rng.gen_range(0.0..1.0);
+    let up = V3::new(0.0, 0.0, 1.0);
+    let dsc = o.descent_deg.to_radians();
+    let velocity = V3::new(o.speed_m_s * dsc.cos(), 0.0, -o.speed_m_s * dsc.sin());
+    let t_mid = 0.5 * o.n_frames as f64 / o.fps;
+    let hip0 = -velocity * t_mid + V3::new(0.0, 0.04, 0.0);
+    let body = BodyFrame::from_line("hip", hip0, velocity, up, o.fps);
+    let [lh, lf, lm] = BoneName::ALL.map(|b| rig.bones.get(b).length);
+    // Geometry is built for a right wing in body axes (forward, left, up); a left wing mirrors y.
+    let mirror = |v: V3| {
+        if o.side == Side::Left {
+            V3::new(v.x, -v.y, v.z)
+        } else {
+            v
+        }
+    };
+    let lat = V3::new(0.0, -1.0, 0.0);
+    let fwd = V3::new(1.0, 0.0, 0.0);
+    let upb = V3::new(0.0, 0.0, 1.0);
+    let landmarks = marker_landmarks(rig);
+    let names: Vec<String> = landmarks.iter().map(|(l, _)| l.to_string()).collect();
+    let mut truth_markers = Tracks3d::new(names.clone(), o.n_frames);
+    truth_markers.fps = Some(o.fps);
+    let mut poses = Vec::with_capacity(o.n_frames);
+    let mut truth_angles = Vec::with_capacity(o.n_frames);
+    let mut feathers = Vec::with_capacity(o.n_frames);
+    let mut phases = Vec::with_capacity(o.n_frames);
+    for f in 0..o.n_frames {
+        let t = f as f64 / o.fps;
+        let psi = phase(t, o, phase0);
+        phases.push(psi);
+        let e = (10.0 + 45.0 * psi.cos()).to_radians();
+        let pr = (15.0 + 20.0 * psi.sin()).to_radians();
+        let sw = (10.0 * psi.sin()).to_radians();
+        let el = (135.0 + 30.0 * (psi - 0.4).cos()).to_radians();
+        let wr = (150.0 + 25.0 * (psi - 0.6).cos()).to_radians();
+        let pron = (5.0 * psi.sin()).to_radians();
+        let h = (lat * pr.cos() + fwd * pr.sin()) * e.cos() + upb * e.sin();
+        let b = rotate((fwd - h * fwd.dot(&h)).normalize(), h, sw);
+        let fd = h * (PI - el).cos() + b * (PI - el).sin();
+        let q = (h - fd * h.dot(&fd)).normalize();
+        let md = rotate(fd * (PI - wr).cos() + q * (PI - wr).sin(), fd, pron);
+        let mut nrm = h.cross(&fd).normalize();
+        if nrm.z < 0.0 {
+            nrm = -nrm;
+        }
+        let s_b = V3::from(rig.shoulder_from_hip);
+        let e_b = s_b + h * lh;
+        let w_b = e_b + fd * lf;
+        let m_b = w_b + md * lm;
+        let to_world = |v: V3| body.reference_at(f) + body.from_body(&mirror(v));
+        let pose = Pose {
+            shoulder: to_world(s_b),
+            elbow: to_world(e_b),
+            wrist: to_world(w_b),
+            manus_tip: to_world(m_b),
+        };
+        // Marked feathers: a fan behind each bone that spreads as the wrist extends.
+        let spread = 0.7 + 0.3 * ((wr.to_degrees() - 125.0) / 50.0);
+        let back = |bone_dir: V3| {
+            let v = nrm.cross(&bone_dir).normalize();
+            if v.dot(&fwd) > 0.0 { -v } else { v }
+        };
+        let body_pose = Pose {
+            shoulder: s_b,
+            elbow: e_b,
+            wrist: w_b,
+            manus_tip: m_b,
+        };
+        let tip = |name: &str, bone_dir: V3, alpha_deg: f64| -> Option<(V3, V3)> {
+            let fe = rig.feather(name)?;
+            let ins = insertion(&body_pose, fe.bone, fe.at);
+            let a = (alpha_deg * spread).to_radians();
+            let dir = back(bone_dir) * a.cos() + bone_dir * a.sin();
+            Some((ins + dir * fe.length, ins + dir * (0.5 * fe.length)))
+        };
+        let p9 = tip("p9", md, 70.0);
+        let p4 = tip("p4", md, 30.0);
+        let s2 = tip("s2", fd, -5.0);
+        let hip_b = V3::zeros();
+        let landmark_pos = |l: &str| -> Option<V3> {
+            Some(match l {
+                "shoulder" => s_b,
+                "elbow" => e_b,
+                "wrist" => w_b,
+                "manus" => m_b,
+                "hip" => hip_b,
+                "ankle" => hip_b + V3::new(-0.02, 0.0, -0.015),
+                "p9_tip" => p9?.0,
+                "p9_mid" => p9?.1,
+                "p4_tip" => p4?.0,
+                "p4_mid" => p4?.1,
+                "s2_tip" => s2?.0,
+                _ => return None,
+            })
+        };
+        let mut exact = Markers::new(1);
+        for (k, (l, off)) in landmarks.iter().enumerate() {
+            if let Some(p) = landmark_pos(l) {
+                exact.insert(l, vec![Some(to_world(p))], vec![Provenance::Measured]);
+                // Glued on the skin, a little ventral of the landmark.
+                let m = to_world(p - nrm * *off);
+                truth_markers.set(
+                    k,
+                    f,
+                    Sample3 {
+                        xyz: m.into(),
+                        provenance: Provenance::Measured,
+                        cameras: 0,
+                        residual: f64::NAN,
+                    },
+                );
+            }
+        }
+        let ctrl = control_points(rig, o.side, &exact, &body, &pose, 0);
+        let tips = ctrl
+            .and_then(|c| feather_tips(rig, &pose, c).ok())
+            .map_or_else(|| vec![V3::repeat(f64::NAN); rig.feathers.len()], |t| t.0);
+        truth_angles.push(angles(&pose, &body, o.side));
+        poses.push(pose);
+        feathers.push(tips);
+    }
+
+    let cameras = study_cameras();
+    let mut xypts = Tracks2d::new(names.clone(), cameras.len(), o.n_frames);
+    xypts.fps = Some(o.fps);
+    let noise = Normal::new(0.0, o.noise_px.max(0.0))
+        .unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("zero sd"));
+    // Proximal markers are hidden more often and for longer, and only in the upstroke, when the
+    // flexed wing turns edge-on and folds over its joints.
+    let proximal = |l: &str| match l {
+        "shoulder" => 1.0,
+        "elbow" => 0.9,
+        "s2_tip" => 0.6,
+        "wrist" => 0.5,
+        "manus" => 0.35,
+        _ => 0.2,
+    };
+    for (k, (l, _)) in landmarks.iter().enumerate() {
+        for (c, cam) in cameras.iter().enumerate() {
+            for f in 0..o.n_frames {
+                let s = truth_markers.get(k, f);
+                if s.is_present() {
+                    let uv = cam.project_raw(s.xyz);
+                    xypts.set(
+                        k,
+                        c,
+                        f,
+                        [
+                            uv[0] + noise.sample(&mut rng),
+                            uv[1] + noise.sample(&mut rng),
+                        ],
+                        Provenance::Measured,
+                    );
+                }
+            }
+            if *l == "hip" {
+                continue;
+            }
+            let w = proximal(l);
+            let mut f = 0;
+            while f < o.n_frames {
+                // At the start of each upstroke, maybe hide the marker for a while.
+                let starts_up = phases[f] >= PI && (f == 0 || phases[f - 1] < PI);
+                if starts_up && rng.gen_bool((o.occlusion * w).clamp(0.0, 1.0)) {
+                    let len =
+                        ((o.max_gap as f64 * w * rng.gen_range(0.4..1.0)).round() as usize).max(1);
+                    let start = f + rng.gen_range(0..4);
+                    for g in start..(start + len).min(o.n_frames) {
+                        xypts.set(k, c, g, [f64::NAN; 2], Provenance::Missing);
+                    }
+                    f = start + len;
+                }
+                f += 1;
+            }
+        }
+    }
+    Bird {
+        cameras,
+        xypts,
+        truth: Truth {
+            body,
+            poses,
+            angles: truth_angles,
+            feathers,
+            markers: truth_markers,
+        },
+    }
+}

@@ -1,0 +1,162 @@
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use wingfit_core::V3;
+use wingfit_core::fit::{FitOptions, Markers, fit};
+use wingfit_core::formats::{dltdv, fit_dir};
+use wingfit_core::gapfill::FillOptions;
+use wingfit_core::progress::Progress;
+use wingfit_core::reconstruct::OffsetRows;
+use wingfit_core::rig::Rig;
+use wingfit_core::session::{Input, Session, Solver};
+
+use crate::output::Outputs;
+use crate::reconstruct::{Inputs, Prepared, prepare};
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum SolverArg {
+    Analytic,
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The session file (TOML): capture files, frame rate, units, up axis, rig and marker names.
+    session: PathBuf,
+    /// Folder for joints.csv, kinematics.csv, feathers.csv, markers.csv and report.json.
+    #[arg(long)]
+    out: PathBuf,
+    /// Override the session's solver.
+    #[arg(long, value_enum)]
+    solver: Option<SolverArg>,
+    /// Print report.json to stdout as well.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
+    let session = Session::load(&a.session)?;
+    let rig =
+        Rig::load(&session.rig).with_context(|| format!("the rig of {}", a.session.display()))?;
+    let side = if session.mirror {
+        rig.side.mirrored()
+    } else {
+        rig.side
+    };
+    let mut recon = match &session.input {
+        Input::TwoD {
+            dlt,
+            xypts,
+            offsets,
+            profile,
+        } => {
+            let fill = FillOptions {
+                max_gap: session.max_gap,
+                smooth: session.smooth,
+                replace_measured: session.smooth.is_some(),
+                ..Default::default()
+            };
+            let Prepared { recon, .. } = prepare(
+                &Inputs {
+                    dlt,
+                    xypts,
+                    offsets: offsets.as_deref().map(|o| (o, OffsetRows::Master)),
+                    profile: profile.as_deref(),
+                    convention: Default::default(),
+                    fill: Some(fill),
+                    fps: Some(session.fps),
+                },
+                progress,
+            )?;
+            recon
+        }
+        Input::ThreeD { xyzpts } => dltdv::read_xyzpts(xyzpts, None)?,
+    };
+    recon.units = session.units;
+    let markers = Markers::from_tracks(&recon, &session.markers)
+        .with_context(|| format!("{}", a.session.display()))?;
+    let solver = match a.solver {
+        Some(SolverArg::Analytic) => Solver::Analytic,
+        None => session.solver,
+    };
+    let result = fit(
+        &rig,
+        &markers,
+        V3::from(session.up),
+        session.fps,
+        FitOptions { solver, side },
+    )
+    .with_context(|| format!("fitting {}", a.session.display()))?;
+    let report = result.report(&markers);
+    let mut out = Outputs::default();
+    let poses: Vec<_> = result.frames.iter().map(|f| f.pose).collect();
+    let fps = session.fps;
+    out.add(a.out.join("joints.csv"), |w| {
+        fit_dir::write_joints(w, fps, &poses)
+    })?;
+    out.add(a.out.join("kinematics.csv"), |w| {
+        fit_dir::write_kinematics(w, fps, &result.angles)
+    })?;
+    out.add(a.out.join("feathers.csv"), |w| {
+        fit_dir::write_feathers(w, fps, &rig, &result.feathers)
+    })?;
+    out.add(a.out.join("markers.csv"), |w| {
+        fit_dir::write_markers(w, fps, &markers)
+    })?;
+    let json = serde_json::to_string_pretty(&report)?;
+    out.add(a.out.join("report.json"), |w| {
+        w.extend_from_slice(json.as_bytes());
+        w.push(b'\n');
+        Ok(())
+    })?;
+    out.commit()?;
+    if a.json {
+        outln!("{json}");
+        return Ok(());
+    }
+    outln!(
+        "{} frames, {} fitted with the {:?} solver",
+        report.frames,
+        report.fitted_frames,
+        solver
+    );
+    for w in report.warnings {
+        outln!("  warning: {w}");
+    }
+    for u in &report.unfitted {
+        outln!("  {} frames {}", u.frames.len(), u.reason);
+    }
+    for b in &report.bones.bones {
+        outln!(
+            "  {:<8} {:.2} mm (median {:.2}, SD {:.2}, robust SD {:.2} over {} frames){}",
+            b.bone.as_str(),
+            b.length_m * 1e3,
+            b.median_m * 1e3,
+            b.sd_m * 1e3,
+            b.robust_sd_m * 1e3,
+            b.frames,
+            if b.stable { "" } else { "  unstable" }
+        );
+    }
+    for m in report.bones.markers.iter().filter(|m| !m.reliable) {
+        outln!("  marker {} looks unreliable: {}", m.landmark, m.reason);
+    }
+    outln!(
+        "  flight {:.2} m/s, descending {:.1} deg",
+        report.body.speed_m_s,
+        report.body.descent_deg
+    );
+    match report.wingbeats.frequency_hz {
+        Some(f) => outln!(
+            "  wingbeat {:.2} Hz over {} full cycles, downstroke {}",
+            f,
+            report.wingbeats.cycles.len(),
+            report
+                .wingbeats
+                .downstroke_fraction
+                .map_or("-".to_owned(), |d| format!("{:.0}%", d * 100.0))
+        ),
+        None => outln!("  no wingbeat found"),
+    }
+    outln!("wrote {}", a.out.display());
+    Ok(())
+}

@@ -1,0 +1,201 @@
+//! `wingfit run`: the whole pipeline from a session file, on the bundled sample and on the real
+//! starling capture, and its errors for bad sessions.
+
+mod common;
+
+use std::path::Path;
+
+use common::{data, files_in, read_csv, run, stderr};
+
+fn sample_session() -> &'static str {
+    concat!(env!("CARGO_MANIFEST_DIR"), "/examples/sample/session.toml")
+}
+
+#[test]
+fn run_on_the_sample_writes_a_documented_fit_directory() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().join("fit");
+    let o = run(&[
+        "run",
+        sample_session(),
+        "--out",
+        dir.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        files_in(&dir),
+        [
+            "feathers.csv",
+            "joints.csv",
+            "kinematics.csv",
+            "markers.csv",
+            "report.json"
+        ]
+    );
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(report["fitted_frames"], 100);
+    assert_eq!(report["solver"], "analytic");
+    let speed = report["body"]["speed_m_s"].as_f64().unwrap();
+    let descent = report["body"]["descent_deg"].as_f64().unwrap();
+    assert!(
+        (speed - 4.4).abs() < 0.05 && (descent - 13.0).abs() < 0.5,
+        "{speed} m/s at {descent} deg"
+    );
+    let f = report["wingbeats"]["frequency_hz"].as_f64().unwrap();
+    assert!(
+        (f - 13.0).abs() < 0.6,
+        "wingbeat {f} Hz, the sample flaps at 13"
+    );
+    for b in report["bones"]["bones"].as_array().unwrap() {
+        assert!(b["sd_m"].as_f64().unwrap() > 0.0 && b["length_m"].as_f64().unwrap() > 0.02);
+    }
+    // Filled fractions reach the report.
+    assert!(
+        report["markers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|m| m["filled_fraction"].as_f64().unwrap() > 0.0)
+    );
+
+    let s = Path::new(sample_session()).parent().unwrap();
+    let (h, joints) = read_csv(&dir.join("joints.csv"));
+    let (ht, truth) = read_csv(&s.join("truth_joints.csv"));
+    assert_eq!(h, ht);
+    assert_eq!(
+        h[..5],
+        ["frame", "time", "shoulder_x", "shoulder_y", "shoulder_z"]
+    );
+    let mut se = 0.0;
+    for (a, b) in joints.iter().zip(&truth) {
+        for k in 2..14 {
+            se += (a[k] - b[k]).powi(2);
+        }
+    }
+    let rms = (se / (joints.len() * 4) as f64).sqrt();
+    assert!(rms < 0.002, "joints {rms} m RMS from the truth");
+    let (hk, _) = read_csv(&dir.join("kinematics.csv"));
+    assert_eq!(
+        hk,
+        [
+            "frame",
+            "time",
+            "humerus_elevation_deg",
+            "humerus_protraction_deg",
+            "elbow_deg",
+            "wrist_deg"
+        ]
+    );
+    let (hf, feathers) = read_csv(&dir.join("feathers.csv"));
+    assert_eq!(hf.len(), 2 + 18 * 3);
+    assert!(feathers.iter().all(|r| r.iter().all(|v| v.is_finite())));
+    let markers = std::fs::read_to_string(dir.join("markers.csv")).unwrap();
+    assert!(markers.contains(",filled") || markers.contains(",smoothed"));
+}
+
+#[test]
+fn run_fits_the_real_starling_wing() {
+    let Some(d) = data("starling-windtunnel") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let rig = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/rigs/red_winged_blackbird.toml"
+    );
+    let session = format!(
+        "fps = 250.0\nunits = \"m\"\nup = \"+z\"\nrig = \"{rig}\"\n[capture]\ndlt = \"{}\"\nxypts = \"{}\"\nmax_gap = 10\n[markers]\npt1 = \"wrist\"\npt2 = \"elbow\"\npt3 = \"shoulder\"\npt4 = \"manus\"\n",
+        d.join("calib_02_dltCoefs.csv").display(),
+        d.join("r07_xypts.csv").display()
+    );
+    let sp = dir.path().join("session.toml");
+    std::fs::write(&sp, session).unwrap();
+    let out = dir.path().join("fit");
+    let o = run(&[
+        "run",
+        sp.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // Every frame with the four arm markers reconstructed (after filling 2D gaps) is fitted.
+    let (_, markers) = read_csv(&out.join("markers.csv"));
+    let allowed = markers
+        .iter()
+        .filter(|row| (0..4).all(|m| row[2 + 4 * m].is_finite()))
+        .count();
+    assert!(allowed > 50);
+    assert_eq!(r["fitted_frames"].as_u64().unwrap() as usize, allowed);
+    for b in r["bones"]["bones"].as_array().unwrap() {
+        assert!(
+            b["sd_m"].as_f64().unwrap().is_finite() && b["median_m"].as_f64().unwrap() > 0.01,
+            "{b}"
+        );
+    }
+    let f = r["wingbeats"]["frequency_hz"].as_f64().unwrap();
+    assert!(f > 5.0 && f < 30.0, "wingbeat {f} Hz");
+    assert!(
+        r["warnings"][0]
+            .as_str()
+            .unwrap()
+            .contains("feathers not fitted")
+    );
+}
+
+fn run_fails(session: &str, expect: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let sample = Path::new(sample_session()).parent().unwrap();
+    let text = session.replace("SAMPLE", &sample.display().to_string());
+    let sp = dir.path().join("bad_session.toml");
+    std::fs::write(&sp, text).unwrap();
+    let out = dir.path().join("fit");
+    let o = run(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for e in expect {
+        assert!(err.contains(e), "`{e}` not in: {err}");
+    }
+    assert!(!out.exists(), "a fit directory was left behind");
+}
+
+const GOOD: &str = "fps = 500.0\nunits = \"m\"\nup = \"+z\"\nrig = \"SAMPLE/../../rigs/red_winged_blackbird.toml\"\n[capture]\ndlt = \"SAMPLE/cal_dltCoefs.csv\"\nxypts = \"SAMPLE/trial_xypts.csv\"\n[markers]\n";
+
+#[test]
+fn unknown_keys_and_landmarks_give_the_line() {
+    let full = format!(
+        "{GOOD}wrist = \"wrist\"\nmanus = \"manus\"\nelbow = \"elbow\"\nshoulder = \"shoulder\"\n"
+    );
+    run_fails(
+        &full.replace("up = \"+z\"", "up = \"+z\"\nspeed = 3"),
+        &["bad_session.toml", "line 4", "unknown field `speed`"],
+    );
+    run_fails(
+        &full.replace("elbow = \"elbow\"", "elbow = \"elbo\""),
+        &["bad_session.toml", "line 11", "unknown landmark `elbo`"],
+    );
+    run_fails(
+        &full.replace("up = \"+z\"", "up = \"z\""),
+        &["bad_session.toml", "line 3", "+z"],
+    );
+}
+
+#[test]
+fn missing_landmarks_are_named_with_what_would_do() {
+    let only_tips = format!("{GOOD}p9_tip = \"p9_tip\"\np4_tip = \"p4_tip\"\nhip = \"hip\"\n");
+    run_fails(
+        &only_tips,
+        &[
+            "lacks landmarks",
+            "`wrist`",
+            "`manus`",
+            "`elbow` or `s2_tip`",
+            "It has: hip, p4_tip, p9_tip",
+        ],
+    );
+    let wrong_point = format!("{GOOD}pt99 = \"wrist\"\n");
+    run_fails(&wrong_point, &["pt99", "the capture has only"]);
+}
