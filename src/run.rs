@@ -16,6 +16,7 @@ use crate::reconstruct::{Inputs, Prepared, prepare};
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum SolverArg {
     Analytic,
+    Lsq,
 }
 
 #[derive(clap::Args)]
@@ -76,6 +77,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         .with_context(|| format!("{}", a.session.display()))?;
     let solver = match a.solver {
         Some(SolverArg::Analytic) => Solver::Analytic,
+        Some(SolverArg::Lsq) => Solver::Lsq,
         None => session.solver,
     };
     let result = fit(

@@ -199,3 +199,74 @@ fn missing_landmarks_are_named_with_what_would_do() {
     let wrong_point = format!("{GOOD}pt99 = \"wrist\"\n");
     run_fails(&wrong_point, &["pt99", "the capture has only"]);
 }
+
+fn joints_rms(fit: &Path, truth: &Path) -> f64 {
+    let (_, joints) = read_csv(&fit.join("joints.csv"));
+    let (_, truth) = read_csv(&truth.join("truth_joints.csv"));
+    // Frames the markers did not allow (a gap at the very start is never extrapolated) are NaN.
+    let fitted: Vec<_> = joints
+        .iter()
+        .zip(&truth)
+        .filter(|(a, _)| a[2].is_finite())
+        .collect();
+    assert!(
+        fitted.len() >= 90,
+        "{} of {} frames fitted",
+        fitted.len(),
+        joints.len()
+    );
+    let se: f64 = fitted
+        .iter()
+        .map(|(a, b)| (2..14).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>())
+        .sum();
+    (se / (fitted.len() * 4) as f64).sqrt()
+}
+
+#[test]
+fn the_lsq_solver_and_a_mirrored_wing_run_from_the_command_line() {
+    let out = tempfile::tempdir().unwrap();
+    let fit = out.path().join("lsq");
+    let o = run(&[
+        "run",
+        sample_session(),
+        "--solver",
+        "lsq",
+        "--out",
+        fit.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rms = joints_rms(&fit, Path::new(sample_session()).parent().unwrap());
+    assert!(rms < 0.001, "lsq joints {rms} m RMS");
+
+    let left = out.path().join("left");
+    let rig = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/rigs/red_winged_blackbird.toml"
+    );
+    let o = run(&[
+        "synth",
+        "--rig",
+        rig,
+        "--side",
+        "mirrored",
+        "--seed",
+        "7",
+        "--out",
+        left.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let session = std::fs::read_to_string(left.join("session.toml")).unwrap();
+    assert!(session.contains("mirror = true"));
+    let fit = left.join("fit");
+    let o = run(&[
+        "run",
+        left.join("session.toml").to_str().unwrap(),
+        "--solver",
+        "lsq",
+        "--out",
+        fit.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rms = joints_rms(&fit, &left);
+    assert!(rms < 0.001, "mirrored lsq joints {rms} m RMS");
+}

@@ -100,6 +100,10 @@ impl BodyFrame {
         }
     }
 
+    pub fn fps_value(&self) -> f64 {
+        self.fps
+    }
+
     /// The reference's fitted position in a frame.
     pub fn reference_at(&self, frame: usize) -> V3 {
         V3::from(self.origin) + V3::from(self.velocity) * (frame as f64 / self.fps)

@@ -207,8 +207,23 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: FitOptions) -> 
         ));
     }
     let trust_elbow = bones.reliable("elbow");
+    let analytic = solve_analytic(markers, &body, lengths, &shoulder, trust_elbow);
     let frames = match opts.solver {
-        Solver::Analytic => solve_analytic(markers, &body, lengths, &shoulder, trust_elbow),
+        Solver::Analytic => analytic,
+        Solver::Lsq => {
+            let trust = |l: &str| bones.reliable(l);
+            crate::lsq::solve_lsq(
+                rig,
+                markers,
+                &body,
+                lengths,
+                &shoulder,
+                &trust,
+                opts.side,
+                &analytic,
+                &crate::lsq::LsqOptions::default(),
+            )?
+        }
     };
 
     let n = markers.n_frames;

@@ -9,6 +9,7 @@
 // Numerical loops here follow published algorithms index by index; iterator rewrites obscure them.
 #![allow(clippy::needless_range_loop)]
 
+pub mod band;
 pub mod body;
 pub mod bones;
 pub mod calibrate;
@@ -20,6 +21,7 @@ pub mod formats;
 pub mod gapfill;
 pub mod info;
 pub mod kinematics;
+pub mod lsq;
 pub mod nurbs;
 pub mod pose;
 pub mod progress;

@@ -220,3 +220,121 @@ mod tests {
         assert!((cc - c).norm() < 1e-9 && (r - 0.025).abs() < 1e-9 && rms < 1e-9);
     }
 }
+
+/// The arm chain's joint angles, radians, in the body axes of a right wing (forward, left, up):
+/// humerus elevation and protraction, the swivel of the forearm's plane about the humerus, the
+/// elbow and wrist included angles, and the manus's pronation out of the arm's plane. A left wing
+/// uses the same angles on mirrored coordinates (y negated).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Chain {
+    pub elevation: f64,
+    pub protraction: f64,
+    pub swivel: f64,
+    pub elbow: f64,
+    pub wrist: f64,
+    pub pronation: f64,
+}
+
+impl Chain {
+    pub fn to_array(&self) -> [f64; 6] {
+        [
+            self.elevation,
+            self.protraction,
+            self.swivel,
+            self.elbow,
+            self.wrist,
+            self.pronation,
+        ]
+    }
+
+    pub fn from_array(a: [f64; 6]) -> Chain {
+        Chain {
+            elevation: a[0],
+            protraction: a[1],
+            swivel: a[2],
+            elbow: a[3],
+            wrist: a[4],
+            pronation: a[5],
+        }
+    }
+}
+
+fn rotate(v: V3, axis: V3, angle: f64) -> V3 {
+    let k = axis.normalize();
+    v * angle.cos() + k.cross(&v) * angle.sin() + k * k.dot(&v) * (1.0 - angle.cos())
+}
+
+const FWD: V3 = V3::new(1.0, 0.0, 0.0);
+const LAT: V3 = V3::new(0.0, -1.0, 0.0);
+const UP: V3 = V3::new(0.0, 0.0, 1.0);
+
+/// Unit vector of `v` without its component along unit `axis`.
+fn perp(v: V3, axis: V3) -> V3 {
+    (v - axis * v.dot(&axis)).normalize()
+}
+
+/// Forward kinematics from the shoulder: the elbow, wrist and manus tip relative to the shoulder,
+/// and the arm plane's dorsal normal (right-wing body axes).
+pub fn forward(c: &Chain, lengths: [f64; 3]) -> ([V3; 3], V3) {
+    let [lh, lf, lm] = lengths;
+    let h = (LAT * c.protraction.cos() + FWD * c.protraction.sin()) * c.elevation.cos()
+        + UP * c.elevation.sin();
+    // The forearm bends towards the front of the humerus, turned by the swivel.
+    let b = rotate(perp(FWD, h), h, c.swivel);
+    let bend = std::f64::consts::PI - c.elbow;
+    let fd = h * bend.cos() + b * bend.sin();
+    // The manus folds back the other way (the wing's Z-fold), then pronates about the forearm.
+    let q = perp(h, fd);
+    let wb = std::f64::consts::PI - c.wrist;
+    let md = rotate(fd * wb.cos() + q * wb.sin(), fd, c.pronation);
+    let mut n = h.cross(&fd).normalize();
+    if n.z < 0.0 {
+        n = -n;
+    }
+    let e = h * lh;
+    let w = e + fd * lf;
+    ([e, w, w + md * lm], n)
+}
+
+/// The chain angles of joint positions relative to the shoulder (right-wing body axes).
+pub fn chain_of(e: V3, w: V3, m: V3) -> Chain {
+    let h = e.normalize();
+    let fd = (w - e).normalize();
+    let md = (m - w).normalize();
+    let signed = |from: V3, to: V3, axis: V3| from.cross(&to).dot(&axis).atan2(from.dot(&to));
+    let b0 = perp(FWD, h);
+    let elbow = std::f64::consts::PI - h.dot(&fd).clamp(-1.0, 1.0).acos();
+    let swivel = signed(b0, perp(fd, h), h);
+    let wrist = std::f64::consts::PI - fd.dot(&md).clamp(-1.0, 1.0).acos();
+    let pronation = signed(perp(h, fd), perp(md, fd), fd);
+    Chain {
+        elevation: h.z.clamp(-1.0, 1.0).asin(),
+        protraction: h.x.atan2(-h.y),
+        swivel,
+        elbow,
+        wrist,
+        pronation,
+    }
+}
+
+#[cfg(test)]
+mod chain_tests {
+    use super::*;
+
+    #[test]
+    fn chain_of_inverts_forward() {
+        let c = Chain {
+            elevation: 0.4,
+            protraction: 0.3,
+            swivel: 0.2,
+            elbow: 2.2,
+            wrist: 2.6,
+            pronation: 0.1,
+        };
+        let ([e, w, m], _) = forward(&c, [0.025, 0.027, 0.027]);
+        let back = chain_of(e, w, m);
+        for (a, b) in c.to_array().iter().zip(back.to_array()) {
+            assert!((a - b).abs() < 1e-12, "{c:?} vs {back:?}");
+        }
+    }
+}

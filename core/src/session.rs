@@ -18,6 +18,8 @@ pub enum Solver {
     /// Two-bone IK from the joint markers (the study's method, done automatically).
     #[default]
     Analytic,
+    /// Weighted least squares over all markers and all frames at once, with smoothness in time.
+    Lsq,
 }
 
 #[derive(Debug, Deserialize)]

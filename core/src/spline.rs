@@ -8,6 +8,7 @@
 //! data site and the exact penalty matrix; it is the same variational problem for any m, which the
 //! tests use to cross-check the two against each other.
 
+use crate::band::Band;
 use crate::error::{Error, Result};
 
 /// Spline degree of a smoothing spline.
@@ -382,80 +383,6 @@ pub(crate) fn basis_ders(
             ders[d][j] *= f;
         }
         f *= (k - d) as f64;
-    }
-}
-
-/// A symmetric positive definite band matrix (upper diagonals stored row by row), factored in place
-/// by LDL^T. The systems here are banded and up to millions of rows, where a dense solver is useless
-/// and nalgebra has no banded one.
-struct Band {
-    n: usize,
-    bw: usize,
-    /// a[i * (bw + 1) + d] = A[i][i + d]
-    a: Vec<f64>,
-}
-
-impl Band {
-    fn new(n: usize, bw: usize) -> Self {
-        Band {
-            n,
-            bw,
-            a: vec![0.0; n * (bw + 1)],
-        }
-    }
-
-    fn set(&mut self, i: usize, j: usize, v: f64) {
-        self.a[i * (self.bw + 1) + (j - i)] = v;
-    }
-
-    fn add(&mut self, i: usize, j: usize, v: f64) {
-        self.a[i * (self.bw + 1) + (j - i)] += v;
-    }
-
-    fn factor(mut self) -> Result<Self> {
-        let (n, bw) = (self.n, self.bw);
-        let s = bw + 1;
-        for i in 0..n {
-            // Row i of U (unit upper, scaled): A[i][j] -= sum_k U[k][i] D[k] U[k][j].
-            for k in i.saturating_sub(bw)..i {
-                let dk = self.a[k * s];
-                let uki = self.a[k * s + (i - k)];
-                if uki == 0.0 {
-                    continue;
-                }
-                let f = uki * dk;
-                for j in i..=(k + bw).min(n - 1) {
-                    self.a[i * s + (j - i)] -= f * self.a[k * s + (j - k)];
-                }
-            }
-            let d = self.a[i * s];
-            if !(d > 0.0 && d.is_finite()) {
-                return Err(Error::invalid(
-                    "the spline system is singular (too few distinct data sites)",
-                ));
-            }
-            for d2 in 1..=bw.min(n - 1 - i) {
-                self.a[i * s + d2] /= d;
-            }
-        }
-        Ok(self)
-    }
-
-    fn solve(&self, b: &mut [f64]) {
-        let (n, bw, s) = (self.n, self.bw, self.bw + 1);
-        for i in 0..n {
-            for k in i.saturating_sub(bw)..i {
-                b[i] -= self.a[k * s + (i - k)] * b[k];
-            }
-        }
-        for (i, bi) in b.iter_mut().enumerate() {
-            *bi /= self.a[i * s];
-        }
-        for i in (0..n).rev() {
-            for j in i + 1..=(i + bw).min(n - 1) {
-                b[i] -= self.a[i * s + (j - i)] * b[j];
-            }
-        }
     }
 }
 

@@ -16,7 +16,7 @@ use crate::camera::Camera;
 use crate::feathers::{control_points, feather_tips, insertion};
 use crate::fit::Markers;
 use crate::kinematics::{Angles, angles};
-use crate::pose::Pose;
+use crate::pose::{Chain, Pose, forward};
 use crate::rig::{BoneName, Rig, Side, base_landmark};
 use crate::synth::study_cameras;
 use crate::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
@@ -71,11 +71,6 @@ pub struct Bird {
     pub truth: Truth,
 }
 
-fn rotate(v: V3, axis: V3, angle: f64) -> V3 {
-    let k = axis.normalize();
-    v * angle.cos() + k.cross(&v) * angle.sin() + k * k.dot(&v) * (1.0 - angle.cos())
-}
-
 /// The wingbeat phase in [0, 2 pi): the downstroke fills [0, pi).
 fn phase(t: f64, o: &BirdOptions, phase0: f64) -> f64 {
     let s = (t * o.frequency_hz + phase0).rem_euclid(1.0);
@@ -113,9 +108,7 @@ pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
             v
         }
     };
-    let lat = V3::new(0.0, -1.0, 0.0);
     let fwd = V3::new(1.0, 0.0, 0.0);
-    let upb = V3::new(0.0, 0.0, 1.0);
     let landmarks = marker_landmarks(rig);
     let names: Vec<String> = landmarks.iter().map(|(l, _)| l.to_string()).collect();
     let mut truth_markers = Tracks3d::new(names.clone(), o.n_frames);
@@ -128,25 +121,20 @@ pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
         let t = f as f64 / o.fps;
         let psi = phase(t, o, phase0);
         phases.push(psi);
-        let e = (10.0 + 45.0 * psi.cos()).to_radians();
-        let pr = (15.0 + 20.0 * psi.sin()).to_radians();
-        let sw = (10.0 * psi.sin()).to_radians();
-        let el = (135.0 + 30.0 * (psi - 0.4).cos()).to_radians();
-        let wr = (150.0 + 25.0 * (psi - 0.6).cos()).to_radians();
-        let pron = (5.0 * psi.sin()).to_radians();
-        let h = (lat * pr.cos() + fwd * pr.sin()) * e.cos() + upb * e.sin();
-        let b = rotate((fwd - h * fwd.dot(&h)).normalize(), h, sw);
-        let fd = h * (PI - el).cos() + b * (PI - el).sin();
-        let q = (h - fd * h.dot(&fd)).normalize();
-        let md = rotate(fd * (PI - wr).cos() + q * (PI - wr).sin(), fd, pron);
-        let mut nrm = h.cross(&fd).normalize();
-        if nrm.z < 0.0 {
-            nrm = -nrm;
-        }
+        let chain = Chain {
+            elevation: (10.0 + 45.0 * psi.cos()).to_radians(),
+            protraction: (15.0 + 20.0 * psi.sin()).to_radians(),
+            swivel: (10.0 * psi.sin()).to_radians(),
+            elbow: (135.0 + 30.0 * (psi - 0.4).cos()).to_radians(),
+            wrist: (150.0 + 25.0 * (psi - 0.6).cos()).to_radians(),
+            pronation: (5.0 * psi.sin()).to_radians(),
+        };
+        let wr = chain.wrist;
+        let ([e_o, w_o, m_o], nrm) = forward(&chain, [lh, lf, lm]);
+        let fd = (w_o - e_o) / lf;
+        let md = (m_o - w_o) / lm;
         let s_b = V3::from(rig.shoulder_from_hip);
-        let e_b = s_b + h * lh;
-        let w_b = e_b + fd * lf;
-        let m_b = w_b + md * lm;
+        let (e_b, w_b, m_b) = (s_b + e_o, s_b + w_o, s_b + m_o);
         let to_world = |v: V3| body.reference_at(f) + body.from_body(&mirror(v));
         let pose = Pose {
             shoulder: to_world(s_b),

@@ -228,3 +228,8 @@ fn a_mirrored_left_wing_and_the_pigeon_rig_fit_too() {
             && pigeon.fitted > 90
     );
 }
+
+#[test]
+fn lsq_solver_recovers_the_synthetic_bird() {
+    check(Solver::Lsq, 2.0, 5.0);
+}
