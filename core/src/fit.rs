@@ -3,6 +3,7 @@
 
 use std::collections::BTreeMap;
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::V3;
@@ -127,6 +128,14 @@ pub struct FitResult {
     pub warnings: Vec<String>,
 }
 
+#[derive(Default)]
+struct PerFrame {
+    feathers: Option<Vec<V3>>,
+    curve_length: Option<f64>,
+    angles: Option<Angles>,
+    mesh: Option<(f64, f64)>,
+}
+
 /// The landmarks the fit cannot do without, with what each is for. Missing curve landmarks only
 /// leave the feathers unfitted: the returned warnings say so.
 fn check_landmarks(rig: &Rig, m: &Markers) -> Result<Vec<String>> {
@@ -227,21 +236,32 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: FitOptions) -> 
     };
 
     let n = markers.n_frames;
-    let mut feathers = vec![None; n];
-    let mut curve_length = vec![None; n];
-    let mut ang = vec![None; n];
-    let mut mesh = vec![None; n];
     let lateral = body.from_body(&V3::new(0.0, opts.side.lateral_sign(), 0.0));
-    for f in 0..n {
-        let Some(pose) = frames[f].pose else { continue };
-        ang[f] = Some(angles(&pose, &body, opts.side));
-        if let Some(ctrl) = control_points(rig, opts.side, markers, &body, &pose, f) {
-            let (tips, len) = feather_tips(rig, &pose, ctrl)?;
-            feathers[f] = Some(tips);
-            curve_length[f] = Some(len);
-        }
-        let verts: [Option<V3>; 8] = VERTICES.map(|v| markers.get(v, f));
-        mesh[f] = area_and_span(&verts, &lateral);
+    // Frames are independent from here on.
+    let per_frame: Vec<PerFrame> = (0..n)
+        .into_par_iter()
+        .map(|f| -> Result<PerFrame> {
+            let verts: [Option<V3>; 8] = VERTICES.map(|v| markers.get(v, f));
+            let mut out = PerFrame { mesh: area_and_span(&verts, &lateral), ..Default::default() };
+            let Some(pose) = frames[f].pose else { return Ok(out) };
+            out.angles = Some(angles(&pose, &body, opts.side));
+            if let Some(ctrl) = control_points(rig, opts.side, markers, &body, &pose, f) {
+                let (tips, len) = feather_tips(rig, &pose, ctrl)?;
+                out.feathers = Some(tips);
+                out.curve_length = Some(len);
+            }
+            Ok(out)
+        })
+        .collect::<Result<_>>()?;
+    let mut feathers = Vec::with_capacity(n);
+    let mut curve_length = Vec::with_capacity(n);
+    let mut ang = Vec::with_capacity(n);
+    let mut mesh = Vec::with_capacity(n);
+    for p in per_frame {
+        feathers.push(p.feathers);
+        curve_length.push(p.curve_length);
+        ang.push(p.angles);
+        mesh.push(p.mesh);
     }
     // Timing comes from the wrist marker itself: it is present in more frames than full poses.
     let wrist_height: Vec<Option<f64>> = (0..n)

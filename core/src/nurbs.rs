@@ -58,9 +58,10 @@ impl Nurbs {
     }
 
     /// Points at the given fractions of the curve's length (0 = first control point). The length
-    /// is measured on a dense polyline, far finer than the feathers' spacing.
+    /// is measured on a 96-segment polyline: for a curve that turns a right angle its length is
+    /// then off by about 1e-5 of itself and its points by a few micrometres on a bird's wing.
     pub fn at_length_fractions(&self, fractions: &[f64]) -> (Vec<V3>, f64) {
-        const N: usize = 400;
+        const N: usize = 96;
         let pts: Vec<V3> = (0..=N).map(|i| self.eval(i as f64 / N as f64)).collect();
         let mut cum = vec![0.0; N + 1];
         for i in 1..=N {

@@ -9,6 +9,7 @@
 use std::collections::BTreeMap;
 
 use nalgebra::{Matrix4, Vector4};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::V3;
@@ -107,6 +108,7 @@ pub fn solve_analytic(
 ) -> Vec<FramePose> {
     let [lh, lf, lm] = lengths;
     (0..markers.n_frames)
+        .into_par_iter()
         .map(|f| {
             let mut out = FramePose::default();
             let missing: Vec<&str> = [
