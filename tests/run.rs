@@ -35,7 +35,7 @@ fn run_on_the_sample_writes_a_documented_fit_directory() {
     );
     let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(report["fitted_frames"], 100);
-    assert_eq!(report["solver"], "analytic");
+    assert_eq!(report["solver"], "lsq");
     let speed = report["body"]["speed_m_s"].as_f64().unwrap();
     let descent = report["body"]["descent_deg"].as_f64().unwrap();
     assert!(
@@ -237,6 +237,21 @@ fn the_lsq_solver_and_a_mirrored_wing_run_from_the_command_line() {
     assert!(o.status.success(), "{}", stderr(&o));
     let rms = joints_rms(&fit, Path::new(sample_session()).parent().unwrap());
     assert!(rms < 0.001, "lsq joints {rms} m RMS");
+    let fit = out.path().join("analytic");
+    let o = run(&[
+        "run",
+        sample_session(),
+        "--solver",
+        "analytic",
+        "--out",
+        fit.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(report["solver"], "analytic");
+    let rms = joints_rms(&fit, Path::new(sample_session()).parent().unwrap());
+    assert!(rms < 0.002, "analytic joints {rms} m RMS");
 
     let left = out.path().join("left");
     let rig = concat!(

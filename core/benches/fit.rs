@@ -18,7 +18,14 @@ use wingfit_core::tracks::Provenance;
 fn markers(rig: &Rig, n_frames: usize) -> Markers {
     // 5,000 frames carry the bird 44 m, far out of the cameras' view, so the bench perturbs the
     // true 3D markers by 0.5 mm instead of going through the cameras.
-    let bird = fly(rig, &BirdOptions { n_frames, occlusion: 0.0, ..Default::default() });
+    let bird = fly(
+        rig,
+        &BirdOptions {
+            n_frames,
+            occlusion: 0.0,
+            ..Default::default()
+        },
+    );
     let mut t = bird.truth.markers.clone();
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let nd = Normal::new(0.0, 0.0005).expect("valid sd");
@@ -28,19 +35,37 @@ fn markers(rig: &Rig, n_frames: usize) -> Markers {
         }
         s.provenance = Provenance::Measured;
     }
-    let map: BTreeMap<String, String> = t.point_names.iter().map(|n| (n.clone(), n.clone())).collect();
+    let map: BTreeMap<String, String> = t
+        .point_names
+        .iter()
+        .map(|n| (n.clone(), n.clone()))
+        .collect();
     Markers::from_tracks(&t, &map).expect("markers")
 }
 
 fn bench_fit(c: &mut Criterion) {
-    let rig = Rig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../rigs/red_winged_blackbird.toml")).expect("rig");
+    let rig =
+        Rig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../rigs/red_winged_blackbird.toml"))
+            .expect("rig");
     let m = markers(&rig, 5000);
     let up = V3::new(0.0, 0.0, 1.0);
     let mut g = c.benchmark_group("fit");
     g.sample_size(10);
     for solver in [Solver::Analytic, Solver::Lsq] {
         g.bench_function(format!("fit 5,000 frames ({solver:?})"), |b| {
-            b.iter(|| fit(&rig, &m, up, 500.0, FitOptions { solver, side: Side::Right }).expect("fits"))
+            b.iter(|| {
+                fit(
+                    &rig,
+                    &m,
+                    up,
+                    500.0,
+                    FitOptions {
+                        solver,
+                        side: Side::Right,
+                    },
+                )
+                .expect("fits")
+            })
         });
     }
     g.finish();

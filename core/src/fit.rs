@@ -12,7 +12,7 @@ use crate::bones::{BoneReport, bone_lengths};
 use crate::error::{Error, Result};
 use crate::feathers::{control_points, feather_tips};
 use crate::kinematics::{Angles, WingbeatSummary, angles, wingbeats};
-use crate::pose::{FramePose, ShoulderModel, fit_sphere, solve_analytic};
+use crate::pose::{FramePose, ShoulderModel, correct_offsets, fit_sphere, solve_analytic};
 use crate::rig::{BoneName, Rig, SHOULDER_POINT, Side, base_landmark};
 use crate::session::Solver;
 use crate::tracks::{Provenance, Tracks3d};
@@ -216,7 +216,27 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: FitOptions) -> 
         ));
     }
     let trust_elbow = bones.reliable("elbow");
-    let analytic = solve_analytic(markers, &body, lengths, &shoulder, trust_elbow);
+    // Markers sit off their landmarks: solve, move each marker back along the arm's normal by the
+    // rig's offset, and solve again on the corrected markers.
+    let first = solve_analytic(markers, &body, lengths, &shoulder, trust_elbow);
+    let corrected = correct_offsets(rig, markers, &first, up);
+    let mut analytic = solve_analytic(&corrected, &body, lengths, &shoulder, trust_elbow);
+    // Residuals are reported against the markers as measured.
+    for (f, fr) in analytic.iter_mut().enumerate() {
+        if let Some(p) = fr.pose {
+            fr.residuals.clear();
+            for (l, q) in [
+                ("shoulder", p.shoulder),
+                ("elbow", p.elbow),
+                ("wrist", p.wrist),
+                ("manus", p.manus_tip),
+            ] {
+                if let Some(m) = markers.get(l, f) {
+                    fr.residuals.insert(l, (m - q).norm());
+                }
+            }
+        }
+    }
     let frames = match opts.solver {
         Solver::Analytic => analytic,
         Solver::Lsq => {
@@ -242,8 +262,13 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: FitOptions) -> 
         .into_par_iter()
         .map(|f| -> Result<PerFrame> {
             let verts: [Option<V3>; 8] = VERTICES.map(|v| markers.get(v, f));
-            let mut out = PerFrame { mesh: area_and_span(&verts, &lateral), ..Default::default() };
-            let Some(pose) = frames[f].pose else { return Ok(out) };
+            let mut out = PerFrame {
+                mesh: area_and_span(&verts, &lateral),
+                ..Default::default()
+            };
+            let Some(pose) = frames[f].pose else {
+                return Ok(out);
+            };
             out.angles = Some(angles(&pose, &body, opts.side));
             if let Some(ctrl) = control_points(rig, opts.side, markers, &body, &pose, f) {
                 let (tips, len) = feather_tips(rig, &pose, ctrl)?;

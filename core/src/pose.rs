@@ -98,6 +98,40 @@ pub fn shoulder_at(
     }
 }
 
+/// The shoulder-wrist distance over time, smoothed: with fixed bone lengths it alone sets the elbow
+/// angle, which near full extension it does badly (a millimetre of noise is several degrees), so
+/// its noise is taken out across frames before the IK. Direction still comes from each frame.
+fn smoothed_reach(
+    markers: &Markers,
+    body: &BodyFrame,
+    shoulder: &ShoulderModel,
+) -> Vec<Option<f64>> {
+    let n = markers.n_frames;
+    let d: Vec<Option<f64>> = (0..n)
+        .map(|f| Some((markers.get("wrist", f)? - shoulder_at(shoulder, markers, body, f)?).norm()))
+        .collect();
+    let x: Vec<f64> = (0..n)
+        .filter(|&f| d[f].is_some())
+        .map(|f| f as f64)
+        .collect();
+    let y: Vec<f64> = d.iter().flatten().copied().collect();
+    // p = 0.05 at unit frame spacing keeps a wingbeat's first harmonics (tens of frames long at
+    // 500 fps) and removes the frame-to-frame noise; tuned on the synthetic bird.
+    let p = 0.05;
+    match crate::spline::SmoothingSpline::fit(
+        &x,
+        &[&y],
+        None,
+        crate::spline::Degree::Cubic,
+        Some(p),
+    ) {
+        Ok(sp) if x.len() >= 4 => (0..n)
+            .map(|f| d[f].and_then(|_| sp.eval(0, f as f64)))
+            .collect(),
+        _ => d,
+    }
+}
+
 /// Solves every frame with fixed bone lengths [humerus, forearm, manus].
 pub fn solve_analytic(
     markers: &Markers,
@@ -107,6 +141,7 @@ pub fn solve_analytic(
     trust_elbow: bool,
 ) -> Vec<FramePose> {
     let [lh, lf, lm] = lengths;
+    let reach_of = smoothed_reach(markers, body, shoulder);
     (0..markers.n_frames)
         .into_par_iter()
         .map(|f| {
@@ -138,8 +173,8 @@ pub fn solve_analytic(
                 return out;
             };
             let d = w_m - s;
-            let dist = d.norm();
-            let dhat = d / dist;
+            let dhat = d / d.norm();
+            let dist = reach_of[f].unwrap_or(d.norm());
             // Out of reach (or folded tighter than the bones allow): the wrist goes to the nearest
             // reachable point on the line, and the residual says by how much it moved.
             let reach = dist.clamp(
@@ -339,4 +374,42 @@ mod chain_tests {
             assert!((a - b).abs() < 1e-12, "{c:?} vs {back:?}");
         }
     }
+}
+
+/// Markers moved back onto their landmarks: each sits `offset` ventral of its landmark (the rig
+/// says how far), along the arm plane's normal in the given poses.
+pub fn correct_offsets(
+    rig: &crate::rig::Rig,
+    markers: &Markers,
+    poses: &[FramePose],
+    up: V3,
+) -> Markers {
+    let mut out = markers.clone();
+    for m in &rig.markers {
+        let Some(l) = crate::rig::base_landmark(&m.landmark) else {
+            continue;
+        };
+        if m.offset == 0.0 || markers.count(l) == 0 {
+            continue;
+        }
+        let (pos, prov): (Vec<Option<V3>>, Vec<_>) = (0..markers.n_frames)
+            .map(|f| {
+                let p = markers.get(l, f).map(|p| match poses[f].pose {
+                    Some(q) => {
+                        let mut n = (q.elbow - q.shoulder)
+                            .cross(&(q.wrist - q.elbow))
+                            .normalize();
+                        if n.dot(&up) < 0.0 {
+                            n = -n;
+                        }
+                        p + n * m.offset
+                    }
+                    None => p,
+                });
+                (p, markers.provenance(l, f))
+            })
+            .unzip();
+        out.insert(l, pos, prov);
+    }
+    out
 }

@@ -16,9 +16,10 @@ use crate::tracks::LengthUnit;
 #[serde(rename_all = "lowercase")]
 pub enum Solver {
     /// Two-bone IK from the joint markers (the study's method, done automatically).
-    #[default]
     Analytic,
-    /// Weighted least squares over all markers and all frames at once, with smoothness in time.
+    /// Weighted least squares over all markers and all frames at once, with smoothness in time:
+    /// the more accurate, so the default.
+    #[default]
     Lsq,
 }
 

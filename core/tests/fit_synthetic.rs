@@ -149,9 +149,9 @@ fn run_with(rig: &Rig, side: Side, seed: u64, solver: Solver) -> Errors {
 }
 
 /// The acceptance bounds are joints 2 mm, angles 2 deg, feathers 3 mm, bones 2% and no
-/// jump above the truth's plus 5 deg. The analytic solver meets the position bounds; its angles
-/// are asserted at the level it reaches today (see the README's fit accuracy table), so that a
-/// regression fails and an improvement shows.
+/// jump above the truth's plus 5 deg. `lsq` is held to all of them. The analytic solver meets the
+/// position bounds; its angles are asserted at the level it reaches today (see the README's fit
+/// accuracy table), so that a regression fails and an improvement shows.
 fn check(solver: Solver, max_angle_deg: f64, max_jump_excess_deg: f64) {
     let all: Vec<(u64, Errors)> = [1, 2, 3]
         .into_iter()
@@ -204,8 +204,8 @@ fn check(solver: Solver, max_angle_deg: f64, max_jump_excess_deg: f64) {
 
 #[test]
 fn analytic_solver_recovers_the_synthetic_bird() {
-    // Measured today: angles 2.5-2.9 deg RMS, jump excess 7-13 deg over seeds 1-3.
-    check(Solver::Analytic, 3.5, 16.0);
+    // Measured today: angles 2.0-2.5 deg RMS, jump excess 3.5-6.1 deg over seeds 1-3.
+    check(Solver::Analytic, 2.8, 8.0);
 }
 
 #[test]
