@@ -23,7 +23,8 @@ pub enum SolverArg {
 pub struct Args {
     /// The session file (TOML): capture files, frame rate, units, up axis, rig and marker names.
     session: PathBuf,
-    /// Folder for joints.csv, kinematics.csv, feathers.csv, markers.csv and report.json.
+    /// Folder for joints.csv, kinematics.csv, feathers.csv, markers.csv, frozen.csv, mesh.csv and
+    /// report.json.
     #[arg(long)]
     out: PathBuf,
     /// Override the session's solver.
@@ -103,6 +104,12 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     })?;
     out.add(a.out.join("markers.csv"), |w| {
         fit_dir::write_markers(w, fps, &markers)
+    })?;
+    out.add(a.out.join("frozen.csv"), |w| {
+        fit_dir::write_frozen(w, fps, &markers, &result.body)
+    })?;
+    out.add(a.out.join("mesh.csv"), |w| {
+        fit_dir::write_mesh(w, fps, &result.mesh)
     })?;
     let json = serde_json::to_string_pretty(&report)?;
     out.add(a.out.join("report.json"), |w| {

@@ -27,9 +27,11 @@ fn run_on_the_sample_writes_a_documented_fit_directory() {
         files_in(&dir),
         [
             "feathers.csv",
+            "frozen.csv",
             "joints.csv",
             "kinematics.csv",
             "markers.csv",
+            "mesh.csv",
             "report.json"
         ]
     );
@@ -90,6 +92,31 @@ fn run_on_the_sample_writes_a_documented_fit_directory() {
     let (hf, feathers) = read_csv(&dir.join("feathers.csv"));
     assert_eq!(hf.len(), 2 + 18 * 3);
     assert!(feathers.iter().all(|r| r.iter().all(|v| v.is_finite())));
+    // The marker mesh has all eight of its markers in the sample: an area every frame they exist.
+    let (_, mesh) = read_csv(&dir.join("mesh.csv"));
+    let areas: Vec<f64> = mesh
+        .iter()
+        .map(|r| r[2])
+        .filter(|a| a.is_finite())
+        .collect();
+    assert!(
+        areas.len() > 80 && areas.iter().all(|a| *a > 5e-4 && *a < 5e-2),
+        "{areas:?}"
+    );
+    // Frozen: relative to the moving body, the shoulder barely moves.
+    let (hz, frozen) = read_csv(&dir.join("frozen.csv"));
+    let k = hz.iter().position(|h| h == "shoulder_forward").unwrap();
+    let xs: Vec<f64> = frozen
+        .iter()
+        .map(|r| r[k])
+        .filter(|v| v.is_finite())
+        .collect();
+    let spread =
+        xs.iter().cloned().fold(f64::MIN, f64::max) - xs.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(
+        spread < 0.01,
+        "the frozen shoulder moves {spread} m forward and back"
+    );
     let markers = std::fs::read_to_string(dir.join("markers.csv")).unwrap();
     assert!(markers.contains(",filled") || markers.contains(",smoothed"));
 }

@@ -5,6 +5,7 @@ use std::io::Write;
 
 use super::num;
 use crate::V3;
+use crate::body::BodyFrame;
 use crate::fit::Markers;
 use crate::kinematics::Angles;
 use crate::pose::Pose;
@@ -96,6 +97,46 @@ pub fn write_markers(w: &mut impl Write, fps: f64, m: &Markers) -> std::io::Resu
             row.push(m.provenance(n, f).as_str().to_owned());
         }
         writeln!(w, "{}", row.join(","))?;
+    }
+    Ok(())
+}
+
+/// The markers relative to the moving body reference, in body axes (forward, left, up): the
+/// study's "frozen" view, as if filmed in a wind tunnel.
+pub fn write_frozen(
+    w: &mut impl Write,
+    fps: f64,
+    m: &Markers,
+    body: &BodyFrame,
+) -> std::io::Result<()> {
+    let names: Vec<&str> = m.landmarks().collect();
+    let mut h = vec!["frame".to_owned(), "time".to_owned()];
+    for n in &names {
+        for a in ["forward", "left", "up"] {
+            h.push(format!("{n}_{a}"));
+        }
+    }
+    writeln!(w, "{}", h.join(","))?;
+    for f in 0..m.n_frames {
+        let mut row = vec![f.to_string(), time(fps, f)];
+        for n in &names {
+            row.extend(xyz(m.get(n, f).map(|p| body.frozen(&p, f))));
+        }
+        writeln!(w, "{}", row.join(","))?;
+    }
+    Ok(())
+}
+
+/// The study's marker mesh per frame: area (m^2) and semi-span (m).
+pub fn write_mesh(
+    w: &mut impl Write,
+    fps: f64,
+    mesh: &[Option<(f64, f64)>],
+) -> std::io::Result<()> {
+    writeln!(w, "frame,time,mesh_area_m2,mesh_span_m")?;
+    for (f, v) in mesh.iter().enumerate() {
+        let (a, s) = v.unwrap_or((f64::NAN, f64::NAN));
+        writeln!(w, "{f},{},{},{}", time(fps, f), num(a), num(s))?;
     }
     Ok(())
 }

@@ -1,0 +1,82 @@
+//! Rig and session files, and the landmark rules they share.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use wingfit_core::fit::Markers;
+use wingfit_core::rig::Rig;
+use wingfit_core::tracks::{Provenance, Sample3, Tracks3d};
+
+fn rigs() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../rigs")
+}
+
+#[test]
+fn the_shipped_rigs_load() {
+    let b = Rig::load(&rigs().join("red_winged_blackbird.toml")).unwrap();
+    assert_eq!(b.feathers.len(), 18);
+    assert_eq!(
+        b.feathers
+            .iter()
+            .filter(|f| f.name.starts_with('p'))
+            .count(),
+        9
+    );
+    assert!((b.bones.humerus.length - 0.02567).abs() < 1e-9);
+    let p = Rig::load(&rigs().join("pigeon.toml")).unwrap();
+    assert_eq!(p.feathers.len(), 19);
+    assert!((p.bones.manus.length - 0.0625).abs() < 1e-9);
+}
+
+#[test]
+fn rig_errors_name_the_line_or_field() {
+    let text = std::fs::read_to_string(rigs().join("red_winged_blackbird.toml")).unwrap();
+    let dir = tempfile_dir();
+    let bad = text.replacen("estimate = true", "estimate = true\ncolour = \"red\"", 1);
+    let p = dir.join("bad_rig.toml");
+    std::fs::write(&p, &bad).unwrap();
+    let e = Rig::load(&p).unwrap_err().to_string();
+    let line = bad.lines().position(|l| l.starts_with("colour")).unwrap() + 1;
+    assert!(
+        e.contains("bad_rig.toml") && e.contains(&format!("line {line}")) && e.contains("colour"),
+        "{e}"
+    );
+    let bad = text.replacen("landmark = \"elbow\"", "landmark = \"knee\"", 1);
+    std::fs::write(&p, &bad).unwrap();
+    let e = Rig::load(&p).unwrap_err().to_string();
+    assert!(
+        e.contains("unknown landmark `knee`") && e.contains("markers["),
+        "{e}"
+    );
+    std::fs::remove_dir_all(dir).ok();
+}
+
+fn tempfile_dir() -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("wingfit-rig-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn a_dorsal_duplicate_merges_with_its_ventral_twin() {
+    let mut t = Tracks3d::new(vec!["pt1".into(), "pt2".into()], 3);
+    let s = |x: f64, p: Provenance| Sample3 {
+        xyz: [x, 0.0, 0.0],
+        provenance: p,
+        cameras: 0,
+        residual: f64::NAN,
+    };
+    t.set(0, 0, s(1.0, Provenance::Measured));
+    t.set(1, 0, s(3.0, Provenance::Filled));
+    t.set(0, 1, s(5.0, Provenance::Measured));
+    t.set(1, 2, s(7.0, Provenance::Measured));
+    let map: BTreeMap<String, String> = [("pt1", "wrist"), ("pt2", "wrist_dorsal")]
+        .map(|(a, b)| (a.to_owned(), b.to_owned()))
+        .into();
+    let m = Markers::from_tracks(&t, &map).unwrap();
+    assert_eq!(m.landmarks().collect::<Vec<_>>(), ["wrist"]);
+    assert_eq!(m.get("wrist", 0).unwrap().x, 2.0);
+    assert_eq!(m.provenance("wrist", 0), Provenance::Filled);
+    assert_eq!(m.get("wrist", 1).unwrap().x, 5.0);
+    assert_eq!(m.get("wrist", 2).unwrap().x, 7.0);
+}
