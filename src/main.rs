@@ -11,6 +11,7 @@ macro_rules! outln {
 
 mod calibrate;
 mod convention;
+mod export;
 mod info;
 mod output;
 mod progress;
@@ -46,6 +47,8 @@ enum Command {
     Fill(reconstruct::FillArgs),
     /// Fit the wing rig to a capture described by a session file and write the fit directory.
     Run(run::Args),
+    /// Export a fit directory for graphics tools.
+    Export(export::Args),
     /// Summarise any capture file wingfit reads: points, cameras, frames, coverage and gaps.
     Info(info::Args),
     /// Write a synthetic capture (cameras, calibration object, 2D tracks, ground truth).
@@ -60,6 +63,7 @@ fn main() -> ExitCode {
         Command::Reconstruct(a) => reconstruct::run(a, &reporter),
         Command::Fill(a) => reconstruct::run_fill(a, &reporter),
         Command::Run(a) => run::run(a, &reporter),
+        Command::Export(a) => export::run(a),
         Command::Info(a) => info::run(a),
         Command::Synth(a) => synth::run(a),
     };

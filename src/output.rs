@@ -45,6 +45,13 @@ impl Outputs {
             tmp.write_all(bytes)
                 .and_then(|_| tmp.flush())
                 .with_context(|| format!("writing {}", path.display()))?;
+            // Temporary files are private (0600); an output is an ordinary file.
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644))
+                    .with_context(|| format!("setting the permissions of {}", path.display()))?;
+            }
             staged.push((tmp, path));
         }
         for (tmp, path) in staged {

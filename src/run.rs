@@ -111,10 +111,25 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     out.add(a.out.join("mesh.csv"), |w| {
         fit_dir::write_mesh(w, fps, &result.mesh)
     })?;
+    // The rig goes with the fit, so that the fit directory can be exported on its own.
+    let rig_text = std::fs::read(&session.rig)
+        .with_context(|| format!("reading {}", session.rig.display()))?;
+    out.add(a.out.join("rig.toml"), |w| {
+        w.extend_from_slice(&rig_text);
+        Ok(())
+    })?;
     let json = serde_json::to_string_pretty(&report)?;
     out.add(a.out.join("report.json"), |w| {
         w.extend_from_slice(json.as_bytes());
         w.push(b'\n');
+        Ok(())
+    })?;
+    out.commit()?;
+    // wing.glb is made from the files just written, the same way `wingfit export` makes it.
+    let glb = crate::export::glb(&a.out).context("exporting wing.glb")?;
+    let mut out = Outputs::default();
+    out.add(a.out.join("wing.glb"), |w| {
+        w.extend_from_slice(&glb);
         Ok(())
     })?;
     out.commit()?;

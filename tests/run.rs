@@ -32,7 +32,9 @@ fn run_on_the_sample_writes_a_documented_fit_directory() {
             "kinematics.csv",
             "markers.csv",
             "mesh.csv",
-            "report.json"
+            "report.json",
+            "rig.toml",
+            "wing.glb"
         ]
     );
     let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -311,4 +313,30 @@ fn the_lsq_solver_and_a_mirrored_wing_run_from_the_command_line() {
     assert!(o.status.success(), "{}", stderr(&o));
     let rms = joints_rms(&fit, &left);
     assert!(rms < 0.001, "mirrored lsq joints {rms} m RMS");
+}
+
+#[test]
+fn export_refuses_an_incomplete_fit_directory() {
+    let out = tempfile::tempdir().unwrap();
+    let fit = out.path().join("fit");
+    let o = run(&["run", sample_session(), "--out", fit.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(fit.join("wing.glb").is_file());
+    std::fs::remove_file(fit.join("feathers.csv")).unwrap();
+    let glb = out.path().join("again.glb");
+    let o = run(&[
+        "export",
+        fit.to_str().unwrap(),
+        "--format",
+        "glb",
+        "--out",
+        glb.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("not a complete fit directory") && err.contains("feathers.csv"),
+        "{err}"
+    );
+    assert!(!glb.exists());
 }

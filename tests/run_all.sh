@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole wingfit test suite, on a fresh machine: formatting and lints, the Rust unit and
-# end-to-end tests, then the Python checks (csaps) in a local venv that this script makes.
+# end-to-end tests, then the Python checks (csaps, the glTF validator) in a local venv and a local
+# npm folder that this script makes.
 # Real-data tests read ../shared/data (or $WINGFIT_DATA); under CI=true a missing folder fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,4 +14,6 @@ if [[ ! -x .venv/bin/python ]]; then
   python3 -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
+# The Khronos glTF validator (npm), pinned in tests/node/package.json.
+npm install --prefix tests/node --no-audit --no-fund --no-package-lock --loglevel=error
 WINGFIT_BIN="$PWD/target/release/wingfit" .venv/bin/python -m pytest tests/python -q -rs

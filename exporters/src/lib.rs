@@ -1,5 +1,22 @@
-//! wingfit-export: outputs for graphics tools (glTF, USD, BVH, overlay images). It depends on
-//! wingfit-core and never the other way round. The exporters arrive with the export issue; until
-//! then this crate only fixes the seam.
+//! wingfit-export: outputs for graphics tools. It reads a fit directory (`wingfit run --out DIR`),
+//! turns the fitted joints and feathers into an animated skeleton, and writes it as glTF. USD,
+//! BVH and overlay images come with their issues. It depends on wingfit-core, never the reverse.
 
-pub use wingfit_core as core;
+pub mod fitdir;
+pub mod gltf;
+pub mod skeleton;
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Core(#[from] wingfit_core::Error),
+    #[error("{path}: {message}")]
+    Input {
+        path: std::path::PathBuf,
+        message: String,
+    },
+    #[error("{0}")]
+    Invalid(String),
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;

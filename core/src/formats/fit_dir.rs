@@ -140,3 +140,147 @@ pub fn write_mesh(
     }
     Ok(())
 }
+
+/// Reads joints.csv back: one pose per frame, None where the frame was not fitted.
+pub fn read_joints(path: &std::path::Path) -> crate::Result<Vec<Option<Pose>>> {
+    let t = super::table::read(path, true)?;
+    let want = [
+        "frame",
+        "time",
+        "shoulder_x",
+        "shoulder_y",
+        "shoulder_z",
+        "elbow_x",
+        "elbow_y",
+        "elbow_z",
+        "wrist_x",
+        "wrist_y",
+        "wrist_z",
+        "manus_tip_x",
+        "manus_tip_y",
+        "manus_tip_z",
+    ];
+    if t.header != want {
+        return Err(crate::Error::parse(
+            path,
+            Some(1),
+            None,
+            format!("expected the joints.csv header `{}`", want.join(",")),
+        ));
+    }
+    Ok(t.rows
+        .iter()
+        .map(|r| {
+            let v = |k: usize| V3::new(r[k], r[k + 1], r[k + 2]);
+            r[2..14].iter().all(|x| x.is_finite()).then(|| Pose {
+                shoulder: v(2),
+                elbow: v(5),
+                wrist: v(8),
+                manus_tip: v(11),
+            })
+        })
+        .collect())
+}
+
+/// Reads feathers.csv back: the feather names and their tips per frame.
+/// Feather tips per frame (None where not fitted).
+pub type FeatherTips = Vec<Option<Vec<V3>>>;
+
+pub fn read_feathers(path: &std::path::Path) -> crate::Result<(Vec<String>, FeatherTips)> {
+    let t = super::table::read(path, true)?;
+    let bad = || {
+        crate::Error::parse(
+            path,
+            Some(1),
+            None,
+            "expected `frame,time` then `<feather>_tip_x,_y,_z` columns",
+        )
+    };
+    if t.header.len() < 2
+        || t.header[0] != "frame"
+        || t.header[1] != "time"
+        || !(t.header.len() - 2).is_multiple_of(3)
+    {
+        return Err(bad());
+    }
+    let names = t.header[2..]
+        .chunks(3)
+        .map(|c| {
+            c[0].strip_suffix("_tip_x")
+                .map(str::to_owned)
+                .ok_or_else(bad)
+        })
+        .collect::<crate::Result<Vec<_>>>()?;
+    let rows = t
+        .rows
+        .iter()
+        .map(|r| {
+            let tips: Vec<V3> = r[2..]
+                .chunks(3)
+                .map(|c| V3::new(c[0], c[1], c[2]))
+                .collect();
+            tips.iter()
+                .all(|p| p.iter().all(|v| v.is_finite()))
+                .then_some(tips)
+        })
+        .collect();
+    Ok((names, rows))
+}
+
+/// Reads markers.csv back.
+pub fn read_markers(path: &std::path::Path) -> crate::Result<Markers> {
+    let text = super::read_text(path)?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let bad = |line: usize, msg: &str| crate::Error::parse(path, Some(line), None, msg.to_owned());
+    if header.len() < 2
+        || header[0] != "frame"
+        || header[1] != "time"
+        || !(header.len() - 2).is_multiple_of(4)
+    {
+        return Err(bad(
+            1,
+            "expected `frame,time` then `<landmark>_x,_y,_z,_provenance` columns",
+        ));
+    }
+    let names: Vec<&'static str> = header[2..]
+        .chunks(4)
+        .map(|c| {
+            c[0].strip_suffix("_x")
+                .and_then(crate::rig::base_landmark)
+                .ok_or_else(|| bad(1, &format!("`{}` is not a landmark column", c[0])))
+        })
+        .collect::<crate::Result<_>>()?;
+    let rows: Vec<&str> = lines.filter(|l| !l.trim().is_empty()).collect();
+    let mut pos = vec![Vec::with_capacity(rows.len()); names.len()];
+    let mut prov = vec![Vec::with_capacity(rows.len()); names.len()];
+    for (i, line) in rows.iter().enumerate() {
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells.len() != header.len() {
+            return Err(bad(
+                i + 2,
+                &format!(
+                    "{} fields where the header has {}",
+                    cells.len(),
+                    header.len()
+                ),
+            ));
+        }
+        for (k, c) in cells[2..].chunks(4).enumerate() {
+            let num = |s: &str| {
+                s.parse::<f64>()
+                    .map_err(|_| bad(i + 2, &format!("`{s}` is not a number")))
+            };
+            let p = V3::new(num(c[0])?, num(c[1])?, num(c[2])?);
+            let pv = crate::tracks::Provenance::parse(c[3])
+                .ok_or_else(|| bad(i + 2, &format!("`{}` is not a provenance", c[3])))?;
+            pos[k].push(p.iter().all(|v| v.is_finite()).then_some(p));
+            prov[k].push(pv);
+        }
+    }
+    let mut m = Markers::new(rows.len());
+    for (k, n) in names.into_iter().enumerate() {
+        m.insert(n, std::mem::take(&mut pos[k]), std::mem::take(&mut prov[k]));
+    }
+    Ok(m)
+}

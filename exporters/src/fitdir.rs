@@ -1,0 +1,111 @@
+//! A fit directory read back: what the exporters need of `wingfit run`'s outputs.
+
+use std::path::{Path, PathBuf};
+
+use wingfit_core::V3;
+use wingfit_core::fit::Markers;
+use wingfit_core::formats::fit_dir;
+use wingfit_core::pose::Pose;
+use wingfit_core::rig::Rig;
+
+use crate::{Error, Result};
+
+pub struct FitDir {
+    pub path: PathBuf,
+    pub fps: f64,
+    pub solver: String,
+    pub side: String,
+    pub rig: Rig,
+    pub joints: Vec<Option<Pose>>,
+    pub feather_names: Vec<String>,
+    pub feathers: Vec<Option<Vec<V3>>>,
+    pub markers: Markers,
+}
+
+const FILES: [&str; 5] = [
+    "report.json",
+    "rig.toml",
+    "joints.csv",
+    "feathers.csv",
+    "markers.csv",
+];
+
+impl FitDir {
+    pub fn load(dir: &Path) -> Result<FitDir> {
+        let missing: Vec<&str> = FILES
+            .iter()
+            .copied()
+            .filter(|f| !dir.join(f).is_file())
+            .collect();
+        if !missing.is_empty() {
+            return Err(Error::Input {
+                path: dir.to_owned(),
+                message: format!(
+                    "not a complete fit directory: no {} (make one with `wingfit run SESSION --out DIR`)",
+                    missing.join(", ")
+                ),
+            });
+        }
+        let rp = dir.join("report.json");
+        let text = std::fs::read_to_string(&rp).map_err(|e| Error::Input {
+            path: rp.clone(),
+            message: e.to_string(),
+        })?;
+        let report: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Input {
+            path: rp.clone(),
+            message: format!("not JSON: {e}"),
+        })?;
+        let field = |k: &str| {
+            report.get(k).ok_or_else(|| Error::Input {
+                path: rp.clone(),
+                message: format!("no `{k}`"),
+            })
+        };
+        let fps = field("fps")?
+            .as_f64()
+            .filter(|f| *f > 0.0)
+            .ok_or_else(|| Error::Input {
+                path: rp.clone(),
+                message: "`fps` is not a positive number".into(),
+            })?;
+        let solver = field("solver")?.as_str().unwrap_or("?").to_owned();
+        let side = field("side")?.as_str().unwrap_or("?").to_owned();
+        let rig = Rig::load(&dir.join("rig.toml"))?;
+        let joints = fit_dir::read_joints(&dir.join("joints.csv"))?;
+        let (feather_names, feathers) = fit_dir::read_feathers(&dir.join("feathers.csv"))?;
+        let markers = fit_dir::read_markers(&dir.join("markers.csv"))?;
+        let n = joints.len();
+        if feathers.len() != n || markers.n_frames != n {
+            return Err(Error::Input {
+                path: dir.to_owned(),
+                message: format!(
+                    "joints.csv has {n} frames, feathers.csv {}, markers.csv {}",
+                    feathers.len(),
+                    markers.n_frames
+                ),
+            });
+        }
+        if feather_names.len() != rig.feathers.len()
+            || feather_names
+                .iter()
+                .zip(&rig.feathers)
+                .any(|(a, b)| *a != b.name)
+        {
+            return Err(Error::Input {
+                path: dir.join("feathers.csv"),
+                message: "its feathers are not those of rig.toml".into(),
+            });
+        }
+        Ok(FitDir {
+            path: dir.to_owned(),
+            fps,
+            solver,
+            side,
+            rig,
+            joints,
+            feather_names,
+            feathers,
+            markers,
+        })
+    }
+}

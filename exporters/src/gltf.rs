@@ -1,0 +1,453 @@
+//! glTF 2.0 binary (.glb) of the fitted wing: one skin (root, humerus, forearm, manus and a joint
+//! per feather) so that Blender imports one armature, rod meshes rigidly skinned to their joints,
+//! animated empties for the markers, and one animation at the capture rate with keyframes only
+//! on fitted frames (a viewer interpolates across the others; extras say which frames were fitted
+//! and, per marker keyframe, whether the sample was measured, smoothed or filled). Y up, metres.
+
+use gltf::json;
+use json::validation::{Checked::Valid, USize64};
+use json::{Accessor, Index, Node};
+use nalgebra::Matrix4;
+use serde_json::json;
+use wingfit_core::V3;
+
+use crate::fitdir::FitDir;
+use crate::skeleton::{Skeleton, y_up};
+use crate::{Error, Result};
+
+/// The binary chunk being assembled, with glTF's alignment rules.
+#[derive(Default)]
+struct Bin {
+    data: Vec<u8>,
+}
+
+impl Bin {
+    fn push_f32(&mut self, v: &[f32]) -> (usize, usize) {
+        self.align(4);
+        let off = self.data.len();
+        for x in v {
+            self.data.extend_from_slice(&x.to_le_bytes());
+        }
+        (off, v.len() * 4)
+    }
+
+    fn push_u16(&mut self, v: &[u16]) -> (usize, usize) {
+        self.align(4);
+        let off = self.data.len();
+        for x in v {
+            self.data.extend_from_slice(&x.to_le_bytes());
+        }
+        (off, v.len() * 2)
+    }
+
+    fn align(&mut self, a: usize) {
+        while !self.data.len().is_multiple_of(a) {
+            self.data.push(0);
+        }
+    }
+}
+
+struct Builder {
+    root: json::Root,
+    bin: Bin,
+}
+
+impl Builder {
+    fn view(
+        &mut self,
+        (offset, len): (usize, usize),
+        target: Option<json::buffer::Target>,
+    ) -> Index<json::buffer::View> {
+        self.root.push(json::buffer::View {
+            buffer: Index::new(0),
+            byte_length: USize64(len as u64),
+            byte_offset: Some(USize64(offset as u64)),
+            byte_stride: None,
+            extensions: None,
+            extras: Default::default(),
+            name: None,
+            target: target.map(Valid),
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn accessor(
+        &mut self,
+        view: Index<json::buffer::View>,
+        count: usize,
+        ct: json::accessor::ComponentType,
+        ty: json::accessor::Type,
+        min: Option<serde_json::Value>,
+        max: Option<serde_json::Value>,
+        name: &str,
+    ) -> Index<Accessor> {
+        self.root.push(Accessor {
+            buffer_view: Some(view),
+            byte_offset: Some(USize64(0)),
+            count: USize64(count as u64),
+            component_type: Valid(json::accessor::GenericComponentType(ct)),
+            extensions: None,
+            extras: Default::default(),
+            type_: Valid(ty),
+            min,
+            max,
+            name: Some(name.to_owned()),
+            normalized: false,
+            sparse: None,
+        })
+    }
+
+    fn floats(
+        &mut self,
+        v: &[f32],
+        ty: json::accessor::Type,
+        target: Option<json::buffer::Target>,
+        bounds: bool,
+        name: &str,
+    ) -> Index<Accessor> {
+        let width = match ty {
+            json::accessor::Type::Scalar => 1,
+            json::accessor::Type::Vec3 => 3,
+            json::accessor::Type::Vec4 => 4,
+            json::accessor::Type::Mat4 => 16,
+            _ => 1,
+        };
+        let (min, max) = if bounds {
+            let mut lo = vec![f32::INFINITY; width];
+            let mut hi = vec![f32::NEG_INFINITY; width];
+            for c in v.chunks(width) {
+                for k in 0..width {
+                    lo[k] = lo[k].min(c[k]);
+                    hi[k] = hi[k].max(c[k]);
+                }
+            }
+            (Some(json!(lo)), Some(json!(hi)))
+        } else {
+            (None, None)
+        };
+        let r = self.bin.push_f32(v);
+        let view = self.view(r, target);
+        self.accessor(
+            view,
+            v.len() / width,
+            json::accessor::ComponentType::F32,
+            ty,
+            min,
+            max,
+            name,
+        )
+    }
+}
+
+fn extras(v: serde_json::Value) -> json::Extras {
+    serde_json::value::to_raw_value(&v).ok()
+}
+
+fn f3(v: V3) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+/// Eight corners and twelve triangles of a square rod along +Y, in joint space.
+fn rod(length: f64, r: f64) -> (Vec<V3>, Vec<[u16; 3]>) {
+    let mut v = Vec::new();
+    for y in [0.0, length] {
+        for (x, z) in [(-r, -r), (r, -r), (r, r), (-r, r)] {
+            v.push(V3::new(x, y, z));
+        }
+    }
+    let t = vec![
+        [0, 2, 1],
+        [0, 3, 2],
+        [4, 5, 6],
+        [4, 6, 7],
+        [0, 1, 5],
+        [0, 5, 4],
+        [1, 2, 6],
+        [1, 6, 5],
+        [2, 3, 7],
+        [2, 7, 6],
+        [3, 0, 4],
+        [3, 4, 7],
+    ];
+    (v, t)
+}
+
+pub fn to_glb(fit: &FitDir, sk: &Skeleton) -> Result<Vec<u8>> {
+    use json::accessor::{ComponentType as C, Type as T};
+    use json::buffer::Target;
+    let mut b = Builder {
+        root: json::Root {
+            asset: json::Asset {
+                generator: Some(format!("wingfit {}", env!("CARGO_PKG_VERSION"))),
+                ..Default::default()
+            },
+            ..Default::default()
+        },
+        bin: Bin::default(),
+    };
+    let nj = sk.joints.len();
+    // Joint nodes, parents before children, with the rest pose as their local transforms.
+    let mut nodes: Vec<Node> = (0..nj)
+        .map(|j| {
+            let l = sk.local(&sk.bind, j);
+            let q = l.rotation.coords;
+            Node {
+                name: Some(sk.joints[j].name.clone()),
+                translation: Some(f3(l.translation.vector)),
+                rotation: Some(json::scene::UnitQuaternion([
+                    q.x as f32, q.y as f32, q.z as f32, q.w as f32,
+                ])),
+                ..Default::default()
+            }
+        })
+        .collect();
+    for j in 0..nj {
+        if let Some(p) = sk.joints[j].parent {
+            nodes[p]
+                .children
+                .get_or_insert_with(Vec::new)
+                .push(Index::new(j as u32));
+        }
+    }
+    for n in nodes {
+        b.root.push(n);
+    }
+
+    // Rods, skinned rigidly: each vertex belongs to one joint with weight 1.
+    let (mut pos, mut jnt, mut wgt, mut idx) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (j, joint) in sk.joints.iter().enumerate() {
+        if joint.length <= 0.0 {
+            continue;
+        }
+        let (v, t) = rod(joint.length, joint.radius);
+        let base = (pos.len() / 3) as u16;
+        for p in v {
+            pos.extend(f3((sk.bind[j] * nalgebra::Point3::from(p)).coords));
+            jnt.extend([j as u16, 0, 0, 0]);
+            wgt.extend([1.0f32, 0.0, 0.0, 0.0]);
+        }
+        for tri in t {
+            idx.extend(tri.map(|i| base + i));
+        }
+    }
+    let a_pos = b.floats(
+        &pos,
+        T::Vec3,
+        Some(Target::ArrayBuffer),
+        true,
+        "rod positions",
+    );
+    let r = b.bin.push_u16(&jnt);
+    let v = b.view(r, Some(Target::ArrayBuffer));
+    let a_jnt = b.accessor(v, jnt.len() / 4, C::U16, T::Vec4, None, None, "rod joints");
+    let a_wgt = b.floats(
+        &wgt,
+        T::Vec4,
+        Some(Target::ArrayBuffer),
+        false,
+        "rod weights",
+    );
+    let r = b.bin.push_u16(&idx);
+    let v = b.view(r, Some(Target::ElementArrayBuffer));
+    let a_idx = b.accessor(v, idx.len(), C::U16, T::Scalar, None, None, "rod indices");
+    let mut attributes = std::collections::BTreeMap::new();
+    attributes.insert(Valid(json::mesh::Semantic::Positions), a_pos);
+    attributes.insert(Valid(json::mesh::Semantic::Joints(0)), a_jnt);
+    attributes.insert(Valid(json::mesh::Semantic::Weights(0)), a_wgt);
+    let mesh = b.root.push(json::Mesh {
+        name: Some("wing rods".into()),
+        primitives: vec![json::mesh::Primitive {
+            attributes,
+            extensions: None,
+            extras: Default::default(),
+            indices: Some(a_idx),
+            material: None,
+            mode: Valid(json::mesh::Mode::Triangles),
+            targets: None,
+        }],
+        weights: None,
+        extensions: None,
+        extras: Default::default(),
+    });
+    let ibm: Vec<f32> = sk
+        .bind
+        .iter()
+        .flat_map(|g| {
+            let m: Matrix4<f64> = g.inverse().to_homogeneous();
+            m.as_slice().iter().map(|x| *x as f32).collect::<Vec<_>>()
+        })
+        .collect();
+    let a_ibm = b.floats(&ibm, T::Mat4, None, false, "inverse bind matrices");
+    let skin = b.root.push(json::Skin {
+        extensions: None,
+        extras: Default::default(),
+        inverse_bind_matrices: Some(a_ibm),
+        joints: (0..nj as u32).map(Index::new).collect(),
+        name: Some("wing".into()),
+        skeleton: Some(Index::new(0)),
+    });
+    let mesh_node = b.root.push(Node {
+        name: Some("wing mesh".into()),
+        mesh: Some(mesh),
+        skin: Some(skin),
+        ..Default::default()
+    });
+
+    // The animation: one sampler pair per joint on the fitted frames.
+    let fitted: Vec<usize> = (0..sk.frames.len())
+        .filter(|&f| sk.frames[f].is_some())
+        .collect();
+    let times: Vec<f32> = fitted
+        .iter()
+        .map(|&f| (f as f64 / fit.fps) as f32)
+        .collect();
+    let a_time = b.floats(&times, T::Scalar, None, true, "fitted frame times");
+    let mut channels = Vec::new();
+    let mut samplers = Vec::new();
+    for j in 0..nj {
+        let (mut tr, mut ro) = (Vec::new(), Vec::new());
+        for &f in &fitted {
+            let Some(g) = &sk.frames[f] else { continue };
+            let l = sk.local(g, j);
+            tr.extend(f3(l.translation.vector));
+            let q = l.rotation.coords;
+            ro.extend([q.x as f32, q.y as f32, q.z as f32, q.w as f32]);
+        }
+        for (path, data, ty) in [
+            (json::animation::Property::Translation, tr, T::Vec3),
+            (json::animation::Property::Rotation, ro, T::Vec4),
+        ] {
+            let out = b.floats(
+                &data,
+                ty,
+                None,
+                false,
+                &format!("{} {:?}", sk.joints[j].name, path),
+            );
+            samplers.push(json::animation::Sampler {
+                extensions: None,
+                extras: Default::default(),
+                input: a_time,
+                interpolation: Valid(json::animation::Interpolation::Linear),
+                output: out,
+            });
+            channels.push(json::animation::Channel {
+                sampler: Index::new(samplers.len() as u32 - 1),
+                target: json::animation::Target {
+                    extensions: None,
+                    extras: Default::default(),
+                    node: Index::new(j as u32),
+                    path: Valid(path),
+                },
+                extensions: None,
+                extras: Default::default(),
+            });
+        }
+    }
+
+    // Marker empties, keyed where the marker is present.
+    let mut marker_nodes = Vec::new();
+    for l in fit.markers.landmarks() {
+        let frames: Vec<usize> = (0..fit.markers.n_frames)
+            .filter(|&f| fit.markers.get(l, f).is_some())
+            .collect();
+        if frames.is_empty() {
+            continue;
+        }
+        let first = fit.markers.get(l, frames[0]).map(y_up).unwrap_or_default();
+        let provenance: Vec<&str> = frames
+            .iter()
+            .map(|&f| fit.markers.provenance(l, f).as_str())
+            .collect();
+        let node = b.root.push(Node {
+            name: Some(format!("marker {l}")),
+            translation: Some(f3(first)),
+            extras: extras(json!({ "landmark": l, "frames": frames, "provenance": provenance })),
+            ..Default::default()
+        });
+        marker_nodes.push(node);
+        let t: Vec<f32> = frames
+            .iter()
+            .map(|&f| (f as f64 / fit.fps) as f32)
+            .collect();
+        let p: Vec<f32> = frames
+            .iter()
+            .flat_map(|&f| f3(fit.markers.get(l, f).map(y_up).unwrap_or_default()))
+            .collect();
+        let a_t = b.floats(&t, T::Scalar, None, true, &format!("marker {l} times"));
+        let a_p = b.floats(&p, T::Vec3, None, false, &format!("marker {l} positions"));
+        samplers.push(json::animation::Sampler {
+            extensions: None,
+            extras: Default::default(),
+            input: a_t,
+            interpolation: Valid(json::animation::Interpolation::Linear),
+            output: a_p,
+        });
+        channels.push(json::animation::Channel {
+            sampler: Index::new(samplers.len() as u32 - 1),
+            target: json::animation::Target {
+                extensions: None,
+                extras: Default::default(),
+                node,
+                path: Valid(json::animation::Property::Translation),
+            },
+            extensions: None,
+            extras: Default::default(),
+        });
+    }
+    let markers_node = b.root.push(Node {
+        name: Some("markers".into()),
+        children: Some(marker_nodes),
+        ..Default::default()
+    });
+    b.root.push(json::Animation {
+        extensions: None,
+        extras: Default::default(),
+        channels,
+        name: Some("wingbeat".into()),
+        samplers,
+    });
+
+    let fitted_flags: Vec<bool> = sk.frames.iter().map(Option::is_some).collect();
+    let scene = b.root.push(json::Scene {
+        extensions: None,
+        extras: extras(json!({
+            "units": "m",
+            "up": "+y (the capture's +z)",
+            "source": fit.path.display().to_string(),
+            "rig": fit.rig.name,
+            "side": fit.side,
+            "solver": fit.solver,
+            "fps": fit.fps,
+            "fitted": fitted_flags,
+        })),
+        name: Some("wingfit".into()),
+        nodes: vec![Index::new(0), mesh_node, markers_node],
+    });
+    b.root.scene = Some(scene);
+    b.bin.align(4);
+    b.root.push(json::Buffer {
+        byte_length: USize64(b.bin.data.len() as u64),
+        extensions: None,
+        extras: Default::default(),
+        name: None,
+        uri: None,
+    });
+    let text = json::serialize::to_string(&b.root)
+        .map_err(|e| Error::Invalid(format!("glTF serialisation: {e}")))?;
+    let mut text = text.into_bytes();
+    while !text.len().is_multiple_of(4) {
+        text.push(b' ');
+    }
+    let glb = gltf::binary::Glb {
+        header: gltf::binary::Header {
+            magic: *b"glTF",
+            version: 2,
+            length: (12 + 8 + text.len() + 8 + b.bin.data.len()) as u32,
+        },
+        json: std::borrow::Cow::Owned(text),
+        bin: Some(std::borrow::Cow::Owned(b.bin.data)),
+    };
+    glb.to_vec()
+        .map_err(|e| Error::Invalid(format!("writing the glb: {e}")))
+}

@@ -1,0 +1,181 @@
+//! The fitted wing as an animated skeleton for graphics tools: a root at the shoulder, the
+//! humerus, forearm and manus, and one joint per feather, each with its +Y axis along the bone
+//! (Blender's bone convention) and +Z towards the dorsal side of the arm's plane. Transforms are
+//! global, in a Y-up frame: the capture's Z-up axes map as (x, y, z) -> (x, z, -y).
+
+use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion};
+use wingfit_core::V3;
+use wingfit_core::feathers::insertion;
+use wingfit_core::pose::Pose;
+use wingfit_core::rig::BoneName;
+
+use crate::fitdir::FitDir;
+use crate::{Error, Result};
+
+pub type Iso = Isometry3<f64>;
+
+pub fn y_up(p: V3) -> V3 {
+    V3::new(p.x, p.z, -p.y)
+}
+
+#[derive(Debug, Clone)]
+pub struct Joint {
+    pub name: String,
+    pub parent: Option<usize>,
+    /// Length of the rod drawn along +Y, metres (0 for the root).
+    pub length: f64,
+    pub radius: f64,
+}
+
+pub struct Skeleton {
+    pub joints: Vec<Joint>,
+    /// Global transforms per frame; None where the frame was not fitted.
+    pub frames: Vec<Option<Vec<Iso>>>,
+    /// The rest pose: the first fitted frame.
+    pub bind: Vec<Iso>,
+}
+
+/// A bone frame at `head` with +Y towards `tail` and +Z as close to `normal` as it can be.
+fn frame(head: V3, tail: V3, normal: V3) -> Iso {
+    let y = (tail - head).normalize();
+    let mut z = normal - y * normal.dot(&y);
+    if z.norm() < 1e-9 {
+        // The normal lies along the bone: any perpendicular will do, and it only happens for a
+        // degenerate fit.
+        z = y.cross(&V3::new(1.0, 0.0, 0.0));
+    }
+    let z = z.normalize();
+    let x = y.cross(&z);
+    let r = Rotation3::from_basis_unchecked(&[x, y, z]);
+    Iso::from_parts(
+        Translation3::from(head),
+        UnitQuaternion::from_rotation_matrix(&r),
+    )
+}
+
+pub fn build(fit: &FitDir) -> Result<Skeleton> {
+    let rig = &fit.rig;
+    let mut joints = vec![
+        Joint {
+            name: "root".into(),
+            parent: None,
+            length: 0.0,
+            radius: 0.0,
+        },
+        Joint {
+            name: "humerus".into(),
+            parent: Some(0),
+            length: 0.0,
+            radius: 0.0015,
+        },
+        Joint {
+            name: "forearm".into(),
+            parent: Some(1),
+            length: 0.0,
+            radius: 0.0012,
+        },
+        Joint {
+            name: "manus".into(),
+            parent: Some(2),
+            length: 0.0,
+            radius: 0.001,
+        },
+    ];
+    for f in &rig.feathers {
+        let parent = if f.bone == BoneName::Manus { 3 } else { 2 };
+        joints.push(Joint {
+            name: f.name.clone(),
+            parent: Some(parent),
+            length: f.length,
+            radius: 0.0006,
+        });
+    }
+    let up = V3::new(0.0, 1.0, 0.0);
+    let mut normal = up;
+    let mut bind: Option<Vec<Iso>> = None;
+    let mut frames = Vec::with_capacity(fit.joints.len());
+    for (k, pose) in fit.joints.iter().enumerate() {
+        let Some(p) = pose else {
+            frames.push(None);
+            continue;
+        };
+        let q = Pose {
+            shoulder: y_up(p.shoulder),
+            elbow: y_up(p.elbow),
+            wrist: y_up(p.wrist),
+            manus_tip: y_up(p.manus_tip),
+        };
+        let n = (q.elbow - q.shoulder).cross(&(q.wrist - q.elbow));
+        // A straight arm has no plane: keep the last one, which the wing cannot have left in a frame.
+        if n.norm() > 1e-12 {
+            normal = if n.dot(&up) < 0.0 {
+                -n.normalize()
+            } else {
+                n.normalize()
+            };
+        }
+        let mut g = vec![
+            Iso::from_parts(Translation3::from(q.shoulder), UnitQuaternion::identity()),
+            frame(q.shoulder, q.elbow, normal),
+            frame(q.elbow, q.wrist, normal),
+            frame(q.wrist, q.manus_tip, normal),
+        ];
+        for (i, fe) in rig.feathers.iter().enumerate() {
+            let parent = joints[4 + i].parent.unwrap_or(0);
+            let ins = insertion(&q, fe.bone, fe.at);
+            let iso = match &fit.feathers[k] {
+                Some(tips) => frame(ins, y_up(tips[i]), normal),
+                // Feathers not fitted in this frame (no curve markers): they ride on their bone
+                // as in the rest pose.
+                None => match &bind {
+                    Some(b) => g[parent] * (b[parent].inverse() * b[4 + i]),
+                    None => frame(
+                        ins,
+                        ins + (g[parent].rotation * V3::new(0.0, 0.0, -1.0)),
+                        normal,
+                    ),
+                },
+            };
+            g.push(iso);
+        }
+        if bind.is_none() {
+            bind = Some(g.clone());
+        }
+        frames.push(Some(g));
+    }
+    let bind = bind.ok_or_else(|| {
+        Error::Invalid(format!(
+            "{}: no frame was fitted, so there is nothing to export",
+            fit.path.display()
+        ))
+    })?;
+    for (j, joint) in joints.iter_mut().enumerate().take(4).skip(1) {
+        let tail = if j < 3 {
+            bind[j + 1].translation.vector
+        } else {
+            y_up(
+                fit.joints
+                    .iter()
+                    .flatten()
+                    .next()
+                    .map_or(V3::zeros(), |p| p.manus_tip),
+            )
+        };
+        joint.length = (tail - bind[j].translation.vector).norm();
+    }
+    Ok(Skeleton {
+        joints,
+        frames,
+        bind,
+    })
+}
+
+impl Skeleton {
+    /// A joint's transform relative to its parent.
+    pub fn local(&self, globals: &[Iso], j: usize) -> Iso {
+        match self.joints[j].parent {
+            Some(p) => globals[p].inverse() * globals[j],
+            None => globals[j],
+        }
+    }
+}

@@ -1,0 +1,116 @@
+"""wing.glb against the Khronos glTF validator, and its animated joints against joints.csv."""
+
+import csv
+import json
+import pathlib
+import struct
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+
+NODE_TOOLS = ROOT / "tests" / "node"
+RIG = ROOT / "rigs" / "red_winged_blackbird.toml"
+
+
+def validate(glb):
+    p = subprocess.run(["node", str(NODE_TOOLS / "validate_gltf.mjs"), str(glb)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout)
+
+
+def read_glb(path):
+    data = pathlib.Path(path).read_bytes()
+    magic, version, length = struct.unpack_from("<4sII", data, 0)
+    assert magic == b"glTF" and version == 2 and length == len(data)
+    jlen, _ = struct.unpack_from("<II", data, 12)
+    doc = json.loads(data[20 : 20 + jlen])
+    blen, _ = struct.unpack_from("<II", data, 20 + jlen)
+    binary = data[28 + jlen : 28 + jlen + blen]
+    return doc, binary
+
+
+def accessor(doc, binary, i):
+    a = doc["accessors"][i]
+    view = doc["bufferViews"][a["bufferView"]]
+    width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[a["type"]]
+    dtype = {5126: np.float32, 5123: np.uint16}[a["componentType"]]
+    start = view.get("byteOffset", 0) + a.get("byteOffset", 0)
+    arr = np.frombuffer(binary, dtype=dtype, count=a["count"] * width, offset=start)
+    return arr.reshape(a["count"], width) if width > 1 else arr
+
+
+def quat_matrix(q):
+    x, y, z, w = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def joint_heads(doc, binary, key):
+    """World positions of every joint node at keyframe `key` of the joints' shared time input."""
+    nodes = doc["nodes"]
+    local = {}
+    anim = doc["animations"][0]
+    for ch in anim["channels"]:
+        node, path = ch["target"]["node"], ch["target"]["path"]
+        out = accessor(doc, binary, anim["samplers"][ch["sampler"]]["output"])
+        local.setdefault(node, {})[path] = out
+    parent = {c: i for i, n in enumerate(nodes) for c in n.get("children", [])}
+    skin = doc["skins"][0]["joints"]
+
+    def world(j):
+        t = local[j]["translation"][key]
+        r = quat_matrix(local[j]["rotation"][key])
+        if j in parent and parent[j] in skin:
+            pr, pt = world(parent[j])
+            return pr @ r, pr @ t + pt
+        return r, t
+
+    return {nodes[j]["name"]: world(j)[1] for j in skin}
+
+
+def run_capture(wingfit, tmp_path, seed):
+    if seed is None:
+        session = ROOT / "examples" / "sample" / "session.toml"
+    else:
+        wingfit("synth", "--rig", RIG, "--seed", seed, "--out", tmp_path / "cap")
+        session = tmp_path / "cap" / "session.toml"
+    wingfit("run", session, "--out", tmp_path / "fit")
+    return tmp_path / "fit"
+
+
+@pytest.mark.parametrize("seed", [None, 2, 3])
+def test_glb_is_valid_and_follows_the_fit(wingfit, tmp_path, seed):
+    fit = run_capture(wingfit, tmp_path, seed)
+    report = validate(fit / "wing.glb")
+    issues = report["issues"]
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:10]
+
+    doc, binary = read_glb(fit / "wing.glb")
+    extras = doc["scenes"][0]["extras"]
+    assert extras["units"] == "m" and extras["fps"] == 500
+    fitted = [i for i, f in enumerate(extras["fitted"]) if f]
+    with open(fit / "joints.csv") as f:
+        rows = list(csv.reader(f))[1:]
+    assert len(extras["fitted"]) == len(rows)
+    # Humerus, forearm and manus heads are the shoulder, elbow and wrist: compare at several frames.
+    worst = 0.0
+    for key in range(0, len(fitted), max(1, len(fitted) // 7)):
+        frame = fitted[key]
+        row = [float(v) for v in rows[frame]]
+        heads = joint_heads(doc, binary, key)
+        for name, col in [("humerus", 2), ("forearm", 5), ("manus", 8)]:
+            x, y, z = row[col : col + 3]
+            want = np.array([x, z, -y])  # the capture's Z-up in glTF's Y-up
+            worst = max(worst, float(np.max(np.abs(heads[name] - want))))
+    assert worst < 1e-5, f"joint heads off by {worst} m"
+    # Marker empties carry their provenance per keyframe.
+    markers = [n for n in doc["nodes"] if n.get("name", "").startswith("marker ")]
+    assert markers and all(len(n["extras"]["frames"]) == len(n["extras"]["provenance"]) for n in markers)
