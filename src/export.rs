@@ -2,7 +2,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use wingfit_export::fitdir::FitDir;
-use wingfit_export::{gltf, skeleton};
+use wingfit_export::{gltf, skeleton, usd};
 
 use crate::output::Outputs;
 
@@ -10,6 +10,8 @@ use crate::output::Outputs;
 pub enum Format {
     /// glTF 2.0 binary: skinned wing, marker empties, one animation.
     Glb,
+    /// USD text: SkelRoot, Skeleton, SkelAnimation, bound rods, marker points.
+    Usda,
 }
 
 #[derive(clap::Args)]
@@ -25,13 +27,21 @@ pub struct Args {
 /// The glb of a fit directory.
 pub fn glb(dir: &std::path::Path) -> Result<Vec<u8>> {
     let fit = FitDir::load(dir)?;
-    let sk = skeleton::build(&fit)?;
+    let sk = skeleton::build(&fit, skeleton::Axes::YUp)?;
     Ok(gltf::to_glb(&fit, &sk)?)
+}
+
+/// The usda of a fit directory.
+pub fn usda(dir: &std::path::Path) -> Result<Vec<u8>> {
+    let fit = FitDir::load(dir)?;
+    let sk = skeleton::build(&fit, skeleton::Axes::ZUp)?;
+    Ok(usd::to_usda(&fit, &sk)?.into_bytes())
 }
 
 pub fn run(a: Args) -> Result<()> {
     let bytes = match a.format {
         Format::Glb => glb(&a.fit_dir)?,
+        Format::Usda => usda(&a.fit_dir)?,
     };
     let mut out = Outputs::default();
     out.add(&a.out, |w| {

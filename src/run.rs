@@ -125,11 +125,16 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         Ok(())
     })?;
     out.commit()?;
-    // wing.glb is made from the files just written, the same way `wingfit export` makes it.
+    // wing.glb and wing.usda are made from the files just written, as `wingfit export` makes them.
     let glb = crate::export::glb(&a.out).context("exporting wing.glb")?;
+    let usda = crate::export::usda(&a.out).context("exporting wing.usda")?;
     let mut out = Outputs::default();
     out.add(a.out.join("wing.glb"), |w| {
         w.extend_from_slice(&glb);
+        Ok(())
+    })?;
+    out.add(a.out.join("wing.usda"), |w| {
+        w.extend_from_slice(&usda);
         Ok(())
     })?;
     out.commit()?;

@@ -148,7 +148,7 @@ fn f3(v: V3) -> [f32; 3] {
 }
 
 /// Eight corners and twelve triangles of a square rod along +Y, in joint space.
-fn rod(length: f64, r: f64) -> (Vec<V3>, Vec<[u16; 3]>) {
+pub(crate) fn rod(length: f64, r: f64) -> (Vec<V3>, Vec<[u16; 3]>) {
     let mut v = Vec::new();
     for y in [0.0, length] {
         for (x, z) in [(-r, -r), (r, -r), (r, r), (-r, r)] {

@@ -1,10 +1,10 @@
 //! wingfit-export: outputs for graphics tools. It reads a fit directory (`wingfit run --out DIR`),
-//! turns the fitted joints and feathers into an animated skeleton, and writes it as glTF. USD,
-//! BVH and overlay images come with their issues. It depends on wingfit-core, never the reverse.
+//! turns the fitted joints and feathers into an animated skeleton, and writes it as glTF or USD. It depends on wingfit-core, never the reverse.
 
 pub mod fitdir;
 pub mod gltf;
 pub mod skeleton;
+pub mod usd;
 
 #[derive(Debug, thiserror::Error)]
 pub enum Error {

@@ -1,7 +1,8 @@
 //! The fitted wing as an animated skeleton for graphics tools: a root at the shoulder, the
 //! humerus, forearm and manus, and one joint per feather, each with its +Y axis along the bone
 //! (Blender's bone convention) and +Z towards the dorsal side of the arm's plane. Transforms are
-//! global, in a Y-up frame: the capture's Z-up axes map as (x, y, z) -> (x, z, -y).
+//! global, in the capture's Z-up axes (USD) or in a Y-up frame (glTF), where the capture's axes
+//! map as (x, y, z) -> (x, z, -y).
 
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion};
 use wingfit_core::V3;
@@ -16,6 +17,31 @@ pub type Iso = Isometry3<f64>;
 
 pub fn y_up(p: V3) -> V3 {
     V3::new(p.x, p.z, -p.y)
+}
+
+/// The axes a skeleton is built in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Axes {
+    /// The capture's own, Z up.
+    ZUp,
+    /// glTF's.
+    YUp,
+}
+
+impl Axes {
+    pub fn convert(self, p: V3) -> V3 {
+        match self {
+            Axes::ZUp => p,
+            Axes::YUp => y_up(p),
+        }
+    }
+
+    pub fn up(self) -> V3 {
+        match self {
+            Axes::ZUp => V3::new(0.0, 0.0, 1.0),
+            Axes::YUp => V3::new(0.0, 1.0, 0.0),
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -53,7 +79,7 @@ fn frame(head: V3, tail: V3, normal: V3) -> Iso {
     )
 }
 
-pub fn build(fit: &FitDir) -> Result<Skeleton> {
+pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
     let rig = &fit.rig;
     let mut joints = vec![
         Joint {
@@ -90,7 +116,8 @@ pub fn build(fit: &FitDir) -> Result<Skeleton> {
             radius: 0.0006,
         });
     }
-    let up = V3::new(0.0, 1.0, 0.0);
+    let up = axes.up();
+    let y_up = |p: V3| axes.convert(p);
     let mut normal = up;
     let mut bind: Option<Vec<Iso>> = None;
     let mut frames = Vec::with_capacity(fit.joints.len());

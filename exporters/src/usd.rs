@@ -1,0 +1,260 @@
+//! USD (.usda) of the fitted wing: a SkelRoot with a Skeleton and its SkelAnimation, the rods
+//! rigidly bound to their joints, and the markers as UsdGeomPoints with time samples and a
+//! per-point provenance primvar. Z up, metres, one time code per capture frame.
+//!
+//! Written as USDA text by hand because no Rust crate that builds on our toolchain writes USD that
+//! Pixar's library opens (openusd 0.6 writes unbracketed one-item lists and bad usdc); the suite
+//! opens every file with Pixar's usd-core to keep this honest.
+
+use std::fmt::Write;
+
+use nalgebra::Point3;
+
+use crate::fitdir::FitDir;
+use crate::gltf::rod;
+use crate::skeleton::{Iso, Skeleton};
+use crate::{Error, Result};
+use wingfit_core::V3;
+
+fn matrix(m: &Iso) -> String {
+    // USD matrices are row-major with row vectors: rows are the axes, then the translation.
+    let r = m.rotation.to_rotation_matrix();
+    let c = |k: usize| r.matrix().column(k).into_owned();
+    let t = m.translation.vector;
+    let row = |v: V3, w: f64| format!("({}, {}, {}, {w})", v.x, v.y, v.z);
+    format!(
+        "({}, {}, {}, {})",
+        row(c(0), 0.0),
+        row(c(1), 0.0),
+        row(c(2), 0.0),
+        row(t, 1.0)
+    )
+}
+
+fn v3(v: V3) -> String {
+    format!("({}, {}, {})", v.x as f32, v.y as f32, v.z as f32)
+}
+
+/// USD joint paths: each joint's name under its parent's path.
+fn joint_paths(sk: &Skeleton) -> Vec<String> {
+    let mut out: Vec<String> = Vec::with_capacity(sk.joints.len());
+    for j in &sk.joints {
+        let p = match j.parent {
+            Some(p) => format!("{}/{}", out[p], j.name),
+            None => j.name.clone(),
+        };
+        out.push(p);
+    }
+    out
+}
+
+fn tokens(v: &[String]) -> String {
+    let q: Vec<String> = v.iter().map(|s| format!("\"{s}\"")).collect();
+    format!("[{}]", q.join(", "))
+}
+
+pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
+    let n = fit.joints.len();
+    let fitted: Vec<usize> = (0..n).filter(|&f| sk.frames[f].is_some()).collect();
+    let (start, end) = match (fitted.first(), fitted.last()) {
+        (Some(a), Some(b)) => (*a, *b),
+        _ => return Err(Error::Invalid("no frame was fitted".into())),
+    };
+    let paths = joint_paths(sk);
+    let mut s = String::new();
+    let w = &mut s;
+    let e = |r: std::fmt::Result| r.map_err(|_| Error::Invalid("formatting USDA".into()));
+    e(writeln!(
+        w,
+        "#usda 1.0\n(\n    defaultPrim = \"Wing\"\n    doc = \"wingfit: {} wing fitted with the {} solver, from {}\"",
+        fit.side,
+        fit.solver,
+        fit.path.display().to_string().replace('"', "'")
+    ))?;
+    e(writeln!(
+        w,
+        "    upAxis = \"Z\"\n    metersPerUnit = 1\n    timeCodesPerSecond = {fps}\n    framesPerSecond = {fps}\n    startTimeCode = {start}\n    endTimeCode = {end}\n)\n",
+        fps = fit.fps
+    ))?;
+    e(writeln!(
+        w,
+        "def SkelRoot \"Wing\" (\n    prepend apiSchemas = [\"SkelBindingAPI\"]\n)\n{{\n    rel skel:skeleton = </Wing/Skeleton>\n    rel skel:animationSource = </Wing/Skeleton/Motion>\n    custom string wingfit:units = \"m\"\n    custom string wingfit:rig = \"{}\"",
+        fit.rig.name.replace('"', "'")
+    ))?;
+    let fitted_flags: Vec<String> = (0..n)
+        .map(|f| {
+            if sk.frames[f].is_some() {
+                "1".into()
+            } else {
+                "0".into()
+            }
+        })
+        .collect();
+    e(writeln!(
+        w,
+        "    custom int[] wingfit:fitted = [{}]\n",
+        fitted_flags.join(", ")
+    ))?;
+    // Skeleton: bind transforms in skeleton space (the Wing prim has no transform), rest
+    // transforms local to the parent.
+    let bind: Vec<String> = sk.bind.iter().map(matrix).collect();
+    let rest: Vec<String> = (0..sk.joints.len())
+        .map(|j| matrix(&sk.local(&sk.bind, j)))
+        .collect();
+    e(writeln!(
+        w,
+        "    def Skeleton \"Skeleton\" (\n        prepend apiSchemas = [\"SkelBindingAPI\"]\n    )\n    {{"
+    ))?;
+    e(writeln!(
+        w,
+        "        uniform token[] joints = {}",
+        tokens(&paths)
+    ))?;
+    e(writeln!(
+        w,
+        "        uniform matrix4d[] bindTransforms = [{}]",
+        bind.join(", ")
+    ))?;
+    e(writeln!(
+        w,
+        "        uniform matrix4d[] restTransforms = [{}]",
+        rest.join(", ")
+    ))?;
+    e(writeln!(
+        w,
+        "        rel skel:animationSource = </Wing/Skeleton/Motion>\n"
+    ))?;
+    e(writeln!(
+        w,
+        "        def SkelAnimation \"Motion\"\n        {{\n            uniform token[] joints = {}",
+        tokens(&paths)
+    ))?;
+    let mut tr = String::new();
+    let mut ro = String::new();
+    for &f in &fitted {
+        let Some(g) = &sk.frames[f] else { continue };
+        let locals: Vec<Iso> = (0..sk.joints.len()).map(|j| sk.local(g, j)).collect();
+        let t: Vec<String> = locals.iter().map(|l| v3(l.translation.vector)).collect();
+        // USD writes quaternions real part first.
+        let q: Vec<String> = locals
+            .iter()
+            .map(|l| {
+                let q = l.rotation.coords;
+                format!(
+                    "({}, {}, {}, {})",
+                    q.w as f32, q.x as f32, q.y as f32, q.z as f32
+                )
+            })
+            .collect();
+        e(writeln!(tr, "                {f}: [{}],", t.join(", ")))?;
+        e(writeln!(ro, "                {f}: [{}],", q.join(", ")))?;
+    }
+    e(writeln!(
+        w,
+        "            float3[] translations.timeSamples = {{\n{tr}            }}"
+    ))?;
+    e(writeln!(
+        w,
+        "            quatf[] rotations.timeSamples = {{\n{ro}            }}"
+    ))?;
+    let ones: Vec<&str> = vec!["(1, 1, 1)"; sk.joints.len()];
+    e(writeln!(
+        w,
+        "            half3[] scales = [{}]\n        }}\n    }}\n",
+        ones.join(", ")
+    ))?;
+
+    // Rods, bound rigidly: one joint per vertex with weight 1.
+    let (mut pts, mut counts, mut idx, mut ji) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (j, joint) in sk.joints.iter().enumerate() {
+        if joint.length <= 0.0 {
+            continue;
+        }
+        let (v, t) = rod(joint.length, joint.radius);
+        let base = pts.len();
+        for p in v {
+            pts.push(v3((sk.bind[j] * Point3::from(p)).coords));
+            ji.push(j.to_string());
+        }
+        for tri in t {
+            counts.push("3".to_string());
+            idx.extend(tri.iter().map(|i| (base + *i as usize).to_string()));
+        }
+    }
+    let weights = vec!["1"; ji.len()];
+    e(writeln!(
+        w,
+        "    def Mesh \"Rods\" (\n        prepend apiSchemas = [\"SkelBindingAPI\"]\n    )\n    {{"
+    ))?;
+    e(writeln!(
+        w,
+        "        point3f[] points = [{}]",
+        pts.join(", ")
+    ))?;
+    e(writeln!(
+        w,
+        "        int[] faceVertexCounts = [{}]\n        int[] faceVertexIndices = [{}]",
+        counts.join(", "),
+        idx.join(", ")
+    ))?;
+    e(writeln!(
+        w,
+        "        uniform token subdivisionScheme = \"none\""
+    ))?;
+    e(writeln!(
+        w,
+        "        int[] primvars:skel:jointIndices = [{}] (\n            elementSize = 1\n            interpolation = \"vertex\"\n        )",
+        ji.join(", ")
+    ))?;
+    e(writeln!(
+        w,
+        "        float[] primvars:skel:jointWeights = [{}] (\n            elementSize = 1\n            interpolation = \"vertex\"\n        )",
+        weights.join(", ")
+    ))?;
+    e(writeln!(
+        w,
+        "        matrix4d primvars:skel:geomBindTransform = ((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))\n        rel skel:skeleton = </Wing/Skeleton>\n    }}\n"
+    ))?;
+
+    // Markers: the points present in each frame, with stable ids and their provenance.
+    let names: Vec<&str> = fit.markers.landmarks().collect();
+    let (mut p_ts, mut id_ts, mut pv_ts) = (String::new(), String::new(), String::new());
+    for f in 0..fit.markers.n_frames {
+        let present: Vec<usize> = (0..names.len())
+            .filter(|&k| fit.markers.get(names[k], f).is_some())
+            .collect();
+        let p: Vec<String> = present
+            .iter()
+            .filter_map(|&k| fit.markers.get(names[k], f))
+            .map(v3)
+            .collect();
+        let ids: Vec<String> = present.iter().map(|k| k.to_string()).collect();
+        let pv: Vec<String> = present
+            .iter()
+            .map(|&k| format!("\"{}\"", fit.markers.provenance(names[k], f).as_str()))
+            .collect();
+        e(writeln!(p_ts, "            {f}: [{}],", p.join(", ")))?;
+        e(writeln!(id_ts, "            {f}: [{}],", ids.join(", ")))?;
+        e(writeln!(pv_ts, "            {f}: [{}],", pv.join(", ")))?;
+    }
+    let landmark_tokens: Vec<String> = names.iter().map(|s| s.to_string()).collect();
+    e(writeln!(
+        w,
+        "    def Points \"Markers\"\n    {{\n        custom token[] wingfit:landmarks = {}",
+        tokens(&landmark_tokens)
+    ))?;
+    e(writeln!(
+        w,
+        "        point3f[] points.timeSamples = {{\n{p_ts}        }}"
+    ))?;
+    e(writeln!(
+        w,
+        "        int64[] ids.timeSamples = {{\n{id_ts}        }}"
+    ))?;
+    e(writeln!(w, "        float[] widths = [0.002]"))?;
+    e(writeln!(
+        w,
+        "        token[] primvars:provenance (\n            interpolation = \"vertex\"\n        )\n        token[] primvars:provenance.timeSamples = {{\n{pv_ts}        }}\n    }}\n}}"
+    ))?;
+    Ok(s)
+}
