@@ -34,7 +34,8 @@ fn run_on_the_sample_writes_a_documented_fit_directory() {
             "mesh.csv",
             "report.json",
             "rig.toml",
-            "wing.glb"
+            "wing.glb",
+            "wing.usda"
         ]
     );
     let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
