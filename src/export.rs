@@ -1,6 +1,7 @@
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result, bail};
+use wingfit_export::clip::ClipOptions;
 use wingfit_export::fitdir::FitDir;
 use wingfit_export::{gltf, skeleton, usd};
 
@@ -22,13 +23,55 @@ pub struct Args {
     format: Format,
     #[arg(long)]
     out: PathBuf,
+    /// Resample the animation at this rate (frames per second); default: the capture's.
+    #[arg(long)]
+    fps: Option<f64>,
+    /// Keyframe reduction: drop keys while the played-back pose stays within this many
+    /// millimetres (positions) and degrees (rotations) of every full-rate sample.
+    #[arg(long, value_name = "MM_AND_DEG")]
+    max_error: Option<f64>,
+    /// Export one seamless, looping wingbeat (the Nth full cycle of report.json, from 1).
+    #[arg(long, value_name = "CYCLE", num_args = 0..=1, default_missing_value = "1")]
+    r#loop: Option<usize>,
 }
 
 /// The glb of a fit directory.
-pub fn glb(dir: &std::path::Path) -> Result<Vec<u8>> {
+pub fn glb(dir: &std::path::Path, opts: &ClipOptions) -> Result<Vec<u8>> {
     let fit = FitDir::load(dir)?;
     let sk = skeleton::build(&fit, skeleton::Axes::YUp)?;
-    Ok(gltf::to_glb(&fit, &sk)?)
+    Ok(gltf::to_glb(&fit, &sk, opts)?)
+}
+
+fn clip_options(a: &Args) -> Result<ClipOptions> {
+    if let Some(f) = a.fps
+        && !(f > 0.0 && f.is_finite())
+    {
+        bail!("--fps must be a positive number of frames per second");
+    }
+    if let Some(e) = a.max_error
+        && !(e > 0.0 && e.is_finite())
+    {
+        bail!("--max-error must be a positive number of millimetres and degrees");
+    }
+    let looping = match a.r#loop {
+        None => None,
+        Some(n) => {
+            let fit = FitDir::load(&a.fit_dir)?;
+            let c = n.checked_sub(1).and_then(|i| fit.cycles.get(i)).copied();
+            Some(c.with_context(|| {
+                format!(
+                    "{}: the fit has {} full wingbeat cycles, so there is no cycle {n} to loop",
+                    a.fit_dir.display(),
+                    fit.cycles.len()
+                )
+            })?)
+        }
+    };
+    Ok(ClipOptions {
+        fps: a.fps,
+        max_error: a.max_error,
+        looping,
+    })
 }
 
 /// The usda of a fit directory.
@@ -39,8 +82,14 @@ pub fn usda(dir: &std::path::Path) -> Result<Vec<u8>> {
 }
 
 pub fn run(a: Args) -> Result<()> {
+    let opts = clip_options(&a)?;
+    if !matches!(a.format, Format::Glb)
+        && (opts.fps.is_some() || opts.max_error.is_some() || opts.looping.is_some())
+    {
+        bail!("--fps, --max-error and --loop apply to glb exports");
+    }
     let bytes = match a.format {
-        Format::Glb => glb(&a.fit_dir)?,
+        Format::Glb => glb(&a.fit_dir, &opts)?,
         Format::Usda => usda(&a.fit_dir)?,
     };
     let mut out = Outputs::default();

@@ -126,7 +126,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     })?;
     out.commit()?;
     // wing.glb and wing.usda are made from the files just written, as `wingfit export` makes them.
-    let glb = crate::export::glb(&a.out).context("exporting wing.glb")?;
+    let glb = crate::export::glb(&a.out, &Default::default()).context("exporting wing.glb")?;
     let usda = crate::export::usda(&a.out).context("exporting wing.usda")?;
     let mut out = Outputs::default();
     out.add(a.out.join("wing.glb"), |w| {

@@ -20,6 +20,8 @@ pub struct FitDir {
     pub feather_names: Vec<String>,
     pub feathers: Vec<Option<Vec<V3>>>,
     pub markers: Markers,
+    /// Wingbeat cycles from report.json: (start frame, end frame).
+    pub cycles: Vec<(usize, usize)>,
 }
 
 const FILES: [&str; 5] = [
@@ -70,6 +72,19 @@ impl FitDir {
             })?;
         let solver = field("solver")?.as_str().unwrap_or("?").to_owned();
         let side = field("side")?.as_str().unwrap_or("?").to_owned();
+        let cycles = report["wingbeats"]["cycles"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|c| {
+                        Some((
+                            c["start_frame"].as_u64()? as usize,
+                            c["end_frame"].as_u64()? as usize,
+                        ))
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
         let rig = Rig::load(&dir.join("rig.toml"))?;
         let joints = fit_dir::read_joints(&dir.join("joints.csv"))?;
         let (feather_names, feathers) = fit_dir::read_feathers(&dir.join("feathers.csv"))?;
@@ -106,6 +121,7 @@ impl FitDir {
             feather_names,
             feathers,
             markers,
+            cycles,
         })
     }
 }

@@ -11,6 +11,7 @@ use nalgebra::Matrix4;
 use serde_json::json;
 use wingfit_core::V3;
 
+use crate::clip::{self, ClipOptions};
 use crate::fitdir::FitDir;
 use crate::skeleton::{Skeleton, y_up};
 use crate::{Error, Result};
@@ -91,7 +92,7 @@ impl Builder {
             type_: Valid(ty),
             min,
             max,
-            name: Some(name.to_owned()),
+            name: (!name.is_empty()).then(|| name.to_owned()),
             normalized: false,
             sparse: None,
         })
@@ -172,7 +173,7 @@ pub(crate) fn rod(length: f64, r: f64) -> (Vec<V3>, Vec<[u16; 3]>) {
     (v, t)
 }
 
-pub fn to_glb(fit: &FitDir, sk: &Skeleton) -> Result<Vec<u8>> {
+pub fn to_glb(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<Vec<u8>> {
     use json::accessor::{ComponentType as C, Type as T};
     use json::buffer::Target;
     let mut b = Builder {
@@ -293,95 +294,96 @@ pub fn to_glb(fit: &FitDir, sk: &Skeleton) -> Result<Vec<u8>> {
         ..Default::default()
     });
 
-    // The animation: one sampler pair per joint on the fitted frames.
-    let fitted: Vec<usize> = (0..sk.frames.len())
-        .filter(|&f| sk.frames[f].is_some())
-        .collect();
-    let times: Vec<f32> = fitted
+    // Marker empties, keyed where the marker is present, and the animation of joints and markers.
+    let names: Vec<&str> = fit.markers.landmarks().collect();
+    let tracks: Vec<Vec<Option<V3>>> = names
         .iter()
-        .map(|&f| (f as f64 / fit.fps) as f32)
+        .map(|l| {
+            (0..fit.markers.n_frames)
+                .map(|f| fit.markers.get(l, f).map(y_up))
+                .collect()
+        })
         .collect();
-    let a_time = b.floats(&times, T::Scalar, None, true, "fitted frame times");
-    let mut channels = Vec::new();
-    let mut samplers = Vec::new();
-    for j in 0..nj {
-        let (mut tr, mut ro) = (Vec::new(), Vec::new());
-        for &f in &fitted {
-            let Some(g) = &sk.frames[f] else { continue };
-            let l = sk.local(g, j);
-            tr.extend(f3(l.translation.vector));
-            let q = l.rotation.coords;
-            ro.extend([q.x as f32, q.y as f32, q.z as f32, q.w as f32]);
-        }
-        for (path, data, ty) in [
-            (json::animation::Property::Translation, tr, T::Vec3),
-            (json::animation::Property::Rotation, ro, T::Vec4),
-        ] {
-            let out = b.floats(
-                &data,
-                ty,
-                None,
-                false,
-                &format!("{} {:?}", sk.joints[j].name, path),
-            );
-            samplers.push(json::animation::Sampler {
-                extensions: None,
-                extras: Default::default(),
-                input: a_time,
-                interpolation: Valid(json::animation::Interpolation::Linear),
-                output: out,
-            });
-            channels.push(json::animation::Channel {
-                sampler: Index::new(samplers.len() as u32 - 1),
-                target: json::animation::Target {
-                    extensions: None,
-                    extras: Default::default(),
-                    node: Index::new(j as u32),
-                    path: Valid(path),
-                },
-                extensions: None,
-                extras: Default::default(),
-            });
-        }
-    }
-
-    // Marker empties, keyed where the marker is present.
+    let mut marker_node = vec![None; names.len()];
     let mut marker_nodes = Vec::new();
-    for l in fit.markers.landmarks() {
+    for (k, l) in names.iter().enumerate() {
         let frames: Vec<usize> = (0..fit.markers.n_frames)
-            .filter(|&f| fit.markers.get(l, f).is_some())
+            .filter(|&f| tracks[k][f].is_some())
             .collect();
-        if frames.is_empty() {
+        let Some(first) = frames.first().and_then(|&f| tracks[k][f]) else {
             continue;
+        };
+        // Provenance as runs of frames, [first, last, "measured" | "smoothed" | "filled"]: every
+        // keyed sample is covered, and a take of thousands of frames stays small.
+        let mut runs: Vec<(usize, usize, &str)> = Vec::new();
+        for &f in &frames {
+            let p = fit.markers.provenance(l, f).as_str();
+            match runs.last_mut() {
+                Some(r) if r.2 == p && r.1 + 1 == f => r.1 = f,
+                _ => runs.push((f, f, p)),
+            }
         }
-        let first = fit.markers.get(l, frames[0]).map(y_up).unwrap_or_default();
-        let provenance: Vec<&str> = frames
-            .iter()
-            .map(|&f| fit.markers.provenance(l, f).as_str())
-            .collect();
         let node = b.root.push(Node {
             name: Some(format!("marker {l}")),
             translation: Some(f3(first)),
-            extras: extras(json!({ "landmark": l, "frames": frames, "provenance": provenance })),
+            extras: extras(json!({ "landmark": l, "provenance_runs": runs })),
             ..Default::default()
         });
+        marker_node[k] = Some(node);
         marker_nodes.push(node);
-        let t: Vec<f32> = frames
-            .iter()
-            .map(|&f| (f as f64 / fit.fps) as f32)
-            .collect();
-        let p: Vec<f32> = frames
-            .iter()
-            .flat_map(|&f| f3(fit.markers.get(l, f).map(y_up).unwrap_or_default()))
-            .collect();
-        let a_t = b.floats(&t, T::Scalar, None, true, &format!("marker {l} times"));
-        let a_p = b.floats(&p, T::Vec3, None, false, &format!("marker {l} positions"));
+    }
+    let mut channels = Vec::new();
+    let mut samplers = Vec::new();
+    // Channels that share key times share one input accessor.
+    let mut inputs: Vec<(Vec<f64>, Index<Accessor>)> = Vec::new();
+    for c in clip::channels(sk, &tracks, fit.fps, opts) {
+        if c.times.is_empty() {
+            continue;
+        }
+        let input = match inputs.iter().find(|(t, _)| *t == c.times) {
+            Some((_, a)) => *a,
+            None => {
+                let t: Vec<f32> = c.times.iter().map(|&t| t as f32).collect();
+                let a = b.floats(&t, T::Scalar, None, true, "");
+                inputs.push((c.times.clone(), a));
+                a
+            }
+        };
+        let node = match c.target {
+            clip::Target::Joint(j) => Index::new(j as u32),
+            clip::Target::Marker(m) => match marker_node[m] {
+                Some(n) => n,
+                None => continue,
+            },
+        };
+        let (path, output) = match &c.values {
+            clip::Values::Translation(v) => {
+                let data: Vec<f32> = v.iter().flat_map(|p| f3(*p)).collect();
+                (
+                    json::animation::Property::Translation,
+                    b.floats(&data, T::Vec3, None, false, ""),
+                )
+            }
+            clip::Values::Rotation(q) => {
+                let data: Vec<f32> = q
+                    .iter()
+                    .flat_map(|q| {
+                        let c = q.coords;
+                        [c.x as f32, c.y as f32, c.z as f32, c.w as f32]
+                    })
+                    .collect();
+                (
+                    json::animation::Property::Rotation,
+                    b.floats(&data, T::Vec4, None, false, ""),
+                )
+            }
+        };
         samplers.push(json::animation::Sampler {
             extensions: None,
             extras: Default::default(),
-            input: a_t,
+            input,
             interpolation: Valid(json::animation::Interpolation::Linear),
-            output: a_p,
+            output,
         });
         channels.push(json::animation::Channel {
             sampler: Index::new(samplers.len() as u32 - 1),
@@ -389,7 +391,7 @@ pub fn to_glb(fit: &FitDir, sk: &Skeleton) -> Result<Vec<u8>> {
                 extensions: None,
                 extras: Default::default(),
                 node,
-                path: Valid(json::animation::Property::Translation),
+                path: Valid(path),
             },
             extensions: None,
             extras: Default::default(),
@@ -400,11 +402,16 @@ pub fn to_glb(fit: &FitDir, sk: &Skeleton) -> Result<Vec<u8>> {
         children: Some(marker_nodes),
         ..Default::default()
     });
+    let clip_name = if opts.looping.is_some() {
+        "wingbeat loop"
+    } else {
+        "take"
+    };
     b.root.push(json::Animation {
         extensions: None,
         extras: Default::default(),
         channels,
-        name: Some("wingbeat".into()),
+        name: Some(clip_name.into()),
         samplers,
     });
 
@@ -419,6 +426,7 @@ pub fn to_glb(fit: &FitDir, sk: &Skeleton) -> Result<Vec<u8>> {
             "side": fit.side,
             "solver": fit.solver,
             "fps": fit.fps,
+            "clip": { "fps": opts.fps, "max_error_mm_deg": opts.max_error, "loop_frames": opts.looping },
             "fitted": fitted_flags,
         })),
         name: Some("wingfit".into()),

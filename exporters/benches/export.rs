@@ -1,0 +1,81 @@
+//! Speed target of the export (issue 4): 5,000 fitted frames to glb in under 100 ms on the 2-core
+//! reference machine. Run with `cargo bench -p wingfit-export`.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use wingfit_core::V3;
+use wingfit_core::fit::{FitOptions, Markers, fit};
+use wingfit_core::formats::fit_dir;
+use wingfit_core::rig::{Rig, Side};
+use wingfit_core::session::Solver;
+use wingfit_core::synth_bird::{BirdOptions, fly};
+use wingfit_export::fitdir::FitDir;
+use wingfit_export::{gltf, skeleton};
+
+fn bench_export(c: &mut Criterion) {
+    let rig_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../rigs/red_winged_blackbird.toml");
+    let rig = Rig::load(&rig_path).expect("rig");
+    // The true markers of a 5,000-frame flight (the cameras would lose the bird after 1 m).
+    let bird = fly(
+        &rig,
+        &BirdOptions {
+            n_frames: 5000,
+            occlusion: 0.0,
+            ..Default::default()
+        },
+    );
+    let t = &bird.truth.markers;
+    let map: BTreeMap<String, String> = t
+        .point_names
+        .iter()
+        .map(|n| (n.clone(), n.clone()))
+        .collect();
+    let markers = Markers::from_tracks(t, &map).expect("markers");
+    let r = fit(
+        &rig,
+        &markers,
+        V3::new(0.0, 0.0, 1.0),
+        500.0,
+        FitOptions {
+            solver: Solver::Analytic,
+            side: Side::Right,
+        },
+    )
+    .expect("fit");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let d = dir.path();
+    let poses: Vec<_> = r.frames.iter().map(|f| f.pose).collect();
+    let write = |name: &str, f: &dyn Fn(&mut Vec<u8>) -> std::io::Result<()>| {
+        let mut buf = Vec::new();
+        f(&mut buf).expect("render");
+        std::fs::write(d.join(name), buf).expect("write");
+    };
+    write("joints.csv", &|w| fit_dir::write_joints(w, 500.0, &poses));
+    write("feathers.csv", &|w| {
+        fit_dir::write_feathers(w, 500.0, &rig, &r.feathers)
+    });
+    write("markers.csv", &|w| {
+        fit_dir::write_markers(w, 500.0, &markers)
+    });
+    std::fs::copy(&rig_path, d.join("rig.toml")).expect("rig copy");
+    std::fs::write(
+        d.join("report.json"),
+        r#"{"fps": 500.0, "solver": "analytic", "side": "right", "wingbeats": {"cycles": []}}"#,
+    )
+    .expect("report");
+    let fitdir = FitDir::load(d).expect("fit dir");
+    let mut g = c.benchmark_group("export");
+    g.sample_size(20);
+    g.bench_function("glb of 5,000 frames", |b| {
+        b.iter(|| {
+            let sk = skeleton::build(&fitdir, skeleton::Axes::YUp).expect("skeleton");
+            gltf::to_glb(&fitdir, &sk, &Default::default()).expect("glb")
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_export);
+criterion_main!(benches);

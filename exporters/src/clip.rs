@@ -1,0 +1,309 @@
+//! The animation clip to export: which frames, at what rate, with how many keyframes. A clip is a
+//! list of channels (one joint's local translation or rotation, or one marker's position), each
+//! with its own key times, so that keyframe reduction can keep different keys per channel.
+//!
+//! - `fps`: resample the fitted frames at another rate (linear in position, spherical in rotation,
+//!   as glTF's LINEAR interpolation plays them back).
+//! - `max_error`: drop keys of the skeleton while the curve a player interpolates between the
+//!   remaining keys stays within the bound of every full-rate sample: millimetres for positions,
+//!   degrees for rotations. Marker channels are measured data and keep every sample.
+//! - `looping`: one wingbeat, start to end, with the drift between its first and last pose spread
+//!   linearly over the cycle so that the last key equals the first.
+
+use nalgebra::{Quaternion, UnitQuaternion};
+use wingfit_core::V3;
+
+use crate::skeleton::Skeleton;
+
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ClipOptions {
+    pub fps: Option<f64>,
+    /// Millimetres and degrees.
+    pub max_error: Option<f64>,
+    /// (first frame, last frame) of the wingbeat to loop.
+    pub looping: Option<(usize, usize)>,
+}
+
+#[derive(Debug, Clone)]
+pub enum Values {
+    Translation(Vec<V3>),
+    Rotation(Vec<UnitQuaternion<f64>>),
+}
+
+impl Values {
+    pub fn len(&self) -> usize {
+        match self {
+            Values::Translation(v) => v.len(),
+            Values::Rotation(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn pick(&self, keep: &[usize]) -> Values {
+        match self {
+            Values::Translation(v) => Values::Translation(keep.iter().map(|&i| v[i]).collect()),
+            Values::Rotation(v) => Values::Rotation(keep.iter().map(|&i| v[i]).collect()),
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Channel {
+    /// Joint index, or marker index past the joints (see `Target`).
+    pub target: Target,
+    pub times: Vec<f64>,
+    pub values: Values,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    Joint(usize),
+    Marker(usize),
+}
+
+fn slerp(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, s: f64) -> UnitQuaternion<f64> {
+    // Take the short way round, as glTF players do.
+    let b = if a.coords.dot(&b.coords) < 0.0 {
+        UnitQuaternion::new_unchecked(-b.into_inner())
+    } else {
+        *b
+    };
+    a.try_slerp(&b, s, 1e-12).unwrap_or(b)
+}
+
+/// Value of a channel at time t, interpolated as a LINEAR glTF sampler plays it.
+fn sample(times: &[f64], v: &Values, t: f64) -> Values {
+    let i = times
+        .partition_point(|&x| x <= t)
+        .clamp(1, times.len().max(2) - 1);
+    let (a, b) = (i - 1, i.min(times.len() - 1));
+    let s = if times[b] > times[a] {
+        ((t - times[a]) / (times[b] - times[a])).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    match v {
+        Values::Translation(p) => Values::Translation(vec![p[a] + (p[b] - p[a]) * s]),
+        Values::Rotation(q) => Values::Rotation(vec![slerp(&q[a], &q[b], s)]),
+    }
+}
+
+/// The error of key k of `v` if it were interpolated between keys a and b.
+fn error(times: &[f64], v: &Values, a: usize, b: usize, k: usize) -> f64 {
+    let s = (times[k] - times[a]) / (times[b] - times[a]);
+    match v {
+        Values::Translation(p) => (p[a] + (p[b] - p[a]) * s - p[k]).norm() * 1e3,
+        Values::Rotation(q) => slerp(&q[a], &q[b], s).angle_to(&q[k]).to_degrees(),
+    }
+}
+
+/// Keys to keep so that every dropped one is within `tol` of the interpolation (Douglas-Peucker).
+/// A channel that never leaves `tol` of its first value keeps one key: a sampler holds it.
+fn reduce(times: &[f64], v: &Values, tol: f64) -> Vec<usize> {
+    let n = times.len();
+    if n <= 2 {
+        return (0..n).collect();
+    }
+    let constant = match v {
+        Values::Translation(p) => p.iter().all(|x| (x - p[0]).norm() * 1e3 <= tol),
+        Values::Rotation(q) => q.iter().all(|x| x.angle_to(&q[0]).to_degrees() <= tol),
+    };
+    if constant {
+        return vec![0];
+    }
+    let mut keep = vec![false; n];
+    keep[0] = true;
+    keep[n - 1] = true;
+    let mut stack = vec![(0, n - 1)];
+    while let Some((a, b)) = stack.pop() {
+        if b <= a + 1 {
+            continue;
+        }
+        let (k, e) = (a + 1..b)
+            .map(|k| (k, error(times, v, a, b, k)))
+            .fold((a, -1.0), |m, x| if x.1 > m.1 { x } else { m });
+        if e > tol {
+            keep[k] = true;
+            stack.push((a, k));
+            stack.push((k, b));
+        }
+    }
+    (0..n).filter(|&i| keep[i]).collect()
+}
+
+/// Builds the clip's channels from the skeleton's fitted frames and the markers.
+pub fn channels(
+    sk: &Skeleton,
+    markers: &[Vec<Option<V3>>],
+    fps: f64,
+    opts: &ClipOptions,
+) -> Vec<Channel> {
+    let frames: Vec<usize> = (0..sk.frames.len())
+        .filter(|&f| sk.frames[f].is_some() && opts.looping.is_none_or(|(a, b)| f >= a && f <= b))
+        .collect();
+    let t0 = opts.looping.map_or(0.0, |(a, _)| a as f64 / fps);
+    let mut out = Vec::new();
+    for j in 0..sk.joints.len() {
+        let times: Vec<f64> = frames.iter().map(|&f| f as f64 / fps - t0).collect();
+        let locals: Vec<_> = frames
+            .iter()
+            .filter_map(|&f| sk.frames[f].as_ref().map(|g| sk.local(g, j)))
+            .collect();
+        out.push(Channel {
+            target: Target::Joint(j),
+            times: times.clone(),
+            values: Values::Translation(locals.iter().map(|l| l.translation.vector).collect()),
+        });
+        out.push(Channel {
+            target: Target::Joint(j),
+            times,
+            values: Values::Rotation(locals.iter().map(|l| l.rotation).collect()),
+        });
+    }
+    for (m, track) in markers.iter().enumerate() {
+        let present: Vec<usize> = (0..track.len())
+            .filter(|&f| track[f].is_some() && opts.looping.is_none_or(|(a, b)| f >= a && f <= b))
+            .collect();
+        if present.is_empty() {
+            continue;
+        }
+        out.push(Channel {
+            target: Target::Marker(m),
+            times: present.iter().map(|&f| f as f64 / fps - t0).collect(),
+            values: Values::Translation(present.iter().filter_map(|&f| track[f]).collect()),
+        });
+    }
+    if opts.looping.is_some() {
+        for c in &mut out {
+            close_loop(c);
+        }
+    }
+    if let Some(rate) = opts.fps {
+        for c in &mut out {
+            resample(c, rate);
+        }
+    }
+    if let Some(tol) = opts.max_error {
+        // Markers are measured data: they keep every sample; only the fitted skeleton is reduced.
+        for c in out
+            .iter_mut()
+            .filter(|c| matches!(c.target, Target::Joint(_)))
+        {
+            let keep = reduce(&c.times, &c.values, tol);
+            c.values = c.values.pick(&keep);
+            c.times = keep.iter().map(|&i| c.times[i]).collect();
+        }
+    }
+    out
+}
+
+/// Spreads the difference between the last and the first value over the cycle.
+fn close_loop(c: &mut Channel) {
+    let n = c.times.len();
+    if n < 2 {
+        return;
+    }
+    let (t0, t1) = (c.times[0], c.times[n - 1]);
+    let s = |t: f64| if t1 > t0 { (t - t0) / (t1 - t0) } else { 0.0 };
+    match &mut c.values {
+        Values::Translation(p) => {
+            let drift = p[n - 1] - p[0];
+            for (i, v) in p.iter_mut().enumerate() {
+                *v -= drift * s(c.times[i]);
+            }
+        }
+        Values::Rotation(q) => {
+            let drift = q[0] * q[n - 1].inverse();
+            for (i, v) in q.iter_mut().enumerate() {
+                *v = slerp(&UnitQuaternion::identity(), &drift, s(c.times[i])) * *v;
+            }
+        }
+    }
+}
+
+fn resample(c: &mut Channel, rate: f64) {
+    let (Some(&a), Some(&b)) = (c.times.first(), c.times.last()) else {
+        return;
+    };
+    let n = ((b - a) * rate).floor() as usize + 1;
+    let times: Vec<f64> = (0..n).map(|k| a + k as f64 / rate).collect();
+    let values = match &c.values {
+        Values::Translation(_) => Values::Translation(
+            times
+                .iter()
+                .map(|&t| match sample(&c.times, &c.values, t) {
+                    Values::Translation(v) => v[0],
+                    _ => V3::zeros(),
+                })
+                .collect(),
+        ),
+        Values::Rotation(_) => Values::Rotation(
+            times
+                .iter()
+                .map(|&t| match sample(&c.times, &c.values, t) {
+                    Values::Rotation(v) => v[0],
+                    _ => UnitQuaternion::from_quaternion(Quaternion::identity()),
+                })
+                .collect(),
+        ),
+    };
+    c.times = times;
+    c.values = values;
+}
+
+/// The largest error of `reduced` against `full` at the full channel's times: millimetres or
+/// degrees. For tests and reports.
+pub fn max_deviation(full: &Channel, reduced: &Channel) -> f64 {
+    full.times
+        .iter()
+        .enumerate()
+        .map(
+            |(k, &t)| match (sample(&reduced.times, &reduced.values, t), &full.values) {
+                (Values::Translation(v), Values::Translation(p)) => (v[0] - p[k]).norm() * 1e3,
+                (Values::Rotation(v), Values::Rotation(q)) => v[0].angle_to(&q[k]).to_degrees(),
+                _ => f64::INFINITY,
+            },
+        )
+        .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reduction_keeps_the_bound_and_drops_straight_runs() {
+        let times: Vec<f64> = (0..200).map(|i| i as f64 / 500.0).collect();
+        let p: Vec<V3> = times
+            .iter()
+            .map(|t| V3::new(0.02 * (80.0 * t).sin(), 0.3 * t, 0.0))
+            .collect();
+        let q: Vec<UnitQuaternion<f64>> = times
+            .iter()
+            .map(|t| UnitQuaternion::from_euler_angles((50.0 * t).sin(), 0.3 * t, 0.0))
+            .collect();
+        for values in [Values::Translation(p), Values::Rotation(q)] {
+            let full = Channel {
+                target: Target::Joint(0),
+                times: times.clone(),
+                values,
+            };
+            let keep = reduce(&full.times, &full.values, 0.5);
+            let reduced = Channel {
+                target: full.target,
+                times: keep.iter().map(|&i| times[i]).collect(),
+                values: full.values.pick(&keep),
+            };
+            assert!(max_deviation(&full, &reduced) <= 0.5 + 1e-9);
+            assert!(
+                keep.len() * 2 < times.len(),
+                "kept {} of {}",
+                keep.len(),
+                times.len()
+            );
+        }
+    }
+}
