@@ -111,6 +111,16 @@ def test_glb_is_valid_and_follows_the_fit(wingfit, tmp_path, seed):
             want = np.array([x, z, -y])  # the capture's Z-up in glTF's Y-up
             worst = max(worst, float(np.max(np.abs(heads[name] - want))))
     assert worst < 1e-5, f"joint heads off by {worst} m"
-    # Marker empties carry their provenance per keyframe.
+    # Marker empties carry the provenance of every keyed sample, as runs of frames, and agree with
+    # markers.csv.
     markers = [n for n in doc["nodes"] if n.get("name", "").startswith("marker ")]
-    assert markers and all(len(n["extras"]["frames"]) == len(n["extras"]["provenance"]) for n in markers)
+    assert markers
+    with open(fit / "markers.csv") as f:
+        table = list(csv.reader(f))
+    header, body = table[0], table[1:]
+    for n in markers:
+        landmark = n["extras"]["landmark"]
+        col = header.index(f"{landmark}_provenance")
+        want = {i: r[col] for i, r in enumerate(body) if r[col] != "missing"}
+        got = {f: p for a, b, p in n["extras"]["provenance_runs"] for f in range(a, b + 1)}
+        assert got == want, landmark
