@@ -3,7 +3,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use wingfit_export::clip::ClipOptions;
 use wingfit_export::fitdir::FitDir;
-use wingfit_export::{gltf, skeleton, usd};
+use wingfit_export::{bvh, gltf, skeleton, usd};
 
 use crate::output::Outputs;
 
@@ -13,6 +13,8 @@ pub enum Format {
     Glb,
     /// USD text: SkelRoot, Skeleton, SkelAnimation, bound rods, marker points.
     Usda,
+    /// BVH of the bone chain.
+    Bvh,
 }
 
 #[derive(clap::Args)]
@@ -91,6 +93,11 @@ pub fn run(a: Args) -> Result<()> {
     let bytes = match a.format {
         Format::Glb => glb(&a.fit_dir, &opts)?,
         Format::Usda => usda(&a.fit_dir)?,
+        Format::Bvh => {
+            let fit = FitDir::load(&a.fit_dir)?;
+            let sk = skeleton::build(&fit, skeleton::Axes::YUp)?;
+            bvh::to_bvh(&fit, &sk)?.into_bytes()
+        }
     };
     let mut out = Outputs::default();
     out.add(&a.out, |w| {

@@ -1,6 +1,7 @@
 //! wingfit-export: outputs for graphics tools. It reads a fit directory (`wingfit run --out DIR`),
 //! turns the fitted joints and feathers into an animated skeleton, and writes it as glTF or USD. It depends on wingfit-core, never the reverse.
 
+pub mod bvh;
 pub mod clip;
 pub mod fitdir;
 pub mod gltf;

@@ -1,0 +1,134 @@
+//! BVH of the bone chain (root, humerus, forearm, manus), the lowest common denominator of
+//! animators' tools. Y up, metres. BVH joints have no rest rotation, so the rest pose is the fit's
+//! first fitted frame with every joint's axes aligned to the world, and each frame's rotations
+//! take that rest pose to the fitted one. BVH needs a row for every frame and has no place for
+//! provenance: frames that were not fitted are interpolated between their fitted neighbours (the
+//! glb and usda exports mark them).
+
+use std::fmt::Write;
+
+use nalgebra::UnitQuaternion;
+
+use crate::fitdir::FitDir;
+use crate::skeleton::{Iso, Skeleton};
+use crate::{Error, Result};
+use wingfit_core::V3;
+
+const CHAIN: usize = 4;
+
+fn interpolate(a: &[Iso], b: &[Iso], s: f64) -> Vec<Iso> {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            let t = x.translation.vector.lerp(&y.translation.vector, s);
+            let q = x
+                .rotation
+                .try_slerp(&y.rotation, s, 1e-12)
+                .unwrap_or(y.rotation);
+            Iso::from_parts(t.into(), q)
+        })
+        .collect()
+}
+
+pub fn to_bvh(fit: &FitDir, sk: &Skeleton) -> Result<String> {
+    let fitted: Vec<usize> = (0..sk.frames.len())
+        .filter(|&f| sk.frames[f].is_some())
+        .collect();
+    let (Some(&first), Some(&last)) = (fitted.first(), fitted.last()) else {
+        return Err(Error::Invalid("no frame was fitted".into()));
+    };
+    let e = |r: std::fmt::Result| r.map_err(|_| Error::Invalid("formatting BVH".into()));
+    let mut s = String::new();
+    e(writeln!(s, "HIERARCHY"))?;
+    let bind = &sk.bind;
+    let names = ["root", "humerus", "forearm", "manus"];
+    let mut indent = String::new();
+    for (j, name) in names.iter().enumerate() {
+        // The root's place comes from its position channels alone.
+        let off: V3 = if j == 0 {
+            V3::zeros()
+        } else {
+            bind[j].translation.vector - bind[j - 1].translation.vector
+        };
+        e(writeln!(
+            s,
+            "{indent}{} {name}\n{indent}{{",
+            if j == 0 { "ROOT" } else { "JOINT" }
+        ))?;
+        e(writeln!(
+            s,
+            "{indent}\tOFFSET {} {} {}",
+            off.x, off.y, off.z
+        ))?;
+        if j == 0 {
+            e(writeln!(
+                s,
+                "{indent}\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation"
+            ))?;
+        } else {
+            e(writeln!(
+                s,
+                "{indent}\tCHANNELS 3 Zrotation Yrotation Xrotation"
+            ))?;
+        }
+        indent.push('\t');
+    }
+    // The end site: the manus tip at rest, in world-aligned axes.
+    let end = bind[3].rotation * V3::new(0.0, sk.joints[3].length, 0.0);
+    e(writeln!(
+        s,
+        "{indent}End Site\n{indent}{{\n{indent}\tOFFSET {} {} {}\n{indent}}}",
+        end.x, end.y, end.z
+    ))?;
+    for _ in 0..CHAIN {
+        indent.pop();
+        e(writeln!(s, "{indent}}}"))?;
+    }
+    e(writeln!(
+        s,
+        "MOTION\nFrames: {}\nFrame Time: {}",
+        last - first + 1,
+        1.0 / fit.fps
+    ))?;
+    let mut prev = first;
+    for f in first..=last {
+        let g: Vec<Iso> = match &sk.frames[f] {
+            Some(g) => {
+                prev = f;
+                g[..CHAIN].to_vec()
+            }
+            None => {
+                let next = fitted.iter().copied().find(|&k| k > f).unwrap_or(last);
+                let (Some(a), Some(b)) = (&sk.frames[prev], &sk.frames[next]) else {
+                    continue;
+                };
+                interpolate(
+                    &a[..CHAIN],
+                    &b[..CHAIN],
+                    (f - prev) as f64 / (next - prev) as f64,
+                )
+            }
+        };
+        // Rotation of each joint away from its rest orientation, then relative to its parent's.
+        let rel: Vec<UnitQuaternion<f64>> = (0..CHAIN)
+            .map(|j| g[j].rotation * bind[j].rotation.inverse())
+            .collect();
+        let mut row = vec![
+            g[0].translation.vector.x,
+            g[0].translation.vector.y,
+            g[0].translation.vector.z,
+        ];
+        for j in 0..CHAIN {
+            let local = if j == 0 {
+                rel[0]
+            } else {
+                rel[j - 1].inverse() * rel[j]
+            };
+            let (rx, ry, rz) = local.euler_angles();
+            row.extend([rz.to_degrees(), ry.to_degrees(), rx.to_degrees()]);
+        }
+        let cells: Vec<String> = row.iter().map(|v| format!("{v:.6}")).collect();
+        e(writeln!(s, "{}", cells.join(" ")))?;
+    }
+    Ok(s)
+}
