@@ -11,6 +11,8 @@ use crate::output::Outputs;
 pub enum Format {
     /// glTF 2.0 binary: skinned wing, marker empties, one animation.
     Glb,
+    /// glTF 2.0 JSON with the binary data embedded: the same content as glb.
+    Gltf,
     /// USD text: SkelRoot, Skeleton, SkelAnimation, bound rods, marker points.
     Usda,
     /// BVH of the bone chain.
@@ -92,6 +94,11 @@ pub fn run(a: Args) -> Result<()> {
     }
     let bytes = match a.format {
         Format::Glb => glb(&a.fit_dir, &opts)?,
+        Format::Gltf => {
+            let fit = FitDir::load(&a.fit_dir)?;
+            let sk = skeleton::build(&fit, skeleton::Axes::YUp)?;
+            gltf::to_gltf(&fit, &sk, &opts)?.into_bytes()
+        }
         Format::Usda => usda(&a.fit_dir)?,
         Format::Bvh => {
             let fit = FitDir::load(&a.fit_dir)?;

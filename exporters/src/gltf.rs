@@ -173,7 +173,8 @@ pub(crate) fn rod(length: f64, r: f64) -> (Vec<V3>, Vec<[u16; 3]>) {
     (v, t)
 }
 
-pub fn to_glb(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<Vec<u8>> {
+/// The document and its binary chunk.
+fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Root, Vec<u8>)> {
     use json::accessor::{ComponentType as C, Type as T};
     use json::buffer::Target;
     let mut b = Builder {
@@ -434,28 +435,30 @@ pub fn to_glb(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<Vec<u8>
     });
     b.root.scene = Some(scene);
     b.bin.align(4);
-    b.root.push(json::Buffer {
-        byte_length: USize64(b.bin.data.len() as u64),
-        extensions: None,
-        extras: Default::default(),
-        name: None,
-        uri: None,
-    });
-    let text = json::serialize::to_string(&b.root)
-        .map_err(|e| Error::Invalid(format!("glTF serialisation: {e}")))?;
+    Ok((b.root, b.bin.data))
+}
+
+pub fn to_glb(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<Vec<u8>> {
+    let (mut root, bin) = document(fit, sk, opts)?;
+    root.push(json::Buffer { byte_length: USize64(bin.len() as u64), extensions: None, extras: Default::default(), name: None, uri: None });
+    let text = json::serialize::to_string(&root).map_err(|e| Error::Invalid(format!("glTF serialisation: {e}")))?;
     let mut text = text.into_bytes();
     while !text.len().is_multiple_of(4) {
         text.push(b' ');
     }
     let glb = gltf::binary::Glb {
-        header: gltf::binary::Header {
-            magic: *b"glTF",
-            version: 2,
-            length: (12 + 8 + text.len() + 8 + b.bin.data.len()) as u32,
-        },
+        header: gltf::binary::Header { magic: *b"glTF", version: 2, length: (12 + 8 + text.len() + 8 + bin.len()) as u32 },
         json: std::borrow::Cow::Owned(text),
-        bin: Some(std::borrow::Cow::Owned(b.bin.data)),
+        bin: Some(std::borrow::Cow::Owned(bin)),
     };
-    glb.to_vec()
-        .map_err(|e| Error::Invalid(format!("writing the glb: {e}")))
+    glb.to_vec().map_err(|e| Error::Invalid(format!("writing the glb: {e}")))
+}
+
+/// glTF JSON with the binary data embedded as a base64 data URI: one self-contained file.
+pub fn to_gltf(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<String> {
+    use base64::Engine;
+    let (mut root, bin) = document(fit, sk, opts)?;
+    let uri = format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(&bin));
+    root.push(json::Buffer { byte_length: USize64(bin.len() as u64), extensions: None, extras: Default::default(), name: None, uri: Some(uri) });
+    json::serialize::to_string_pretty(&root).map_err(|e| Error::Invalid(format!("glTF serialisation: {e}")))
 }

@@ -89,9 +89,10 @@ def run_capture(wingfit, tmp_path, seed):
 @pytest.mark.parametrize("seed", [None, 2, 3])
 def test_glb_is_valid_and_follows_the_fit(wingfit, tmp_path, seed):
     fit = run_capture(wingfit, tmp_path, seed)
-    report = validate(fit / "wing.glb")
-    issues = report["issues"]
-    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:10]
+    wingfit("export", fit, "--format", "gltf", "--out", tmp_path / "wing.gltf")
+    for f in (fit / "wing.glb", tmp_path / "wing.gltf"):
+        issues = validate(f)["issues"]
+        assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:10]
 
     doc, binary = read_glb(fit / "wing.glb")
     extras = doc["scenes"][0]["extras"]
