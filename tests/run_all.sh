@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The whole wingfit test suite, on a fresh machine: formatting and lints, the Rust unit and
-# end-to-end tests, then the Python checks (csaps, the glTF validator) in a local venv and a local
-# npm folder that this script makes.
+# end-to-end tests, then the Python checks (csaps, the glTF validator, usd-core, Blender) in local
+# venvs and a local npm folder that this script makes.
 # Real-data tests read ../shared/data (or $WINGFIT_DATA); under CI=true a missing folder fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,6 +14,15 @@ if [[ ! -x .venv/bin/python ]]; then
   python3 -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
+# Blender as a module, in its own venv, and the system libraries it links.
+blender_libs=(libx11-6 libxrender1 libxfixes3 libxi6 libxkbcommon0 libxext6 libsm6 libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri)
+if ! dpkg -s "${blender_libs[@]}" >/dev/null 2>&1; then
+  apt-get update -qq && apt-get install -y -qq "${blender_libs[@]}" >/dev/null
+fi
+if [[ ! -x .venv-blender/bin/python ]]; then
+  python3 -m venv .venv-blender
+fi
+.venv-blender/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements-blender.txt
 # The Khronos glTF validator (npm), pinned in tests/node/package.json.
 npm install --prefix tests/node --no-audit --no-fund --no-package-lock --loglevel=error
 WINGFIT_BIN="$PWD/target/release/wingfit" .venv/bin/python -m pytest tests/python -q -rs

@@ -1,0 +1,41 @@
+"""Blender (bpy 5.0.1, headless) imports wing.glb and wing.usda as one armature whose bones follow
+joints.csv."""
+
+import csv
+import json
+import subprocess
+
+import pytest
+
+from conftest import ROOT
+from test_gltf import run_capture
+
+BLENDER_PY = ROOT / ".venv-blender" / "bin" / "python"
+
+
+@pytest.mark.parametrize("seed", [None, 2])
+@pytest.mark.parametrize("name", ["wing.glb", "wing.usda"])
+def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, seed, name):
+    if not BLENDER_PY.exists():
+        pytest.fail(f"{BLENDER_PY} is missing: tests/run_all.sh makes it")
+    fit = run_capture(wingfit, tmp_path, seed)
+    with open(fit / "joints.csv") as f:
+        rows = [[float(v) for v in r] for r in list(csv.reader(f))[1:]]
+    fitted = [i for i, r in enumerate(rows) if r[2] == r[2]]
+    frames = fitted[:: max(1, len(fitted) // 6)]
+    p = subprocess.run(
+        [str(BLENDER_PY), str(ROOT / "tests" / "python" / "blender_heads.py"), str(fit / name), "500", *map(str, frames)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
+    line = next(l for l in p.stdout.splitlines() if l.startswith("HEADS "))
+    out = json.loads(line[len("HEADS ") :])
+    assert len(out["armatures"]) == 1, out["armatures"]
+    worst = 0.0
+    for f in frames:
+        heads = out["heads"][str(f)]
+        for bone, col in [("humerus", 2), ("forearm", 5), ("manus", 8)]:
+            worst = max(worst, max(abs(heads[bone][k] - rows[f][col + k]) for k in range(3)))
+    assert worst < 1e-4, f"{name}: bone heads off by {worst} m"
