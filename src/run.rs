@@ -118,6 +118,21 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         w.extend_from_slice(&rig_text);
         Ok(())
     })?;
+    let rig_dir = session.rig.parent().unwrap_or(std::path::Path::new("."));
+    for f in rig.meshes.files() {
+        let src = rig_dir.join(f);
+        let bytes = std::fs::read(&src).with_context(|| {
+            format!(
+                "{}: the mesh named by the rig {}",
+                src.display(),
+                session.rig.display()
+            )
+        })?;
+        out.add(a.out.join(f), |w| {
+            w.extend_from_slice(&bytes);
+            Ok(())
+        })?;
+    }
     let json = serde_json::to_string_pretty(&report)?;
     out.add(a.out.join("report.json"), |w| {
         w.extend_from_slice(json.as_bytes());

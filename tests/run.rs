@@ -341,3 +341,98 @@ fn export_refuses_an_incomplete_fit_directory() {
     );
     assert!(!glb.exists());
 }
+
+/// A copy of the sample session whose rig names OBJ meshes, in a fresh folder.
+fn session_with_meshes(dir: &Path, obj: Option<&str>) -> std::path::PathBuf {
+    let rig_src = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/rigs/red_winged_blackbird.toml"
+    ))
+    .unwrap();
+    let rigs = dir.join("rigs");
+    std::fs::create_dir_all(rigs.join("meshes")).unwrap();
+    std::fs::write(
+        rigs.join("wing.toml"),
+        format!("{rig_src}\n[meshes]\nfeather = \"meshes/vane.obj\"\n"),
+    )
+    .unwrap();
+    if let Some(text) = obj {
+        std::fs::write(rigs.join("meshes/vane.obj"), text).unwrap();
+    }
+    let sample = Path::new(sample_session()).parent().unwrap();
+    let session = std::fs::read_to_string(sample_session()).unwrap();
+    let session = session
+        .lines()
+        .map(|l| {
+            if l.starts_with("rig = ") {
+                format!("rig = \"{}\"", rigs.join("wing.toml").display())
+            } else if l.starts_with("dlt = ") || l.starts_with("xypts = ") {
+                let (k, v) = l.split_once(" = ").unwrap();
+                format!("{k} = \"{}\"", sample.join(v.trim_matches('"')).display())
+            } else {
+                l.to_owned()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let p = dir.join("session.toml");
+    std::fs::write(&p, session).unwrap();
+    p
+}
+
+const VANE: &str = "# a feather vane, in units of the feather's length along +Y\nv -0.01 0 0\nv 0.01 0 0\nv 0.05 1 0\nv -0.05 0.9 0\nf 1 2 3\nf 1 3 4\n";
+
+#[test]
+fn rig_obj_meshes_reach_the_exports_and_bad_ones_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = session_with_meshes(dir.path(), Some(VANE));
+    let fit = dir.path().join("fit");
+    let o = run(&[
+        "run",
+        session.to_str().unwrap(),
+        "--out",
+        fit.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        fit.join("meshes/vane.obj").is_file(),
+        "the fit directory carries the rig's meshes"
+    );
+    // 3 bone rods of 8 vertices and 18 vanes of 4.
+    let glb = std::fs::read(fit.join("wing.glb")).unwrap();
+    let jlen = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + jlen]).unwrap();
+    let pos = doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
+        .as_u64()
+        .unwrap() as usize;
+    assert_eq!(doc["accessors"][pos]["count"], 3 * 8 + 18 * 4);
+
+    // A malformed OBJ in the fit directory: a clear error naming it, and no file written.
+    std::fs::write(fit.join("meshes/vane.obj"), "v 0 0 0\nf 1 2 3\nf x y z\n").unwrap();
+    let out = dir.path().join("again.glb");
+    let o = run(&[
+        "export",
+        fit.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("vane.obj") && err.contains("OBJ"), "{err}");
+    assert!(!out.exists());
+
+    // A rig whose mesh is missing stops the run before anything is written.
+    let dir2 = tempfile::tempdir().unwrap();
+    let session = session_with_meshes(dir2.path(), None);
+    let fit = dir2.path().join("fit");
+    let o = run(&[
+        "run",
+        session.to_str().unwrap(),
+        "--out",
+        fit.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("vane.obj"), "{err}");
+    assert!(!fit.exists());
+}

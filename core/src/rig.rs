@@ -165,6 +165,9 @@ pub struct Rig {
     pub feathers: Vec<Feather>,
     pub curve: Curve,
     pub markers: Vec<Marker>,
+    /// Optional OBJ meshes for the exports, drawn along each element's +Y axis.
+    #[serde(default)]
+    pub meshes: Meshes,
     /// Where the shoulder sits relative to the body reference (hip marker) in the body frame, for
     /// `wingfit synth`, metres.
     #[serde(default = "default_shoulder_offset")]
@@ -173,6 +176,21 @@ pub struct Rig {
 
 fn default_shoulder_offset() -> [f64; 3] {
     [0.03, -0.012, 0.01]
+}
+
+/// OBJ files, relative to the rig file and inside its folder, each modelled in units of the
+/// element's length: +Y from the joint (0) to the tip (1). Without them the exports draw rods.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Meshes {
+    pub bone: Option<String>,
+    pub feather: Option<String>,
+}
+
+impl Meshes {
+    pub fn files(&self) -> impl Iterator<Item = &str> {
+        self.bone.iter().chain(&self.feather).map(String::as_str)
+    }
 }
 
 /// The point near the shoulder, as a curve control name.
@@ -240,6 +258,18 @@ impl Rig {
         }
         if !(0.0 <= c.targets[0] && c.targets[0] < c.targets[1] && c.targets[1] <= 1.0) {
             return Err(bad("curve.targets", "needs 0 <= start < end <= 1".into()));
+        }
+        for f in self.meshes.files() {
+            let p = Path::new(f);
+            if p.is_absolute()
+                || p.components()
+                    .any(|c| matches!(c, std::path::Component::ParentDir))
+            {
+                return Err(bad(
+                    "meshes",
+                    format!("`{f}`: a mesh path must be relative and inside the rig's folder"),
+                ));
+            }
         }
         for (i, m) in self.markers.iter().enumerate() {
             if base_landmark(&m.landmark).is_none() {

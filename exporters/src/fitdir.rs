@@ -22,6 +22,7 @@ pub struct FitDir {
     pub markers: Markers,
     /// Wingbeat cycles from report.json: (start frame, end frame).
     pub cycles: Vec<(usize, usize)>,
+    pub meshes: crate::mesh::MeshSet,
 }
 
 const FILES: [&str; 5] = [
@@ -86,6 +87,7 @@ impl FitDir {
             })
             .unwrap_or_default();
         let rig = Rig::load(&dir.join("rig.toml"))?;
+        let meshes = crate::mesh::MeshSet::load(dir, &rig.meshes)?;
         let joints = fit_dir::read_joints(&dir.join("joints.csv"))?;
         let (feather_names, feathers) = fit_dir::read_feathers(&dir.join("feathers.csv"))?;
         let markers = fit_dir::read_markers(&dir.join("markers.csv"))?;
@@ -122,6 +124,7 @@ impl FitDir {
             feathers,
             markers,
             cycles,
+            meshes,
         })
     }
 }

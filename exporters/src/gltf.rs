@@ -32,6 +32,15 @@ impl Bin {
         (off, v.len() * 4)
     }
 
+    fn push_u32(&mut self, v: &[u32]) -> (usize, usize) {
+        self.align(4);
+        let off = self.data.len();
+        for x in v {
+            self.data.extend_from_slice(&x.to_le_bytes());
+        }
+        (off, v.len() * 4)
+    }
+
     fn push_u16(&mut self, v: &[u16]) -> (usize, usize) {
         self.align(4);
         let off = self.data.len();
@@ -148,31 +157,6 @@ fn f3(v: V3) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
-/// Eight corners and twelve triangles of a square rod along +Y, in joint space.
-pub(crate) fn rod(length: f64, r: f64) -> (Vec<V3>, Vec<[u16; 3]>) {
-    let mut v = Vec::new();
-    for y in [0.0, length] {
-        for (x, z) in [(-r, -r), (r, -r), (r, r), (-r, r)] {
-            v.push(V3::new(x, y, z));
-        }
-    }
-    let t = vec![
-        [0, 2, 1],
-        [0, 3, 2],
-        [4, 5, 6],
-        [4, 6, 7],
-        [0, 1, 5],
-        [0, 5, 4],
-        [1, 2, 6],
-        [1, 6, 5],
-        [2, 3, 7],
-        [2, 7, 6],
-        [3, 0, 4],
-        [3, 4, 7],
-    ];
-    (v, t)
-}
-
 /// The document and its binary chunk.
 fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Root, Vec<u8>)> {
     use json::accessor::{ComponentType as C, Type as T};
@@ -215,20 +199,20 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         b.root.push(n);
     }
 
-    // Rods, skinned rigidly: each vertex belongs to one joint with weight 1.
-    let (mut pos, mut jnt, mut wgt, mut idx) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    // Bone and feather meshes, skinned rigidly: each vertex belongs to one joint with weight 1.
+    let (mut pos, mut jnt, mut wgt, mut idx) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::<u32>::new());
     for (j, joint) in sk.joints.iter().enumerate() {
-        if joint.length <= 0.0 {
+        let Some(m) = fit.meshes.for_joint(joint, joint.feather) else {
             continue;
-        }
-        let (v, t) = rod(joint.length, joint.radius);
-        let base = (pos.len() / 3) as u16;
-        for p in v {
-            pos.extend(f3((sk.bind[j] * nalgebra::Point3::from(p)).coords));
+        };
+        let base = (pos.len() / 3) as u32;
+        for p in &m.positions {
+            pos.extend(f3((sk.bind[j] * nalgebra::Point3::from(*p)).coords));
             jnt.extend([j as u16, 0, 0, 0]);
             wgt.extend([1.0f32, 0.0, 0.0, 0.0]);
         }
-        for tri in t {
+        for tri in &m.triangles {
             idx.extend(tri.map(|i| base + i));
         }
     }
@@ -249,9 +233,9 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         false,
         "rod weights",
     );
-    let r = b.bin.push_u16(&idx);
+    let r = b.bin.push_u32(&idx);
     let v = b.view(r, Some(Target::ElementArrayBuffer));
-    let a_idx = b.accessor(v, idx.len(), C::U16, T::Scalar, None, None, "rod indices");
+    let a_idx = b.accessor(v, idx.len(), C::U32, T::Scalar, None, None, "mesh indices");
     let mut attributes = std::collections::BTreeMap::new();
     attributes.insert(Valid(json::mesh::Semantic::Positions), a_pos);
     attributes.insert(Valid(json::mesh::Semantic::Joints(0)), a_jnt);
@@ -440,25 +424,47 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
 
 pub fn to_glb(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<Vec<u8>> {
     let (mut root, bin) = document(fit, sk, opts)?;
-    root.push(json::Buffer { byte_length: USize64(bin.len() as u64), extensions: None, extras: Default::default(), name: None, uri: None });
-    let text = json::serialize::to_string(&root).map_err(|e| Error::Invalid(format!("glTF serialisation: {e}")))?;
+    root.push(json::Buffer {
+        byte_length: USize64(bin.len() as u64),
+        extensions: None,
+        extras: Default::default(),
+        name: None,
+        uri: None,
+    });
+    let text = json::serialize::to_string(&root)
+        .map_err(|e| Error::Invalid(format!("glTF serialisation: {e}")))?;
     let mut text = text.into_bytes();
     while !text.len().is_multiple_of(4) {
         text.push(b' ');
     }
     let glb = gltf::binary::Glb {
-        header: gltf::binary::Header { magic: *b"glTF", version: 2, length: (12 + 8 + text.len() + 8 + bin.len()) as u32 },
+        header: gltf::binary::Header {
+            magic: *b"glTF",
+            version: 2,
+            length: (12 + 8 + text.len() + 8 + bin.len()) as u32,
+        },
         json: std::borrow::Cow::Owned(text),
         bin: Some(std::borrow::Cow::Owned(bin)),
     };
-    glb.to_vec().map_err(|e| Error::Invalid(format!("writing the glb: {e}")))
+    glb.to_vec()
+        .map_err(|e| Error::Invalid(format!("writing the glb: {e}")))
 }
 
 /// glTF JSON with the binary data embedded as a base64 data URI: one self-contained file.
 pub fn to_gltf(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<String> {
     use base64::Engine;
     let (mut root, bin) = document(fit, sk, opts)?;
-    let uri = format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(&bin));
-    root.push(json::Buffer { byte_length: USize64(bin.len() as u64), extensions: None, extras: Default::default(), name: None, uri: Some(uri) });
-    json::serialize::to_string_pretty(&root).map_err(|e| Error::Invalid(format!("glTF serialisation: {e}")))
+    let uri = format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&bin)
+    );
+    root.push(json::Buffer {
+        byte_length: USize64(bin.len() as u64),
+        extensions: None,
+        extras: Default::default(),
+        name: None,
+        uri: Some(uri),
+    });
+    json::serialize::to_string_pretty(&root)
+        .map_err(|e| Error::Invalid(format!("glTF serialisation: {e}")))
 }

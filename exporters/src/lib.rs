@@ -5,6 +5,7 @@ pub mod bvh;
 pub mod clip;
 pub mod fitdir;
 pub mod gltf;
+pub mod mesh;
 pub mod skeleton;
 pub mod usd;
 

@@ -48,6 +48,7 @@ impl Axes {
 pub struct Joint {
     pub name: String,
     pub parent: Option<usize>,
+    pub feather: bool,
     /// Length of the rod drawn along +Y, metres (0 for the root).
     pub length: f64,
     pub radius: f64,
@@ -85,24 +86,28 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
         Joint {
             name: "root".into(),
             parent: None,
+            feather: false,
             length: 0.0,
             radius: 0.0,
         },
         Joint {
             name: "humerus".into(),
             parent: Some(0),
+            feather: false,
             length: 0.0,
             radius: 0.0015,
         },
         Joint {
             name: "forearm".into(),
             parent: Some(1),
+            feather: false,
             length: 0.0,
             radius: 0.0012,
         },
         Joint {
             name: "manus".into(),
             parent: Some(2),
+            feather: false,
             length: 0.0,
             radius: 0.001,
         },
@@ -112,6 +117,7 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
         joints.push(Joint {
             name: f.name.clone(),
             parent: Some(parent),
+            feather: true,
             length: f.length,
             radius: 0.0006,
         });

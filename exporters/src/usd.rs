@@ -11,7 +11,6 @@ use std::fmt::Write;
 use nalgebra::Point3;
 
 use crate::fitdir::FitDir;
-use crate::gltf::rod;
 use crate::skeleton::{Iso, Skeleton};
 use crate::{Error, Result};
 use wingfit_core::V3;
@@ -167,16 +166,15 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
     // Rods, bound rigidly: one joint per vertex with weight 1.
     let (mut pts, mut counts, mut idx, mut ji) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (j, joint) in sk.joints.iter().enumerate() {
-        if joint.length <= 0.0 {
+        let Some(m) = fit.meshes.for_joint(joint, joint.feather) else {
             continue;
-        }
-        let (v, t) = rod(joint.length, joint.radius);
+        };
         let base = pts.len();
-        for p in v {
-            pts.push(v3((sk.bind[j] * Point3::from(p)).coords));
+        for p in &m.positions {
+            pts.push(v3((sk.bind[j] * Point3::from(*p)).coords));
             ji.push(j.to_string());
         }
-        for tri in t {
+        for tri in &m.triangles {
             counts.push("3".to_string());
             idx.extend(tri.iter().map(|i| (base + *i as usize).to_string()));
         }

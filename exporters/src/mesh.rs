@@ -1,0 +1,145 @@
+//! The geometry drawn for each bone and feather: a thin square rod by default, or the rig's OBJ
+//! meshes (read with tobj), modelled in units of the element's length along +Y.
+
+use std::path::Path;
+
+use wingfit_core::V3;
+
+use crate::skeleton::Joint;
+use crate::{Error, Result};
+
+#[derive(Debug, Clone)]
+pub struct ElementMesh {
+    pub positions: Vec<V3>,
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl ElementMesh {
+    /// A square rod of the given length and half-width along +Y.
+    pub fn rod(length: f64, r: f64) -> ElementMesh {
+        let mut positions = Vec::new();
+        for y in [0.0, length] {
+            for (x, z) in [(-r, -r), (r, -r), (r, r), (-r, r)] {
+                positions.push(V3::new(x, y, z));
+            }
+        }
+        let triangles = vec![
+            [0, 2, 1],
+            [0, 3, 2],
+            [4, 5, 6],
+            [4, 6, 7],
+            [0, 1, 5],
+            [0, 5, 4],
+            [1, 2, 6],
+            [1, 6, 5],
+            [2, 3, 7],
+            [2, 7, 6],
+            [3, 0, 4],
+            [3, 4, 7],
+        ];
+        ElementMesh {
+            positions,
+            triangles,
+        }
+    }
+
+    /// Every object of an OBJ file, triangulated, as one mesh.
+    pub fn load_obj(path: &Path) -> Result<ElementMesh> {
+        if !path.is_file() {
+            return Err(Error::Input {
+                path: path.to_owned(),
+                message: "the rig names this mesh, but there is no such file".into(),
+            });
+        }
+        let opts = tobj::LoadOptions {
+            triangulate: true,
+            single_index: true,
+            ..Default::default()
+        };
+        let (models, _materials) = tobj::load_obj(path, &opts).map_err(|e| Error::Input {
+            path: path.to_owned(),
+            message: format!("not a readable OBJ mesh: {e}"),
+        })?;
+        let mut m = ElementMesh {
+            positions: Vec::new(),
+            triangles: Vec::new(),
+        };
+        for model in models {
+            let base = m.positions.len() as u32;
+            let p = &model.mesh.positions;
+            m.positions.extend(
+                p.chunks_exact(3)
+                    .map(|c| V3::new(c[0] as f64, c[1] as f64, c[2] as f64)),
+            );
+            m.triangles.extend(
+                model
+                    .mesh
+                    .indices
+                    .chunks_exact(3)
+                    .map(|t| [base + t[0], base + t[1], base + t[2]]),
+            );
+        }
+        if m.triangles.is_empty() {
+            return Err(Error::Input {
+                path: path.to_owned(),
+                message: "the OBJ mesh has no faces".into(),
+            });
+        }
+        if m.positions.iter().any(|p| p.iter().any(|v| !v.is_finite()))
+            || m.triangles
+                .iter()
+                .flatten()
+                .any(|&i| i as usize >= m.positions.len())
+        {
+            return Err(Error::Input {
+                path: path.to_owned(),
+                message: "the OBJ mesh has non-finite vertices or faces past its vertices".into(),
+            });
+        }
+        Ok(m)
+    }
+
+    fn scaled(&self, s: f64) -> ElementMesh {
+        ElementMesh {
+            positions: self.positions.iter().map(|p| p * s).collect(),
+            triangles: self.triangles.clone(),
+        }
+    }
+}
+
+/// The rig's meshes, when it names any.
+#[derive(Debug, Clone, Default)]
+pub struct MeshSet {
+    pub bone: Option<ElementMesh>,
+    pub feather: Option<ElementMesh>,
+}
+
+impl MeshSet {
+    pub fn load(rig_dir: &Path, meshes: &wingfit_core::rig::Meshes) -> Result<MeshSet> {
+        let load = |f: &Option<String>| {
+            f.as_ref()
+                .map(|f| ElementMesh::load_obj(&rig_dir.join(f)))
+                .transpose()
+        };
+        Ok(MeshSet {
+            bone: load(&meshes.bone)?,
+            feather: load(&meshes.feather)?,
+        })
+    }
+
+    /// The mesh of one joint in its own axes; None for the root.
+    pub fn for_joint(&self, joint: &Joint, is_feather: bool) -> Option<ElementMesh> {
+        if joint.length <= 0.0 {
+            return None;
+        }
+        let own = if is_feather {
+            &self.feather
+        } else {
+            &self.bone
+        };
+        Some(match own {
+            Some(m) => m.scaled(joint.length),
+            None => ElementMesh::rod(joint.length, joint.radius),
+        })
+    }
+}
