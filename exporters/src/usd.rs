@@ -214,6 +214,45 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         "        matrix4d primvars:skel:geomBindTransform = ((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))\n        rel skel:skeleton = </Wing/Skeleton>\n    }}\n"
     ))?;
 
+    // The study's marker mesh, glued to its eight markers, in the frames where all eight exist.
+    let verts = wingfit_core::wingmesh::VERTICES;
+    let mut mesh_ts = String::new();
+    for f in 0..fit.markers.n_frames {
+        let p: Option<Vec<V3>> = verts.iter().map(|l| fit.markers.get(l, f)).collect();
+        if let Some(p) = p {
+            let p: Vec<String> = p.into_iter().map(v3).collect();
+            e(writeln!(mesh_ts, "            {f}: [{}],", p.join(", ")))?;
+        }
+    }
+    if !mesh_ts.is_empty() {
+        let idx: Vec<String> = wingfit_core::wingmesh::TRIANGLES
+            .iter()
+            .flatten()
+            .map(|i| i.to_string())
+            .collect();
+        let counts = vec!["3"; wingfit_core::wingmesh::TRIANGLES.len()];
+        let names: Vec<String> = verts.iter().map(|v| v.to_string()).collect();
+        e(writeln!(
+            w,
+            "    def Mesh \"MarkerMesh\"\n    {{\n        custom token[] wingfit:vertices = {}",
+            tokens(&names)
+        ))?;
+        e(writeln!(
+            w,
+            "        int[] faceVertexCounts = [{}]\n        int[] faceVertexIndices = [{}]",
+            counts.join(", "),
+            idx.join(", ")
+        ))?;
+        e(writeln!(
+            w,
+            "        uniform token subdivisionScheme = \"none\"\n        uniform bool doubleSided = 1"
+        ))?;
+        e(writeln!(
+            w,
+            "        point3f[] points.timeSamples = {{\n{mesh_ts}        }}\n    }}\n"
+        ))?;
+    }
+
     // Markers: the points present in each frame, with stable ids and their provenance.
     let names: Vec<&str> = fit.markers.landmarks().collect();
     let (mut p_ts, mut id_ts, mut pv_ts) = (String::new(), String::new(), String::new());

@@ -37,6 +37,20 @@ def test_usda_opens_validates_and_follows_the_fit(wingfit, tmp_path, seed):
             worst = max(worst, max(abs(t[k] - rows[frame][col + k]) for k in range(3)))
     assert worst < 1e-5, f"joint world positions off by {worst} m"
 
+    # The marker mesh: eight points, seven triangles, glued to the markers of markers.csv.
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Wing/MarkerMesh"))
+    assert len(mesh.GetFaceVertexCountsAttr().Get()) == 7
+    with open(fit / "markers.csv") as f:
+        table = list(csv.reader(f))
+    header = table[0]
+    order = [str(t) for t in mesh.GetPrim().GetAttribute("wingfit:vertices").Get()]
+    frame = mesh.GetPointsAttr().GetTimeSamples()[0]
+    got = mesh.GetPointsAttr().Get(frame)
+    for k, name in enumerate(order):
+        col = header.index(f"{name}_x")
+        want = [float(v) for v in table[1 + int(frame)][col : col + 3]]
+        assert max(abs(got[k][i] - want[i]) for i in range(3)) < 1e-6
+
     points = UsdGeom.Points(stage.GetPrimAtPath("/Wing/Markers"))
     provenance = UsdGeom.PrimvarsAPI(points).GetPrimvar("provenance")
     for frame in (0, fitted[-1]):
