@@ -224,17 +224,7 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: FitOptions) -> 
     // Residuals are reported against the markers as measured.
     for (f, fr) in analytic.iter_mut().enumerate() {
         if let Some(p) = fr.pose {
-            fr.residuals.clear();
-            for (l, q) in [
-                ("shoulder", p.shoulder),
-                ("elbow", p.elbow),
-                ("wrist", p.wrist),
-                ("manus", p.manus_tip),
-            ] {
-                if let Some(m) = markers.get(l, f) {
-                    fr.residuals.insert(l, (m - q).norm());
-                }
-            }
+            fr.residuals = crate::pose::residuals(markers, &p, f);
         }
     }
     let frames = match opts.solver {

@@ -210,17 +210,7 @@ pub fn solve_lsq(
                 manus_tip: world(m),
             };
             let fp = &mut out[k];
-            fp.residuals.clear();
-            for (l, p) in [
-                ("shoulder", pose.shoulder),
-                ("elbow", pose.elbow),
-                ("wrist", pose.wrist),
-                ("manus", pose.manus_tip),
-            ] {
-                if let Some(mk) = markers.get(l, k) {
-                    fp.residuals.insert(l, (mk - p).norm());
-                }
-            }
+            fp.residuals = crate::pose::residuals(markers, &pose, k);
             fp.pose = Some(pose);
         }
     }

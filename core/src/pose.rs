@@ -41,6 +41,19 @@ pub struct FramePose {
     pub note: Option<String>,
 }
 
+/// Distance of each present marker from its landmark in a pose, metres.
+pub fn residuals(markers: &Markers, pose: &Pose, f: usize) -> BTreeMap<&'static str, f64> {
+    [
+        ("shoulder", pose.shoulder),
+        ("elbow", pose.elbow),
+        ("wrist", pose.wrist),
+        ("manus", pose.manus_tip),
+    ]
+    .into_iter()
+    .filter_map(|(l, p)| markers.get(l, f).map(|m| (l, (m - p).norm())))
+    .collect()
+}
+
 /// Where the shoulder joint comes from.
 #[derive(Debug, Clone, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -228,11 +241,7 @@ pub fn solve_analytic(
                 wrist: w,
                 manus_tip: tip,
             };
-            for (l, p) in [("shoulder", s), ("elbow", e), ("wrist", w), ("manus", tip)] {
-                if let Some(m) = markers.get(l, f) {
-                    out.residuals.insert(l, (m - p).norm());
-                }
-            }
+            out.residuals = residuals(markers, &pose, f);
             out.pose = Some(pose);
             out.swivel = Some(src);
             out

@@ -23,31 +23,14 @@ struct Bin {
 }
 
 impl Bin {
-    fn push_f32(&mut self, v: &[f32]) -> (usize, usize) {
+    /// Appends little-endian values, 4-byte aligned; returns (offset, length) in bytes.
+    fn push<T: Copy, const N: usize>(&mut self, v: &[T], le: fn(T) -> [u8; N]) -> (usize, usize) {
         self.align(4);
         let off = self.data.len();
         for x in v {
-            self.data.extend_from_slice(&x.to_le_bytes());
+            self.data.extend_from_slice(&le(*x));
         }
-        (off, v.len() * 4)
-    }
-
-    fn push_u32(&mut self, v: &[u32]) -> (usize, usize) {
-        self.align(4);
-        let off = self.data.len();
-        for x in v {
-            self.data.extend_from_slice(&x.to_le_bytes());
-        }
-        (off, v.len() * 4)
-    }
-
-    fn push_u16(&mut self, v: &[u16]) -> (usize, usize) {
-        self.align(4);
-        let off = self.data.len();
-        for x in v {
-            self.data.extend_from_slice(&x.to_le_bytes());
-        }
-        (off, v.len() * 2)
+        (off, v.len() * N)
     }
 
     fn align(&mut self, a: usize) {
@@ -135,7 +118,7 @@ impl Builder {
         } else {
             (None, None)
         };
-        let r = self.bin.push_f32(v);
+        let r = self.bin.push(v, f32::to_le_bytes);
         let view = self.view(r, target);
         self.accessor(
             view,
@@ -223,7 +206,7 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         true,
         "rod positions",
     );
-    let r = b.bin.push_u16(&jnt);
+    let r = b.bin.push(&jnt, u16::to_le_bytes);
     let v = b.view(r, Some(Target::ArrayBuffer));
     let a_jnt = b.accessor(v, jnt.len() / 4, C::U16, T::Vec4, None, None, "rod joints");
     let a_wgt = b.floats(
@@ -233,7 +216,7 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         false,
         "rod weights",
     );
-    let r = b.bin.push_u32(&idx);
+    let r = b.bin.push(&idx, u32::to_le_bytes);
     let v = b.view(r, Some(Target::ElementArrayBuffer));
     let a_idx = b.accessor(v, idx.len(), C::U32, T::Scalar, None, None, "mesh indices");
     let mut attributes = std::collections::BTreeMap::new();
