@@ -355,6 +355,8 @@ pub struct Report<'a> {
     pub frames: usize,
     pub fitted_frames: usize,
     pub unfitted: Vec<Unfitted>,
+    /// Fitted frames the solver had to adjust (a wrist moved into reach, a solver fallback).
+    pub adjusted: Vec<Unfitted>,
     pub warnings: &'a [String],
     pub body: &'a BodyFrame,
     pub bones: &'a BoneReport,
@@ -377,14 +379,20 @@ fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
 impl FitResult {
     pub fn report<'a>(&'a self, markers: &Markers) -> Report<'a> {
         let mut unfitted: Vec<Unfitted> = Vec::new();
+        let mut adjusted: Vec<Unfitted> = Vec::new();
         for (f, fr) in self.frames.iter().enumerate() {
-            if fr.pose.is_some() {
-                continue;
-            }
-            let reason = fr.note.clone().unwrap_or_else(|| "not fitted".into());
-            match unfitted.iter_mut().find(|u| u.reason == reason) {
+            // Unfitted frames, and fitted ones the solver had to adjust, grouped by what it said.
+            let (list, reason) = match (&fr.pose, &fr.note) {
+                (None, note) => (
+                    &mut unfitted,
+                    note.clone().unwrap_or_else(|| "not fitted".into()),
+                ),
+                (Some(_), Some(note)) => (&mut adjusted, note.clone()),
+                (Some(_), None) => continue,
+            };
+            match list.iter_mut().find(|u| u.reason == reason) {
                 Some(u) => u.frames.push(f),
-                None => unfitted.push(Unfitted {
+                None => list.push(Unfitted {
                     reason,
                     frames: vec![f],
                 }),
@@ -416,6 +424,7 @@ impl FitResult {
             frames: self.frames.len(),
             fitted_frames: self.frames.iter().filter(|f| f.pose.is_some()).count(),
             unfitted,
+            adjusted,
             warnings: &self.warnings,
             body: &self.body,
             bones: &self.bones,

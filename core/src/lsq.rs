@@ -187,7 +187,14 @@ pub fn solve_lsq(
                 c
             })
             .collect();
-        solve_run(
+        // A start that is not finite (a degenerate analytic pose) takes its neighbour's.
+        for i in 0..theta.len() {
+            if theta[i].iter().any(|v| !v.is_finite()) {
+                theta[i] = if i > 0 { theta[i - 1] } else { [0.0; NP] };
+                clamp(&mut theta[i]);
+            }
+        }
+        let solved = solve_run(
             &run,
             &obs,
             lengths,
@@ -195,7 +202,15 @@ pub fn solve_lsq(
             opts,
             &mut theta,
             &clamp,
-        )?;
+        );
+        if solved.is_err() || theta.iter().flatten().any(|v| !v.is_finite()) {
+            // The run's markers do not pin the angles down: keep the analytic poses, and say so.
+            for &k in &run {
+                out[k].note =
+                    Some("lsq found no unique solution here; the analytic pose is kept".into());
+            }
+            continue;
+        }
         for (i, &k) in run.iter().enumerate() {
             let (Some(s), Some(o)) = (shoulders[k], &obs[k]) else {
                 continue;
@@ -211,6 +226,8 @@ pub fn solve_lsq(
             };
             let fp = &mut out[k];
             fp.residuals = crate::pose::residuals(markers, &pose, k);
+            // The analytic start's notes (a wrist moved into reach) do not apply to this pose.
+            fp.note = None;
             fp.pose = Some(pose);
         }
     }
@@ -250,6 +267,14 @@ fn solve_run(
                 for (row, (a, b)) in jac.iter_mut().zip(r1.iter().zip(&r0)) {
                     row[p] = (a - b) / h;
                 }
+            }
+            if r0
+                .iter()
+                .chain(jac.iter().flatten())
+                .any(|v| !v.is_finite())
+            {
+                // A degenerate frame (markers on top of each other): the smoothness term carries it.
+                continue;
             }
             for a in 0..NP {
                 for b in a..NP {

@@ -189,16 +189,16 @@ pub fn solve_analytic(
             let dhat = d / d.norm();
             let dist = reach_of[f].unwrap_or(d.norm());
             // Out of reach (or folded tighter than the bones allow): the wrist goes to the nearest
-            // reachable point on the line, and the residual says by how much it moved.
+            // reachable point on the line, and the wrist's residual says by how much it moved.
             let reach = dist.clamp(
                 (lh - lf).abs() * (1.0 + 1e-9) + 1e-9,
                 (lh + lf) * (1.0 - 1e-9),
             );
             if (reach - dist).abs() > 1e-12 {
-                out.note = Some(format!(
-                    "wrist moved {:.2} mm into reach",
-                    (reach - dist).abs() * 1e3
-                ));
+                out.note = Some(
+                    "the wrist was out of the arm's reach: moved to the nearest reachable point"
+                        .into(),
+                );
             }
             let w = s + dhat * reach;
             let a = (lh * lh - lf * lf + reach * reach) / (2.0 * reach);
@@ -314,9 +314,19 @@ const FWD: V3 = V3::new(1.0, 0.0, 0.0);
 const LAT: V3 = V3::new(0.0, -1.0, 0.0);
 const UP: V3 = V3::new(0.0, 0.0, 1.0);
 
-/// Unit vector of `v` without its component along unit `axis`.
+/// Unit vector of `v` without its component along unit `axis`; when `v` lies along the axis, any
+/// perpendicular (the angles measured from it are then arbitrary but finite).
 fn perp(v: V3, axis: V3) -> V3 {
-    (v - axis * v.dot(&axis)).normalize()
+    let q = v - axis * v.dot(&axis);
+    if q.norm() > 1e-12 {
+        return q.normalize();
+    }
+    let other = if axis.x.abs() < 0.9 {
+        V3::new(1.0, 0.0, 0.0)
+    } else {
+        V3::new(0.0, 1.0, 0.0)
+    };
+    axis.cross(&other).normalize()
 }
 
 /// Forward kinematics from the shoulder: the elbow, wrist and manus tip relative to the shoulder,
