@@ -186,6 +186,21 @@ pub fn channels(
             resample(c, rate);
         }
     }
+    // A joint channel that never changes (a child's offset along its parent bone) needs one key:
+    // lossless, so it is always done.
+    for c in out
+        .iter_mut()
+        .filter(|c| matches!(c.target, Target::Joint(_)))
+    {
+        let constant = match &c.values {
+            Values::Translation(p) => p.iter().all(|x| (x - p[0]).norm() < 1e-9),
+            Values::Rotation(q) => q.iter().all(|x| x.angle_to(&q[0]) < 1e-9),
+        };
+        if constant && c.times.len() > 1 {
+            c.values = c.values.pick(&[0]);
+            c.times.truncate(1);
+        }
+    }
     if let Some(tol) = opts.max_error {
         // Markers are measured data: they keep every sample; only the fitted skeleton is reduced.
         for c in out

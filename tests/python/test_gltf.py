@@ -53,25 +53,45 @@ def quat_matrix(q):
     )
 
 
-def joint_heads(doc, binary, key):
-    """World positions of every joint node at keyframe `key` of the joints' shared time input."""
+def play(times, values, t, rotation):
+    """What a LINEAR sampler plays at time t: lerp, or slerp on the short arc."""
+    if len(times) == 1:
+        return values[0]
+    i = int(np.clip(np.searchsorted(times, t, side="right"), 1, len(times) - 1))
+    a, b = values[i - 1].astype(float), values[i].astype(float)
+    s = float(np.clip((t - times[i - 1]) / (times[i] - times[i - 1]), 0.0, 1.0))
+    if not rotation:
+        return a + (b - a) * s
+    if np.dot(a, b) < 0:
+        b = -b
+    theta = np.arccos(np.clip(np.dot(a, b), -1.0, 1.0))
+    if theta < 1e-9:
+        return a
+    return (np.sin((1 - s) * theta) * a + np.sin(s * theta) * b) / np.sin(theta)
+
+
+def joint_heads(doc, binary, t):
+    """World positions of every joint node at time t, as a glTF player interpolates them."""
     nodes = doc["nodes"]
     local = {}
     anim = doc["animations"][0]
     for ch in anim["channels"]:
+        s = anim["samplers"][ch["sampler"]]
         node, path = ch["target"]["node"], ch["target"]["path"]
-        out = accessor(doc, binary, anim["samplers"][ch["sampler"]]["output"])
-        local.setdefault(node, {})[path] = out
+        local.setdefault(node, {})[path] = (accessor(doc, binary, s["input"]), accessor(doc, binary, s["output"]))
     parent = {c: i for i, n in enumerate(nodes) for c in n.get("children", [])}
     skin = doc["skins"][0]["joints"]
 
     def world(j):
-        t = local[j]["translation"][key]
-        r = quat_matrix(local[j]["rotation"][key])
+        tt, tv = local[j]["translation"]
+        rt, rv = local[j]["rotation"]
+        tr = play(tt, tv, t, False)
+        q = play(rt, rv, t, True)
+        r = quat_matrix(q / np.linalg.norm(q))
         if j in parent and parent[j] in skin:
             pr, pt = world(parent[j])
-            return pr @ r, pr @ t + pt
-        return r, t
+            return pr @ r, pr @ tr + pt
+        return r, tr
 
     return {nodes[j]["name"]: world(j)[1] for j in skin}
 
@@ -103,10 +123,9 @@ def test_glb_is_valid_and_follows_the_fit(wingfit, tmp_path, seed):
     assert len(extras["fitted"]) == len(rows)
     # Humerus, forearm and manus heads are the shoulder, elbow and wrist: compare at several frames.
     worst = 0.0
-    for key in range(0, len(fitted), max(1, len(fitted) // 7)):
-        frame = fitted[key]
+    for frame in fitted[:: max(1, len(fitted) // 7)]:
         row = [float(v) for v in rows[frame]]
-        heads = joint_heads(doc, binary, key)
+        heads = joint_heads(doc, binary, frame / 500)
         for name, col in [("humerus", 2), ("forearm", 5), ("manus", 8)]:
             x, y, z = row[col : col + 3]
             want = np.array([x, z, -y])  # the capture's Z-up in glTF's Y-up

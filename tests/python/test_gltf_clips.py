@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from test_gltf import ROOT, accessor, read_glb, validate
+from test_gltf import ROOT, accessor, play, read_glb, validate
 
 SESSION = ROOT / "examples" / "sample" / "session.toml"
 
@@ -17,23 +17,6 @@ def channels(path):
         name = doc["nodes"][ch["target"]["node"]]["name"]
         out[(name, ch["target"]["path"])] = (accessor(doc, binary, s["input"]), accessor(doc, binary, s["output"]))
     return doc, out
-
-
-def play(times, values, t, rotation):
-    """What a LINEAR sampler plays at time t: lerp, or slerp on the short arc."""
-    if len(times) == 1:
-        return values[0]
-    i = int(np.clip(np.searchsorted(times, t, side="right"), 1, len(times) - 1))
-    a, b = values[i - 1].astype(float), values[i].astype(float)
-    s = float(np.clip((t - times[i - 1]) / (times[i] - times[i - 1]), 0.0, 1.0))
-    if not rotation:
-        return a + (b - a) * s
-    if np.dot(a, b) < 0:
-        b = -b
-    theta = np.arccos(np.clip(np.dot(a, b), -1.0, 1.0))
-    if theta < 1e-9:
-        return a
-    return (np.sin((1 - s) * theta) * a + np.sin(s * theta) * b) / np.sin(theta)
 
 
 def test_keyframe_reduction_stays_within_its_bound(wingfit, tmp_path):
@@ -61,11 +44,12 @@ def test_keyframe_reduction_stays_within_its_bound(wingfit, tmp_path):
             worst[key[1]] = max(worst[key[1]], err)
     # f32 storage adds a few micro-units to the bound.
     assert worst["translation"] <= 0.5 + 1e-3 and worst["rotation"] <= 0.5 + 1e-2, worst
-    # The issue asks for 3x; a 13 Hz wingbeat at 500 fps, whose humerus needs a key every second
-    # frame at 0.5 degrees, and measured marker channels kept whole, give about 1.6x on the sample.
+    # The issue asks for 3x. The full-rate file already keeps one key for channels that never
+    # change; a 13 Hz wingbeat at 500 fps, whose humerus needs a key about every second frame at
+    # 0.5 degrees, and measured marker channels kept whole, leave about 1.2x on the sample.
     ratio = full.stat().st_size / reduced.stat().st_size
     print(f"keyframe reduction: {full.stat().st_size} -> {reduced.stat().st_size} bytes ({ratio:.2f}x)")
-    assert ratio > 1.5
+    assert ratio > 1.15
 
 
 def test_resampling_and_a_seamless_loop(wingfit, tmp_path):
@@ -85,7 +69,7 @@ def test_resampling_and_a_seamless_loop(wingfit, tmp_path):
     assert doc["animations"][0]["name"] == "wingbeat loop"
     start, end = doc["scenes"][0]["extras"]["clip"]["loop_frames"]
     for (name, path), (t, v) in ch.items():
-        if name.startswith("marker "):
-            continue
+        if name.startswith("marker ") or len(t) == 1:
+            continue  # markers are data; a one-key channel holds still, and loops trivially
         assert abs(t[0]) < 1e-6 and abs(t[-1] - (end - start) / 500) < 1e-6
         assert np.allclose(v[0], v[-1], atol=1e-6), (name, path)
