@@ -14,6 +14,7 @@ pub mod body;
 pub mod bones;
 pub mod calibrate;
 pub mod camera;
+pub mod decompose;
 pub mod error;
 pub mod feathers;
 pub mod fit;

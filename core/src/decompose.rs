@@ -1,0 +1,161 @@
+//! A DLT camera as a real camera: RQ decomposition of the 3x4 projection into intrinsics K, a
+//! rotation R and a centre C, with what does not fit a pinhole camera (skew, non-square pixels)
+//! reported, and the pinhole camera's leftover reprojection error over given points.
+
+use nalgebra::{Matrix3, Vector3};
+use serde::Serialize;
+
+use crate::camera::Dlt;
+use crate::error::{Error, Result};
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Decomposition {
+    /// Intrinsics, pixels, K[2][2] = 1 (in the coefficients' image convention).
+    pub k: [[f64; 3]; 3],
+    /// World -> camera rotation (rows are the camera's x, y, z axes in world coordinates).
+    pub r: [[f64; 3]; 3],
+    /// World -> camera translation: x_cam = R x + t.
+    pub t: [f64; 3],
+    /// Camera centre in world coordinates.
+    pub centre: [f64; 3],
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    /// K[0][1], pixels: a pinhole camera has none.
+    pub skew: f64,
+    /// fy / fx: 1 for square pixels.
+    pub pixel_aspect: f64,
+}
+
+impl Decomposition {
+    pub fn k(&self) -> Matrix3<f64> {
+        Matrix3::from_fn(|i, j| self.k[i][j])
+    }
+
+    pub fn r(&self) -> Matrix3<f64> {
+        Matrix3::from_fn(|i, j| self.r[i][j])
+    }
+
+    /// Projects with this K, R, t but no skew: the best a pinhole camera of these parameters does.
+    pub fn project_pinhole(&self, x: [f64; 3]) -> [f64; 2] {
+        let c = self.r() * Vector3::from(x) + Vector3::from(self.t);
+        [self.fx * c.x / c.z + self.cx, self.fy * c.y / c.z + self.cy]
+    }
+}
+
+/// RQ decomposition of the DLT's 3x4 matrix, with signs fixed so that K has a positive diagonal
+/// and R is a rotation (det +1) with points in front of the camera at positive depth.
+pub fn decompose(dlt: &Dlt) -> Result<Decomposition> {
+    let mut p = dlt.matrix();
+    let mut m: Matrix3<f64> = p.fixed_view::<3, 3>(0, 0).into_owned();
+    if m.determinant() < 0.0 {
+        // A projection matrix is defined up to scale, sign included: choose the one with det > 0.
+        p = -p;
+        m = -m;
+    }
+    if m.determinant().abs() < 1e-300 {
+        return Err(Error::invalid(
+            "the DLT's 3x3 part is singular: not a perspective camera",
+        ));
+    }
+    // RQ via QR of the row-reversed transpose: with J the exchange matrix, J M = (Q' U')^T...
+    let j = Matrix3::new(0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0);
+    let qr = (j * m).transpose().qr();
+    let (q, u) = (qr.q(), qr.r());
+    let mut k = j * u.transpose() * j;
+    let mut r = j * q.transpose();
+    for i in 0..3 {
+        if k[(i, i)] < 0.0 {
+            // K D and D R with D = diag(-1 at i): the product stays M.
+            for row in 0..3 {
+                k[(row, i)] = -k[(row, i)];
+            }
+            for col in 0..3 {
+                r[(i, col)] = -r[(i, col)];
+            }
+        }
+    }
+    let scale = k[(2, 2)];
+    let k = k / scale;
+    let p4 = p.column(3).into_owned();
+    let t = (k * scale)
+        .try_inverse()
+        .map(|ki| ki * p4)
+        .ok_or_else(|| Error::invalid("singular intrinsics"))?;
+    let centre = -(r.transpose() * t);
+    let to = |a: Matrix3<f64>| std::array::from_fn(|i| std::array::from_fn(|j| a[(i, j)]));
+    Ok(Decomposition {
+        k: to(k),
+        r: to(r),
+        t: [t.x, t.y, t.z],
+        centre: [centre.x, centre.y, centre.z],
+        fx: k[(0, 0)],
+        fy: k[(1, 1)],
+        cx: k[(0, 2)],
+        cy: k[(1, 2)],
+        skew: k[(0, 1)],
+        pixel_aspect: k[(1, 1)] / k[(0, 0)],
+    })
+}
+
+/// RMS and worst distance, pixels, between the DLT's and the skew-free pinhole's projections.
+pub fn pinhole_error(dlt: &Dlt, d: &Decomposition, points: &[[f64; 3]]) -> (f64, f64) {
+    let e: Vec<f64> = points
+        .iter()
+        .map(|x| {
+            let (a, b) = (dlt.project(*x), d.project_pinhole(*x));
+            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+        })
+        .collect();
+    let rms = (e.iter().map(|v| v * v).sum::<f64>() / e.len().max(1) as f64).sqrt();
+    (rms, e.iter().cloned().fold(0.0, f64::max))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::random_cameras;
+
+    #[test]
+    fn known_k_r_t_come_back_to_1e9() {
+        let k = Matrix3::new(1500.0, 2.5, 640.3, 0.0, 1520.0, 511.7, 0.0, 0.0, 1.0);
+        let r = nalgebra::Rotation3::from_scaled_axis(Vector3::new(0.3, -1.1, 0.4)).into_inner();
+        let t = Vector3::new(0.1, -0.2, 2.5);
+        let mut rt = nalgebra::Matrix3x4::zeros();
+        rt.fixed_view_mut::<3, 3>(0, 0).copy_from(&r);
+        rt.set_column(3, &t);
+        for scale in [1.0, -3.0, 0.01] {
+            let d = decompose(&Dlt::from_matrix(&(k * rt * scale)).unwrap()).unwrap();
+            assert!((d.k() - k).abs().max() < 1e-9 * 1500.0, "{:?}", d.k);
+            assert!((d.r() - r).abs().max() < 1e-9);
+            assert!((Vector3::from(d.t) - t).abs().max() < 1e-9);
+            assert!(
+                (d.skew - 2.5).abs() < 1e-6 && (d.pixel_aspect - 1520.0 / 1500.0).abs() < 1e-12
+            );
+        }
+    }
+
+    #[test]
+    fn decomposition_round_trips_known_cameras() {
+        for (i, cam) in random_cameras(20, 5).iter().enumerate() {
+            let d = decompose(&cam.dlt).unwrap();
+            // Rebuild P from K, R, t and compare after scaling to P[2][3] = 1.
+            let mut rt = nalgebra::Matrix3x4::zeros();
+            rt.fixed_view_mut::<3, 3>(0, 0).copy_from(&d.r());
+            rt.set_column(3, &Vector3::from(d.t));
+            let back = Dlt::from_matrix(&(d.k() * rt)).unwrap();
+            for (a, b) in back.0.iter().zip(&cam.dlt.0) {
+                assert!(
+                    (a - b).abs() < 1e-9 * b.abs().max(1.0),
+                    "camera {i}: {a} vs {b}"
+                );
+            }
+            assert!((d.r().determinant() - 1.0).abs() < 1e-12);
+            assert!(
+                d.skew.abs() < 1e-6 && (d.pixel_aspect - 1.0).abs() < 1e-9,
+                "{d:?}"
+            );
+        }
+    }
+}
