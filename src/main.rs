@@ -10,6 +10,7 @@ macro_rules! outln {
 }
 
 mod calibrate;
+mod cameras;
 mod convention;
 mod export;
 mod info;
@@ -47,6 +48,8 @@ enum Command {
     Fill(reconstruct::FillArgs),
     /// Fit the wing rig to a capture described by a session file and write the fit directory.
     Run(run::Args),
+    /// Decompose each session camera's DLT into a real camera (K, R, centre) with Blender settings.
+    Cameras(cameras::Args),
     /// Export a fit directory for graphics tools.
     Export(export::Args),
     /// Summarise any capture file wingfit reads: points, cameras, frames, coverage and gaps.
@@ -63,6 +66,7 @@ fn main() -> ExitCode {
         Command::Reconstruct(a) => reconstruct::run(a, &reporter),
         Command::Fill(a) => reconstruct::run_fill(a, &reporter),
         Command::Run(a) => run::run(a, &reporter),
+        Command::Cameras(a) => cameras::run(a),
         Command::Export(a) => export::run(a),
         Command::Info(a) => info::run(a),
         Command::Synth(a) => synth::run(a),

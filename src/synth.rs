@@ -157,6 +157,13 @@ pub fn run(a: Args) -> Result<()> {
     for n in &bird.xypts.point_names {
         session += &format!("{n} = \"{n}\"\n");
     }
+    for c in &bird.cameras {
+        let [w, h] = c.image_size.unwrap_or([0, 0]);
+        session += &format!(
+            "\n[[camera]]\nname = \"{}\"\nimage_size = [{w}, {h}]\norigin = \"top-left\"\npixel_center = 0\n",
+            c.name
+        );
+    }
     out.add(a.out.join("session.toml"), |w| {
         w.extend_from_slice(session.as_bytes());
         Ok(())

@@ -159,3 +159,86 @@ mod tests {
         }
     }
 }
+
+/// The DLT in Blender's image coordinates: origin at the top-left corner of the image (not a
+/// pixel centre), v down, so that the first pixel's centre is at (0.5, 0.5).
+pub fn to_corner_top_left(
+    dlt: &Dlt,
+    convention: crate::camera::ImageConvention,
+    height: f64,
+) -> Option<Dlt> {
+    let c = 0.5 - convention.pixel_center.value();
+    let a = match convention.origin {
+        crate::camera::Origin::TopLeft => Matrix3::new(1.0, 0.0, c, 0.0, 1.0, c, 0.0, 0.0, 1.0),
+        crate::camera::Origin::BottomLeft => {
+            Matrix3::new(1.0, 0.0, c, 0.0, -1.0, height - c, 0.0, 0.0, 1.0)
+        }
+    };
+    Dlt::from_matrix(&(a * dlt.matrix()))
+}
+
+/// Blender camera settings reproducing a decomposed camera (image coordinates as
+/// `to_corner_top_left` gives them). Blender cannot represent skew: that is the leftover error.
+#[derive(Debug, Clone, Serialize)]
+pub struct BlenderCamera {
+    pub resolution: [u32; 2],
+    pub sensor_fit: &'static str,
+    pub sensor_width_mm: f64,
+    pub lens_mm: f64,
+    pub shift_x: f64,
+    pub shift_y: f64,
+    /// Render pixel aspect x:y, both at least 1.
+    pub pixel_aspect: [f64; 2],
+    /// Camera object location, and its world rotation matrix (rows), which looks down its -Z.
+    pub location: [f64; 3],
+    pub rotation: [[f64; 3]; 3],
+}
+
+pub fn blender_camera(d: &Decomposition, size: [u32; 2]) -> BlenderCamera {
+    let (w, h) = (size[0] as f64, size[1] as f64);
+    let sensor = 36.0;
+    // Blender cameras look down -Z with +Y up: flip the camera's y and z axes.
+    let world = d.r().transpose() * Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
+    BlenderCamera {
+        resolution: size,
+        sensor_fit: "HORIZONTAL",
+        sensor_width_mm: sensor,
+        lens_mm: d.fx * sensor / w,
+        shift_x: (w / 2.0 - d.cx) / w,
+        shift_y: (d.cy - h / 2.0) * (d.fx / d.fy) / w,
+        pixel_aspect: if d.fy >= d.fx {
+            [d.fy / d.fx, 1.0]
+        } else {
+            [1.0, d.fx / d.fy]
+        },
+        location: d.centre,
+        rotation: std::array::from_fn(|i| std::array::from_fn(|j| world[(i, j)])),
+    }
+}
+
+/// Points spread over the camera's view at the depth of the world origin (+-20%): where a
+/// calibrated volume usually is, for the pinhole error when no calibration points are at hand.
+pub fn view_points(d: &Decomposition, size: [u32; 2]) -> Vec<[f64; 3]> {
+    let depth = (d.r() * Vector3::zeros() + Vector3::from(d.t)).z;
+    let Some(kinv) = d.k().try_inverse() else {
+        return vec![];
+    };
+    let rt = d.r().transpose();
+    let mut out = Vec::new();
+    for iu in 0..=8 {
+        for iv in 0..=6 {
+            for s in [0.8, 1.0, 1.2] {
+                let uv = Vector3::new(
+                    size[0] as f64 * iu as f64 / 8.0,
+                    size[1] as f64 * iv as f64 / 6.0,
+                    1.0,
+                );
+                let ray = kinv * uv;
+                let cam = ray * (depth * s / ray.z);
+                let x = rt * (cam - Vector3::from(d.t));
+                out.push([x.x, x.y, x.z]);
+            }
+        }
+    }
+    out
+}

@@ -36,6 +36,39 @@ struct Raw {
     solver: Solver,
     capture: RawCapture,
     markers: BTreeMap<String, Spanned<String>>,
+    /// One table per DLT column, in camera order.
+    #[serde(default)]
+    camera: Vec<RawCamera>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCamera {
+    name: String,
+    image_size: [u32; 2],
+    #[serde(default)]
+    origin: Option<crate::camera::Origin>,
+    #[serde(default)]
+    pixel_center: Option<u8>,
+    footage: Option<String>,
+    #[serde(default)]
+    offset: f64,
+    profile: Option<String>,
+    calibration: Option<String>,
+}
+
+/// One camera of the session: what the DLT coefficients do not say.
+#[derive(Debug, Clone)]
+pub struct CameraSpec {
+    pub name: String,
+    pub image_size: [u32; 2],
+    pub convention: crate::camera::ImageConvention,
+    /// An image sequence pattern (`footage/side/%05d.png`) or a folder, relative to the session.
+    pub footage: Option<PathBuf>,
+    /// Frame offset of the footage against the capture's frames.
+    pub offset: f64,
+    pub profile: Option<PathBuf>,
+    pub calibration: Option<PathBuf>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -86,6 +119,7 @@ pub struct Session {
     pub smooth: Option<f64>,
     /// Capture point name -> rig landmark.
     pub markers: BTreeMap<String, String>,
+    pub cameras: Vec<CameraSpec>,
 }
 
 pub fn parse_up(s: &str) -> Option<[f64; 3]> {
@@ -185,7 +219,52 @@ impl Session {
             }
             markers.insert(point, name);
         }
+        let mut cameras = Vec::with_capacity(raw.camera.len());
+        for (i, c) in raw.camera.into_iter().enumerate() {
+            let field = |f: &str| format!("camera[{i}].{f}");
+            let pixel_center = match c.pixel_center.unwrap_or(0) {
+                0 => crate::camera::PixelCenter::Zero,
+                1 => crate::camera::PixelCenter::One,
+                v => {
+                    return Err(Error::parse(
+                        path,
+                        key_line("pixel_center"),
+                        Some(&field("pixel_center")),
+                        format!("{v}: the first pixel's centre is at 0 or at 1"),
+                    ));
+                }
+            };
+            if c.image_size.contains(&0) {
+                return Err(Error::parse(
+                    path,
+                    key_line("image_size"),
+                    Some(&field("image_size")),
+                    "an image is at least 1 x 1 pixels",
+                ));
+            }
+            if c.profile.is_some() && c.calibration.is_some() {
+                return Err(Error::parse(
+                    path,
+                    key_line("calibration"),
+                    Some(&field("calibration")),
+                    "give a lens `profile` or a `calibration`, not both",
+                ));
+            }
+            cameras.push(CameraSpec {
+                name: c.name,
+                image_size: c.image_size,
+                convention: crate::camera::ImageConvention {
+                    origin: c.origin.unwrap_or_default(),
+                    pixel_center,
+                },
+                footage: c.footage.as_deref().map(rel),
+                offset: c.offset,
+                profile: c.profile.as_deref().map(rel),
+                calibration: c.calibration.as_deref().map(rel),
+            });
+        }
         Ok(Session {
+            cameras,
             path: path.to_owned(),
             fps: raw.fps,
             units,
