@@ -100,7 +100,7 @@ impl BodyFrame {
         }
     }
 
-    pub fn fps_value(&self) -> f64 {
+    pub fn fps(&self) -> f64 {
         self.fps
     }
 

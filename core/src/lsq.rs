@@ -194,15 +194,7 @@ pub fn solve_lsq(
                 clamp(&mut theta[i]);
             }
         }
-        let solved = solve_run(
-            &run,
-            &obs,
-            lengths,
-            body.fps_value(),
-            opts,
-            &mut theta,
-            &clamp,
-        );
+        let solved = solve_run(&run, &obs, lengths, body.fps(), opts, &mut theta, &clamp);
         if solved.is_err() || theta.iter().flatten().any(|v| !v.is_finite()) {
             // The run's markers do not pin the angles down: keep the analytic poses, and say so.
             for &k in &run {

@@ -52,7 +52,7 @@ pub fn look_at(
 
 /// The study's two cameras: a side (master) camera and a rear camera, 1280 x 1024, both looking at
 /// a flight volume around the origin of a Z-up frame in metres; the bird flies along +x. The side
-/// camera sees about 1 m of the flight path, a little over two wingbeats at 4.4 m/s.
+/// camera, 2.6 m away, sees about 2 m of the flight path: the 100 frames of a sample (0.88 m).
 pub fn study_cameras() -> Vec<Camera> {
     vec![
         look_at(
