@@ -28,7 +28,7 @@ use clap::{Parser, Subcommand};
 #[command(
     name = "wingfit",
     version,
-    about = "Multi-camera bird-wing motion capture: DLT calibration, gap filling, 3D reconstruction"
+    about = "Multi-camera bird-wing motion capture: DLT calibration, gap filling, 3D reconstruction, a fitted bone-and-feather wing, and its export"
 )]
 struct Cli {
     /// How to show progress on long work (JSON lines go to stderr).
