@@ -3,8 +3,8 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use serde::Serialize;
 use wingfit_core::decompose::{
-    BlenderCamera, Decomposition, blender_camera, decompose, pinhole_error, to_corner_top_left,
-    view_points,
+    BlenderCamera, Decomposition, UsdCamera, blender_camera, decompose, pinhole_error,
+    to_corner_top_left, usd_camera, view_points,
 };
 use wingfit_core::formats::dltdv;
 use wingfit_core::session::{Input, Session};
@@ -27,6 +27,8 @@ struct CameraReport {
     pinhole_rms_px: f64,
     pinhole_max_px: f64,
     blender: BlenderCamera,
+    /// UsdGeomCamera attributes; its transform is the Blender camera's location and rotation.
+    usd: UsdCamera,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -59,6 +61,7 @@ pub fn run(a: Args) -> Result<()> {
             name: spec.name.clone(),
             image_size: spec.image_size,
             blender: blender_camera(&dec, spec.image_size),
+            usd: usd_camera(&dec, spec.image_size),
             decomposition: dec,
             pinhole_rms_px: rms,
             pinhole_max_px: max,

@@ -216,6 +216,40 @@ pub fn blender_camera(d: &Decomposition, size: [u32; 2]) -> BlenderCamera {
     }
 }
 
+/// UsdGeomCamera attributes reproducing a decomposed camera (with the transform of
+/// `blender_camera`: USD cameras also look down -Z with +Y up). Focal length and apertures share
+/// their unit (tenths of a scene unit in USD), and only their ratios matter; the horizontal
+/// aperture is set to 36 like Blender's sensor. Non-square pixels go into the vertical aperture;
+/// the principal point into the aperture offsets.
+#[derive(Debug, Clone, Serialize)]
+pub struct UsdCamera {
+    #[serde(rename = "focalLength")]
+    pub focal_length: f64,
+    #[serde(rename = "horizontalAperture")]
+    pub horizontal_aperture: f64,
+    #[serde(rename = "verticalAperture")]
+    pub vertical_aperture: f64,
+    #[serde(rename = "horizontalApertureOffset")]
+    pub horizontal_aperture_offset: f64,
+    #[serde(rename = "verticalApertureOffset")]
+    pub vertical_aperture_offset: f64,
+}
+
+pub fn usd_camera(d: &Decomposition, size: [u32; 2]) -> UsdCamera {
+    let (w, h) = (size[0] as f64, size[1] as f64);
+    let ha = 36.0;
+    let f = d.fx * ha / w;
+    let va = f * h / d.fy;
+    UsdCamera {
+        focal_length: f,
+        horizontal_aperture: ha,
+        vertical_aperture: va,
+        // The film window is [-A/2 + o, A/2 + o]; image v runs down while film y runs up.
+        horizontal_aperture_offset: (w / 2.0 - d.cx) * ha / w,
+        vertical_aperture_offset: (d.cy - h / 2.0) * va / h,
+    }
+}
+
 /// Points spread over the camera's view at the depth of the world origin (+-20%): where a
 /// calibrated volume usually is, for the pinhole error when no calibration points are at hand.
 pub fn view_points(d: &Decomposition, size: [u32; 2]) -> Vec<[f64; 3]> {
