@@ -43,40 +43,26 @@ def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, se
 
 def test_blender_cameras_project_like_the_dlt(wingfit, tmp_path):
     """Blender cameras made from `wingfit cameras` see the starling's calibration points where the
-    DLT does (DLTdv 7 coefficients: bottom-left origin, first pixel centre at 1)."""
+    DLT does."""
     import numpy as np
 
-    from conftest import data_dir
+    from starling_cameras import coefficients_and_points, dlt_corner_pixels, write_session
 
     if not BLENDER_PY.exists():
         pytest.fail(f"{BLENDER_PY} is missing: tests/run_all.sh makes it")
-    d = data_dir("starling-windtunnel")
-    sizes = [1272, 1264, 1264, 1024]
-    session = (
-        f'fps = 250.0\nunits = "m"\nup = "+z"\nrig = "{ROOT / "rigs" / "red_winged_blackbird.toml"}"\n'
-        f'[capture]\ndlt = "{d / "calib_02_dltCoefs.csv"}"\nxypts = "{d / "r07_xypts.csv"}"\n[markers]\npt1 = "wrist"\n'
-    )
-    for k, w in enumerate(sizes):
-        session += f'[[camera]]\nname = "cam{k + 1}"\nimage_size = [{w}, 1024]\norigin = "bottom-left"\npixel_center = 1\n'
-    (tmp_path / "s.toml").write_text(session)
-    cams = json.loads(wingfit("cameras", tmp_path / "s.toml", "--json").stdout)
-    coefs = np.array([[float(v) for v in r] for r in csv.reader(open(d / "calib_02_dltCoefs.csv"))])
-    rows = list(csv.DictReader(open(d / "calib_02_easyWand_frame5_with_uv.csv")))
-    pts = [[float(r[k]) for k in "XYZ"] for r in rows if r["X"] != "NaN"]
-    (tmp_path / "pts.json").write_text(json.dumps(pts))
+    cams = json.loads(wingfit("cameras", write_session(tmp_path), "--json").stdout)
+    coefs, pts = coefficients_and_points()
+    (tmp_path / "pts.json").write_text(json.dumps(pts.tolist()))
     for k, c in enumerate(cams):
         (tmp_path / "cam.json").write_text(json.dumps(c))
         p = subprocess.run(
             [str(BLENDER_PY), str(ROOT / "tests" / "python" / "blender_camera_project.py"), str(tmp_path / "cam.json"), str(tmp_path / "pts.json")],
-            capture_output=True, text=True, timeout=300,
+            capture_output=True,
+            text=True,
+            timeout=300,
         )
         assert p.returncode == 0, p.stderr[-2000:]
         got = json.loads(next(l for l in p.stdout.splitlines() if l.startswith("PIXELS "))[7:])
-        L, h = coefs[:, k], c["image_size"][1]
-        worst = 0.0
-        for x, (u, v) in zip(pts, got):
-            den = L[8] * x[0] + L[9] * x[1] + L[10] * x[2] + 1
-            ud = (L[0] * x[0] + L[1] * x[1] + L[2] * x[2] + L[3]) / den
-            vd = (L[4] * x[0] + L[5] * x[1] + L[6] * x[2] + L[7]) / den
-            worst = max(worst, float(np.hypot(u - (ud - 0.5), v - (h - (vd - 0.5)))))
+        h = c["image_size"][1]
+        worst = max(float(np.hypot(u - uc, v - vc)) for x, (u, v) in zip(pts, got) for uc, vc in [dlt_corner_pixels(coefs[:, k], x, h)])
         assert worst < 0.05, f"camera {k + 1}: Blender camera {worst} px from the DLT"
