@@ -535,6 +535,31 @@ mod tests {
     }
 
     #[test]
+    fn offsets_round_trip() {
+        let o = Offsets {
+            n_cameras: 3,
+            rows: vec![vec![0.0, 2.0, -0.25], vec![0.0, 2.5, -0.25]],
+        };
+        let mut buf = Vec::new();
+        write_offsets(&mut buf, &o, 3).unwrap();
+        let text = String::from_utf8(buf.clone()).unwrap();
+        assert!(text.starts_with("cam1_offset,cam2_offset,cam3_offset\n"));
+        let path = std::env::temp_dir().join(format!("wingfit-off-{}.csv", std::process::id()));
+        std::fs::write(&path, &buf).unwrap();
+        let back = read_offsets(&path).unwrap();
+        std::fs::remove_file(&path).ok();
+        // A file shorter than the capture repeats its last row.
+        assert_eq!(
+            back.rows,
+            vec![
+                vec![0.0, 2.0, -0.25],
+                vec![0.0, 2.5, -0.25],
+                vec![0.0, 2.5, -0.25]
+            ]
+        );
+    }
+
+    #[test]
     fn xyzci_round_trips() {
         let mut t = Tracks3d::new(vec!["wrist".into(), "elbow".into()], 3);
         let mut ci = vec![[f64::NAN; 3]; 6];
