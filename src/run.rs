@@ -133,6 +133,17 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             Ok(())
         })?;
     }
+    // The session's cameras, for the exporters' camera nodes and prims.
+    if let (Input::TwoD { dlt, .. }, false) = (&session.input, session.cameras.is_empty()) {
+        let cams =
+            wingfit_core::decompose::session_cameras(&session, &dltdv::read_coefficients(dlt)?)?;
+        let text = serde_json::to_string_pretty(&cams)?;
+        out.add(a.out.join("cameras.json"), |w| {
+            w.extend_from_slice(text.as_bytes());
+            w.push(b'\n');
+            Ok(())
+        })?;
+    }
     let json = serde_json::to_string_pretty(&report)?;
     out.add(a.out.join("report.json"), |w| {
         w.extend_from_slice(json.as_bytes());

@@ -3,12 +3,12 @@
 //! reported, and the pinhole camera's leftover reprojection error over given points.
 
 use nalgebra::{Matrix3, Vector3};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::camera::Dlt;
 use crate::error::{Error, Result};
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Decomposition {
     /// Intrinsics, pixels, K[2][2] = 1 (in the coefficients' image convention).
     pub k: [[f64; 3]; 3],
@@ -179,10 +179,10 @@ pub fn to_corner_top_left(
 
 /// Blender camera settings reproducing a decomposed camera (image coordinates as
 /// `to_corner_top_left` gives them). Blender cannot represent skew: that is the leftover error.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct BlenderCamera {
     pub resolution: [u32; 2],
-    pub sensor_fit: &'static str,
+    pub sensor_fit: String,
     pub sensor_width_mm: f64,
     pub lens_mm: f64,
     pub shift_x: f64,
@@ -201,7 +201,7 @@ pub fn blender_camera(d: &Decomposition, size: [u32; 2]) -> BlenderCamera {
     let world = d.r().transpose() * Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
     BlenderCamera {
         resolution: size,
-        sensor_fit: "HORIZONTAL",
+        sensor_fit: "HORIZONTAL".into(),
         sensor_width_mm: sensor,
         lens_mm: d.fx * sensor / w,
         shift_x: (w / 2.0 - d.cx) / w,
@@ -221,7 +221,7 @@ pub fn blender_camera(d: &Decomposition, size: [u32; 2]) -> BlenderCamera {
 /// their unit (tenths of a scene unit in USD), and only their ratios matter; the horizontal
 /// aperture is set to 36 like Blender's sensor. Non-square pixels go into the vertical aperture;
 /// the principal point into the aperture offsets.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct UsdCamera {
     #[serde(rename = "focalLength")]
     pub focal_length: f64,
@@ -275,4 +275,62 @@ pub fn view_points(d: &Decomposition, size: [u32; 2]) -> Vec<[f64; 3]> {
         }
     }
     out
+}
+
+/// Everything `wingfit cameras` says of one camera, also written as cameras.json in a fit
+/// directory for the exporters.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CameraReport {
+    pub name: String,
+    pub image_size: [u32; 2],
+    /// K, R, t in Blender's image coordinates (top-left corner origin, first pixel centre at 0.5).
+    pub decomposition: Decomposition,
+    /// The skew-free camera against the DLT over the view at the world origin's depth, pixels.
+    pub pinhole_rms_px: f64,
+    pub pinhole_max_px: f64,
+    pub blender: BlenderCamera,
+    /// UsdGeomCamera attributes; its transform is the Blender camera's location and rotation.
+    pub usd: UsdCamera,
+}
+
+pub fn camera_report(spec: &crate::session::CameraSpec, dlt: &Dlt) -> Result<CameraReport> {
+    let corner =
+        to_corner_top_left(dlt, spec.convention, spec.image_size[1] as f64).ok_or_else(|| {
+            Error::invalid(format!(
+                "camera {}: the coefficients are degenerate",
+                spec.name
+            ))
+        })?;
+    let dec = decompose(&corner)?;
+    let (rms, max) = pinhole_error(&corner, &dec, &view_points(&dec, spec.image_size));
+    Ok(CameraReport {
+        name: spec.name.clone(),
+        image_size: spec.image_size,
+        blender: blender_camera(&dec, spec.image_size),
+        usd: usd_camera(&dec, spec.image_size),
+        decomposition: dec,
+        pinhole_rms_px: rms,
+        pinhole_max_px: max,
+    })
+}
+
+/// Reports for every camera of a session, checked against its coefficient file's camera count.
+pub fn session_cameras(
+    session: &crate::session::Session,
+    dlts: &[Dlt],
+) -> Result<Vec<CameraReport>> {
+    if session.cameras.len() != dlts.len() {
+        return Err(Error::invalid(format!(
+            "{}: {} [[camera]] tables for the {} cameras of the DLT coefficients (each needs its name and image_size)",
+            session.path.display(),
+            session.cameras.len(),
+            dlts.len()
+        )));
+    }
+    session
+        .cameras
+        .iter()
+        .zip(dlts)
+        .map(|(s, d)| camera_report(s, d))
+        .collect()
 }

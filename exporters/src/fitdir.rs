@@ -23,6 +23,8 @@ pub struct FitDir {
     /// Wingbeat cycles from report.json: (start frame, end frame).
     pub cycles: Vec<(usize, usize)>,
     pub meshes: crate::mesh::MeshSet,
+    /// The session's calibrated cameras (cameras.json), when it had `[[camera]]` tables.
+    pub cameras: Vec<wingfit_core::decompose::CameraReport>,
 }
 
 const FILES: [&str; 5] = [
@@ -88,6 +90,19 @@ impl FitDir {
             .unwrap_or_default();
         let rig = Rig::load(&dir.join("rig.toml"))?;
         let meshes = crate::mesh::MeshSet::load(dir, &rig.meshes)?;
+        let cp = dir.join("cameras.json");
+        let cameras = if cp.is_file() {
+            let text = std::fs::read_to_string(&cp).map_err(|e| Error::Input {
+                path: cp.clone(),
+                message: e.to_string(),
+            })?;
+            serde_json::from_str(&text).map_err(|e| Error::Input {
+                path: cp.clone(),
+                message: format!("not a cameras file: {e}"),
+            })?
+        } else {
+            Vec::new()
+        };
         let joints = fit_dir::read_joints(&dir.join("joints.csv"))?;
         let (feather_names, feathers) = fit_dir::read_feathers(&dir.join("feathers.csv"))?;
         let markers = fit_dir::read_markers(&dir.join("markers.csv"))?;
@@ -125,6 +140,7 @@ impl FitDir {
             markers,
             cycles,
             meshes,
+            cameras,
         })
     }
 }

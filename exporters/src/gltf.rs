@@ -383,6 +383,42 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         samplers,
     });
 
+    // The session's calibrated cameras. glTF's perspective camera has no principal point, so that
+    // goes into extras, with the image size; the fov and aspect ratio carry fx and fy.
+    let mut camera_nodes = Vec::new();
+    for c in &fit.cameras {
+        let (w, h) = (c.image_size[0] as f64, c.image_size[1] as f64);
+        let d = &c.decomposition;
+        let cam = b.root.push(json::Camera {
+            name: Some(c.name.clone()),
+            type_: Valid(json::camera::Type::Perspective),
+            perspective: Some(json::camera::Perspective {
+                aspect_ratio: Some((w * d.fy / (h * d.fx)) as f32),
+                yfov: (2.0 * (h / (2.0 * d.fy)).atan()) as f32,
+                zfar: Some(1000.0),
+                znear: 0.001,
+                extensions: None,
+                extras: Default::default(),
+            }),
+            orthographic: None,
+            extensions: None,
+            extras: extras(json!({ "image_size": c.image_size, "principal_point_px": [d.cx, d.cy], "skew_px": d.skew, "pinhole_max_px": c.pinhole_max_px })),
+        });
+        // Camera axes (the columns of Blender's rotation) in glTF's Y-up frame.
+        let r = nalgebra::Matrix3::from_fn(|i, j| c.blender.rotation[i][j]);
+        let cols: Vec<V3> = (0..3).map(|k| y_up(r.column(k).into_owned())).collect();
+        let ry = nalgebra::Rotation3::from_basis_unchecked(&[cols[0], cols[1], cols[2]]);
+        let q = nalgebra::UnitQuaternion::from_rotation_matrix(&ry).coords;
+        camera_nodes.push(b.root.push(Node {
+            name: Some(format!("camera {}", c.name)),
+            camera: Some(cam),
+            translation: Some(f3(y_up(V3::from(c.blender.location)))),
+            rotation: Some(json::scene::UnitQuaternion([
+                q.x as f32, q.y as f32, q.z as f32, q.w as f32,
+            ])),
+            ..Default::default()
+        }));
+    }
     let fitted_flags: Vec<bool> = sk.frames.iter().map(Option::is_some).collect();
     let scene = b.root.push(json::Scene {
         extensions: None,
@@ -398,7 +434,7 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
             "fitted": fitted_flags,
         })),
         name: Some("wingfit".into()),
-        nodes: vec![Index::new(0), mesh_node, markers_node],
+        nodes: [vec![Index::new(0), mesh_node, markers_node], camera_nodes].concat(),
     });
     b.root.scene = Some(scene);
     b.bin.align(4);

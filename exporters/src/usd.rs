@@ -253,6 +253,70 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         ))?;
     }
 
+    // The session's calibrated cameras: the same transform as the Blender camera (both look down
+    // -Z with +Y up), and the attributes `wingfit cameras` prints.
+    if !fit.cameras.is_empty() {
+        e(writeln!(w, "    def Xform \"Cameras\"\n    {{"))?;
+        for c in &fit.cameras {
+            let r = &c.blender.rotation;
+            let l = c.blender.location;
+            // USD rows are the camera's axes (the columns of the rotation), then its position.
+            let m = format!(
+                "(({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 1))",
+                r[0][0],
+                r[1][0],
+                r[2][0],
+                r[0][1],
+                r[1][1],
+                r[2][1],
+                r[0][2],
+                r[1][2],
+                r[2][2],
+                l[0],
+                l[1],
+                l[2]
+            );
+            let u = &c.usd;
+            let name: String = c
+                .name
+                .chars()
+                .map(|ch| {
+                    if ch.is_ascii_alphanumeric() || ch == '_' {
+                        ch
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            let name = if name.starts_with(|ch: char| ch.is_ascii_digit()) {
+                format!("cam_{name}")
+            } else {
+                name
+            };
+            e(writeln!(w, "        def Camera \"{name}\"\n        {{"))?;
+            e(writeln!(
+                w,
+                "            matrix4d xformOp:transform = {m}\n            uniform token[] xformOpOrder = [\"xformOp:transform\"]"
+            ))?;
+            e(writeln!(
+                w,
+                "            float focalLength = {}\n            float horizontalAperture = {}\n            float verticalAperture = {}",
+                u.focal_length, u.horizontal_aperture, u.vertical_aperture
+            ))?;
+            e(writeln!(
+                w,
+                "            float horizontalApertureOffset = {}\n            float verticalApertureOffset = {}",
+                u.horizontal_aperture_offset, u.vertical_aperture_offset
+            ))?;
+            e(writeln!(
+                w,
+                "            float2 clippingRange = (0.001, 1000)\n            custom int2 wingfit:imageSize = ({}, {})\n        }}",
+                c.image_size[0], c.image_size[1]
+            ))?;
+        }
+        e(writeln!(w, "    }}\n"))?;
+    }
+
     // Markers: the points present in each frame, with stable ids and their provenance.
     let names: Vec<&str> = fit.markers.landmarks().collect();
     let (mut p_ts, mut id_ts, mut pv_ts) = (String::new(), String::new(), String::new());

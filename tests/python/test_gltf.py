@@ -131,6 +131,13 @@ def test_glb_is_valid_and_follows_the_fit(wingfit, tmp_path, seed):
             want = np.array([x, z, -y])  # the capture's Z-up in glTF's Y-up
             worst = max(worst, float(np.max(np.abs(heads[name] - want))))
     assert worst < 1e-5, f"joint heads off by {worst} m"
+    # One glTF camera per session camera, placed where the DLT's camera centre is.
+    cams = json.loads((fit / "cameras.json").read_text())
+    nodes = {n["name"]: n for n in doc["nodes"] if "camera" in n}
+    assert len(doc["cameras"]) == len(cams) == len(nodes)
+    for c in cams:
+        x, y, z = c["decomposition"]["centre"]
+        assert np.allclose(nodes[f"camera {c['name']}"]["translation"], [x, z, -y], atol=1e-5)
     # Marker empties carry the provenance of every keyed sample, as runs of frames, and agree with
     # markers.csv.
     markers = [n for n in doc["nodes"] if n.get("name", "").startswith("marker ")]

@@ -2,10 +2,13 @@
 transforms against joints.csv."""
 
 import csv
+import json
 
 import pytest
-from pxr import Usd, UsdGeom, UsdSkel, UsdValidation
+import numpy as np
+from pxr import Gf, Usd, UsdGeom, UsdSkel, UsdValidation
 
+from conftest import ROOT
 from test_gltf import run_capture
 
 
@@ -58,3 +61,33 @@ def test_usda_opens_validates_and_follows_the_fit(wingfit, tmp_path, seed):
         flags = provenance.Get(frame)
         assert len(pts) == len(flags) > 0
         assert set(flags) <= {"measured", "smoothed", "filled"}
+
+
+@pytest.mark.parametrize("seed", [None, 2])
+def test_usda_cameras_see_the_markers_where_the_dlt_does(wingfit, tmp_path, seed):
+    fit = run_capture(wingfit, tmp_path, seed)
+    stage = Usd.Stage.Open(str(fit / "wing.usda"))
+    cams = [p for p in stage.Traverse() if p.IsA(UsdGeom.Camera)]
+    info = json.loads((fit / "cameras.json").read_text())
+    assert [c.GetName() for c in cams] == [c["name"] for c in info]
+    sample = ROOT / "examples" / "sample"
+    src = sample if seed is None else tmp_path / "cap"
+    coefs = np.array([[float(v) for v in r] for r in csv.reader(open(src / "cal_dltCoefs.csv"))])
+    with open(src / "truth_xyzpts.csv") as f:
+        pts = [[float(v) for v in r] for r in list(csv.reader(f))[1:]]
+    points = [r[k : k + 3] for r in pts[::10] for k in range(0, len(r), 3)]
+    for k, prim in enumerate(cams):
+        w, h = info[k]["image_size"]
+        frustum = UsdGeom.Camera(prim).GetCamera(Usd.TimeCode.Default()).frustum
+        view, proj = frustum.ComputeViewMatrix(), frustum.ComputeProjectionMatrix()
+        L = coefs[:, k]
+        worst = 0.0
+        for x in points:
+            q = proj.Transform(view.Transform(Gf.Vec3d(*x)))
+            u, v = (q[0] + 1) / 2 * w, (1 - q[1]) / 2 * h
+            den = L[8] * x[0] + L[9] * x[1] + L[10] * x[2] + 1
+            # wingfit synth's cameras: top-left origin, first pixel centre at 0.
+            ud = (L[0] * x[0] + L[1] * x[1] + L[2] * x[2] + L[3]) / den + 0.5
+            vd = (L[4] * x[0] + L[5] * x[1] + L[6] * x[2] + L[7]) / den + 0.5
+            worst = max(worst, float(np.hypot(u - ud, v - vd)))
+        assert worst < 0.05, f"{prim.GetName()}: {worst} px from the DLT"
