@@ -39,6 +39,25 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     let session = Session::load(&a.session)?;
     let rig =
         Rig::load(&session.rig).with_context(|| format!("the rig of {}", a.session.display()))?;
+    for c in &session.cameras {
+        // Parsed and checked now; footage, per-camera lens models and offsets are for the overlays.
+        let unused: Vec<&str> = [
+            ("footage", c.footage.is_some()),
+            ("profile", c.profile.is_some()),
+            ("calibration", c.calibration.is_some()),
+            ("offset", c.offset != 0.0),
+        ]
+        .into_iter()
+        .filter_map(|(k, set)| set.then_some(k))
+        .collect();
+        if !unused.is_empty() {
+            eprintln!(
+                "warning: camera `{}`: {} not used by `wingfit run` yet (the overlays will use them)",
+                c.name,
+                unused.join(", ")
+            );
+        }
+    }
     let side = if session.mirror {
         rig.side.mirrored()
     } else {
