@@ -7,7 +7,7 @@ use wingfit_export::{bvh, gltf, skeleton, usd};
 
 use crate::output::Outputs;
 
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
     /// glTF 2.0 binary: skinned wing, marker empties, one animation.
     Glb,
@@ -39,14 +39,22 @@ pub struct Args {
     r#loop: Option<usize>,
 }
 
-/// The glb of a fit directory.
-pub fn glb(dir: &std::path::Path, opts: &ClipOptions) -> Result<Vec<u8>> {
-    let fit = FitDir::load(dir)?;
-    let sk = skeleton::build(&fit, skeleton::Axes::YUp)?;
-    Ok(gltf::to_glb(&fit, &sk, opts)?)
+/// One export of a loaded fit directory.
+pub fn render(fit: &FitDir, format: Format, opts: &ClipOptions) -> Result<Vec<u8>> {
+    let axes = match format {
+        Format::Usda => skeleton::Axes::ZUp,
+        _ => skeleton::Axes::YUp,
+    };
+    let sk = skeleton::build(fit, axes)?;
+    Ok(match format {
+        Format::Glb => gltf::to_glb(fit, &sk, opts)?,
+        Format::Gltf => gltf::to_gltf(fit, &sk, opts)?.into_bytes(),
+        Format::Usda => usd::to_usda(fit, &sk)?.into_bytes(),
+        Format::Bvh => bvh::to_bvh(fit, &sk)?.into_bytes(),
+    })
 }
 
-fn clip_options(a: &Args) -> Result<ClipOptions> {
+fn clip_options(a: &Args, fit: &FitDir) -> Result<ClipOptions> {
     if let Some(f) = a.fps
         && !(f > 0.0 && f.is_finite())
     {
@@ -60,7 +68,6 @@ fn clip_options(a: &Args) -> Result<ClipOptions> {
     let looping = match a.r#loop {
         None => None,
         Some(n) => {
-            let fit = FitDir::load(&a.fit_dir)?;
             let c = n.checked_sub(1).and_then(|i| fit.cycles.get(i)).copied();
             Some(c.with_context(|| {
                 format!(
@@ -78,34 +85,15 @@ fn clip_options(a: &Args) -> Result<ClipOptions> {
     })
 }
 
-/// The usda of a fit directory.
-pub fn usda(dir: &std::path::Path) -> Result<Vec<u8>> {
-    let fit = FitDir::load(dir)?;
-    let sk = skeleton::build(&fit, skeleton::Axes::ZUp)?;
-    Ok(usd::to_usda(&fit, &sk)?.into_bytes())
-}
-
 pub fn run(a: Args) -> Result<()> {
-    let opts = clip_options(&a)?;
-    if !matches!(a.format, Format::Glb)
+    let fit = FitDir::load(&a.fit_dir)?;
+    let opts = clip_options(&a, &fit)?;
+    if !matches!(a.format, Format::Glb | Format::Gltf)
         && (opts.fps.is_some() || opts.max_error.is_some() || opts.looping.is_some())
     {
-        bail!("--fps, --max-error and --loop apply to glb exports");
+        bail!("--fps, --max-error and --loop apply to glb and gltf exports");
     }
-    let bytes = match a.format {
-        Format::Glb => glb(&a.fit_dir, &opts)?,
-        Format::Gltf => {
-            let fit = FitDir::load(&a.fit_dir)?;
-            let sk = skeleton::build(&fit, skeleton::Axes::YUp)?;
-            gltf::to_gltf(&fit, &sk, &opts)?.into_bytes()
-        }
-        Format::Usda => usda(&a.fit_dir)?,
-        Format::Bvh => {
-            let fit = FitDir::load(&a.fit_dir)?;
-            let sk = skeleton::build(&fit, skeleton::Axes::YUp)?;
-            bvh::to_bvh(&fit, &sk)?.into_bytes()
-        }
-    };
+    let bytes = render(&fit, a.format, &opts)?;
     let mut out = Outputs::default();
     out.add(&a.out, |w| {
         w.extend_from_slice(&bytes);

@@ -4,7 +4,7 @@ use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
 use serde::Serialize;
 use wingfit_core::camera::Camera;
-use wingfit_core::formats::{argus, dltdv, profile, provenance};
+use wingfit_core::formats::{dltdv, profile, provenance};
 use wingfit_core::gapfill::{FillOptions, SeriesReport, fill_gaps};
 use wingfit_core::progress::Progress;
 use wingfit_core::reconstruct::{CiOptions, OffsetRows, apply_offsets, bootstrap_ci, reconstruct};
@@ -120,17 +120,6 @@ pub struct FillArgs {
     json: bool,
 }
 
-pub fn read_tracks(path: &Path) -> Result<Tracks2d> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let first = text.lines().next().unwrap_or_default();
-    Ok(if first.contains("_cam_") {
-        argus::read_xypts(path)?
-    } else {
-        dltdv::read_xypts(path)?
-    })
-}
-
 #[derive(Serialize)]
 pub struct FillSummary {
     options: FillOptionsJson,
@@ -171,7 +160,7 @@ fn add_xypts(out: &mut Outputs, prefix: &str, t: &Tracks2d) -> Result<()> {
 }
 
 pub fn run_fill(a: FillArgs, progress: &dyn Progress) -> Result<()> {
-    let mut tracks = read_tracks(&a.xypts)?;
+    let mut tracks = wingfit_core::formats::read_2d(&a.xypts)?;
     let summary = fill(&mut tracks, &a.spline.options(a.max_gap), progress)?;
     let mut out = Outputs::default();
     add_xypts(&mut out, &a.out, &tracks)?;
@@ -243,7 +232,7 @@ pub struct Inputs<'a> {
 
 pub fn prepare(i: &Inputs, progress: &dyn Progress) -> Result<Prepared> {
     let dlts = dltdv::read_coefficients(i.dlt)?;
-    let mut tracks = read_tracks(i.xypts)?;
+    let mut tracks = wingfit_core::formats::read_2d(i.xypts)?;
     tracks.fps = i.fps;
     if dlts.len() != tracks.n_cameras {
         bail!(

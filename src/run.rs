@@ -10,6 +10,7 @@ use wingfit_core::reconstruct::OffsetRows;
 use wingfit_core::rig::Rig;
 use wingfit_core::session::{Input, Session, Solver};
 
+use crate::export::{Format, render};
 use crate::output::Outputs;
 use crate::reconstruct::{Inputs, Prepared, prepare};
 
@@ -63,7 +64,8 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     } else {
         rig.side
     };
-    let mut recon = match &session.input {
+    // The DLT coefficients, when the capture was reconstructed here: the cameras come from them.
+    let (mut recon, dlts) = match &session.input {
         Input::TwoD {
             dlt,
             xypts,
@@ -76,7 +78,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                 replace_measured: session.smooth.is_some(),
                 ..Default::default()
             };
-            let Prepared { recon, .. } = prepare(
+            let Prepared { recon, cameras, .. } = prepare(
                 &Inputs {
                     dlt,
                     xypts,
@@ -88,9 +90,9 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                 },
                 progress,
             )?;
-            recon
+            (recon, cameras.iter().map(|c| c.dlt).collect::<Vec<_>>())
         }
-        Input::ThreeD { xyzpts } => dltdv::read_xyzpts(xyzpts, None)?,
+        Input::ThreeD { xyzpts } => (dltdv::read_xyzpts(xyzpts, None)?, Vec::new()),
     };
     recon.units = session.units;
     let markers = Markers::from_tracks(&recon, &session.markers)
@@ -153,15 +155,21 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         })?;
     }
     // The session's cameras, for the exporters' camera nodes and prims.
-    if let (Input::TwoD { dlt, .. }, false) = (&session.input, session.cameras.is_empty()) {
-        let cams =
-            wingfit_core::decompose::session_cameras(&session, &dltdv::read_coefficients(dlt)?)?;
-        let text = serde_json::to_string_pretty(&cams)?;
-        out.add(a.out.join("cameras.json"), |w| {
-            w.extend_from_slice(text.as_bytes());
-            w.push(b'\n');
-            Ok(())
-        })?;
+    if !session.cameras.is_empty() {
+        if dlts.is_empty() {
+            eprintln!(
+                "warning: the session's [[camera]] tables are not used: its capture is 3D points, without DLT coefficients"
+            );
+        } else {
+            let text = serde_json::to_string_pretty(&wingfit_core::decompose::session_cameras(
+                &session, &dlts,
+            )?)?;
+            out.add(a.out.join("cameras.json"), |w| {
+                w.extend_from_slice(text.as_bytes());
+                w.push(b'\n');
+                Ok(())
+            })?;
+        }
     }
     let json = serde_json::to_string_pretty(&report)?;
     out.add(a.out.join("report.json"), |w| {
@@ -171,8 +179,11 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     })?;
     out.commit()?;
     // wing.glb and wing.usda are made from the files just written, as `wingfit export` makes them.
-    let glb = crate::export::glb(&a.out, &Default::default()).context("exporting wing.glb")?;
-    let usda = crate::export::usda(&a.out).context("exporting wing.usda")?;
+    let fit_dir =
+        wingfit_export::fitdir::FitDir::load(&a.out).context("reading back the fit directory")?;
+    let glb = render(&fit_dir, Format::Glb, &Default::default()).context("exporting wing.glb")?;
+    let usda =
+        render(&fit_dir, Format::Usda, &Default::default()).context("exporting wing.usda")?;
     let mut out = Outputs::default();
     out.add(a.out.join("wing.glb"), |w| {
         w.extend_from_slice(&glb);

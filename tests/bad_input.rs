@@ -13,16 +13,21 @@ const XYPTS_2CAM: &str = "pt1_cam1_X,pt1_cam1_Y,pt1_cam2_X,pt1_cam2_Y\n1,2,3,4\n
 
 /// Runs `reconstruct` on the given files in a fresh folder and checks the failure.
 fn reconstruct_fails(coefs: &str, xypts: &str, expect: &[&str]) {
+    reconstruct_fails_with(coefs, xypts, None, expect);
+}
+
+/// As `reconstruct_fails`, with an optional camera profile (`cams_profile.txt`).
+fn reconstruct_fails_with(coefs: &str, xypts: &str, profile: Option<&str>, expect: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
-    let (c, x) = (
+    let (c, x, p) = (
         dir.path().join("coefs.csv"),
         dir.path().join("trial_xypts.csv"),
+        dir.path().join("cams_profile.txt"),
     );
     std::fs::write(&c, coefs).unwrap();
     std::fs::write(&x, xypts).unwrap();
-    let before = files_in(dir.path());
     let prefix = format!("{}/out_", dir.path().display());
-    let o = run(&[
+    let mut args = vec![
         "reconstruct",
         "--dlt",
         c.to_str().unwrap(),
@@ -30,7 +35,13 @@ fn reconstruct_fails(coefs: &str, xypts: &str, expect: &[&str]) {
         x.to_str().unwrap(),
         "--out",
         &prefix,
-    ]);
+    ];
+    if let Some(text) = profile {
+        std::fs::write(&p, text).unwrap();
+        args.extend(["--profile", p.to_str().unwrap()]);
+    }
+    let before = files_in(dir.path());
+    let o = run(&args);
     check_failure(&o, dir.path(), &before, expect);
 }
 
@@ -192,36 +203,11 @@ fn calibration_files_with_bad_cells_and_counts() {
 
 #[test]
 fn a_camera_profile_with_the_wrong_column_count() {
-    let dir = tempfile::tempdir().unwrap();
-    let (c, x, p) = (
-        dir.path().join("coefs.csv"),
-        dir.path().join("trial_xypts.csv"),
-        dir.path().join("cams_profile.txt"),
-    );
-    std::fs::write(&c, COEFS_2CAM).unwrap();
-    std::fs::write(&x, XYPTS_2CAM).unwrap();
-    std::fs::write(
-        &p,
-        "1 1177 1272 1024 636 512 1 0 0 0 0 0\n2 1647 1264 1024 632 512 1 0 0 0 0\n",
-    )
-    .unwrap();
-    let before = files_in(dir.path());
-    let prefix = format!("{}/out_", dir.path().display());
-    let o = run(&[
-        "reconstruct",
-        "--dlt",
-        c.to_str().unwrap(),
-        "--xypts",
-        x.to_str().unwrap(),
-        "--profile",
-        p.to_str().unwrap(),
-        "--out",
-        &prefix,
-    ]);
-    check_failure(
-        &o,
-        dir.path(),
-        &before,
+    let profile = "1 1177 1272 1024 636 512 1 0 0 0 0 0\n2 1647 1264 1024 632 512 1 0 0 0 0\n";
+    reconstruct_fails_with(
+        COEFS_2CAM,
+        XYPTS_2CAM,
+        Some(profile),
         &["cams_profile.txt", "line 2", "11 columns", "12"],
     );
 }

@@ -6,7 +6,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
-use crate::formats::{argus, dltdv, profile, read_text};
+use crate::formats::{dltdv, profile, read_text};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -112,11 +112,7 @@ pub fn summarise(path: &Path) -> Result<Summary> {
     let kind = detect(path)?;
     let summary = match kind {
         Kind::DltdvXypts | Kind::ArgusXypts => {
-            let t = if kind == Kind::ArgusXypts {
-                argus::read_xypts(path)?
-            } else {
-                dltdv::read_xypts(path)?
-            };
+            let t = crate::formats::read_2d(path)?;
             let mut tracks = Vec::new();
             for (p, name) in t.point_names.iter().enumerate() {
                 for c in 0..t.n_cameras {

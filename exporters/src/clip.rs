@@ -31,17 +31,6 @@ pub enum Values {
 }
 
 impl Values {
-    pub fn len(&self) -> usize {
-        match self {
-            Values::Translation(v) => v.len(),
-            Values::Rotation(v) => v.len(),
-        }
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
     fn pick(&self, keep: &[usize]) -> Values {
         match self {
             Values::Translation(v) => Values::Translation(keep.iter().map(|&i| v[i]).collect()),

@@ -47,6 +47,17 @@ fn joint_paths(sk: &Skeleton) -> Vec<String> {
     out
 }
 
+/// The face attributes of a triangle mesh.
+fn triangle_faces(tris: &[[usize; 3]]) -> String {
+    let counts = vec!["3"; tris.len()];
+    let idx: Vec<String> = tris.iter().flatten().map(|i| i.to_string()).collect();
+    format!(
+        "        int[] faceVertexCounts = [{}]\n        int[] faceVertexIndices = [{}]",
+        counts.join(", "),
+        idx.join(", ")
+    )
+}
+
 fn tokens(v: &[String]) -> String {
     let q: Vec<String> = v.iter().map(|s| format!("\"{s}\"")).collect();
     format!("[{}]", q.join(", "))
@@ -164,7 +175,7 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
     ))?;
 
     // Rods, bound rigidly: one joint per vertex with weight 1.
-    let (mut pts, mut counts, mut idx, mut ji) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut pts, mut tris, mut ji) = (Vec::new(), Vec::new(), Vec::new());
     for (j, joint) in sk.joints.iter().enumerate() {
         let Some(m) = fit.meshes.for_joint(joint, joint.feather) else {
             continue;
@@ -174,10 +185,7 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
             pts.push(v3((sk.bind[j] * Point3::from(*p)).coords));
             ji.push(j.to_string());
         }
-        for tri in &m.triangles {
-            counts.push("3".to_string());
-            idx.extend(tri.iter().map(|i| (base + *i as usize).to_string()));
-        }
+        tris.extend(m.triangles.iter().map(|t| t.map(|i| base + i as usize)));
     }
     let weights = vec!["1"; ji.len()];
     e(writeln!(
@@ -189,12 +197,7 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         "        point3f[] points = [{}]",
         pts.join(", ")
     ))?;
-    e(writeln!(
-        w,
-        "        int[] faceVertexCounts = [{}]\n        int[] faceVertexIndices = [{}]",
-        counts.join(", "),
-        idx.join(", ")
-    ))?;
+    e(writeln!(w, "{}", triangle_faces(&tris)))?;
     e(writeln!(
         w,
         "        uniform token subdivisionScheme = \"none\""
@@ -225,12 +228,6 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         }
     }
     if !mesh_ts.is_empty() {
-        let idx: Vec<String> = wingfit_core::wingmesh::TRIANGLES
-            .iter()
-            .flatten()
-            .map(|i| i.to_string())
-            .collect();
-        let counts = vec!["3"; wingfit_core::wingmesh::TRIANGLES.len()];
         let names: Vec<String> = verts.iter().map(|v| v.to_string()).collect();
         e(writeln!(
             w,
@@ -239,9 +236,8 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         ))?;
         e(writeln!(
             w,
-            "        int[] faceVertexCounts = [{}]\n        int[] faceVertexIndices = [{}]",
-            counts.join(", "),
-            idx.join(", ")
+            "{}",
+            triangle_faces(&wingfit_core::wingmesh::TRIANGLES)
         ))?;
         e(writeln!(
             w,

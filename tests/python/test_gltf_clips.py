@@ -25,7 +25,9 @@ def test_keyframe_reduction_stays_within_its_bound(wingfit, tmp_path):
     full, reduced = tmp_path / "full.glb", tmp_path / "reduced.glb"
     wingfit("export", fit, "--out", full)
     wingfit("export", fit, "--out", reduced, "--max-error", 0.5)
-    for f in (full, reduced):
+    # The same options apply to the JSON form.
+    wingfit("export", fit, "--format", "gltf", "--out", tmp_path / "reduced.gltf", "--max-error", 0.5)
+    for f in (full, reduced, tmp_path / "reduced.gltf"):
         issues = validate(f)["issues"]
         assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
     _, a = channels(full)

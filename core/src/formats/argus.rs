@@ -14,7 +14,10 @@ use crate::tracks::Tracks2d;
 pub const ORIGIN: Origin = Origin::BottomLeft;
 
 pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
-    let t = table::read(path, true)?;
+    xypts_from_table(path, &table::read(path, true)?)
+}
+
+pub(crate) fn xypts_from_table(path: &Path, t: &table::Table) -> Result<Tracks2d> {
     let mut names: Vec<String> = Vec::new();
     let mut cols = Vec::with_capacity(t.header.len());
     for h in &t.header {
@@ -28,7 +31,7 @@ pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
         })?;
         cols.push((dltdv::intern(&mut names, name), cam, axis));
     }
-    dltdv::tracks_from_columns(path, &t, names, &cols)
+    dltdv::tracks_from_columns(path, t, names, &cols)
 }
 
 #[cfg(test)]

@@ -62,7 +62,10 @@ pub(crate) fn split_camera_column<'a>(
 }
 
 pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
-    let t = table::read(path, true)?;
+    xypts_from_table(path, &table::read(path, true)?)
+}
+
+pub(crate) fn xypts_from_table(path: &Path, t: &table::Table) -> Result<Tracks2d> {
     let mut names = Vec::new();
     let mut cols = Vec::with_capacity(t.header.len());
     for h in &t.header {
@@ -76,7 +79,7 @@ pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
         })?;
         cols.push((intern(&mut names, name), cam, axis));
     }
-    tracks_from_columns(path, &t, names, &cols)
+    tracks_from_columns(path, t, names, &cols)
 }
 
 /// Builds 2D tracks from parsed columns (point, camera, axis), checking that every point has both

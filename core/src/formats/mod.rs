@@ -15,6 +15,17 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 
+/// 2D tracks from a DLTdv (either header generation) or an Argus Clicker xypts file, told apart by
+/// the header, with the file read once.
+pub fn read_2d(path: &Path) -> Result<crate::tracks::Tracks2d> {
+    let t = table::read(path, true)?;
+    if t.header.first().is_some_and(|h| h.contains("_cam_")) {
+        argus::xypts_from_table(path, &t)
+    } else {
+        dltdv::xypts_from_table(path, &t)
+    }
+}
+
 pub(crate) fn read_text(path: &Path) -> Result<String> {
     let bytes = std::fs::read(path).map_err(|source| Error::Io {
         path: path.to_owned(),
