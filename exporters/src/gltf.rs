@@ -13,8 +13,9 @@ use wingfit_core::V3;
 
 use crate::clip::{self, ClipOptions};
 use crate::fitdir::FitDir;
-use crate::skeleton::{Skeleton, y_up};
+use crate::skeleton::{self, Skeleton, y_up};
 use crate::{Error, Result};
+use wingfit_core::wingmesh;
 
 /// The binary chunk being assembled, with glTF's alignment rules.
 #[derive(Default)]
@@ -140,10 +141,79 @@ fn f3(v: V3) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
-/// The document and its binary chunk.
-fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Root, Vec<u8>)> {
+/// A mesh whose every vertex follows one joint with weight 1, as the rods and feathers do.
+fn skinned_mesh(
+    b: &mut Builder,
+    name: &str,
+    pos: &[f32],
+    jnt: &[u16],
+    idx: &[u32],
+) -> Index<json::Mesh> {
     use json::accessor::{ComponentType as C, Type as T};
     use json::buffer::Target;
+    let a_pos = b.floats(
+        pos,
+        T::Vec3,
+        Some(Target::ArrayBuffer),
+        true,
+        &format!("{name} positions"),
+    );
+    let r = b.bin.push(jnt, u16::to_le_bytes);
+    let v = b.view(r, Some(Target::ArrayBuffer));
+    let a_jnt = b.accessor(
+        v,
+        jnt.len() / 4,
+        C::U16,
+        T::Vec4,
+        None,
+        None,
+        &format!("{name} joints"),
+    );
+    let wgt: Vec<f32> = (0..jnt.len() / 4)
+        .flat_map(|_| [1.0f32, 0.0, 0.0, 0.0])
+        .collect();
+    let a_wgt = b.floats(
+        &wgt,
+        T::Vec4,
+        Some(Target::ArrayBuffer),
+        false,
+        &format!("{name} weights"),
+    );
+    let r = b.bin.push(idx, u32::to_le_bytes);
+    let v = b.view(r, Some(Target::ElementArrayBuffer));
+    let a_idx = b.accessor(
+        v,
+        idx.len(),
+        C::U32,
+        T::Scalar,
+        None,
+        None,
+        &format!("{name} indices"),
+    );
+    let mut attributes = std::collections::BTreeMap::new();
+    attributes.insert(Valid(json::mesh::Semantic::Positions), a_pos);
+    attributes.insert(Valid(json::mesh::Semantic::Joints(0)), a_jnt);
+    attributes.insert(Valid(json::mesh::Semantic::Weights(0)), a_wgt);
+    b.root.push(json::Mesh {
+        name: Some(name.into()),
+        primitives: vec![json::mesh::Primitive {
+            attributes,
+            extensions: None,
+            extras: Default::default(),
+            indices: Some(a_idx),
+            material: None,
+            mode: Valid(json::mesh::Mode::Triangles),
+            targets: None,
+        }],
+        weights: None,
+        extensions: None,
+        extras: Default::default(),
+    })
+}
+
+/// The document and its binary chunk.
+fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Root, Vec<u8>)> {
+    use json::accessor::Type as T;
     let mut b = Builder {
         root: json::Root {
             asset: json::Asset {
@@ -183,8 +253,7 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
     }
 
     // Bone and feather meshes, skinned rigidly: each vertex belongs to one joint with weight 1.
-    let (mut pos, mut jnt, mut wgt, mut idx) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::<u32>::new());
+    let (mut pos, mut jnt, mut idx) = (Vec::new(), Vec::new(), Vec::<u32>::new());
     for (j, joint) in sk.joints.iter().enumerate() {
         let Some(m) = fit.meshes.for_joint(joint, joint.feather) else {
             continue;
@@ -193,51 +262,34 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         for p in &m.positions {
             pos.extend(f3((sk.bind[j] * nalgebra::Point3::from(*p)).coords));
             jnt.extend([j as u16, 0, 0, 0]);
-            wgt.extend([1.0f32, 0.0, 0.0, 0.0]);
         }
         for tri in &m.triangles {
             idx.extend(tri.map(|i| base + i));
         }
     }
-    let a_pos = b.floats(
-        &pos,
-        T::Vec3,
-        Some(Target::ArrayBuffer),
-        true,
-        "rod positions",
-    );
-    let r = b.bin.push(&jnt, u16::to_le_bytes);
-    let v = b.view(r, Some(Target::ArrayBuffer));
-    let a_jnt = b.accessor(v, jnt.len() / 4, C::U16, T::Vec4, None, None, "rod joints");
-    let a_wgt = b.floats(
-        &wgt,
-        T::Vec4,
-        Some(Target::ArrayBuffer),
-        false,
-        "rod weights",
-    );
-    let r = b.bin.push(&idx, u32::to_le_bytes);
-    let v = b.view(r, Some(Target::ElementArrayBuffer));
-    let a_idx = b.accessor(v, idx.len(), C::U32, T::Scalar, None, None, "mesh indices");
-    let mut attributes = std::collections::BTreeMap::new();
-    attributes.insert(Valid(json::mesh::Semantic::Positions), a_pos);
-    attributes.insert(Valid(json::mesh::Semantic::Joints(0)), a_jnt);
-    attributes.insert(Valid(json::mesh::Semantic::Weights(0)), a_wgt);
-    let mesh = b.root.push(json::Mesh {
-        name: Some("wing rods".into()),
-        primitives: vec![json::mesh::Primitive {
-            attributes,
-            extensions: None,
-            extras: Default::default(),
-            indices: Some(a_idx),
-            material: None,
-            mode: Valid(json::mesh::Mode::Triangles),
-            targets: None,
-        }],
-        weights: None,
-        extensions: None,
-        extras: Default::default(),
-    });
+    let mesh = skinned_mesh(&mut b, "wing rods", &pos, &jnt, &idx);
+
+    // The study's marker mesh on the fitted markers, rigid on their joints like the rods: it
+    // deforms with the one armature, and shows where the fit puts the markers the mesh joins.
+    let fitted = skeleton::fitted_markers(fit, sk);
+    let vertex: Vec<Option<&skeleton::FittedMarker>> = wingmesh::VERTICES
+        .iter()
+        .map(|v| fitted.iter().find(|m| m.landmark == *v))
+        .collect();
+    let (mut mpos, mut mjnt, mut midx) = (Vec::new(), Vec::new(), Vec::<u32>::new());
+    for tri in wingmesh::TRIANGLES {
+        if tri.iter().any(|&k| vertex[k].is_none()) {
+            continue;
+        }
+        for k in tri {
+            let m = vertex[k].expect("checked above");
+            midx.push((mpos.len() / 3) as u32);
+            mpos.extend(f3(sk.bind[m.joint].transform_point(&m.local.into()).coords));
+            mjnt.extend([m.joint as u16, 0, 0, 0]);
+        }
+    }
+    let marker_mesh =
+        (!midx.is_empty()).then(|| skinned_mesh(&mut b, "marker mesh", &mpos, &mjnt, &midx));
     let ibm: Vec<f32> = sk
         .bind
         .iter()
@@ -261,6 +313,16 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         skin: Some(skin),
         ..Default::default()
     });
+    let mut mesh_nodes = vec![mesh_node];
+    if let Some(m) = marker_mesh {
+        mesh_nodes.push(b.root.push(Node {
+            name: Some("marker mesh".into()),
+            mesh: Some(m),
+            skin: Some(skin),
+            extras: extras(json!({ "vertices": wingmesh::VERTICES, "placement": "fitted" })),
+            ..Default::default()
+        }));
+    }
 
     // Marker empties, keyed where the marker is present, and the animation of joints and markers.
     let names: Vec<&str> = fit.markers.landmarks().collect();
@@ -434,7 +496,7 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
             "fitted": fitted_flags,
         })),
         name: Some("wingfit".into()),
-        nodes: [vec![Index::new(0), mesh_node, markers_node], camera_nodes].concat(),
+        nodes: [vec![Index::new(0)], mesh_nodes, vec![markers_node], camera_nodes].concat(),
     });
     b.root.scene = Some(scene);
     b.bin.align(4);

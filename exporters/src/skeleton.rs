@@ -9,6 +9,7 @@ use wingfit_core::V3;
 use wingfit_core::feathers::insertion;
 use wingfit_core::pose::Pose;
 use wingfit_core::rig::BoneName;
+use wingfit_core::tracks::Provenance;
 
 use crate::fitdir::FitDir;
 use crate::{Error, Result};
@@ -60,6 +61,16 @@ pub struct Skeleton {
     pub frames: Vec<Option<Vec<Iso>>>,
     /// The rest pose: the first fitted frame.
     pub bind: Vec<Iso>,
+    pub axes: Axes,
+}
+
+/// A marker where the fit puts it: rigid on the joint the rig glues it to, at its mean offset in
+/// that joint's frame over the frames where it was measured (filled samples are not evidence).
+#[derive(Debug, Clone)]
+pub struct FittedMarker {
+    pub landmark: String,
+    pub joint: usize,
+    pub local: V3,
 }
 
 /// A bone frame at `head` with +Y towards `tail` and +Z as close to `normal` as it can be.
@@ -200,10 +211,55 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
         joints,
         frames,
         bind,
+        axes,
     })
 }
 
+/// The rig's markers as the fit places them; markers never measured in a fitted frame are left out.
+pub fn fitted_markers(fit: &FitDir, sk: &Skeleton) -> Vec<FittedMarker> {
+    let joint_of = |on: &str| {
+        let name = match on {
+            "body" => "root",
+            _ => on.strip_prefix("feather:").unwrap_or(on),
+        };
+        sk.joints.iter().position(|j| j.name == name)
+    };
+    let mut out = Vec::new();
+    for m in &fit.rig.markers {
+        let Some(joint) = joint_of(&m.on) else {
+            continue;
+        };
+        let (mut sum, mut n) = (V3::zeros(), 0usize);
+        for (f, g) in sk.frames.iter().enumerate() {
+            let (Some(g), Some(p)) = (g, fit.markers.get(&m.landmark, f)) else {
+                continue;
+            };
+            if fit.markers.provenance(&m.landmark, f) == Provenance::Filled {
+                continue;
+            }
+            sum += g[joint]
+                .inverse_transform_point(&sk.axes.convert(p).into())
+                .coords;
+            n += 1;
+        }
+        if n > 0 {
+            out.push(FittedMarker {
+                landmark: m.landmark.clone(),
+                joint,
+                local: sum / n as f64,
+            });
+        }
+    }
+    out
+}
+
 impl Skeleton {
+    /// A fitted marker's position in frame `f`, in the skeleton's axes.
+    pub fn marker_at(&self, m: &FittedMarker, f: usize) -> Option<V3> {
+        let g = self.frames.get(f)?.as_ref()?;
+        Some(g[m.joint].transform_point(&m.local.into()).coords)
+    }
+
     /// A joint's transform relative to its parent.
     pub fn local(&self, globals: &[Iso], j: usize) -> Iso {
         match self.joints[j].parent {

@@ -1,5 +1,6 @@
 """Run with Blender's Python (bpy): import a wing.glb or wing.usda and print, as JSON, the world
-position of the humerus, forearm and manus bone heads at the given frames.
+position of the humerus, forearm and manus bone heads at the given frames, and the evaluated
+vertices of the marker mesh (when the file has one named "marker mesh").
 
     python blender_heads.py FILE FPS FRAME [FRAME ...]
 """
@@ -24,4 +25,8 @@ arm = armatures[0]
 for f in frames:
     scene.frame_set(f)
     out["heads"][f] = {b: list(arm.matrix_world @ arm.pose.bones[b].head) for b in ("humerus", "forearm", "manus")}
+    mesh = bpy.data.objects.get("marker mesh")
+    if mesh is not None:
+        ev = mesh.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        out.setdefault("marker_mesh", {})[f] = [list(ev.matrix_world @ v.co) for v in ev.data.vertices]
 print("HEADS " + json.dumps(out))

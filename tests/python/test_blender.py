@@ -3,6 +3,7 @@ joints.csv."""
 
 import csv
 import json
+import math
 import subprocess
 
 import pytest
@@ -39,6 +40,25 @@ def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, se
         for bone, col in [("humerus", 2), ("forearm", 5), ("manus", 8)]:
             worst = max(worst, max(abs(heads[bone][k] - rows[f][col + k]) for k in range(3)))
     assert worst < 1e-4, f"{name}: bone heads off by {worst} m"
+    if name == "wing.glb":
+        # The marker mesh rides on the armature: its vertices stay near the markers they stand for,
+        # where a mesh left at its rest pose would be centimetres away in mid-stroke. Feather markers
+        # sit 1-4 mm off their rigid feathers, and the s2 tip up to about 25 mm: it is a control
+        # point of the curve, which the feather aims along, not at.
+        with open(fit / "markers.csv") as f:
+            mrows = list(csv.reader(f))
+        mesh_markers = ["shoulder", "wrist", "manus", "p9_mid", "p9_tip", "p4_tip", "p4_mid", "s2_tip"]
+        cols = [mrows[0].index(f"{m}_x") for m in mesh_markers]
+        gaps = []
+        for f in frames:
+            if any(math.isnan(float(mrows[f + 1][c])) for c in cols):
+                continue  # a vertex whose marker is hidden has nothing to be compared with
+            measured = [[float(mrows[f + 1][c + k]) for k in range(3)] for c in cols]
+            for v in out["marker_mesh"][str(f)]:
+                gaps.append(min(sum((a - b) ** 2 for a, b in zip(v, m)) ** 0.5 for m in measured))
+        assert len(gaps) >= 3 * 21, f"only {len(gaps)} vertices had their markers"
+        gaps.sort()
+        assert gaps[len(gaps) // 2] < 0.003 and gaps[-1] < 0.03, f"marker mesh vertices from their markers: median {gaps[len(gaps) // 2]} m, worst {gaps[-1]} m"
 
 
 def test_blender_cameras_project_like_the_dlt(wingfit, tmp_path):
