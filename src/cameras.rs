@@ -45,6 +45,18 @@ pub fn run(a: Args) -> Result<()> {
             c.pinhole_rms_px,
             c.pinhole_max_px
         );
+        if let Some(l) = &c.lens {
+            outln!(
+                "  lens: k1 {} k2 {} k3 {} p1 {} p2 {} about ({:.2}, {:.2}) px",
+                l.k1,
+                l.k2,
+                l.k3,
+                l.p1,
+                l.p2,
+                l.cx,
+                l.cy
+            );
+        }
     }
     Ok(())
 }

@@ -15,6 +15,7 @@ mod convention;
 mod export;
 mod info;
 mod output;
+mod overlay;
 mod progress;
 mod reconstruct;
 mod run;
@@ -52,6 +53,8 @@ enum Command {
     Cameras(cameras::Args),
     /// Export a fit directory for graphics tools.
     Export(export::Args),
+    /// Draw the fit over one camera's footage (or on transparent frames) for checking and compositing.
+    Overlay(overlay::Args),
     /// Summarise any capture file wingfit reads: points, cameras, frames, coverage and gaps.
     Info(info::Args),
     /// Write a synthetic capture (cameras, calibration object, 2D tracks, ground truth).
@@ -69,6 +72,7 @@ fn main() -> ExitCode {
         Command::Cameras(a) => cameras::run(a),
         Command::Export(a) => export::run(a),
         Command::Info(a) => info::run(a),
+        Command::Overlay(a) => overlay::run(a, &reporter),
         Command::Synth(a) => synth::run(a),
     };
     match result {

@@ -225,6 +225,8 @@ pub struct Inputs<'a> {
     pub xypts: &'a Path,
     pub offsets: Option<(&'a Path, OffsetRows)>,
     pub profile: Option<&'a Path>,
+    /// The session, when its `[[camera]]` tables name the cameras, their conventions and lenses.
+    pub session: Option<&'a wingfit_core::session::Session>,
     pub convention: wingfit_core::camera::ImageConvention,
     pub fill: Option<FillOptions>,
     pub fps: Option<f64>,
@@ -243,15 +245,18 @@ pub fn prepare(i: &Inputs, progress: &dyn Progress) -> Result<Prepared> {
             dlts.len()
         );
     }
-    let mut cameras: Vec<Camera> = dlts
-        .iter()
-        .enumerate()
-        .map(|(k, d)| {
-            let mut c = Camera::new(format!("cam{}", k + 1), *d);
-            c.convention = i.convention;
-            c
-        })
-        .collect();
+    let mut cameras: Vec<Camera> = match i.session {
+        Some(s) if !s.cameras.is_empty() => wingfit_core::lens::session_cameras(s, &dlts)?,
+        _ => dlts
+            .iter()
+            .enumerate()
+            .map(|(k, d)| {
+                let mut c = Camera::new(format!("cam{}", k + 1), *d);
+                c.convention = i.convention;
+                c
+            })
+            .collect(),
+    };
     if let Some(p) = i.profile {
         for pr in profile::read(p)? {
             let cam = cameras
@@ -265,6 +270,13 @@ pub fn prepare(i: &Inputs, progress: &dyn Progress) -> Result<Prepared> {
                         i.dlt.display()
                     )
                 })?;
+            if cam.distortion.is_some() {
+                bail!(
+                    "{}: camera {} already has a lens from its [[camera]] table",
+                    p.display(),
+                    pr.camera
+                );
+            }
             cam.image_size = Some([pr.width, pr.height]);
             cam.distortion = Some(pr.distortion());
         }
@@ -304,6 +316,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             xypts: &a.xypts,
             offsets: a.offsets.as_deref().map(|o| (o, rows)),
             profile: a.profile.as_deref(),
+            session: None,
             convention,
             fill: a.fill_gaps.map(|max| a.spline.options(max)),
             fps: a.fps,

@@ -40,32 +40,13 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     let session = Session::load(&a.session)?;
     let rig =
         Rig::load(&session.rig).with_context(|| format!("the rig of {}", a.session.display()))?;
-    for c in &session.cameras {
-        // Parsed and checked now; footage, per-camera lens models and offsets are for the overlays.
-        let unused: Vec<&str> = [
-            ("footage", c.footage.is_some()),
-            ("profile", c.profile.is_some()),
-            ("calibration", c.calibration.is_some()),
-            ("offset", c.offset != 0.0),
-        ]
-        .into_iter()
-        .filter_map(|(k, set)| set.then_some(k))
-        .collect();
-        if !unused.is_empty() {
-            eprintln!(
-                "warning: camera `{}`: {} not used by `wingfit run` yet (the overlays will use them)",
-                c.name,
-                unused.join(", ")
-            );
-        }
-    }
     let side = if session.mirror {
         rig.side.mirrored()
     } else {
         rig.side
     };
-    // The DLT coefficients, when the capture was reconstructed here: the cameras come from them.
-    let (mut recon, dlts) = match &session.input {
+    // The cameras, when the capture was reconstructed here from DLT coefficients.
+    let (mut recon, cameras) = match &session.input {
         Input::TwoD {
             dlt,
             xypts,
@@ -84,13 +65,14 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                     xypts,
                     offsets: offsets.as_deref().map(|o| (o, OffsetRows::Master)),
                     profile: profile.as_deref(),
+                    session: Some(&session),
                     convention: Default::default(),
                     fill: Some(fill),
                     fps: Some(session.fps),
                 },
                 progress,
             )?;
-            (recon, cameras.iter().map(|c| c.dlt).collect::<Vec<_>>())
+            (recon, cameras)
         }
         Input::ThreeD { xyzpts } => (dltdv::read_xyzpts(xyzpts, None)?, Vec::new()),
     };
@@ -156,14 +138,16 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     }
     // The session's cameras, for the exporters' camera nodes and prims.
     if !session.cameras.is_empty() {
-        if dlts.is_empty() {
+        if cameras.is_empty() {
             eprintln!(
                 "warning: the session's [[camera]] tables are not used: its capture is 3D points, without DLT coefficients"
             );
         } else {
-            let text = serde_json::to_string_pretty(&wingfit_core::decompose::session_cameras(
-                &session, &dlts,
-            )?)?;
+            let reports = cameras
+                .iter()
+                .map(wingfit_core::decompose::camera_report)
+                .collect::<Result<Vec<_>, _>>()?;
+            let text = serde_json::to_string_pretty(&reports)?;
             out.add(a.out.join("cameras.json"), |w| {
                 w.extend_from_slice(text.as_bytes());
                 w.push(b'\n');

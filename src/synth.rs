@@ -9,7 +9,12 @@ use wingfit_core::formats::fit_dir;
 use wingfit_core::rig::Rig;
 use wingfit_core::synth_bird::{BirdOptions, fly};
 
-use crate::output::Outputs;
+use wingfit_core::V3;
+use wingfit_export::footage::{exposure, synthetic_frame};
+use wingfit_export::overlay;
+use wingfit_export::view::{View, WingShape};
+
+use crate::output::{Outputs, Staged, stage};
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum SideArg {
@@ -46,6 +51,51 @@ pub struct Args {
     /// Wingbeat frequency, Hz.
     #[arg(long, default_value_t = 13.0)]
     frequency: f64,
+    /// Do not render footage (footage/CAMERA/00000.png ...).
+    #[arg(long)]
+    no_footage: bool,
+}
+
+/// The study's shutter: 2 ms, at 500 fps the whole frame interval.
+const SHUTTER_S: f64 = 0.002;
+/// Instants per exposure: enough that a wingtip's streak is a line of overlapping dots.
+const EXPOSURE_SAMPLES: usize = 9;
+
+/// Footage of one camera: the true wing and markers, a marker drawn where the camera saw it.
+fn footage(
+    rig: &Rig,
+    bird: &wingfit_core::synth_bird::Bird,
+    k: usize,
+    fps: f64,
+    dir: &std::path::Path,
+) -> Result<Vec<Staged>> {
+    use rayon::prelude::*;
+    let cam = &bird.cameras[k];
+    let view = View::new(cam, 1.0)?;
+    let t = &bird.truth;
+    let tracks: Vec<Vec<V3>> = (0..t.markers.n_points())
+        .map(|p| {
+            t.markers
+                .series(p)
+                .iter()
+                .map(|s| V3::from(s.xyz))
+                .collect()
+        })
+        .collect();
+    (0..t.poses.len())
+        .into_par_iter()
+        .map(|f| {
+            let shape = (t.feathers[f].iter().all(|p| p.x.is_finite()))
+                .then(|| WingShape::new(rig, t.poses[f], &t.feathers[f]));
+            let dots: Vec<Vec<V3>> = (0..tracks.len())
+                .filter(|&p| bird.xypts.get(p, k, f).is_some())
+                .map(|p| exposure(&tracks[p], f, SHUTTER_S * fps, EXPOSURE_SAMPLES))
+                .collect();
+            let grey = synthetic_frame(&view, shape.as_ref(), &dots);
+            let png = overlay::png_grey(&grey, view.size[0], view.size[1])?;
+            stage(dir.join(format!("{f:05}.png")), &png)
+        })
+        .collect()
 }
 
 /// `to` relative to the folder `from`, for paths written into the session file.
@@ -157,12 +207,20 @@ pub fn run(a: Args) -> Result<()> {
     for n in &bird.xypts.point_names {
         session += &format!("{n} = \"{n}\"\n");
     }
-    for c in &bird.cameras {
+    for (k, c) in bird.cameras.iter().enumerate() {
         let [w, h] = c.image_size.unwrap_or([0, 0]);
         session += &format!(
             "\n[[camera]]\nname = \"{}\"\nimage_size = [{w}, {h}]\norigin = \"top-left\"\npixel_center = 0\n",
             c.name
         );
+        if !a.no_footage {
+            session += &format!("footage = \"footage/{}/%05d.png\"\n", c.name);
+            let dir = a.out.join("footage").join(&c.name);
+            out.make_dir(&dir)?;
+            for s in footage(&rig, &bird, k, opts.fps, &dir)? {
+                out.push(s);
+            }
+        }
     }
     out.add(a.out.join("session.toml"), |w| {
         w.extend_from_slice(session.as_bytes());
@@ -185,10 +243,20 @@ pub fn run(a: Args) -> Result<()> {
         w.push(b'\n');
         Ok(())
     })?;
-    let written: Vec<String> = out.paths().map(|p| p.display().to_string()).collect();
+    let footage_dir = a.out.join("footage");
+    let (frames, files): (Vec<&std::path::Path>, Vec<_>) =
+        out.paths().partition(|p| p.starts_with(&footage_dir));
+    let written: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
+    let n_frames = frames.len();
     out.commit()?;
     for w in written {
         outln!("wrote {w}");
+    }
+    if n_frames > 0 {
+        outln!(
+            "wrote {n_frames} footage frames under {}",
+            footage_dir.display()
+        );
     }
     Ok(())
 }

@@ -238,7 +238,17 @@ fn info_summarises_every_kind_of_file() {
 
 #[test]
 fn every_subcommand_has_help() {
-    for sub in ["calibrate", "reconstruct", "fill", "run", "info", "synth"] {
+    for sub in [
+        "calibrate",
+        "reconstruct",
+        "fill",
+        "run",
+        "cameras",
+        "export",
+        "overlay",
+        "info",
+        "synth",
+    ] {
         let o = run(&[sub, "--help"]);
         assert!(o.status.success());
         assert!(String::from_utf8_lossy(&o.stdout).contains("Usage: wingfit"));

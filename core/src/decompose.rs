@@ -283,6 +283,13 @@ pub fn view_points(d: &Decomposition, size: [u32; 2]) -> Vec<[f64; 3]> {
 pub struct CameraReport {
     pub name: String,
     pub image_size: [u32; 2],
+    /// The convention of the session's pixel coordinates (and of `lens`).
+    #[serde(default)]
+    pub convention: crate::camera::ImageConvention,
+    /// The lens distortion, when the session gives a profile or calibration; the decomposition
+    /// is of the DLT, which applies to undistorted points.
+    #[serde(default)]
+    pub lens: Option<crate::camera::Distortion>,
     /// K, R, t in Blender's image coordinates (top-left corner origin, first pixel centre at 0.5).
     pub decomposition: Decomposition,
     /// The skew-free camera against the DLT over the view at the world origin's depth, pixels.
@@ -293,44 +300,38 @@ pub struct CameraReport {
     pub usd: UsdCamera,
 }
 
-pub fn camera_report(spec: &crate::session::CameraSpec, dlt: &Dlt) -> Result<CameraReport> {
-    let corner =
-        to_corner_top_left(dlt, spec.convention, spec.image_size[1] as f64).ok_or_else(|| {
-            Error::invalid(format!(
-                "camera {}: the coefficients are degenerate",
-                spec.name
-            ))
-        })?;
+pub fn camera_report(cam: &crate::camera::Camera) -> Result<CameraReport> {
+    let size = cam.image_size.ok_or_else(|| {
+        Error::invalid(format!("camera {}: its image size is not known", cam.name))
+    })?;
+    let corner = to_corner_top_left(&cam.dlt, cam.convention, size[1] as f64).ok_or_else(|| {
+        Error::invalid(format!(
+            "camera {}: the coefficients are degenerate",
+            cam.name
+        ))
+    })?;
     let dec = decompose(&corner)?;
-    let (rms, max) = pinhole_error(&corner, &dec, &view_points(&dec, spec.image_size));
+    let (rms, max) = pinhole_error(&corner, &dec, &view_points(&dec, size));
     Ok(CameraReport {
-        name: spec.name.clone(),
-        image_size: spec.image_size,
-        blender: blender_camera(&dec, spec.image_size),
-        usd: usd_camera(&dec, spec.image_size),
+        name: cam.name.clone(),
+        image_size: size,
+        convention: cam.convention,
+        lens: cam.distortion,
+        blender: blender_camera(&dec, size),
+        usd: usd_camera(&dec, size),
         decomposition: dec,
         pinhole_rms_px: rms,
         pinhole_max_px: max,
     })
 }
 
-/// Reports for every camera of a session, checked against its coefficient file's camera count.
+/// Reports for every camera of a session (see `lens::session_cameras`).
 pub fn session_cameras(
     session: &crate::session::Session,
     dlts: &[Dlt],
 ) -> Result<Vec<CameraReport>> {
-    if session.cameras.len() != dlts.len() {
-        return Err(Error::invalid(format!(
-            "{}: {} [[camera]] tables for the {} cameras of the DLT coefficients (each needs its name and image_size)",
-            session.path.display(),
-            session.cameras.len(),
-            dlts.len()
-        )));
-    }
-    session
-        .cameras
+    crate::lens::session_cameras(session, dlts)?
         .iter()
-        .zip(dlts)
-        .map(|(s, d)| camera_report(s, d))
+        .map(camera_report)
         .collect()
 }

@@ -22,6 +22,7 @@ pub mod formats;
 pub mod gapfill;
 pub mod info;
 pub mod kinematics;
+pub mod lens;
 pub mod lsq;
 pub mod nurbs;
 pub mod pose;

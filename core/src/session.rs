@@ -52,7 +52,7 @@ struct RawCamera {
     pixel_center: Option<u8>,
     footage: Option<String>,
     #[serde(default)]
-    offset: f64,
+    offset: i64,
     profile: Option<String>,
     calibration: Option<String>,
 }
@@ -65,8 +65,9 @@ pub struct CameraSpec {
     pub convention: crate::camera::ImageConvention,
     /// An image sequence pattern (`footage/side/%05d.png`) or a folder, relative to the session.
     pub footage: Option<PathBuf>,
-    /// Frame offset of the footage against the capture's frames.
-    pub offset: f64,
+    /// The footage frame that shows capture frame `f` is `f + offset`: its number in a sequence
+    /// pattern, its place (from 0) among a folder's images in name order.
+    pub offset: i64,
     pub profile: Option<PathBuf>,
     pub calibration: Option<PathBuf>,
 }

@@ -1,13 +1,17 @@
 //! wingfit-export: outputs for graphics tools. It reads a fit directory (`wingfit run --out DIR`),
-//! turns the fitted joints and feathers into an animated skeleton, and writes it as glTF or USD. It depends on wingfit-core, never the reverse.
+//! turns the fitted joints and feathers into an animated skeleton, and writes it as glTF, USD or
+//! BVH; it also draws the fit over a camera's footage. It depends on wingfit-core, never the reverse.
 
 pub mod bvh;
 pub mod clip;
 pub mod fitdir;
+pub mod footage;
 pub mod gltf;
 pub mod mesh;
+pub mod overlay;
 pub mod skeleton;
 pub mod usd;
+pub mod view;
 
 #[derive(Debug, thiserror::Error)]
 pub enum Error {

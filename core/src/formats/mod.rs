@@ -1,8 +1,9 @@
 //! Capture interchange formats: DLTdv CSV (xypts, xyzpts, xyzres, offsets, xyzCI, coefficient files),
-//! Argus Clicker xypts, easyWand/Argus camera profiles, calibration-object CSVs, and wingfit's own
+//! Argus Clicker xypts, easyWand/Argus camera profiles, anipose calibration.toml lenses, calibration-object CSVs, and wingfit's own
 //! provenance files. Readers take a path so that every error names the file, the line and the field;
 //! writers take any `Write`, so the binary decides how files are made (atomically).
 
+pub mod anipose;
 pub mod argus;
 pub mod calib;
 pub mod dltdv;

@@ -1,0 +1,228 @@
+//! The fit drawn over one camera's footage, or over a transparent frame for compositing: the
+//! wing's silhouette, bones, feathers, the study's marker mesh, the markers as measured (coloured
+//! by provenance) and where the fit puts them. Also the wing's mask alone, and the encoders for
+//! the frames (PNG, and EXR with linear, premultiplied alpha as compositors expect).
+
+use tiny_skia::{FillRule, LineCap, LineJoin, Mask, Paint, PathBuilder, Pixmap, Stroke, Transform};
+use wingfit_core::V3;
+use wingfit_core::pose::Pose;
+use wingfit_core::tracks::Provenance;
+use wingfit_core::wingmesh;
+
+use crate::fitdir::FitDir;
+use crate::skeleton::{FittedMarker, Skeleton};
+use crate::view::{View, WingShape};
+use crate::{Error, Result};
+
+/// Colours (straight RGBA) of the overlay's layers; the README shows them.
+pub const WING: [u8; 4] = [60, 170, 255, 90];
+pub const BONE: [u8; 4] = [255, 255, 255, 255];
+pub const FEATHER: [u8; 4] = [255, 210, 60, 230];
+pub const MESH: [u8; 4] = [230, 80, 230, 200];
+pub const MEASURED: [u8; 4] = [60, 230, 90, 255];
+pub const SMOOTHED: [u8; 4] = [60, 200, 230, 255];
+pub const FILLED: [u8; 4] = [255, 130, 30, 255];
+pub const FITTED: [u8; 4] = [255, 40, 40, 255];
+
+/// The fit of frame `f`: the skeleton in the capture's axes (`Axes::ZUp`), which gives the
+/// feathers even where they were not fitted (they ride on their bone, as in the exports).
+pub fn wing_shape(fit: &FitDir, sk: &Skeleton, f: usize) -> Option<WingShape> {
+    let pose: Pose = (*fit.joints.get(f)?)?;
+    let g = sk.frames.get(f)?.as_ref()?;
+    let feathers = sk
+        .joints
+        .iter()
+        .enumerate()
+        .filter(|(_, j)| j.feather)
+        .map(|(k, j)| {
+            let t = g[k].translation.vector;
+            (t, t + g[k].rotation * V3::new(0.0, j.length, 0.0))
+        })
+        .collect();
+    Some(WingShape { pose, feathers })
+}
+
+fn paint(c: [u8; 4]) -> Paint<'static> {
+    let mut p = Paint {
+        anti_alias: true,
+        ..Default::default()
+    };
+    p.set_color_rgba8(c[0], c[1], c[2], c[3]);
+    p
+}
+
+fn stroke(width: f32) -> Stroke {
+    Stroke {
+        width,
+        line_cap: LineCap::Round,
+        line_join: LineJoin::Round,
+        ..Default::default()
+    }
+}
+
+/// Draws frame `f` of the fit onto `canvas` (footage, or a transparent frame).
+pub fn draw(
+    canvas: &mut Pixmap,
+    view: &View,
+    fit: &FitDir,
+    sk: &Skeleton,
+    fitted: &[FittedMarker],
+    f: usize,
+) {
+    let id = Transform::identity();
+    if let Some(shape) = wing_shape(fit, sk, f) {
+        if let Some(path) = shape.silhouette(view) {
+            canvas.fill_path(&path, &paint(WING), FillRule::Winding, id, None);
+        }
+        let mut pb = PathBuilder::new();
+        for (a, b) in &shape.feathers {
+            view.segment(*a, *b, &mut pb);
+        }
+        if let Some(path) = pb.finish() {
+            canvas.stroke_path(&path, &paint(FEATHER), &stroke(1.5), id, None);
+        }
+        let p = &shape.pose;
+        let mut pb = PathBuilder::new();
+        for (a, b) in [
+            (p.shoulder, p.elbow),
+            (p.elbow, p.wrist),
+            (p.wrist, p.manus_tip),
+        ] {
+            view.segment(a, b, &mut pb);
+        }
+        if let Some(path) = pb.finish() {
+            canvas.stroke_path(&path, &paint(BONE), &stroke(2.5), id, None);
+        }
+    }
+    // The study's mesh on the measured markers, in the frames where all of its markers exist.
+    let verts: Option<Vec<V3>> = wingmesh::VERTICES
+        .iter()
+        .map(|l| fit.markers.get(l, f))
+        .collect();
+    if let Some(v) = verts {
+        let mut pb = PathBuilder::new();
+        for t in wingmesh::TRIANGLES {
+            view.polygon(&t.map(|k| v[k]), &mut pb);
+        }
+        if let Some(path) = pb.finish() {
+            canvas.stroke_path(&path, &paint(MESH), &stroke(1.0), id, None);
+        }
+    }
+    for l in fit.markers.landmarks() {
+        let Some(p) = fit.markers.get(l, f).and_then(|p| view.project(p)) else {
+            continue;
+        };
+        let c = match fit.markers.provenance(l, f) {
+            Provenance::Filled => FILLED,
+            Provenance::Smoothed => SMOOTHED,
+            _ => MEASURED,
+        };
+        if let Some(ring) = PathBuilder::from_circle(p.0, p.1, 5.0) {
+            canvas.stroke_path(&ring, &paint(c), &stroke(1.5), id, None);
+        }
+    }
+    let mut pb = PathBuilder::new();
+    for m in fitted {
+        if let Some((x, y)) = sk.marker_at(m, f).and_then(|p| view.project(p)) {
+            pb.move_to(x - 3.0, y - 3.0);
+            pb.line_to(x + 3.0, y + 3.0);
+            pb.move_to(x - 3.0, y + 3.0);
+            pb.line_to(x + 3.0, y - 3.0);
+        }
+    }
+    if let Some(path) = pb.finish() {
+        canvas.stroke_path(&path, &paint(FITTED), &stroke(1.25), id, None);
+    }
+}
+
+/// The fitted wing's silhouette alone, antialiased coverage 0-255.
+pub fn wing_mask(view: &View, fit: &FitDir, sk: &Skeleton, f: usize) -> Option<Mask> {
+    let [w, h] = view.size;
+    let mut mask = Mask::new(w, h)?;
+    if let Some(path) = wing_shape(fit, sk, f).and_then(|s| s.silhouette(view)) {
+        mask.fill_path(&path, FillRule::Winding, true, Transform::identity());
+    }
+    Some(mask)
+}
+
+fn encode_error(e: impl std::fmt::Display) -> Error {
+    Error::Invalid(format!("encoding a frame: {e}"))
+}
+
+/// PNG: RGB when `opaque` (drawn over footage), else RGBA with straight alpha.
+pub fn png(pm: &Pixmap, opaque: bool) -> Result<Vec<u8>> {
+    use image::ImageEncoder;
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let mut out = Vec::new();
+    let enc = PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Sub);
+    let (w, h) = (pm.width(), pm.height());
+    if opaque {
+        let mut rgb = Vec::with_capacity(pm.data().len() / 4 * 3);
+        for p in pm.data().chunks_exact(4) {
+            rgb.extend_from_slice(&p[..3]);
+        }
+        enc.write_image(&rgb, w, h, image::ExtendedColorType::Rgb8)
+    } else {
+        let mut rgba = Vec::with_capacity(pm.data().len());
+        for p in pm.pixels() {
+            let c = p.demultiply();
+            rgba.extend_from_slice(&[c.red(), c.green(), c.blue(), c.alpha()]);
+        }
+        enc.write_image(&rgba, w, h, image::ExtendedColorType::Rgba8)
+    }
+    .map_err(encode_error)?;
+    Ok(out)
+}
+
+/// An 8-bit grey PNG (masks, synthetic footage).
+pub fn png_grey(data: &[u8], w: u32, h: u32) -> Result<Vec<u8>> {
+    use image::ImageEncoder;
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let mut out = Vec::new();
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
+        .write_image(data, w, h, image::ExtendedColorType::L8)
+        .map_err(encode_error)?;
+    Ok(out)
+}
+
+/// The sRGB curve undone, for each 8-bit level.
+fn srgb_to_linear_table() -> [f32; 256] {
+    std::array::from_fn(|i| {
+        let c = i as f32 / 255.0;
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    })
+}
+
+/// OpenEXR, half-float RGBA: linear colour, premultiplied by alpha as OpenEXR defines it.
+pub fn exr(pm: &Pixmap) -> Result<Vec<u8>> {
+    use exr::prelude::*;
+    let w = pm.width() as usize;
+    let px = pm.pixels();
+    let lin = srgb_to_linear_table();
+    let channels = SpecificChannels::rgba(|Vec2(x, y)| {
+        let p: tiny_skia::PremultipliedColorU8 = px[y * w + x];
+        let c = p.demultiply();
+        let a = c.alpha() as f32 / 255.0;
+        (
+            f16::from_f32(lin[c.red() as usize] * a),
+            f16::from_f32(lin[c.green() as usize] * a),
+            f16::from_f32(lin[c.blue() as usize] * a),
+            f16::from_f32(a),
+        )
+    });
+    // RLE: lossless, and several times faster to write than ZIP, which matters over 500 frames;
+    // transparent frames are mostly runs of zeros anyway.
+    let encoding = Encoding {
+        compression: Compression::RLE,
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    };
+    let image = Image::from_encoded_channels((w, pm.height() as usize), encoding, channels);
+    let mut buf = std::io::Cursor::new(Vec::new());
+    image.write().to_buffered(&mut buf).map_err(encode_error)?;
+    Ok(buf.into_inner())
+}

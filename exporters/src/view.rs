@@ -1,0 +1,194 @@
+//! What one camera sees of a wing: world points projected through the DLT and the lens into the
+//! raw image, and the wing's silhouette, shared by the overlays and by `synth`'s rendered footage.
+//!
+//! Pixel coordinates here are tiny-skia's: origin at the top-left corner of the image (not a pixel
+//! centre), v down, so the first pixel's centre is at (0.5, 0.5). World points are in the capture's
+//! frame and metres.
+
+use tiny_skia::{Path, PathBuilder};
+use wingfit_core::V3;
+use wingfit_core::camera::{Camera, ImageConvention};
+use wingfit_core::feathers::insertion;
+use wingfit_core::pose::Pose;
+use wingfit_core::rig::Rig;
+
+use crate::{Error, Result};
+
+pub struct View<'a> {
+    pub camera: &'a Camera,
+    pub size: [u32; 2],
+    /// Calibration units per metre (the DLT takes points in the calibration's units).
+    units_per_metre: f64,
+    /// The sign of det(M) for the DLT's P = [M | p4]: a point is in front of the camera when its
+    /// homogeneous w has this sign.
+    front: f64,
+    /// Segments are cut into this many pieces, so that they bend as the lens bends them.
+    pieces: usize,
+}
+
+impl<'a> View<'a> {
+    pub fn new(camera: &'a Camera, metres_per_unit: f64) -> Result<View<'a>> {
+        let size = camera.image_size.ok_or_else(|| {
+            Error::Invalid(format!(
+                "camera {}: its image size is not known",
+                camera.name
+            ))
+        })?;
+        let m = camera.dlt.matrix().fixed_view::<3, 3>(0, 0).into_owned();
+        Ok(View {
+            camera,
+            size,
+            units_per_metre: 1.0 / metres_per_unit,
+            front: m.determinant().signum(),
+            pieces: if camera.distortion.is_some_and(|d| !d.is_identity()) {
+                8
+            } else {
+                1
+            },
+        })
+    }
+
+    /// Where a world point lands in the raw image; None behind the camera, where the projection
+    /// would wrap round.
+    pub fn project(&self, p: V3) -> Option<(f32, f32)> {
+        let x = p * self.units_per_metre;
+        let l = &self.camera.dlt.0;
+        let w = l[8] * x.x + l[9] * x.y + l[10] * x.z + 1.0;
+        if w * self.front <= 0.0 {
+            return None;
+        }
+        let uv = self.camera.project_raw([x.x, x.y, x.z]);
+        let h = self.size[1] as f64;
+        let [u, v] = self
+            .camera
+            .convention
+            .convert(uv, ImageConvention::default(), Some(h))?;
+        Some(((u + 0.5) as f32, (v + 0.5) as f32))
+    }
+
+    /// A straight 3D segment as the lens images it.
+    pub fn segment(&self, a: V3, b: V3, pb: &mut PathBuilder) {
+        self.polyline(&[a, b], false, pb);
+    }
+
+    /// A closed 3D polygon.
+    pub fn polygon(&self, pts: &[V3], pb: &mut PathBuilder) {
+        self.polyline(pts, true, pb);
+    }
+
+    fn polyline(&self, pts: &[V3], closed: bool, pb: &mut PathBuilder) {
+        let Some(&last) = pts.last() else {
+            return;
+        };
+        let mut started = false;
+        let mut edges: Vec<(V3, V3)> = pts.windows(2).map(|w| (w[0], w[1])).collect();
+        if closed {
+            edges.push((last, pts[0]));
+        }
+        let n = self.pieces;
+        let ends = usize::from(!closed);
+        for (i, (a, b)) in edges.iter().enumerate() {
+            // Each edge contributes its start and inner points; an open line also its very end.
+            let upto = if i + 1 == edges.len() {
+                n - 1 + ends
+            } else {
+                n - 1
+            };
+            for k in 0..=upto {
+                let p = a + (b - a) * (k as f64 / n as f64);
+                match self.project(p) {
+                    Some((x, y)) if started => pb.line_to(x, y),
+                    Some((x, y)) => {
+                        pb.move_to(x, y);
+                        started = true;
+                    }
+                    // Behind the camera: the line breaks there.
+                    None => started = false,
+                }
+            }
+        }
+        if closed && started {
+            pb.close();
+        }
+    }
+}
+
+/// The wing of one frame, in world metres: the arm, and each feather from insertion to tip.
+pub struct WingShape {
+    pub pose: Pose,
+    pub feathers: Vec<(V3, V3)>,
+}
+
+impl WingShape {
+    pub fn new(rig: &Rig, pose: Pose, tips: &[V3]) -> WingShape {
+        let feathers = rig
+            .feathers
+            .iter()
+            .zip(tips)
+            .map(|(f, t)| (insertion(&pose, f.bone, f.at), *t))
+            .collect();
+        WingShape { pose, feathers }
+    }
+
+    /// The silhouette as the union (nonzero fill) of the arm's outline and the vane between each
+    /// pair of neighbouring feathers: it stays whole when the wing turns edge-on, where one outline
+    /// polygon would fold over itself.
+    pub fn silhouette(&self, view: &View) -> Option<Path> {
+        let p = &self.pose;
+        let mut pb = PathBuilder::new();
+        let mut arm = vec![p.shoulder, p.elbow, p.wrist, p.manus_tip];
+        if let Some(first) = self.feathers.first() {
+            arm.push(first.1);
+        }
+        if let Some(last) = self.feathers.last() {
+            arm.push(last.1);
+            arm.push(last.0);
+        }
+        view.polygon(&arm, &mut pb);
+        for w in self.feathers.windows(2) {
+            view.polygon(&[w[0].0, w[0].1, w[1].1, w[1].0], &mut pb);
+        }
+        pb.finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use wingfit_core::camera::{Distortion, Origin, PixelCenter};
+
+    #[test]
+    fn points_land_where_the_lens_puts_them_and_not_from_behind() {
+        let mut cam = wingfit_core::synth::study_cameras().remove(0);
+        cam.convention = ImageConvention {
+            origin: Origin::BottomLeft,
+            pixel_center: PixelCenter::One,
+        };
+        let d = Distortion {
+            fx: 1700.0,
+            fy: 1700.0,
+            cx: 600.0,
+            cy: 500.0,
+            k1: -0.3,
+            k2: 0.1,
+            p1: 0.002,
+            p2: -0.001,
+            k3: 0.0,
+        };
+        cam.distortion = Some(d);
+        let view = View::new(&cam, 1.0).expect("sized");
+        let p = V3::new(0.05, 0.02, 0.1);
+        let (x, y) = view.project(p).expect("in front");
+        let raw = d.distort(cam.dlt.project([p.x, p.y, p.z]));
+        // Bottom-left, first centre at 1: u - 1 + 0.5 across, (H - 1) - (v - 1) + 0.5 down.
+        assert!((x as f64 - (raw[0] - 0.5)).abs() < 1e-3);
+        assert!((y as f64 - (1024.0 - raw[1] + 0.5)).abs() < 1e-3);
+        // A point as far behind the camera as the bird is in front.
+        let c = V3::from(
+            wingfit_core::decompose::decompose(&cam.dlt)
+                .expect("a camera")
+                .centre,
+        );
+        assert!(view.project(c + (c - p)).is_none());
+    }
+}

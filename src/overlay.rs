@@ -1,0 +1,164 @@
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use rayon::prelude::*;
+use wingfit_core::formats::dltdv;
+use wingfit_core::progress::Progress;
+use wingfit_core::session::{Input, Session};
+use wingfit_export::fitdir::FitDir;
+use wingfit_export::footage::Footage;
+use wingfit_export::overlay;
+use wingfit_export::skeleton::{self, Axes};
+use wingfit_export::view::View;
+
+use crate::output::{Outputs, stage};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ImageFormat {
+    /// 8-bit sRGB; RGB over footage, RGBA (straight alpha) without.
+    Png,
+    /// Half-float RGBA, linear, premultiplied alpha: for compositing.
+    Exr,
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The session file: its DLT coefficients and [[camera]] tables give the camera.
+    session: PathBuf,
+    /// The fit directory (`wingfit run SESSION --out DIR`).
+    #[arg(long)]
+    fit: PathBuf,
+    /// The camera's `name` in the session.
+    #[arg(long)]
+    camera: String,
+    /// Folder for NAME_00000.png (or .exr), one per capture frame.
+    #[arg(long)]
+    out: PathBuf,
+    /// Capture frames A..B, both included (default: every frame of the fit).
+    #[arg(long, value_name = "A..B")]
+    frames: Option<String>,
+    #[arg(long, value_enum, default_value = "png")]
+    format: ImageFormat,
+    /// Draw on transparent frames even when the camera has footage.
+    #[arg(long)]
+    no_footage: bool,
+    /// Also write NAME_mask_00000.png: the fitted wing's silhouette, 8-bit grey coverage.
+    #[arg(long)]
+    mask: bool,
+}
+
+fn frame_range(s: &str, n: usize) -> Result<Vec<usize>> {
+    let parse = |x: &str| {
+        x.trim()
+            .parse::<usize>()
+            .with_context(|| format!("--frames {s}: `{x}` is not a frame number"))
+    };
+    let (a, b) = s
+        .split_once("..")
+        .with_context(|| format!("--frames {s}: give a range A..B"))?;
+    let (a, b) = (parse(a)?, parse(b.trim_start_matches('='))?);
+    if a > b || b >= n {
+        bail!(
+            "--frames {s}: the fit has frames 0..{}",
+            n.saturating_sub(1)
+        );
+    }
+    Ok((a..=b).collect())
+}
+
+pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
+    let session = Session::load(&a.session)?;
+    let Input::TwoD { dlt, .. } = &session.input else {
+        bail!(
+            "{}: overlays need the cameras' DLT coefficients, and this session reads 3D points",
+            a.session.display()
+        );
+    };
+    let cameras = wingfit_core::lens::session_cameras(&session, &dltdv::read_coefficients(dlt)?)?;
+    let Some(k) = cameras.iter().position(|c| c.name == a.camera) else {
+        bail!(
+            "{}: no camera named `{}` (its cameras: {})",
+            a.session.display(),
+            a.camera,
+            cameras
+                .iter()
+                .map(|c| c.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    };
+    let camera = &cameras[k];
+    let view = View::new(camera, session.units.metres_per_unit())?;
+    let fit = FitDir::load(&a.fit)?;
+    let sk = skeleton::build(&fit, Axes::ZUp)?;
+    let fitted = skeleton::fitted_markers(&fit, &sk);
+    let n = fit.joints.len();
+    let frames = match &a.frames {
+        Some(s) => frame_range(s, n)?,
+        None => (0..n).collect(),
+    };
+    let footage = if a.no_footage {
+        None
+    } else {
+        Footage::open(&session.cameras[k])?
+    };
+    // Every footage frame is checked before anything is drawn, so that a missing or mis-sized
+    // frame stops the overlay with nothing written.
+    if let Some(f) = &footage {
+        f.check(&frames)?;
+    }
+    let ext = match a.format {
+        ImageFormat::Png => "png",
+        ImageFormat::Exr => "exr",
+    };
+    let mut out = Outputs::default();
+    out.make_dir(&a.out)?;
+    progress.start("overlay", frames.len() as u64);
+    let staged: Vec<_> = frames
+        .par_iter()
+        .map(|&f| -> Result<_> {
+            let mut canvas = match &footage {
+                Some(ft) => ft.read(f)?,
+                None => tiny_skia::Pixmap::new(view.size[0], view.size[1])
+                    .context("the camera's image size is too large to draw")?,
+            };
+            overlay::draw(&mut canvas, &view, &fit, &sk, &fitted, f);
+            let bytes = match a.format {
+                ImageFormat::Png => overlay::png(&canvas, footage.is_some())?,
+                ImageFormat::Exr => overlay::exr(&canvas)?,
+            };
+            let mut out = vec![stage(
+                a.out.join(format!("{}_{f:05}.{ext}", camera.name)),
+                &bytes,
+            )?];
+            if a.mask {
+                let m = overlay::wing_mask(&view, &fit, &sk, f)
+                    .context("the camera's image size is too large to draw")?;
+                let png = overlay::png_grey(m.data(), view.size[0], view.size[1])?;
+                out.push(stage(
+                    a.out.join(format!("{}_mask_{f:05}.png", camera.name)),
+                    &png,
+                )?);
+            }
+            progress.advance(1);
+            Ok(out)
+        })
+        .collect::<Result<_>>()?;
+    progress.finish();
+    for s in staged.into_iter().flatten() {
+        out.push(s);
+    }
+    out.commit()?;
+    outln!(
+        "wrote {} frames of camera {} to {}{}",
+        frames.len(),
+        camera.name,
+        a.out.display(),
+        if footage.is_some() {
+            " (over its footage)"
+        } else {
+            " (transparent)"
+        }
+    );
+    Ok(())
+}
