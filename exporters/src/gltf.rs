@@ -14,6 +14,7 @@ use wingfit_core::V3;
 use crate::clip::{self, ClipOptions};
 use crate::fitdir::FitDir;
 use crate::skeleton::{self, Skeleton, y_up};
+use crate::surface;
 use crate::{Error, Result};
 use wingfit_core::wingmesh;
 
@@ -290,6 +291,19 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
     }
     let marker_mesh =
         (!midx.is_empty()).then(|| skinned_mesh(&mut b, "marker mesh", &mpos, &mjnt, &midx));
+
+    // The wing's surface (vanes, propatagium, inner wing), each vertex rigid on its joint: the
+    // surface the overlays draw as the wing's silhouette.
+    let (mut spos, mut sjnt, mut sidx) = (Vec::new(), Vec::new(), Vec::<u32>::new());
+    for tri in surface::triangles(fit.rig.feathers.len()) {
+        for v in tri {
+            let (j, local) = skeleton::surface_vertex(sk, v);
+            sidx.push((spos.len() / 3) as u32);
+            spos.extend(f3(sk.bind[j].transform_point(&local.into()).coords));
+            sjnt.extend([j as u16, 0, 0, 0]);
+        }
+    }
+    let surface_mesh = skinned_mesh(&mut b, "wing surface", &spos, &sjnt, &sidx);
     let ibm: Vec<f32> = sk
         .bind
         .iter()
@@ -313,7 +327,15 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         skin: Some(skin),
         ..Default::default()
     });
-    let mut mesh_nodes = vec![mesh_node];
+    let mut mesh_nodes = vec![
+        mesh_node,
+        b.root.push(Node {
+            name: Some("wing surface".into()),
+            mesh: Some(surface_mesh),
+            skin: Some(skin),
+            ..Default::default()
+        }),
+    ];
     if let Some(m) = marker_mesh {
         mesh_nodes.push(b.root.push(Node {
             name: Some("marker mesh".into()),

@@ -10,6 +10,7 @@ pub mod gltf;
 pub mod mesh;
 pub mod overlay;
 pub mod skeleton;
+pub mod surface;
 pub mod usd;
 pub mod view;
 

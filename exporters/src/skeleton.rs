@@ -215,6 +215,20 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
     })
 }
 
+/// Where a point of the wing's surface rides: its joint, and its place in that joint's frame.
+pub fn surface_vertex(sk: &Skeleton, v: crate::surface::Vertex) -> (usize, V3) {
+    use crate::surface::Vertex::*;
+    let along = |j: usize| V3::new(0.0, sk.joints[j].length, 0.0);
+    match v {
+        Shoulder => (1, V3::zeros()),
+        Elbow => (2, V3::zeros()),
+        Wrist => (3, V3::zeros()),
+        ManusTip => (3, along(3)),
+        Insertion(i) => (4 + i, V3::zeros()),
+        Tip(i) => (4 + i, along(4 + i)),
+    }
+}
+
 /// The rig's markers as the fit places them; markers never measured in a fitted frame are left out.
 pub fn fitted_markers(fit: &FitDir, sk: &Skeleton) -> Vec<FittedMarker> {
     let joint_of = |on: &str| {

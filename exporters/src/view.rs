@@ -12,6 +12,7 @@ use wingfit_core::feathers::insertion;
 use wingfit_core::pose::Pose;
 use wingfit_core::rig::Rig;
 
+use crate::surface::{self, Vertex};
 use crate::{Error, Result};
 
 pub struct View<'a> {
@@ -130,23 +131,37 @@ impl WingShape {
         WingShape { pose, feathers }
     }
 
-    /// The silhouette as the union (nonzero fill) of the arm's outline and the vane between each
-    /// pair of neighbouring feathers: it stays whole when the wing turns edge-on, where one outline
-    /// polygon would fold over itself.
-    pub fn silhouette(&self, view: &View) -> Option<Path> {
+    pub fn point(&self, v: Vertex) -> V3 {
         let p = &self.pose;
+        match v {
+            Vertex::Shoulder => p.shoulder,
+            Vertex::Elbow => p.elbow,
+            Vertex::Wrist => p.wrist,
+            Vertex::ManusTip => p.manus_tip,
+            Vertex::Insertion(i) => self.feathers[i].0,
+            Vertex::Tip(i) => self.feathers[i].1,
+        }
+    }
+
+    pub fn triangles(&self) -> Vec<[V3; 3]> {
+        surface::triangles(self.feathers.len())
+            .into_iter()
+            .map(|t| t.map(|v| self.point(v)))
+            .collect()
+    }
+
+    /// The silhouette: the union (nonzero fill, each triangle wound the same way on screen) of
+    /// the surface's triangles, which stays whole when the wing turns edge-on.
+    pub fn silhouette(&self, view: &View) -> Option<Path> {
         let mut pb = PathBuilder::new();
-        let mut arm = vec![p.shoulder, p.elbow, p.wrist, p.manus_tip];
-        if let Some(first) = self.feathers.first() {
-            arm.push(first.1);
-        }
-        if let Some(last) = self.feathers.last() {
-            arm.push(last.1);
-            arm.push(last.0);
-        }
-        view.polygon(&arm, &mut pb);
-        for w in self.feathers.windows(2) {
-            view.polygon(&[w[0].0, w[0].1, w[1].1, w[1].0], &mut pb);
+        for t in self.triangles() {
+            let q: Option<Vec<(f32, f32)>> = t.iter().map(|p| view.project(*p)).collect();
+            let Some(q) = q else { continue };
+            // Wind every triangle the same way so that overlaps add rather than cancel.
+            let cross =
+                (q[1].0 - q[0].0) * (q[2].1 - q[0].1) - (q[1].1 - q[0].1) * (q[2].0 - q[0].0);
+            let tri = if cross < 0.0 { [t[0], t[2], t[1]] } else { t };
+            view.polygon(&tri, &mut pb);
         }
         pb.finish()
     }

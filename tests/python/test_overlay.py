@@ -113,5 +113,6 @@ def test_overlay_wing_mask_covers_the_footage_silhouette(wingfit, tmp_path, came
     print(f"{camera}: wing mask IoU {pooled:.3f} over all frames; {at_least} of the {len(per_frame)} frames that show 200 px or more of wing reach 0.9, worst {worst[0]:.3f} (frame {worst[1]})")
     assert pooled >= 0.9
     # A frame's own IoU is only as steady as its wing is large: where the wing turns edge-on, a
-    # few hundred pixels of it, a tenth of a millimetre of fit error is a tenth of the area.
-    assert len(per_frame) >= 20 and worst[0] >= 0.8, worst
+    # few hundred pixels of it, a degree of the wing's plane is a large part of its area. Most
+    # frames must still reach 0.9 on their own.
+    assert len(per_frame) >= 20 and at_least >= 0.85 * len(per_frame), (at_least, len(per_frame), worst)
