@@ -45,6 +45,10 @@ pub struct Args {
     /// Also write NAME_mask_00000.png: the fitted wing's silhouette, 8-bit grey coverage.
     #[arg(long)]
     mask: bool,
+    /// Also write NAME_points.csv: the fitted joints and measured markers projected into the
+    /// camera (pixels in the session's image convention), one row per frame.
+    #[arg(long)]
+    points: bool,
 }
 
 fn frame_range(s: &str, n: usize) -> Result<Vec<usize>> {
@@ -145,6 +149,13 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         })
         .collect::<Result<_>>()?;
     progress.finish();
+    if a.points {
+        let csv = overlay::points_csv(&view, &fit, &frames);
+        out.add(a.out.join(format!("{}_points.csv", camera.name)), |w| {
+            w.extend_from_slice(csv.as_bytes());
+            Ok(())
+        })?;
+    }
     for s in staged.into_iter().flatten() {
         out.push(s);
     }

@@ -226,3 +226,48 @@ pub fn exr(pm: &Pixmap) -> Result<Vec<u8>> {
     image.write().to_buffered(&mut buf).map_err(encode_error)?;
     Ok(buf.into_inner())
 }
+
+/// The fit's joints and the measured markers projected into the camera, one row per frame, in the
+/// camera's image convention (as the session states it), lens included: what the overlay draws,
+/// as numbers. Empty cells where a point is missing or behind the camera.
+pub fn points_csv(view: &View, fit: &FitDir, frames: &[usize]) -> String {
+    use std::fmt::Write;
+    let landmarks: Vec<&str> = fit.markers.landmarks().collect();
+    let mut out = String::from("frame");
+    for j in ["shoulder", "elbow", "wrist", "manus_tip"] {
+        let _ = write!(out, ",{j}_u,{j}_v");
+    }
+    for l in &landmarks {
+        let _ = write!(out, ",marker_{l}_u,marker_{l}_v,marker_{l}_provenance");
+    }
+    out.push('\n');
+    let cell = |out: &mut String, p: Option<[f64; 2]>| {
+        let _ = match p {
+            Some([u, v]) => write!(out, ",{u},{v}"),
+            None => write!(out, ",,"),
+        };
+    };
+    for &f in frames {
+        let _ = write!(out, "{f}");
+        let pose = fit.joints.get(f).copied().flatten();
+        for k in 0..4 {
+            let p = pose.map(|p| [p.shoulder, p.elbow, p.wrist, p.manus_tip][k]);
+            cell(&mut out, p.and_then(|p| view.project_image(p)));
+        }
+        for l in &landmarks {
+            let p = fit.markers.get(l, f);
+            cell(&mut out, p.and_then(|p| view.project_image(p)));
+            let _ = write!(
+                out,
+                ",{}",
+                if p.is_some() {
+                    fit.markers.provenance(l, f).as_str()
+                } else {
+                    ""
+                }
+            );
+        }
+        out.push('\n');
+    }
+    out
+}

@@ -49,16 +49,21 @@ impl<'a> View<'a> {
         })
     }
 
-    /// Where a world point lands in the raw image; None behind the camera, where the projection
-    /// would wrap round.
-    pub fn project(&self, p: V3) -> Option<(f32, f32)> {
+    /// Where a world point lands in the raw image, in the camera's own image convention (the
+    /// session's); None behind the camera, where the projection would wrap round.
+    pub fn project_image(&self, p: V3) -> Option<[f64; 2]> {
         let x = p * self.units_per_metre;
         let l = &self.camera.dlt.0;
         let w = l[8] * x.x + l[9] * x.y + l[10] * x.z + 1.0;
         if w * self.front <= 0.0 {
             return None;
         }
-        let uv = self.camera.project_raw([x.x, x.y, x.z]);
+        Some(self.camera.project_raw([x.x, x.y, x.z]))
+    }
+
+    /// As `project_image`, in drawing coordinates.
+    pub fn project(&self, p: V3) -> Option<(f32, f32)> {
+        let uv = self.project_image(p)?;
         let h = self.size[1] as f64;
         let [u, v] = self
             .camera
