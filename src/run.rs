@@ -1,6 +1,6 @@
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use wingfit_core::V3;
 use wingfit_core::fit::{FitOptions, Markers, fit};
 use wingfit_core::formats::{dltdv, fit_dir};
@@ -31,6 +31,9 @@ pub struct Args {
     /// Override the session's solver.
     #[arg(long, value_enum)]
     solver: Option<SolverArg>,
+    /// The rig (TOML), in place of the session's `rig` or where it names none.
+    #[arg(long)]
+    rig: Option<PathBuf>,
     /// Print report.json to stdout as well.
     #[arg(long)]
     json: bool,
@@ -38,8 +41,16 @@ pub struct Args {
 
 pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     let session = Session::load(&a.session)?;
+    let rig_path = match (&a.rig, &session.rig) {
+        (Some(r), _) => r.clone(),
+        (None, Some(r)) => r.clone(),
+        (None, None) => bail!(
+            "{}: the session names no `rig`; add one, or give --rig",
+            a.session.display()
+        ),
+    };
     let rig =
-        Rig::load(&session.rig).with_context(|| format!("the rig of {}", a.session.display()))?;
+        Rig::load(&rig_path).with_context(|| format!("the rig of {}", a.session.display()))?;
     let side = if session.mirror {
         rig.side.mirrored()
     } else {
@@ -115,20 +126,20 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         fit_dir::write_mesh(w, fps, &result.mesh)
     })?;
     // The rig goes with the fit, so that the fit directory can be exported on its own.
-    let rig_text = std::fs::read(&session.rig)
-        .with_context(|| format!("reading {}", session.rig.display()))?;
+    let rig_text =
+        std::fs::read(&rig_path).with_context(|| format!("reading {}", rig_path.display()))?;
     out.add(a.out.join("rig.toml"), |w| {
         w.extend_from_slice(&rig_text);
         Ok(())
     })?;
-    let rig_dir = session.rig.parent().unwrap_or(std::path::Path::new("."));
+    let rig_dir = rig_path.parent().unwrap_or(std::path::Path::new("."));
     for f in rig.meshes.files() {
         let src = rig_dir.join(f);
         let bytes = std::fs::read(&src).with_context(|| {
             format!(
                 "{}: the mesh named by the rig {}",
                 src.display(),
-                session.rig.display()
+                rig_path.display()
             )
         })?;
         out.add(a.out.join(f), |w| {
@@ -143,10 +154,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                 "warning: the session's [[camera]] tables are not used: its capture is 3D points, without DLT coefficients"
             );
         } else {
-            let reports = cameras
-                .iter()
-                .map(wingfit_core::decompose::camera_report)
-                .collect::<Result<Vec<_>, _>>()?;
+            let reports = wingfit_core::decompose::session_reports(&session, &cameras)?;
             let text = serde_json::to_string_pretty(&reports)?;
             out.add(a.out.join("cameras.json"), |w| {
                 w.extend_from_slice(text.as_bytes());

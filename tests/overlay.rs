@@ -156,6 +156,7 @@ fn a_lens_profile_per_camera_undistorts_before_reconstruction() {
             }
         }
     }
+    eprintln!("the lens moves points by up to {moved:.1} px");
     assert!(moved > 3.0, "the lens moves points by {moved} px at most");
     let mut buf = Vec::new();
     dltdv::write_xypts(&mut buf, &t, HeaderStyle::Named).unwrap();

@@ -403,10 +403,14 @@ fn rig_obj_meshes_reach_the_exports_and_bad_ones_are_refused() {
     let glb = std::fs::read(fit.join("wing.glb")).unwrap();
     let jlen = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
     let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + jlen]).unwrap();
-    let pos = doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"]
-        .as_u64()
-        .unwrap() as usize;
-    assert_eq!(doc["accessors"][pos]["count"], 3 * 8 + 18 * 4);
+    let count = |mesh: usize| {
+        let pos = doc["meshes"][mesh]["primitives"][0]["attributes"]["POSITION"]
+            .as_u64()
+            .unwrap() as usize;
+        doc["accessors"][pos]["count"].as_u64().unwrap()
+    };
+    assert_eq!(doc["meshes"][0]["name"], "wing bones");
+    assert_eq!((count(0), count(1)), (3 * 8, 18 * 4));
 
     // A malformed OBJ in the fit directory: a clear error naming it, and no file written.
     std::fs::write(fit.join("meshes/vane.obj"), "v 0 0 0\nf 1 2 3\nf x y z\n").unwrap();

@@ -277,12 +277,20 @@ pub fn view_points(d: &Decomposition, size: [u32; 2]) -> Vec<[f64; 3]> {
     out
 }
 
+fn one() -> f64 {
+    1.0
+}
+
 /// Everything `wingfit cameras` says of one camera, also written as cameras.json in a fit
 /// directory for the exporters.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CameraReport {
     pub name: String,
     pub image_size: [u32; 2],
+    /// The calibration's length unit, in metres: `decomposition` is in that unit, `blender` (and
+    /// so the USD camera's transform) in metres.
+    #[serde(default = "one")]
+    pub metres_per_unit: f64,
     /// The convention of the session's pixel coordinates (and of `lens`).
     #[serde(default)]
     pub convention: crate::camera::ImageConvention,
@@ -298,9 +306,17 @@ pub struct CameraReport {
     pub blender: BlenderCamera,
     /// UsdGeomCamera attributes; its transform is the Blender camera's location and rotation.
     pub usd: UsdCamera,
+    /// The session's footage for this camera (a sequence pattern or a folder), made absolute.
+    #[serde(default)]
+    pub footage: Option<String>,
+    /// The footage frame that shows capture frame f is f + footage_offset.
+    #[serde(default)]
+    pub footage_offset: i64,
 }
 
-pub fn camera_report(cam: &crate::camera::Camera) -> Result<CameraReport> {
+/// `metres_per_unit` is the calibration's length unit: the Blender and USD cameras are placed in
+/// metres, as the fit is; the decomposition stays in the calibration's units.
+pub fn camera_report(cam: &crate::camera::Camera, metres_per_unit: f64) -> Result<CameraReport> {
     let size = cam.image_size.ok_or_else(|| {
         Error::invalid(format!("camera {}: its image size is not known", cam.name))
     })?;
@@ -312,16 +328,21 @@ pub fn camera_report(cam: &crate::camera::Camera) -> Result<CameraReport> {
     })?;
     let dec = decompose(&corner)?;
     let (rms, max) = pinhole_error(&corner, &dec, &view_points(&dec, size));
+    let mut blender = blender_camera(&dec, size);
+    blender.location = blender.location.map(|x| x * metres_per_unit);
     Ok(CameraReport {
+        metres_per_unit,
         name: cam.name.clone(),
         image_size: size,
         convention: cam.convention,
         lens: cam.distortion,
-        blender: blender_camera(&dec, size),
+        blender,
         usd: usd_camera(&dec, size),
         decomposition: dec,
         pinhole_rms_px: rms,
         pinhole_max_px: max,
+        footage: None,
+        footage_offset: 0,
     })
 }
 
@@ -330,8 +351,27 @@ pub fn session_cameras(
     session: &crate::session::Session,
     dlts: &[Dlt],
 ) -> Result<Vec<CameraReport>> {
-    crate::lens::session_cameras(session, dlts)?
+    session_reports(session, &crate::lens::session_cameras(session, dlts)?)
+}
+
+/// Reports for a session's cameras, as `lens::session_cameras` made them, with their footage.
+pub fn session_reports(
+    session: &crate::session::Session,
+    cameras: &[crate::camera::Camera],
+) -> Result<Vec<CameraReport>> {
+    cameras
         .iter()
-        .map(camera_report)
+        .zip(&session.cameras)
+        .map(|(c, spec)| {
+            let mut r = camera_report(c, session.units.metres_per_unit())?;
+            r.footage = spec.footage.as_ref().map(|p| {
+                std::path::absolute(p)
+                    .unwrap_or_else(|_| p.clone())
+                    .display()
+                    .to_string()
+            });
+            r.footage_offset = spec.offset;
+            Ok(r)
+        })
         .collect()
 }

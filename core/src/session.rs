@@ -29,7 +29,7 @@ struct Raw {
     fps: f64,
     units: String,
     up: String,
-    rig: String,
+    rig: Option<String>,
     #[serde(default)]
     mirror: bool,
     #[serde(default)]
@@ -112,7 +112,8 @@ pub struct Session {
     pub units: LengthUnit,
     /// The calibration frame's up axis as a unit vector.
     pub up: [f64; 3],
-    pub rig: PathBuf,
+    /// The rig the session names, if it names one (`wingfit run --rig` can give or replace it).
+    pub rig: Option<PathBuf>,
     pub mirror: bool,
     pub solver: Solver,
     pub input: Input,
@@ -270,7 +271,7 @@ impl Session {
             fps: raw.fps,
             units,
             up,
-            rig: rel(&raw.rig),
+            rig: raw.rig.as_deref().map(rel),
             mirror: raw.mirror,
             solver: raw.solver,
             input,

@@ -254,21 +254,30 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
     }
 
     // Bone and feather meshes, skinned rigidly: each vertex belongs to one joint with weight 1.
-    let (mut pos, mut jnt, mut idx) = (Vec::new(), Vec::new(), Vec::<u32>::new());
-    for (j, joint) in sk.joints.iter().enumerate() {
-        let Some(m) = fit.meshes.for_joint(joint, joint.feather) else {
-            continue;
-        };
-        let base = (pos.len() / 3) as u32;
-        for p in &m.positions {
-            pos.extend(f3((sk.bind[j] * nalgebra::Point3::from(*p)).coords));
-            jnt.extend([j as u16, 0, 0, 0]);
-        }
-        for tri in &m.triangles {
-            idx.extend(tri.map(|i| base + i));
-        }
-    }
-    let mesh = skinned_mesh(&mut b, "wing rods", &pos, &jnt, &idx);
+    // Two meshes, so that animators can hide the feathers.
+    let rods: Vec<(&str, Index<json::Mesh>)> = [("wing bones", false), ("wing feathers", true)]
+        .into_iter()
+        .map(|(name, feathers)| {
+            let (mut pos, mut jnt, mut idx) = (Vec::new(), Vec::new(), Vec::<u32>::new());
+            for (j, joint) in sk.joints.iter().enumerate() {
+                if joint.feather != feathers {
+                    continue;
+                }
+                let Some(m) = fit.meshes.for_joint(joint, joint.feather) else {
+                    continue;
+                };
+                let base = (pos.len() / 3) as u32;
+                for p in &m.positions {
+                    pos.extend(f3((sk.bind[j] * nalgebra::Point3::from(*p)).coords));
+                    jnt.extend([j as u16, 0, 0, 0]);
+                }
+                for tri in &m.triangles {
+                    idx.extend(tri.map(|i| base + i));
+                }
+            }
+            (name, skinned_mesh(&mut b, name, &pos, &jnt, &idx))
+        })
+        .collect();
 
     // The study's marker mesh on the fitted markers, rigid on their joints like the rods: it
     // deforms with the one armature, and shows where the fit puts the markers the mesh joins.
@@ -321,21 +330,23 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         name: Some("wing".into()),
         skeleton: Some(Index::new(0)),
     });
-    let mesh_node = b.root.push(Node {
-        name: Some("wing mesh".into()),
-        mesh: Some(mesh),
+    let mut mesh_nodes: Vec<Index<Node>> = rods
+        .into_iter()
+        .map(|(name, mesh)| {
+            b.root.push(Node {
+                name: Some(name.into()),
+                mesh: Some(mesh),
+                skin: Some(skin),
+                ..Default::default()
+            })
+        })
+        .collect();
+    mesh_nodes.push(b.root.push(Node {
+        name: Some("wing surface".into()),
+        mesh: Some(surface_mesh),
         skin: Some(skin),
         ..Default::default()
-    });
-    let mut mesh_nodes = vec![
-        mesh_node,
-        b.root.push(Node {
-            name: Some("wing surface".into()),
-            mesh: Some(surface_mesh),
-            skin: Some(skin),
-            ..Default::default()
-        }),
-    ];
+    }));
     if let Some(m) = marker_mesh {
         mesh_nodes.push(b.root.push(Node {
             name: Some("marker mesh".into()),

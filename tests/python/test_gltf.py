@@ -140,9 +140,9 @@ def test_glb_is_valid_and_follows_the_fit(wingfit, tmp_path, seed):
         assert np.allclose(nodes[f"camera {c['name']}"]["translation"], [x, z, -y], atol=1e-5)
     # Marker empties carry the provenance of every keyed sample, as runs of frames, and agree with
     # markers.csv.
-    # One skin drives the rods, the marker mesh and the wing surface, so Blender makes one armature.
+    # One skin drives the bones, the feathers, the marker mesh and the wing surface, so Blender makes one armature.
     skinned = {n["name"]: n["skin"] for n in doc["nodes"] if "skin" in n}
-    assert set(skinned) == {"wing mesh", "marker mesh", "wing surface"} and len(set(skinned.values())) == 1, skinned
+    assert set(skinned) == {"wing bones", "wing feathers", "marker mesh", "wing surface"} and len(set(skinned.values())) == 1, skinned
     group = next(n for n in doc["nodes"] if n.get("name") == "markers")
     markers = [doc["nodes"][i] for i in group["children"]]
     assert markers

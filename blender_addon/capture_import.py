@@ -1,0 +1,356 @@
+"""File > Import > Wing capture (session .toml): `wingfit run` in the background (a modal operator
+polls it and shows its progress), then the fitted wing (wing.glb, through Blender's glTF
+importer), one camera per calibrated camera with its own resolution, each camera's footage, the
+capture's frame range and rate, and the measured markers with their provenance."""
+
+import csv
+import json
+import pathlib
+import re
+
+import bpy
+from bpy_extras.io_utils import ImportHelper
+from mathutils import Matrix, Vector
+
+from . import preferences, runner
+
+# Object colours (Workbench's "Object" colour type), as `wingfit overlay` draws the same parts.
+OBJECT_COLOURS = {
+    "wing bones": (1.0, 1.0, 1.0, 1.0),
+    "wing feathers": (1.0, 0.82, 0.24, 1.0),
+    "wing surface": (0.24, 0.67, 1.0, 1.0),
+    "marker mesh": (0.9, 0.31, 0.9, 1.0),
+}
+MOVIE_EXTENSIONS = {".mp4", ".mov", ".avi", ".mkv", ".m4v", ".webm"}
+
+
+def fit_dir_for(session_path):
+    p = pathlib.Path(session_path)
+    return p.with_name(p.stem + "_fit")
+
+
+def run_args(session, fit_dir, solver, rig):
+    args = ["run", session, "--out", fit_dir]
+    if solver != "SESSION":
+        args += ["--solver", solver.lower()]
+    if rig:
+        args += ["--rig", bpy.path.abspath(rig)]
+    return args
+
+
+def set_frame_rate(scene, fps):
+    """One scene frame per capture frame: Blender's rate is an integer over a base."""
+    scene.render.fps = max(1, round(fps))
+    scene.render.fps_base = scene.render.fps / fps
+
+
+def apply_camera_resolution(scene):
+    """Each wingfit camera keeps its own image size: applied whenever it is the scene's camera."""
+    cam = scene.camera
+    if cam is None or cam.type != "CAMERA" or "wingfit_resolution" not in cam.data:
+        return
+    w, h = cam.data["wingfit_resolution"]
+    ax, ay = cam.data["wingfit_pixel_aspect"]
+    r = scene.render
+    if (r.resolution_x, r.resolution_y, r.resolution_percentage) != (w, h, 100) or (r.pixel_aspect_x, r.pixel_aspect_y) != (ax, ay):
+        r.resolution_x, r.resolution_y, r.resolution_percentage = w, h, 100
+        r.pixel_aspect_x, r.pixel_aspect_y = ax, ay
+
+
+@bpy.app.handlers.persistent
+def _on_update(scene, _depsgraph=None):
+    apply_camera_resolution(scene)
+
+
+def first_footage_frame(footage, offset):
+    """The file showing capture frame 0, and the number Blender reads from its name."""
+    p = pathlib.Path(footage)
+    if "%" in p.name:
+        first = p.with_name(p.name % offset)
+    elif p.is_dir():
+        files = sorted(f for f in p.iterdir() if f.suffix.lower() in {".png", ".jpg", ".jpeg", ".exr"} | MOVIE_EXTENSIONS)
+        if not files:
+            raise runner.WingfitError(f"{p}: the footage folder has no images")
+        first = files[0] if files[0].suffix.lower() in MOVIE_EXTENSIONS else files[min(max(offset, 0), len(files) - 1)]
+    else:
+        first = p
+    if not first.is_file():
+        raise runner.WingfitError(f"{first}: no such footage file (capture frame 0 of {footage}, offset {offset})")
+    digits = re.findall(r"\d+", first.stem)
+    return first, int(digits[-1]) if digits else 0
+
+
+def load_footage(spec, n_frames):
+    """The footage as a Blender image (a sequence or a movie), and the image-user offset that
+    shows capture frame f at scene frame f: Blender shows image number f - start + 1 + offset."""
+    first, number = first_footage_frame(spec["footage"], spec.get("footage_offset", 0))
+    img = bpy.data.images.load(str(first), check_existing=True)
+    if first.suffix.lower() in MOVIE_EXTENSIONS:
+        img.source = "MOVIE"
+        offset = spec.get("footage_offset", 0)
+    else:
+        img.source = "SEQUENCE"
+        offset = number - 1
+    img.colorspace_settings.name = "sRGB"
+    img["wingfit_frame_offset"] = offset
+    img["wingfit_frames"] = n_frames
+    return img
+
+
+def make_camera(spec, collection):
+    b = spec["blender"]
+    data = bpy.data.cameras.new(spec["name"])
+    data.sensor_fit = b["sensor_fit"]
+    data.sensor_width = b["sensor_width_mm"]
+    data.lens = b["lens_mm"]
+    data.shift_x, data.shift_y = b["shift_x"], b["shift_y"]
+    data.clip_start, data.clip_end = 0.01, 1000.0
+    data["wingfit_camera"] = spec["name"]
+    data["wingfit_resolution"] = b["resolution"]
+    data["wingfit_pixel_aspect"] = b["pixel_aspect"]
+    data["wingfit_pinhole_max_px"] = spec["pinhole_max_px"]
+    obj = bpy.data.objects.new(f"camera {spec['name']}", data)
+    obj.matrix_world = Matrix.Translation(Vector(b["location"])) @ Matrix(b["rotation"]).to_4x4()
+    collection.objects.link(obj)
+    return obj
+
+
+def provenance_runs(markers_csv):
+    """{landmark: [[first, last, provenance], ...]} for every present sample of markers.csv."""
+    with open(markers_csv, newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    out = {}
+    for k, h in enumerate(header):
+        if not h.endswith("_provenance"):
+            continue
+        runs = []
+        for r in body:
+            f, p = int(r[0]), r[k]
+            if p == "missing":
+                continue
+            if runs and runs[-1][2] == p and runs[-1][1] + 1 == f:
+                runs[-1][1] = f
+            else:
+                runs.append([f, f, p])
+        out[h[: -len("_provenance")]] = runs
+    return out
+
+
+def fcurves_of(obj):
+    """The object's F-curves: slotted actions (Blender 4.4 and later) keep them in a channel bag."""
+    ad = obj.animation_data
+    if ad is None or ad.action is None:
+        return []
+    try:
+        from bpy_extras import anim_utils
+
+        bag = anim_utils.action_get_channelbag_for_slot(ad.action, ad.action_slot)
+        return list(bag.fcurves) if bag else []
+    except (ImportError, AttributeError):
+        return list(ad.action.fcurves)
+
+
+def mark_provenance(obj, runs):
+    """The runs as a JSON custom property, and `wingfit_filled` keyed (constant) over the take:
+    1 where the sample was filled by the spline, 0 where it was measured (or smoothed)."""
+    obj["wingfit_provenance_runs"] = json.dumps(runs)
+    for first, _last, p in runs:
+        obj["wingfit_filled"] = int(p == "filled")
+        obj.keyframe_insert('["wingfit_filled"]', frame=first)
+    for fc in fcurves_of(obj):
+        if fc.data_path == '["wingfit_filled"]':
+            for k in fc.keyframe_points:
+                k.interpolation = "CONSTANT"
+    # The evaluated copy predates the new property: without this it never sees it.
+    obj.update_tag()
+
+
+def marker_dots(markers, collection, radius=0.0015):
+    """A small sphere on each marker empty, so that renders show where the markers are."""
+    mesh = bpy.data.meshes.get("wingfit marker dot")
+    if mesh is None:
+        import bmesh
+
+        mesh = bpy.data.meshes.new("wingfit marker dot")
+        bm = bmesh.new()
+        bmesh.ops.create_uvsphere(bm, u_segments=12, v_segments=8, radius=radius)
+        bm.to_mesh(mesh)
+        bm.free()
+    for m in markers:
+        dot = bpy.data.objects.new(f"dot {m.name}", mesh)
+        dot.parent = m
+        dot.color = (0.2, 0.9, 0.35, 1.0)
+        collection.objects.link(dot)
+
+
+def build_scene(context, session, fit_dir, cameras):
+    """Everything but the fit itself, which `wingfit run` made in `fit_dir`."""
+    fit_dir = pathlib.Path(fit_dir)
+    scene = context.scene
+    report = json.loads((fit_dir / "report.json").read_text())
+    fps = report["fps"]
+    with open(fit_dir / "joints.csv") as f:
+        n_frames = sum(1 for _ in f) - 1
+    set_frame_rate(scene, fps)
+    scene.frame_start, scene.frame_end = 0, n_frames - 1
+    scene["wingfit_session"] = str(session)
+    scene["wingfit_fit"] = str(fit_dir)
+    scene["wingfit_capture_fps"] = fps
+    scene["wingfit_time"] = f"scene frame f is capture frame f, at f / {fps:g} s"
+    # The importer places time t at frame t x the scene's rate, which was just set.
+    root = bpy.data.collections.new(f"wingfit {pathlib.Path(session).stem}")
+    scene.collection.children.link(root)
+    layer = context.view_layer.layer_collection.children[root.name]
+    context.view_layer.active_layer_collection = layer
+    before = set(bpy.data.objects)
+    bpy.ops.import_scene.gltf(filepath=str(fit_dir / "wing.glb"))
+    imported = [o for o in bpy.data.objects if o not in before]
+    # The glTF cameras have no principal point; the exact ones come from `wingfit cameras`.
+    for o in [o for o in imported if o.type == "CAMERA"]:
+        imported.remove(o)
+        data = o.data
+        bpy.data.objects.remove(o)
+        if data.users == 0:
+            bpy.data.cameras.remove(data)
+    scene.frame_start, scene.frame_end = 0, n_frames - 1
+    for o in imported:
+        if o.name in OBJECT_COLOURS:
+            o.color = OBJECT_COLOURS[o.name]
+        # The study's mesh and the wing's surface are for checking and for shading; the overlay
+        # shows the bones, feathers and markers.
+        if o.name in ("marker mesh", "wing surface"):
+            o.hide_render = True
+    runs = provenance_runs(fit_dir / "markers.csv")
+    markers = []
+    for o in imported:
+        landmark = o.name[len("marker ") :] if o.name.startswith("marker ") else None
+        if o.type == "EMPTY" and landmark in runs:
+            mark_provenance(o, runs[landmark])
+            markers.append(o)
+    dots = bpy.data.collections.new("wingfit marker dots")
+    root.children.link(dots)
+    marker_dots(markers, dots)
+    cams = []
+    for spec in cameras:
+        cam = make_camera(spec, root)
+        if spec.get("footage"):
+            img = load_footage(spec, n_frames)
+            cam.data["wingfit_footage"] = img.name
+            cam.data.show_background_images = True
+            bg = cam.data.background_images.new()
+            bg.image = img
+            bg.image_user.frame_start = 0
+            bg.image_user.frame_offset = img["wingfit_frame_offset"]
+            bg.image_user.frame_duration = n_frames
+            bg.image_user.use_auto_refresh = True
+        cams.append(cam)
+    if cams:
+        scene.camera = cams[0]
+        apply_camera_resolution(scene)
+    return {"markers": len(markers), "cameras": len(cams), "frames": n_frames}
+
+
+class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
+    """Fit a wing capture with wingfit and bring in the rig, cameras, footage and markers"""
+
+    bl_idname = "import_scene.wingfit_session"
+    bl_label = "Import Wing Capture"
+    bl_options = {"REGISTER", "UNDO"}
+
+    filename_ext = ".toml"
+    filter_glob: bpy.props.StringProperty(default="*.toml", options={"HIDDEN"})
+    fit_dir: bpy.props.StringProperty(
+        name="Fit folder",
+        description="Where `wingfit run` writes the fit; empty: SESSION_fit beside the session",
+        subtype="DIR_PATH",
+        default="",
+    )
+    solver: bpy.props.EnumProperty(
+        name="Solver",
+        items=[("SESSION", "As the session says", ""), ("LSQ", "Least squares", ""), ("ANALYTIC", "Analytic IK", "")],
+        default="SESSION",
+    )
+
+    _timer = None
+    _job = None
+
+    def _start(self, context):
+        session = bpy.path.abspath(self.filepath)
+        self._session = session
+        self._fit = bpy.path.abspath(self.fit_dir) if self.fit_dir else str(fit_dir_for(session))
+        self._binary = preferences.binary(context)
+        return runner.Job(self._binary, *run_args(session, self._fit, self.solver, preferences.prefs(context).default_rig))
+
+    def _finish(self, context):
+        self._job.result()
+        cameras = json.loads(runner.run(self._binary, "cameras", self._session, "--json")) if _has_cameras(self._fit) else []
+        made = build_scene(context, self._session, self._fit, cameras)
+        self.report({"INFO"}, f"wingfit: {made['frames']} frames, {made['cameras']} cameras, {made['markers']} markers from {self._fit}")
+
+    def execute(self, context):
+        try:
+            self._job = self._start(context)
+            if bpy.app.background or context.window is None:
+                self._job.wait()
+                self._finish(context)
+                return {"FINISHED"}
+        except runner.WingfitError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.1, window=context.window)
+        wm.progress_begin(0, 1)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._job.cancel()
+            self._end(context)
+            self.report({"WARNING"}, "wingfit: cancelled")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        context.window_manager.progress_update(self._job.fraction())
+        context.workspace.status_text_set(self._job.status() + "  (Esc to cancel)")
+        if self._job.poll() is None:
+            return {"RUNNING_MODAL"}
+        self._end(context)
+        try:
+            self._finish(context)
+        except runner.WingfitError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+    def _end(self, context):
+        wm = context.window_manager
+        if self._timer is not None:
+            wm.event_timer_remove(self._timer)
+            self._timer = None
+        wm.progress_end()
+        context.workspace.status_text_set(None)
+
+
+def _has_cameras(fit):
+    return (pathlib.Path(fit) / "cameras.json").is_file()
+
+
+def menu_import(self, context):
+    self.layout.operator(WINGFIT_OT_import_session.bl_idname, text="Wing capture (session .toml)")
+
+
+def register():
+    bpy.utils.register_class(WINGFIT_OT_import_session)
+    bpy.types.TOPBAR_MT_file_import.append(menu_import)
+    bpy.app.handlers.depsgraph_update_post.append(_on_update)
+    bpy.app.handlers.frame_change_pre.append(_on_update)
+
+
+def unregister():
+    for handlers in (bpy.app.handlers.depsgraph_update_post, bpy.app.handlers.frame_change_pre):
+        if _on_update in handlers:
+            handlers.remove(_on_update)
+    bpy.types.TOPBAR_MT_file_import.remove(menu_import)
+    bpy.utils.unregister_class(WINGFIT_OT_import_session)

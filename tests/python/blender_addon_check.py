@@ -1,0 +1,101 @@
+"""Run with Blender's Python (bpy 5.0.1): install the wingfit extension from its folder, import a
+session with it, and report, as JSON on a line starting "ADDON ", what the tests check.
+
+    python blender_addon_check.py SESSION.toml WORK_DIR FRAME [FRAME ...]
+"""
+
+import json
+import pathlib
+import sys
+
+import bpy
+from blender_install import ROOT, install_addon
+
+session, work, frames = sys.argv[1], pathlib.Path(sys.argv[2]), [int(f) for f in sys.argv[3:]]
+out = {}
+
+bpy.ops.wm.read_factory_settings(use_empty=True)
+addon = install_addon(work)
+module = addon.__name__
+out["module"] = module
+
+result = bpy.ops.import_scene.wingfit_session(filepath=session, fit_dir=str(work / "fit"))
+out["import"] = list(result)
+scene = bpy.context.scene
+out["scene"] = {"fps": scene.render.fps / scene.render.fps_base, "start": scene.frame_start, "end": scene.frame_end, "time": scene.get("wingfit_time")}
+armatures = [o for o in scene.objects if o.type == "ARMATURE"]
+out["armatures"] = [a.name for a in armatures]
+cams = addon.compositing.wingfit_cameras(scene)
+out["cameras"] = {c.data["wingfit_camera"]: list(c.data["wingfit_resolution"]) for c in cams}
+markers = [o for o in scene.objects if o.type == "EMPTY" and "wingfit_provenance_runs" in o]
+out["markers"] = {m.name: json.loads(m["wingfit_provenance_runs"]) for m in markers}
+arm = armatures[0]
+heads = {}
+filled = {}
+for f in frames:
+    scene.frame_set(f)
+    heads[f] = {b: list(arm.matrix_world @ arm.pose.bones[b].head) for b in ("humerus", "forearm", "manus")}
+    filled[f] = {m.name: m["wingfit_filled"] for m in markers}
+out["heads"] = heads
+out["filled"] = filled
+
+# Renders from the side camera: the marker dots alone, the bones alone, the wing surface alone
+# (flat white on a transparent film, no compositing), and the composite over the footage.
+side = next(c for c in cams if c.data["wingfit_camera"] == "side")
+layers = {
+    "dots": lambda o: o.name.startswith("dot "),
+    "bones": lambda o: o.name == "wing bones",
+    "surface": lambda o: o.name == "wing surface",
+}
+renders = {}
+# The composite first, as the import left the scene.
+renders["composite"] = addon.compositing.render_frames(scene, side, work / "composite", frames, footage=True)
+for layer, keep in layers.items():
+    for o in scene.objects:
+        if o.type == "MESH":
+            o.hide_render = not keep(o)
+    renders[layer] = addon.compositing.render_frames(scene, side, work / layer, frames, footage=False)
+out["renders"] = renders
+
+# The binary's clip exporter, through the add-on: one looping wingbeat.
+out["export"] = list(bpy.ops.export_scene.wingfit_clip(filepath=str(work / "loop.glb"), clip="LOOP"))
+
+# Movie Clip tracks from the sample's xypts (camera 1), to xypts, and back into another clip.
+tracks = addon.tracks
+xy = pathlib.Path(session).parent / "trial_xypts.csv"
+first = pathlib.Path(session).parent / "footage" / "side" / "00000.png"
+clip = bpy.data.movieclips.load(str(first))
+clip2 = bpy.data.movieclips.load(str(first), check_existing=False)
+out["clip_size"] = list(clip.size)
+out["tracks_in"] = tracks.tracks_from_xypts(str(xy), clip, 1)
+tracks.write_xypts(str(work / "tracks_xypts.csv"), [clip])
+tracks.tracks_from_xypts(str(work / "tracks_xypts.csv"), clip2, 1)
+worst_co, compared = 0.0, 0
+for t in clip.tracking.tracks:
+    t2 = clip2.tracking.tracks[t.name]
+    for m in t.markers:
+        m2 = t2.markers.find_frame(m.frame, exact=True)
+        worst_co = max(worst_co, abs(m.co[0] - m2.co[0]), abs(m.co[1] - m2.co[1]))
+        compared += 1
+out["tracks_round_trip"] = {"markers": compared, "worst_co_difference": worst_co}
+out["tracks_xypts"] = str(work / "tracks_xypts.csv")
+
+# User mistakes come back as reports carrying the binary's message (bpy raises them as
+# RuntimeError in a script), never as tracebacks from the add-on.
+errors = {}
+prefs = bpy.context.preferences.addons[module].preferences
+prefs.binary = "/nonexistent/wingfit"
+try:
+    bpy.ops.import_scene.wingfit_session(filepath=session, fit_dir=str(work / "fit2"))
+except RuntimeError as e:
+    errors["missing binary"] = str(e)
+prefs.binary = str(ROOT / "target" / "release" / "wingfit")
+bad = work / "bad_session.toml"
+bad.write_text("fps = -1\nunits = \"m\"\nup = \"+z\"\n\n[capture]\nxyzpts = \"none.csv\"\n")
+try:
+    bpy.ops.import_scene.wingfit_session(filepath=str(bad), fit_dir=str(work / "fit3"))
+except RuntimeError as e:
+    errors["bad session"] = str(e)
+out["errors"] = errors
+out["render_resolution"] = [scene.render.resolution_x, scene.render.resolution_y]
+print("ADDON " + json.dumps(out))

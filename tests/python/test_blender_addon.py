@@ -1,0 +1,175 @@
+"""The Blender extension, headless in bpy 5.0.1: installed from its folder, it imports the
+bundled sample; the rig follows joints.csv, the renders from camera 1 land where the binary
+projects, the wing agrees with `wingfit overlay`'s mask, tracks round-trip through xypts, and user
+mistakes come back as the binary's message."""
+
+import csv
+import json
+import math
+import os
+import subprocess
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from conftest import ROOT
+from test_blender import BLENDER_PY
+from test_gltf import validate
+from test_overlay import xypts
+
+SAMPLE = ROOT / "examples" / "sample"
+FRAMES = [10, 30, 42, 70]
+
+
+@pytest.fixture(scope="module")
+def addon(tmp_path_factory):
+    if not BLENDER_PY.exists():
+        pytest.fail(f"{BLENDER_PY} is missing: tests/run_all.sh makes it")
+    work = tmp_path_factory.mktemp("addon")
+    # A Blender user folder of its own, so the test installs nothing into the user's.
+    env = {**os.environ, "BLENDER_USER_RESOURCES": str(work / "blender_user")}
+    p = subprocess.run(
+        [str(BLENDER_PY), str(ROOT / "tests" / "python" / "blender_addon_check.py"), str(SAMPLE / "session.toml"), str(work), *map(str, FRAMES)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+    )
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    out = json.loads(next(l for l in p.stdout.splitlines() if l.startswith("ADDON "))[6:])
+    return work, out
+
+
+def points(wingfit, work, frames):
+    """The binary's own projection of the fit into camera 1 (side), and its wing masks."""
+    a, b = min(frames), max(frames)
+    wingfit("overlay", SAMPLE / "session.toml", "--fit", work / "fit", "--camera", "side", "--out", work / "binary", "--frames", f"{a}..{b}", "--points", "--mask", "--no-footage")
+    with open(work / "binary" / "side_points.csv") as f:
+        rows = {int(r["frame"]): r for r in csv.DictReader(f)}
+    return rows
+
+
+def alpha(path):
+    return np.asarray(Image.open(path).convert("RGBA"), dtype=np.float64)[..., 3] / 255
+
+
+def test_the_import_builds_the_capture_scene(addon):
+    work, out = addon
+    assert out["module"].endswith("wingfit") and out["import"] == ["FINISHED"]
+    assert out["scene"]["fps"] == 500 and (out["scene"]["start"], out["scene"]["end"]) == (0, 99)
+    assert "500" in out["scene"]["time"]
+    assert out["armatures"] == ["wing"]
+    assert out["cameras"] == {"side": [1280, 1024], "rear": [1280, 1024]}
+    # Camera 1's render came out at its own resolution.
+    assert out["render_resolution"] == [1280, 1024]
+    with open(work / "fit" / "joints.csv") as f:
+        rows = [[float(v) for v in r] for r in list(csv.reader(f))[1:]]
+    worst = max(abs(out["heads"][str(fr)][bone][k] - rows[fr][col + k]) for fr in FRAMES for bone, col in [("humerus", 2), ("forearm", 5), ("manus", 8)] for k in range(3))
+    assert worst < 1e-4, f"bone heads off by {worst} m"
+
+
+def test_markers_carry_their_provenance(addon):
+    work, out = addon
+    with open(work / "fit" / "markers.csv") as f:
+        rows = list(csv.DictReader(f))
+    for name, runs in out["markers"].items():
+        landmark = name[len("marker ") :]
+        got = {f: p for a, b, p in runs for f in range(a, b + 1)}
+        want = {int(r["frame"]): r[f"{landmark}_provenance"] for r in rows if r[f"{landmark}_provenance"] != "missing"}
+        assert got == want, landmark
+        for fr in FRAMES:
+            assert out["filled"][str(fr)][name] == int(want.get(fr) == "filled"), (landmark, fr)
+    assert any(p == "filled" for runs in out["markers"].values() for _, _, p in runs)
+
+
+def test_rendered_markers_and_bones_land_on_the_binarys_projection(addon, wingfit):
+    work, out = addon
+    proj = points(wingfit, work, FRAMES)
+    dot_errors, bone_worst, along_misses = [], 0.0, 0
+    for fr in FRAMES:
+        row = proj[fr]
+        # Marker dots: the centroid of each dot far enough from the others.
+        a = alpha(work / "dots" / f"side_{fr:05d}.png")
+        centres = {k[len("marker_") : -2]: (float(row[k]), float(row[k[:-2] + "_v"])) for k in row if k.startswith("marker_") and k.endswith("_u") and row[k]}
+        for name, (u, v) in centres.items():
+            if any(math.hypot(u - x, v - y) < 8 for n, (x, y) in centres.items() if n != name):
+                continue
+            i0, j0 = int(round(u)), int(round(v))
+            win = a[j0 - 4 : j0 + 5, i0 - 4 : i0 + 5]
+            jj, ii = np.mgrid[j0 - 4 : j0 + 5, i0 - 4 : i0 + 5]
+            assert win.sum() > 0.5, f"frame {fr}: no dot rendered for {name}"
+            dot_errors.append(math.hypot((win * ii).sum() / win.sum() - u, (win * jj).sum() / win.sum() - v))
+        # Bones: every rendered pixel near a projected bone (within its radius and 1 px), and every
+        # projected bone covered by rendered pixels along its length.
+        a = alpha(work / "bones" / f"side_{fr:05d}.png")
+        joints = [(float(row[f"{j}_u"]), float(row[f"{j}_v"])) for j in ("shoulder", "elbow", "wrist", "manus_tip")]
+        segments = list(zip(joints, joints[1:]))
+        js, is_ = np.nonzero(a > 0.5)
+
+        def distance(x, y):
+            best = math.inf
+            for (x0, y0), (x1, y1) in segments:
+                dx, dy = x1 - x0, y1 - y0
+                t = min(1, max(0, ((x - x0) * dx + (y - y0) * dy) / (dx * dx + dy * dy)))
+                best = min(best, math.hypot(x - x0 - t * dx, y - y0 - t * dy))
+            return best
+
+        bone_worst = max(bone_worst, max(distance(i, j) for i, j in zip(is_, js)))
+        for (x0, y0), (x1, y1) in segments:
+            for t in np.linspace(0.2, 0.8, 7):
+                x, y = x0 + t * (x1 - x0), y0 + t * (y1 - y0)
+                if a[int(round(y)) - 1 : int(round(y)) + 2, int(round(x)) - 1 : int(round(x)) + 2].max() == 0:
+                    along_misses += 1
+    print(f"Blender render vs wingfit projection: {len(dot_errors)} dots, worst {max(dot_errors):.3f} px; bone pixels within {bone_worst:.2f} px of the projected bones")
+    assert len(dot_errors) >= 8 and max(dot_errors) < 1.0
+    # The rods are 1.0 to 1.5 mm in radius, about a pixel at the side camera's distance.
+    assert bone_worst < 1.0 + 1.5, bone_worst
+    assert along_misses == 0
+
+
+def test_blender_and_wingfit_agree_on_the_wing(addon, wingfit):
+    work, out = addon
+    points(wingfit, work, FRAMES)
+    for fr in FRAMES:
+        blender = alpha(work / "surface" / f"side_{fr:05d}.png")
+        ours = np.asarray(Image.open(work / "binary" / f"side_mask_{fr:05d}.png"), dtype=np.float64) / 255
+        iou = np.minimum(blender, ours).sum() / np.maximum(blender, ours).sum()
+        print(f"frame {fr}: Blender's wing surface vs wingfit's mask, IoU {iou:.3f}")
+        assert iou >= 0.9, (fr, iou)
+
+
+def test_the_composite_shows_the_footage_of_the_same_frame(addon):
+    work, _ = addon
+    for fr in FRAMES:
+        comp = np.asarray(Image.open(work / "composite" / f"side_{fr:05d}.png").convert("L"), dtype=np.float64)
+        footage = [np.asarray(Image.open(SAMPLE / "footage" / "side" / f"{k:05d}.png"), dtype=np.float64) for k in (fr - 1, fr, fr + 1)]
+        same = [(np.abs(comp - f) <= 1).mean() for f in footage]
+        assert same[1] > 0.998 and same[1] > max(same[0], same[2]), (fr, same)
+
+
+def test_export_writes_a_valid_looping_clip(addon):
+    work, out = addon
+    assert out["export"] == ["FINISHED"]
+    issues = validate(work / "loop.glb")["issues"]
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
+
+
+def test_tracks_round_trip_through_xypts(addon):
+    work, out = addon
+    assert out["clip_size"] == [1280, 1024] and out["tracks_in"] == 10
+    # Tracks -> xypts -> tracks is exact.
+    assert out["tracks_round_trip"]["markers"] > 500
+    assert out["tracks_round_trip"]["worst_co_difference"] == 0.0
+    # xypts -> tracks -> xypts keeps the sub-pixel values to Blender's float32 precision.
+    a, b = xypts(SAMPLE / "trial_xypts.csv"), xypts(out["tracks_xypts"])
+    worst = max(math.hypot(p[0] - q[0], p[1] - q[1]) for (name, cam), t in a.items() if cam == 1 for p, q in zip(t, b[(name, 1)]) if p is not None)
+    assert all((p is None) == (q is None) for (name, cam), t in a.items() if cam == 1 for p, q in zip(t, b[(name, 1)]))
+    assert worst < 1e-3, worst
+
+
+def test_user_mistakes_are_reports_with_the_binarys_message(addon):
+    _, out = addon
+    e = out["errors"]
+    assert "/nonexistent/wingfit" in e["missing binary"] and "Traceback" not in e["missing binary"]
+    assert "bad_session.toml" in e["bad session"] and "Traceback" not in e["bad session"]
