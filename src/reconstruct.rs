@@ -245,8 +245,10 @@ pub fn prepare(i: &Inputs, progress: &dyn Progress) -> Result<Prepared> {
             dlts.len()
         );
     }
+    // A session's cameras carry their lenses, the capture's profile included.
+    let from_session = i.session.is_some_and(|s| !s.cameras.is_empty());
     let mut cameras: Vec<Camera> = match i.session {
-        Some(s) if !s.cameras.is_empty() => wingfit_core::lens::session_cameras(s, &dlts)?,
+        Some(s) if from_session => wingfit_core::lens::session_cameras(s, &dlts)?,
         _ => dlts
             .iter()
             .enumerate()
@@ -257,7 +259,7 @@ pub fn prepare(i: &Inputs, progress: &dyn Progress) -> Result<Prepared> {
             })
             .collect(),
     };
-    if let Some(p) = i.profile {
+    if let Some(p) = i.profile.filter(|_| !from_session) {
         for pr in profile::read(p)? {
             let cam = cameras
                 .get_mut(pr.camera.wrapping_sub(1))

@@ -167,12 +167,7 @@ fn a_lens_profile_per_camera_undistorts_before_reconstruction() {
     )
     .unwrap();
     let plain = std::fs::read_to_string(cap.join("session.toml")).unwrap();
-    let with_lens = plain.replacen(
-        "name = \"side\"\n",
-        "name = \"side\"\nprofile = \"side_profile.txt\"\n",
-        1,
-    );
-    assert_ne!(plain, with_lens);
+    let with_lens = side_lens(&plain, "profile", "side_profile.txt");
     let truth = dltdv::read_xyzpts(&cap.join("truth_xyzpts.csv"), None).unwrap();
     let worst = |session: &str, name: &str| {
         let s = cap.join(name);
@@ -206,11 +201,7 @@ fn a_lens_profile_per_camera_undistorts_before_reconstruction() {
     )
     .unwrap();
     let anipose = worst(
-        &plain.replacen(
-            "name = \"side\"\n",
-            "name = \"side\"\ncalibration = \"calibration.toml\"\n",
-            1,
-        ),
+        &side_lens(&plain, "calibration", "calibration.toml"),
         "anipose.toml",
     );
     assert!(
@@ -232,6 +223,17 @@ fn a_lens_profile_per_camera_undistorts_before_reconstruction() {
 }
 
 use wingfit_core::tracks::Provenance;
+
+/// A session whose `side` camera table gains a lens (`profile` or `calibration`).
+fn side_lens(session: &str, key: &str, file: &str) -> String {
+    let s = session.replacen(
+        "name = \"side\"\n",
+        &format!("name = \"side\"\n{key} = \"{file}\"\n"),
+        1,
+    );
+    assert_ne!(s, session, "no side camera table");
+    s
+}
 
 fn nalgebra_v3(x: [f64; 3]) -> wingfit_core::V3 {
     wingfit_core::V3::from(x)
@@ -287,12 +289,11 @@ fn a_profile_with_the_wrong_column_count_is_named() {
             )
             .unwrap();
             let s = std::fs::read_to_string(cap.join("session.toml")).unwrap();
-            let s = s.replacen(
-                "name = \"side\"\n",
-                "name = \"side\"\nprofile = \"side_profile.txt\"\n",
-                1,
-            );
-            std::fs::write(cap.join("session.toml"), s).unwrap();
+            std::fs::write(
+                cap.join("session.toml"),
+                side_lens(&s, "profile", "side_profile.txt"),
+            )
+            .unwrap();
         },
         &["side_profile.txt", "line 1", "11 columns"],
     );

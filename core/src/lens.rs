@@ -1,12 +1,13 @@
-//! The lens of each camera of a session, from its `profile` (an easyWand/Argus profile, read in the
-//! camera's own image convention, as easyWand makes it with the DLT) or its `calibration` (an
-//! anipose calibration.toml, in OpenCV's convention, converted), checked against the camera's image
-//! size; and the session's cameras assembled from the DLT, the `[[camera]]` tables and the lenses.
+//! The lens of each camera of a session: from its `profile` (an easyWand/Argus profile, read in
+//! the camera's own image convention, as easyWand makes it with the DLT), its `calibration` (an
+//! anipose calibration.toml, in OpenCV's convention, converted), or the capture's one profile file
+//! (`[capture] profile`), checked against the camera's image size; and the session's cameras
+//! assembled from the DLT, the `[[camera]]` tables and the lenses.
 
 use crate::camera::{Camera, Distortion, Dlt};
 use crate::error::{Error, Result};
 use crate::formats::{anipose, profile};
-use crate::session::{CameraSpec, Session};
+use crate::session::{CameraSpec, Input, Session};
 
 /// The lens of camera `index` (0-based column of the DLT file), when the session gives one.
 pub fn lens(spec: &CameraSpec, index: usize) -> Result<Option<Distortion>> {
@@ -86,7 +87,7 @@ pub fn session_cameras(session: &Session, dlts: &[Dlt]) -> Result<Vec<Camera>> {
             dlts.len()
         )));
     }
-    session
+    let mut cameras = session
         .cameras
         .iter()
         .zip(dlts)
@@ -100,5 +101,35 @@ pub fn session_cameras(session: &Session, dlts: &[Dlt]) -> Result<Vec<Camera>> {
                 distortion: lens(spec, k)?,
             })
         })
-        .collect()
+        .collect::<Result<Vec<_>>>()?;
+    // `[capture] profile`: one profile file for all the cameras, a line each.
+    if let Input::TwoD {
+        profile: Some(p), ..
+    } = &session.input
+    {
+        for row in profile::read(p)? {
+            let bad = |m: String| Error::parse(p, None, Some("cam"), m);
+            let n = cameras.len();
+            let cam = cameras.get_mut(row.camera.wrapping_sub(1)).ok_or_else(|| {
+                bad(format!(
+                    "camera {} is not among the session's {n}",
+                    row.camera
+                ))
+            })?;
+            if cam.distortion.is_some() {
+                return Err(bad(format!(
+                    "camera {} (`{}`) already has a lens from its [[camera]] table",
+                    row.camera, cam.name
+                )));
+            }
+            if Some([row.width, row.height]) != cam.image_size {
+                return Err(bad(format!(
+                    "camera {} is {}x{} here, but `{}` is {:?} in the session",
+                    row.camera, row.width, row.height, cam.name, cam.image_size
+                )));
+            }
+            cam.distortion = Some(row.distortion());
+        }
+    }
+    Ok(cameras)
 }
