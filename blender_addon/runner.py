@@ -14,11 +14,14 @@ class WingfitError(Exception):
 
 
 def find_binary(configured=""):
-    """The configured path, else `wingfit` on PATH, else $WINGFIT_BIN, else the target/release of
-    the checkout this add-on was loaded from."""
-    candidates = []
+    """The configured path (an error when it cannot run: the user chose it), else `wingfit` on
+    PATH, else $WINGFIT_BIN, else the target/release of the checkout this add-on was loaded from."""
     if configured:
-        candidates.append(pathlib.Path(bpy_abspath(configured)))
+        c = pathlib.Path(bpy_abspath(configured))
+        if c.is_file() and os.access(c, os.X_OK):
+            return str(c)
+        raise WingfitError(f"the wingfit binary set in the add-on's preferences, {configured}, does not exist or cannot run")
+    candidates = []
     on_path = shutil.which("wingfit")
     if on_path:
         candidates.append(pathlib.Path(on_path))
@@ -29,8 +32,6 @@ def find_binary(configured=""):
     for c in candidates:
         if c.is_file() and os.access(c, os.X_OK):
             return str(c)
-    if configured:
-        raise WingfitError(f"the wingfit binary set in the add-on's preferences, {configured}, does not exist or cannot run")
     raise WingfitError("the wingfit binary was not found: put it on PATH, or set its path in the add-on's preferences (Edit > Preferences > Add-ons > wingfit)")
 
 
