@@ -8,6 +8,7 @@
 use tiny_skia::{Path, PathBuilder};
 use wingfit_core::V3;
 use wingfit_core::camera::{Camera, ImageConvention};
+use wingfit_core::decompose;
 use wingfit_core::feathers::insertion;
 use wingfit_core::pose::Pose;
 use wingfit_core::rig::Rig;
@@ -20,9 +21,10 @@ pub struct View<'a> {
     pub size: [u32; 2],
     /// Calibration units per metre (the DLT takes points in the calibration's units).
     units_per_metre: f64,
-    /// The sign of det(M) for the DLT's P = [M | p4]: a point is in front of the camera when its
-    /// homogeneous w has this sign.
-    front: f64,
+    /// The camera's centre and viewing axis (calibration units), from the decomposition of its DLT
+    /// in a top-left image convention, where the camera frame is right-handed: a point is in front
+    /// when it lies ahead along the axis. None for coefficients that are no perspective camera.
+    front: Option<(V3, V3)>,
     /// Segments are cut into this many pieces, so that they bend as the lens bends them.
     pieces: usize,
 }
@@ -35,12 +37,14 @@ impl<'a> View<'a> {
                 camera.name
             ))
         })?;
-        let m = camera.dlt.matrix().fixed_view::<3, 3>(0, 0).into_owned();
+        let front = decompose::to_corner_top_left(&camera.dlt, camera.convention, size[1] as f64)
+            .and_then(|d| decompose::decompose(&d).ok())
+            .map(|d| (V3::from(d.centre), d.r().row(2).transpose()));
         Ok(View {
             camera,
             size,
             units_per_metre: 1.0 / metres_per_unit,
-            front: m.determinant().signum(),
+            front,
             pieces: if camera.distortion.is_some_and(|d| !d.is_identity()) {
                 8
             } else {
@@ -53,9 +57,9 @@ impl<'a> View<'a> {
     /// session's); None behind the camera, where the projection would wrap round.
     pub fn project_image(&self, p: V3) -> Option<[f64; 2]> {
         let x = p * self.units_per_metre;
-        let l = &self.camera.dlt.0;
-        let w = l[8] * x.x + l[9] * x.y + l[10] * x.z + 1.0;
-        if w * self.front <= 0.0 {
+        if let Some((c, axis)) = self.front
+            && (x - c).dot(&axis) <= 0.0
+        {
             return None;
         }
         Some(self.camera.project_raw([x.x, x.y, x.z]))
@@ -179,11 +183,17 @@ mod tests {
 
     #[test]
     fn points_land_where_the_lens_puts_them_and_not_from_behind() {
+        // The study's camera with its coefficients made for a bottom-left, 1-based image, as
+        // DLTdv 5-7 and Argus make them.
         let mut cam = wingfit_core::synth::study_cameras().remove(0);
-        cam.convention = ImageConvention {
+        let bl = ImageConvention {
             origin: Origin::BottomLeft,
             pixel_center: PixelCenter::One,
         };
+        let flip = nalgebra::Matrix3::new(1.0, 0.0, 1.0, 0.0, -1.0, 1024.0, 0.0, 0.0, 1.0);
+        cam.dlt =
+            wingfit_core::camera::Dlt::from_matrix(&(flip * cam.dlt.matrix())).expect("a DLT");
+        cam.convention = bl;
         let d = Distortion {
             fx: 1700.0,
             fy: 1700.0,
