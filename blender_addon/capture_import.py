@@ -215,16 +215,19 @@ def build_scene(context, session, fit_dir, cameras):
             bpy.data.cameras.remove(data)
     scene.frame_start, scene.frame_end = 0, n_frames - 1
     for o in imported:
-        if o.name in OBJECT_COLOURS:
-            o.color = OBJECT_COLOURS[o.name]
+        # A second import of the same name gets Blender's ".001" suffix.
+        base = re.sub(r"\.\d{3}$", "", o.name)
+        if base in OBJECT_COLOURS:
+            o.color = OBJECT_COLOURS[base]
         # The study's mesh and the wing's surface are for checking and for shading; the overlay
         # shows the bones, feathers and markers.
-        if o.name in ("marker mesh", "wing surface"):
+        if base in ("marker mesh", "wing surface"):
             o.hide_render = True
     runs = provenance_runs(fit_dir / "markers.csv")
     markers = []
     for o in imported:
-        landmark = o.name[len("marker ") :] if o.name.startswith("marker ") else None
+        # The glTF importer keeps node extras as custom properties: marker empties say their landmark.
+        landmark = o.get("landmark")
         if o.type == "EMPTY" and landmark in runs:
             mark_provenance(o, runs[landmark])
             markers.append(o)

@@ -298,3 +298,57 @@ fn a_profile_with_the_wrong_column_count_is_named() {
         &["side_profile.txt", "line 1", "11 columns"],
     );
 }
+
+#[test]
+fn the_captures_profile_reaches_the_cameras_and_may_not_double_a_lens() {
+    let dir = tempfile::tempdir().unwrap();
+    let cap = dir.path().join("cap");
+    ok(run(&[
+        "synth",
+        "--rig",
+        RIG,
+        "--out",
+        cap.to_str().unwrap(),
+        "--frames",
+        "10",
+        "--no-footage",
+    ]));
+    std::fs::write(
+        cap.join("cams_profile.txt"),
+        "2 1900 1280 1024 640 512 1 -0.1 0 0 0 0\n",
+    )
+    .unwrap();
+    let plain = std::fs::read_to_string(cap.join("session.toml")).unwrap();
+    let s = plain.replacen(
+        "smooth = 0.5\n",
+        "smooth = 0.5\nprofile = \"cams_profile.txt\"\n",
+        1,
+    );
+    std::fs::write(cap.join("session.toml"), &s).unwrap();
+    let session = cap.join("session.toml");
+    let o = run(&["cameras", session.to_str().unwrap(), "--json"]);
+    ok(o.clone());
+    let cams: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        cams[0]["lens"].is_null(),
+        "camera 1 has no line in the profile"
+    );
+    assert_eq!(cams[1]["lens"]["k1"], -0.1);
+    // A camera given a lens twice is refused, naming the profile.
+    std::fs::write(
+        cap.join("session.toml"),
+        s.replacen(
+            "name = \"rear\"\n",
+            "name = \"rear\"\nprofile = \"cams_profile.txt\"\n",
+            1,
+        ),
+    )
+    .unwrap();
+    let o = run(&["cameras", session.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(
+        err.contains("cams_profile.txt") && err.contains("already has a lens"),
+        "{err}"
+    );
+}

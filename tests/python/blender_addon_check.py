@@ -98,4 +98,9 @@ except RuntimeError as e:
     errors["bad session"] = str(e)
 out["errors"] = errors
 out["render_resolution"] = [scene.render.resolution_x, scene.render.resolution_y]
+
+# A second import of the same session into the same scene: its objects get Blender's suffixes,
+# and its markers must still be found and annotated.
+bpy.ops.import_scene.wingfit_session(filepath=session, fit_dir=str(work / "fit"))
+out["second_import_markers"] = sum(1 for o in scene.objects if o.type == "EMPTY" and "wingfit_provenance_runs" in o)
 print("ADDON " + json.dumps(out))

@@ -81,6 +81,7 @@ def test_markers_carry_their_provenance(addon):
         for fr in FRAMES:
             assert out["filled"][str(fr)][name] == int(want.get(fr) == "filled"), (landmark, fr)
     assert any(p == "filled" for runs in out["markers"].values() for _, _, p in runs)
+    assert out["second_import_markers"] == 2 * len(out["markers"])
 
 
 def test_rendered_markers_and_bones_land_on_the_binarys_projection(addon, wingfit):
