@@ -11,7 +11,8 @@ use std::fmt::Write;
 use nalgebra::Point3;
 
 use crate::fitdir::FitDir;
-use crate::skeleton::{Iso, Skeleton};
+use crate::skeleton::{self, Iso, Skeleton};
+use crate::surface::{self, Vertex};
 use crate::{Error, Result};
 use wingfit_core::V3;
 
@@ -48,6 +49,48 @@ fn joint_paths(sk: &Skeleton) -> Vec<String> {
 }
 
 /// The face attributes of a triangle mesh.
+/// A mesh bound rigidly to the skeleton: vertex k follows joint `joints[k]` with weight 1.
+fn bound_mesh(
+    w: &mut String,
+    name: &str,
+    pts: &[V3],
+    tris: &[[usize; 3]],
+    joints: &[usize],
+) -> Result<()> {
+    let e = |r: std::fmt::Result| r.map_err(|_| Error::Invalid("formatting USDA".into()));
+    let points: Vec<String> = pts.iter().map(|p| v3(*p)).collect();
+    let ji: Vec<String> = joints.iter().map(|j| j.to_string()).collect();
+    let weights = vec!["1"; ji.len()];
+    e(writeln!(
+        w,
+        "    def Mesh \"{name}\" (\n        prepend apiSchemas = [\"SkelBindingAPI\"]\n    )\n    {{"
+    ))?;
+    e(writeln!(
+        w,
+        "        point3f[] points = [{}]",
+        points.join(", ")
+    ))?;
+    e(writeln!(w, "{}", triangle_faces(tris)))?;
+    e(writeln!(
+        w,
+        "        uniform token subdivisionScheme = \"none\""
+    ))?;
+    e(writeln!(
+        w,
+        "        int[] primvars:skel:jointIndices = [{}] (\n            elementSize = 1\n            interpolation = \"vertex\"\n        )",
+        ji.join(", ")
+    ))?;
+    e(writeln!(
+        w,
+        "        float[] primvars:skel:jointWeights = [{}] (\n            elementSize = 1\n            interpolation = \"vertex\"\n        )",
+        weights.join(", ")
+    ))?;
+    e(writeln!(
+        w,
+        "        matrix4d primvars:skel:geomBindTransform = ((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))\n        rel skel:skeleton = </Wing/Skeleton>\n    }}\n"
+    ))
+}
+
 fn triangle_faces(tris: &[[usize; 3]]) -> String {
     let counts = vec!["3"; tris.len()];
     let idx: Vec<String> = tris.iter().flatten().map(|i| i.to_string()).collect();
@@ -182,40 +225,39 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         };
         let base = pts.len();
         for p in &m.positions {
-            pts.push(v3((sk.bind[j] * Point3::from(*p)).coords));
-            ji.push(j.to_string());
+            pts.push((sk.bind[j] * Point3::from(*p)).coords);
+            ji.push(j);
         }
         tris.extend(m.triangles.iter().map(|t| t.map(|i| base + i as usize)));
     }
-    let weights = vec!["1"; ji.len()];
-    e(writeln!(
-        w,
-        "    def Mesh \"Rods\" (\n        prepend apiSchemas = [\"SkelBindingAPI\"]\n    )\n    {{"
-    ))?;
-    e(writeln!(
-        w,
-        "        point3f[] points = [{}]",
-        pts.join(", ")
-    ))?;
-    e(writeln!(w, "{}", triangle_faces(&tris)))?;
-    e(writeln!(
-        w,
-        "        uniform token subdivisionScheme = \"none\""
-    ))?;
-    e(writeln!(
-        w,
-        "        int[] primvars:skel:jointIndices = [{}] (\n            elementSize = 1\n            interpolation = \"vertex\"\n        )",
-        ji.join(", ")
-    ))?;
-    e(writeln!(
-        w,
-        "        float[] primvars:skel:jointWeights = [{}] (\n            elementSize = 1\n            interpolation = \"vertex\"\n        )",
-        weights.join(", ")
-    ))?;
-    e(writeln!(
-        w,
-        "        matrix4d primvars:skel:geomBindTransform = ((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))\n        rel skel:skeleton = </Wing/Skeleton>\n    }}\n"
-    ))?;
+    bound_mesh(w, "Rods", &pts, &tris, &ji)?;
+
+    // The wing's surface (as the glTF and the overlays have it), its vertices rigid on their joints.
+    let verts: Vec<Vertex> = {
+        let mut v = Vec::new();
+        for t in surface::triangles(fit.rig.feathers.len()) {
+            for x in t {
+                if !v.contains(&x) {
+                    v.push(x);
+                }
+            }
+        }
+        v
+    };
+    let placed: Vec<(usize, V3)> = verts
+        .iter()
+        .map(|&v| skeleton::surface_vertex(sk, v))
+        .collect();
+    let pts: Vec<V3> = placed
+        .iter()
+        .map(|(j, local)| sk.bind[*j].transform_point(&Point3::from(*local)).coords)
+        .collect();
+    let tris: Vec<[usize; 3]> = surface::triangles(fit.rig.feathers.len())
+        .into_iter()
+        .map(|t| t.map(|x| verts.iter().position(|v| *v == x).unwrap_or(0)))
+        .collect();
+    let ji: Vec<usize> = placed.iter().map(|(j, _)| *j).collect();
+    bound_mesh(w, "WingSurface", &pts, &tris, &ji)?;
 
     // The study's marker mesh, glued to its eight markers, in the frames where all eight exist.
     let verts = wingfit_core::wingmesh::VERTICES;

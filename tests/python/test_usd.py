@@ -1,12 +1,12 @@
-"""wing.usda opened with Pixar's usd-core: metadata, validation, and UsdSkel's joint world
-transforms against joints.csv."""
+"""wing.usda opened with Pixar's usd-core: metadata, validation, UsdSkel's joint world transforms
+against joints.csv, and the skinned wing surface against feathers.csv."""
 
 import csv
 import json
 
 import pytest
 import numpy as np
-from pxr import Gf, Usd, UsdGeom, UsdSkel, UsdValidation
+from pxr import Gf, Usd, UsdGeom, UsdSkel, UsdValidation, Vt
 
 from conftest import ROOT
 from test_gltf import run_capture
@@ -39,6 +39,25 @@ def test_usda_opens_validates_and_follows_the_fit(wingfit, tmp_path, seed):
             t = xf[names.index(name)].ExtractTranslation()
             worst = max(worst, max(abs(t[k] - rows[frame][col + k]) for k in range(3)))
     assert worst < 1e-5, f"joint world positions off by {worst} m"
+
+    # The wing surface, skinned by UsdSkel, carries the fitted feather tips of feathers.csv.
+    root = UsdSkel.Root(stage.GetPrimAtPath("/Wing"))
+    binding = next(b for b in cache.ComputeSkelBindings(root, Usd.PrimDefaultPredicate))
+    surface = next(t for t in binding.GetSkinningTargets() if t.GetPrim().GetName() == "WingSurface")
+    with open(fit / "feathers.csv") as f:
+        tips = [[float(v) for v in r[2:]] for r in list(csv.reader(f))[1:]]
+    checked, worst = 0, 0.0
+    for frame in fitted[:: max(1, len(fitted) // 5)]:
+        if tips[frame][0] != tips[frame][0]:
+            continue  # feathers not fitted in this frame
+        t = Usd.TimeCode(frame)
+        pts = Vt.Vec3fArray(UsdGeom.Mesh(surface.GetPrim()).GetPointsAttr().Get(t))
+        assert surface.ComputeSkinnedPoints(query.ComputeSkinningTransforms(t), pts, t)
+        p = np.array(pts)
+        for tip in np.array(tips[frame]).reshape(-1, 3):
+            worst = max(worst, float(np.min(np.linalg.norm(p - tip, axis=1))))
+        checked += 1
+    assert checked >= 3 and worst < 1e-5, (checked, worst)
 
     # The marker mesh: eight points, seven triangles, glued to the markers of markers.csv.
     mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Wing/MarkerMesh"))
