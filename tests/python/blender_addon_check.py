@@ -99,6 +99,18 @@ except RuntimeError as e:
 out["errors"] = errors
 out["render_resolution"] = [scene.render.resolution_x, scene.render.resolution_y]
 
+# Each camera keeps its own resolution, applied when it becomes the scene's camera: give the rear
+# camera another size, make it active, and let the scene update.
+rear = next(c for c in cams if c.data["wingfit_camera"] == "rear")
+rear.data["wingfit_resolution"] = [640, 512]
+scene.camera = rear
+bpy.context.view_layer.update()
+out["resolution_after_switch"] = [scene.render.resolution_x, scene.render.resolution_y]
+scene.camera = side
+bpy.context.view_layer.update()
+out["resolution_after_switch_back"] = [scene.render.resolution_x, scene.render.resolution_y]
+rear.data["wingfit_resolution"] = [1280, 1024]
+
 # A second import of the same session into the same scene: its objects get Blender's suffixes,
 # and its markers must still be found and annotated.
 bpy.ops.import_scene.wingfit_session(filepath=session, fit_dir=str(work / "fit"))

@@ -63,6 +63,9 @@ def test_the_import_builds_the_capture_scene(addon):
     assert out["cameras"] == {"side": [1280, 1024], "rear": [1280, 1024]}
     # Camera 1's render came out at its own resolution.
     assert out["render_resolution"] == [1280, 1024]
+    # A camera's own resolution is applied when it becomes the scene's camera.
+    assert out["resolution_after_switch"] == [640, 512]
+    assert out["resolution_after_switch_back"] == [1280, 1024]
     with open(work / "fit" / "joints.csv") as f:
         rows = [[float(v) for v in r] for r in list(csv.reader(f))[1:]]
     worst = max(abs(out["heads"][str(fr)][bone][k] - rows[fr][col + k]) for fr in FRAMES for bone, col in [("humerus", 2), ("forearm", 5), ("manus", 8)] for k in range(3))
