@@ -93,6 +93,14 @@ impl Markers {
             .map_or(Provenance::Missing, |t| t.1[f])
     }
 
+    /// A landmark's whole track: positions and provenance, one per frame (empty when absent), for
+    /// loops over frames that would otherwise look the landmark up at every frame.
+    pub fn series(&self, landmark: &str) -> (&[Option<V3>], &[Provenance]) {
+        self.tracks
+            .get(landmark)
+            .map_or((&[][..], &[][..]), |t| (&t.0[..], &t.1[..]))
+    }
+
     pub fn count(&self, landmark: &str) -> usize {
         self.tracks
             .get(landmark)

@@ -362,8 +362,11 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
     let tracks: Vec<Vec<Option<V3>>> = names
         .iter()
         .map(|l| {
-            (0..fit.markers.n_frames)
-                .map(|f| fit.markers.get(l, f).map(y_up))
+            fit.markers
+                .series(l)
+                .0
+                .iter()
+                .map(|p| p.map(y_up))
                 .collect()
         })
         .collect();
@@ -379,8 +382,9 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         // Provenance as runs of frames, [first, last, "measured" | "smoothed" | "filled"]: every
         // keyed sample is covered, and a take of thousands of frames stays small.
         let mut runs: Vec<(usize, usize, &str)> = Vec::new();
+        let provenance = fit.markers.series(l).1;
         for &f in &frames {
-            let p = fit.markers.provenance(l, f).as_str();
+            let p = provenance[f].as_str();
             match runs.last_mut() {
                 Some(r) if r.2 == p && r.1 + 1 == f => r.1 = f,
                 _ => runs.push((f, f, p)),

@@ -244,15 +244,16 @@ pub fn fitted_markers(fit: &FitDir, sk: &Skeleton) -> Vec<FittedMarker> {
             continue;
         };
         let (mut sum, mut n) = (V3::zeros(), 0usize);
-        for (f, g) in sk.frames.iter().enumerate() {
-            let (Some(g), Some(p)) = (g, fit.markers.get(&m.landmark, f)) else {
+        let (pos, prov) = fit.markers.series(&m.landmark);
+        for ((g, p), prov) in sk.frames.iter().zip(pos).zip(prov) {
+            let (Some(g), Some(p)) = (g, p) else {
                 continue;
             };
-            if fit.markers.provenance(&m.landmark, f) == Provenance::Filled {
+            if *prov == Provenance::Filled {
                 continue;
             }
             sum += g[joint]
-                .inverse_transform_point(&sk.axes.convert(p).into())
+                .inverse_transform_point(&sk.axes.convert(*p).into())
                 .coords;
             n += 1;
         }
