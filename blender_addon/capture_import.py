@@ -287,7 +287,10 @@ class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
 
     def _finish(self, context):
         self._job.result()
-        cameras = json.loads(runner.run(self._binary, "cameras", self._session, "--json")) if _has_cameras(self._fit) else []
+        # `wingfit run` writes cameras.json, what `wingfit cameras --json` prints for the session,
+        # when the session has [[camera]] tables: the same cameras, without reading it all again.
+        cams = pathlib.Path(self._fit) / "cameras.json"
+        cameras = json.loads(cams.read_text()) if cams.is_file() else []
         made = build_scene(context, self._session, self._fit, cameras)
         self.report({"INFO"}, f"wingfit: {made['frames']} frames, {made['cameras']} cameras, {made['markers']} markers from {self._fit}")
 
@@ -334,10 +337,6 @@ class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
             self._timer = None
         wm.progress_end()
         context.workspace.status_text_set(None)
-
-
-def _has_cameras(fit):
-    return (pathlib.Path(fit) / "cameras.json").is_file()
 
 
 def menu_import(self, context):
