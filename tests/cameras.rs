@@ -41,10 +41,7 @@ fn the_starling_cameras_as_pinholes() {
     let dir = tempfile::tempdir().unwrap();
     let mut session = format!(
         "fps = 250.0\nunits = \"m\"\nup = \"+z\"\nrig = \"{}\"\n[capture]\ndlt = \"{}\"\nxypts = \"{}\"\n[markers]\npt1 = \"wrist\"\n",
-        concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/rigs/red_winged_blackbird.toml"
-        ),
+        common::BLACKBIRD,
         d.join("calib_02_dltCoefs.csv").display(),
         d.join("r07_xypts.csv").display()
     );

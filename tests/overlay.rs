@@ -9,11 +9,6 @@ use common::{files_in, run, stderr};
 use wingfit_core::camera::Distortion;
 use wingfit_core::formats::dltdv::{self, HeaderStyle};
 
-const RIG: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/rigs/red_winged_blackbird.toml"
-);
-
 fn ok(o: std::process::Output) {
     assert!(o.status.success(), "{}", stderr(&o));
 }
@@ -22,16 +17,7 @@ fn ok(o: std::process::Output) {
 fn capture(dir: &Path, frames: usize) -> (PathBuf, PathBuf) {
     let cap = dir.join("cap");
     let fit = dir.join("fit");
-    let n = frames.to_string();
-    ok(run(&[
-        "synth",
-        "--rig",
-        RIG,
-        "--out",
-        cap.to_str().unwrap(),
-        "--frames",
-        &n,
-    ]));
+    common::synth(&cap, &["--frames", &frames.to_string()]);
     let session = cap.join("session.toml");
     ok(run(&[
         "run",
@@ -117,18 +103,7 @@ fn transparent_exr_frames_carry_premultiplied_alpha() {
 fn a_lens_profile_per_camera_undistorts_before_reconstruction() {
     let dir = tempfile::tempdir().unwrap();
     let cap = dir.path().join("cap");
-    ok(run(&[
-        "synth",
-        "--rig",
-        RIG,
-        "--out",
-        cap.to_str().unwrap(),
-        "--frames",
-        "40",
-        "--noise",
-        "0",
-        "--no-footage",
-    ]));
+    common::synth(&cap, &["--frames", "40", "--noise", "0", "--no-footage"]);
     // The side camera's lens bends its image: k1 = -0.4 about a centre well away from the bird,
     // so that the bird's image moves by pixels.
     let lens = Distortion {
@@ -303,16 +278,7 @@ fn a_profile_with_the_wrong_column_count_is_named() {
 fn the_captures_profile_reaches_the_cameras_and_may_not_double_a_lens() {
     let dir = tempfile::tempdir().unwrap();
     let cap = dir.path().join("cap");
-    ok(run(&[
-        "synth",
-        "--rig",
-        RIG,
-        "--out",
-        cap.to_str().unwrap(),
-        "--frames",
-        "10",
-        "--no-footage",
-    ]));
+    common::synth(&cap, &["--frames", "10", "--no-footage"]);
     std::fs::write(
         cap.join("cams_profile.txt"),
         "2 1900 1280 1024 640 512 1 -0.1 0 0 0 0\n",

@@ -131,10 +131,7 @@ fn run_fits_the_real_starling_wing() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let rig = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/rigs/red_winged_blackbird.toml"
-    );
+    let rig = common::BLACKBIRD;
     let session = format!(
         "fps = 250.0\nunits = \"m\"\nup = \"+z\"\nrig = \"{rig}\"\n[capture]\ndlt = \"{}\"\nxypts = \"{}\"\nmax_gap = 10\n[markers]\npt1 = \"wrist\"\npt2 = \"elbow\"\npt3 = \"shoulder\"\npt4 = \"manus\"\n",
         d.join("calib_02_dltCoefs.csv").display(),
@@ -285,22 +282,7 @@ fn the_lsq_solver_and_a_mirrored_wing_run_from_the_command_line() {
     assert!(rms < 0.002, "analytic joints {rms} m RMS");
 
     let left = out.path().join("left");
-    let rig = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/rigs/red_winged_blackbird.toml"
-    );
-    let o = run(&[
-        "synth",
-        "--rig",
-        rig,
-        "--side",
-        "mirrored",
-        "--seed",
-        "7",
-        "--out",
-        left.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    common::synth(&left, &["--side", "mirrored", "--seed", "7"]);
     let session = std::fs::read_to_string(left.join("session.toml")).unwrap();
     assert!(session.contains("mirror = true"));
     let fit = left.join("fit");
@@ -345,11 +327,7 @@ fn export_refuses_an_incomplete_fit_directory() {
 
 /// A copy of the sample session whose rig names OBJ meshes, in a fresh folder.
 fn session_with_meshes(dir: &Path, obj: Option<&str>) -> std::path::PathBuf {
-    let rig_src = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/rigs/red_winged_blackbird.toml"
-    ))
-    .unwrap();
+    let rig_src = std::fs::read_to_string(common::BLACKBIRD).unwrap();
     let rigs = dir.join("rigs");
     std::fs::create_dir_all(rigs.join("meshes")).unwrap();
     std::fs::write(

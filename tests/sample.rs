@@ -14,20 +14,7 @@ fn sample() -> &'static Path {
 #[test]
 fn the_bundled_sample_is_what_synth_makes() {
     let dir = tempfile::tempdir().unwrap();
-    let rig = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/rigs/red_winged_blackbird.toml"
-    );
-    let o = run(&[
-        "synth",
-        "--rig",
-        rig,
-        "--out",
-        dir.path().to_str().unwrap(),
-        "--seed",
-        "1",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    common::synth(dir.path(), &["--seed", "1"]);
     for f in common::files_in(sample()) {
         // The session names the rig relative to where it was written; the rest must match.
         if f == "session.toml" {

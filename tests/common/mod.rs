@@ -69,3 +69,18 @@ pub fn files_in(dir: &Path) -> Vec<String> {
     v.sort();
     v
 }
+
+/// The red-winged blackbird rig of `rigs/`.
+pub const BLACKBIRD: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/rigs/red_winged_blackbird.toml"
+);
+
+/// `wingfit synth --rig BLACKBIRD --out OUT EXTRA...`, which must succeed.
+pub fn synth(out: &Path, extra: &[&str]) {
+    let out = out.to_str().expect("a UTF-8 path");
+    let mut args = vec!["synth", "--rig", BLACKBIRD, "--out", out];
+    args.extend(extra);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
