@@ -61,44 +61,55 @@ const SHUTTER_S: f64 = 0.002;
 /// Instants per exposure: enough that a wingtip's streak is a line of overlapping dots.
 const EXPOSURE_SAMPLES: usize = 9;
 
-/// Footage of one camera: the true wing and markers, a marker drawn where the camera saw it.
+/// Footage of every camera: the true wing and markers, a marker drawn where that camera saw it.
+/// The wing and the markers' paths over each exposure are the same for every camera: made once.
 fn footage(
     rig: &Rig,
     bird: &wingfit_core::synth_bird::Bird,
-    k: usize,
     fps: f64,
-    dir: &std::path::Path,
+    dirs: &[std::path::PathBuf],
 ) -> Result<Vec<Staged>> {
     use rayon::prelude::*;
-    let cam = &bird.cameras[k];
-    let view = View::new(cam, 1.0)?;
     let t = &bird.truth;
-    let tracks: Vec<Vec<V3>> = (0..t.markers.n_points())
+    let shapes: Vec<Option<WingShape>> = (0..t.poses.len())
+        .map(|f| {
+            (t.feathers[f].iter().all(|p| p.x.is_finite()))
+                .then(|| WingShape::new(rig, t.poses[f], &t.feathers[f]))
+        })
+        .collect();
+    let exposures: Vec<Vec<Vec<V3>>> = (0..t.markers.n_points())
         .map(|p| {
-            t.markers
+            let track: Vec<V3> = t
+                .markers
                 .series(p)
                 .iter()
                 .map(|s| V3::from(s.xyz))
+                .collect();
+            (0..track.len())
+                .map(|f| exposure(&track, f, SHUTTER_S * fps, EXPOSURE_SAMPLES))
                 .collect()
         })
         .collect();
-    (0..t.poses.len())
-        .into_par_iter()
-        .map(|f| {
-            let shape = (t.feathers[f].iter().all(|p| p.x.is_finite()))
-                .then(|| WingShape::new(rig, t.poses[f], &t.feathers[f]));
-            let dots: Vec<Vec<V3>> = (0..tracks.len())
-                .filter(|&p| bird.xypts.get(p, k, f).is_some())
-                .map(|p| exposure(&tracks[p], f, SHUTTER_S * fps, EXPOSURE_SAMPLES))
-                .collect();
-            let grey = synthetic_frame(&view, shape.as_ref(), &dots);
-            let png = overlay::png_grey(&grey, view.size[0], view.size[1])?;
-            stage(dir.join(format!("{f:05}.png")), &png)
-        })
-        .collect()
+    let mut staged = Vec::new();
+    for (k, (cam, dir)) in bird.cameras.iter().zip(dirs).enumerate() {
+        let view = View::new(cam, 1.0)?;
+        let frames: Vec<Staged> = (0..t.poses.len())
+            .into_par_iter()
+            .map(|f| {
+                let dots: Vec<Vec<V3>> = (0..exposures.len())
+                    .filter(|&p| bird.xypts.get(p, k, f).is_some())
+                    .map(|p| exposures[p][f].clone())
+                    .collect();
+                let grey = synthetic_frame(&view, shapes[f].as_ref(), &dots);
+                let png = overlay::png_grey(&grey, view.size[0], view.size[1])?;
+                stage(dir.join(format!("{f:05}.png")), &png)
+            })
+            .collect::<Result<_>>()?;
+        staged.extend(frames);
+    }
+    Ok(staged)
 }
 
-/// `to` relative to the folder `from`, for paths written into the session file.
 fn relative(to: &std::path::Path, from: &std::path::Path) -> PathBuf {
     let (Ok(to), Ok(from)) = (std::fs::canonicalize(to), std::path::absolute(from)) else {
         return to.to_path_buf();
@@ -207,7 +218,8 @@ pub fn run(a: Args) -> Result<()> {
     for n in &bird.xypts.point_names {
         session += &format!("{n} = \"{n}\"\n");
     }
-    for (k, c) in bird.cameras.iter().enumerate() {
+    let mut footage_dirs = Vec::new();
+    for c in &bird.cameras {
         let [w, h] = c.image_size.unwrap_or([0, 0]);
         session += &format!(
             "\n[[camera]]\nname = \"{}\"\nimage_size = [{w}, {h}]\norigin = \"top-left\"\npixel_center = 0\n",
@@ -217,10 +229,11 @@ pub fn run(a: Args) -> Result<()> {
             session += &format!("footage = \"footage/{}/%05d.png\"\n", c.name);
             let dir = a.out.join("footage").join(&c.name);
             out.make_dir(&dir)?;
-            for s in footage(&rig, &bird, k, opts.fps, &dir)? {
-                out.push(s);
-            }
+            footage_dirs.push(dir);
         }
+    }
+    for s in footage(&rig, &bird, opts.fps, &footage_dirs)? {
+        out.push(s);
     }
     out.add(a.out.join("session.toml"), |w| {
         w.extend_from_slice(session.as_bytes());
