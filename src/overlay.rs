@@ -126,7 +126,8 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                 None => tiny_skia::Pixmap::new(view.size[0], view.size[1])
                     .context("the camera's image size is too large to draw")?,
             };
-            overlay::draw(&mut canvas, &view, &fit, &sk, &fitted, f);
+            let shape = overlay::wing_shape(&fit, &sk, f);
+            overlay::draw(&mut canvas, &view, &fit, &sk, &fitted, f, shape.as_ref());
             let bytes = match a.format {
                 ImageFormat::Png => overlay::png(&canvas, footage.is_some())?,
                 ImageFormat::Exr => overlay::exr(&canvas)?,
@@ -136,7 +137,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                 &bytes,
             )?];
             if a.mask {
-                let m = overlay::wing_mask(&view, &fit, &sk, f)
+                let m = overlay::wing_mask(&view, shape.as_ref())
                     .context("the camera's image size is too large to draw")?;
                 let png = overlay::png_grey(m.data(), view.size[0], view.size[1])?;
                 out.push(stage(

@@ -60,7 +60,8 @@ fn stroke(width: f32) -> Stroke {
     }
 }
 
-/// Draws frame `f` of the fit onto `canvas` (footage, or a transparent frame).
+/// Draws frame `f` of the fit onto `canvas` (footage, or a transparent frame); `shape` is the
+/// frame's `wing_shape`.
 pub fn draw(
     canvas: &mut Pixmap,
     view: &View,
@@ -68,9 +69,10 @@ pub fn draw(
     sk: &Skeleton,
     fitted: &[FittedMarker],
     f: usize,
+    shape: Option<&WingShape>,
 ) {
     let id = Transform::identity();
-    if let Some(shape) = wing_shape(fit, sk, f) {
+    if let Some(shape) = shape {
         if let Some(path) = shape.silhouette(view) {
             canvas.fill_path(&path, &paint(WING), FillRule::Winding, id, None);
         }
@@ -136,10 +138,10 @@ pub fn draw(
 }
 
 /// The fitted wing's silhouette alone, antialiased coverage 0-255.
-pub fn wing_mask(view: &View, fit: &FitDir, sk: &Skeleton, f: usize) -> Option<Mask> {
+pub fn wing_mask(view: &View, shape: Option<&WingShape>) -> Option<Mask> {
     let [w, h] = view.size;
     let mut mask = Mask::new(w, h)?;
-    if let Some(path) = wing_shape(fit, sk, f).and_then(|s| s.silhouette(view)) {
+    if let Some(path) = shape.and_then(|s| s.silhouette(view)) {
         mask.fill_path(&path, FillRule::Winding, true, Transform::identity());
     }
     Some(mask)
@@ -149,40 +151,54 @@ fn encode_error(e: impl std::fmt::Display) -> Error {
     Error::Invalid(format!("encoding a frame: {e}"))
 }
 
+/// Fast deflate; `filter` is Sub for drawn frames (the cheapest that still compresses well) and
+/// Adaptive for grey images, which are small and kept (the sample's footage).
+fn encode_png(
+    data: &[u8],
+    w: u32,
+    h: u32,
+    colour: image::ExtendedColorType,
+    filter: image::codecs::png::FilterType,
+) -> Result<Vec<u8>> {
+    use image::ImageEncoder;
+    use image::codecs::png::{CompressionType, PngEncoder};
+    let mut out = Vec::new();
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, filter)
+        .write_image(data, w, h, colour)
+        .map_err(encode_error)?;
+    Ok(out)
+}
+
 /// PNG: RGB when `opaque` (drawn over footage), else RGBA with straight alpha.
 pub fn png(pm: &Pixmap, opaque: bool) -> Result<Vec<u8>> {
-    use image::ImageEncoder;
-    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-    let mut out = Vec::new();
-    let enc = PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Sub);
+    use image::ExtendedColorType::{Rgb8, Rgba8};
     let (w, h) = (pm.width(), pm.height());
-    if opaque {
+    let (data, colour) = if opaque {
         let mut rgb = Vec::with_capacity(pm.data().len() / 4 * 3);
         for p in pm.data().chunks_exact(4) {
             rgb.extend_from_slice(&p[..3]);
         }
-        enc.write_image(&rgb, w, h, image::ExtendedColorType::Rgb8)
+        (rgb, Rgb8)
     } else {
         let mut rgba = Vec::with_capacity(pm.data().len());
         for p in pm.pixels() {
             let c = p.demultiply();
             rgba.extend_from_slice(&[c.red(), c.green(), c.blue(), c.alpha()]);
         }
-        enc.write_image(&rgba, w, h, image::ExtendedColorType::Rgba8)
-    }
-    .map_err(encode_error)?;
-    Ok(out)
+        (rgba, Rgba8)
+    };
+    encode_png(&data, w, h, colour, image::codecs::png::FilterType::Sub)
 }
 
 /// An 8-bit grey PNG (masks, synthetic footage).
 pub fn png_grey(data: &[u8], w: u32, h: u32) -> Result<Vec<u8>> {
-    use image::ImageEncoder;
-    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-    let mut out = Vec::new();
-    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
-        .write_image(data, w, h, image::ExtendedColorType::L8)
-        .map_err(encode_error)?;
-    Ok(out)
+    encode_png(
+        data,
+        w,
+        h,
+        image::ExtendedColorType::L8,
+        image::codecs::png::FilterType::Adaptive,
+    )
 }
 
 /// The sRGB curve undone, for each 8-bit level.
