@@ -39,12 +39,13 @@ for f in frames:
 out["heads"] = heads
 out["filled"] = filled
 
-# Renders from the side camera: the marker dots alone, the bones alone, the wing surface alone
+# Renders from the side camera: the marker dots, the bones, the feathers and the wing surface, each alone
 # (flat white on a transparent film, no compositing), and the composite over the footage.
 side = next(c for c in cams if c.data["wingfit_camera"] == "side")
 layers = {
     "dots": lambda o: o.name.startswith("dot "),
     "bones": lambda o: o.name == "wing bones",
+    "feathers": lambda o: o.name == "wing feathers",
     "surface": lambda o: o.name == "wing surface",
 }
 renders = {}

@@ -144,12 +144,17 @@ def test_blender_and_wingfit_agree_on_the_wing(addon, wingfit):
 
 
 def test_the_composite_shows_the_footage_of_the_same_frame(addon):
+    """Where nothing was drawn over it and the footage changes from frame to frame, the composite
+    is the footage of its own frame, not of a neighbour."""
     work, _ = addon
     for fr in FRAMES:
         comp = np.asarray(Image.open(work / "composite" / f"side_{fr:05d}.png").convert("L"), dtype=np.float64)
+        drawn = sum(alpha(work / layer / f"side_{fr:05d}.png") for layer in ("dots", "bones", "feathers"))
         footage = [np.asarray(Image.open(SAMPLE / "footage" / "side" / f"{k:05d}.png"), dtype=np.float64) for k in (fr - 1, fr, fr + 1)]
-        same = [(np.abs(comp - f) <= 1).mean() for f in footage]
-        assert same[1] > 0.998 and same[1] > max(same[0], same[2]), (fr, same)
+        moving = (drawn == 0) & ((np.abs(footage[0] - footage[1]) > 8) | (np.abs(footage[2] - footage[1]) > 8))
+        same = [float((np.abs(comp - f)[moving] <= 1).mean()) for f in footage]
+        print(f"frame {fr}: {moving.sum()} undrawn pixels where the footage moves; the composite matches frames f-1, f, f+1 in {same[0]:.3f}, {same[1]:.3f}, {same[2]:.3f} of them")
+        assert moving.sum() > 50 and same[1] > 0.99 and max(same[0], same[2]) < 0.7, (fr, moving.sum(), same)
 
 
 def test_export_writes_a_valid_looping_clip(addon):
