@@ -43,7 +43,7 @@ def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, se
     if name == "wing.glb":
         # The marker mesh rides on the armature: its vertices stay near the markers they stand for,
         # where a mesh left at its rest pose would be centimetres away in mid-stroke. Feather markers
-        # sit 1-4 mm off their rigid feathers, and the s2 tip up to about 25 mm: it is a control
+        # sit 1-4 mm off their rigid feathers, and the s2 tip up to about 26 mm: it is a control
         # point of the curve, which the feather aims along, not at.
         with open(fit / "markers.csv") as f:
             mrows = list(csv.reader(f))
@@ -58,6 +58,7 @@ def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, se
                 gaps.append(min(sum((a - b) ** 2 for a, b in zip(v, m)) ** 0.5 for m in measured))
         assert len(gaps) >= 3 * 21, f"only {len(gaps)} vertices had their markers"
         gaps.sort()
+        print(f"{name} seed {seed}: marker mesh vertices from their markers, median {gaps[len(gaps) // 2] * 1000:.2f} mm, worst {gaps[-1] * 1000:.1f} mm")
         assert gaps[len(gaps) // 2] < 0.003 and gaps[-1] < 0.03, f"marker mesh vertices from their markers: median {gaps[len(gaps) // 2]} m, worst {gaps[-1]} m"
 
 
