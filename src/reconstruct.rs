@@ -4,7 +4,7 @@ use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
 use serde::Serialize;
 use wingfit_core::camera::Camera;
-use wingfit_core::formats::{dltdv, profile, provenance};
+use wingfit_core::formats::{dltdv, provenance};
 use wingfit_core::gapfill::{FillOptions, SeriesReport, fill_gaps};
 use wingfit_core::progress::Progress;
 use wingfit_core::reconstruct::{CiOptions, OffsetRows, apply_offsets, bootstrap_ci, reconstruct};
@@ -260,28 +260,7 @@ pub fn prepare(i: &Inputs, progress: &dyn Progress) -> Result<Prepared> {
             .collect(),
     };
     if let Some(p) = i.profile.filter(|_| !from_session) {
-        for pr in profile::read(p)? {
-            let cam = cameras
-                .get_mut(pr.camera.wrapping_sub(1))
-                .with_context(|| {
-                    format!(
-                        "{}: camera {} is not among the {} cameras of {}",
-                        p.display(),
-                        pr.camera,
-                        dlts.len(),
-                        i.dlt.display()
-                    )
-                })?;
-            if cam.distortion.is_some() {
-                bail!(
-                    "{}: camera {} already has a lens from its [[camera]] table",
-                    p.display(),
-                    pr.camera
-                );
-            }
-            cam.image_size = Some([pr.width, pr.height]);
-            cam.distortion = Some(pr.distortion());
-        }
+        wingfit_core::lens::apply_profile(&mut cameras, p)?;
     }
     if let Some((o, rows)) = i.offsets {
         let offsets = dltdv::read_offsets(o)?;

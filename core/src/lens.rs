@@ -102,34 +102,42 @@ pub fn session_cameras(session: &Session, dlts: &[Dlt]) -> Result<Vec<Camera>> {
             })
         })
         .collect::<Result<Vec<_>>>()?;
-    // `[capture] profile`: one profile file for all the cameras, a line each.
     if let Input::TwoD {
         profile: Some(p), ..
     } = &session.input
     {
-        for row in profile::read(p)? {
-            let bad = |m: String| Error::parse(p, None, Some("cam"), m);
-            let n = cameras.len();
-            let cam = cameras.get_mut(row.camera.wrapping_sub(1)).ok_or_else(|| {
-                bad(format!(
-                    "camera {} is not among the session's {n}",
-                    row.camera
-                ))
-            })?;
-            if cam.distortion.is_some() {
-                return Err(bad(format!(
-                    "camera {} (`{}`) already has a lens from its [[camera]] table",
-                    row.camera, cam.name
-                )));
-            }
-            if Some([row.width, row.height]) != cam.image_size {
-                return Err(bad(format!(
-                    "camera {} is {}x{} here, but `{}` is {:?} in the session",
-                    row.camera, row.width, row.height, cam.name, cam.image_size
-                )));
-            }
-            cam.distortion = Some(row.distortion());
-        }
+        apply_profile(&mut cameras, p)?;
     }
     Ok(cameras)
+}
+
+/// A profile file for all the cameras (`[capture] profile`, `reconstruct --profile`): each line
+/// gives its camera (`cam`, from 1) a lens and, where the camera's size is not yet known, a size.
+pub fn apply_profile(cameras: &mut [Camera], path: &std::path::Path) -> Result<()> {
+    for row in profile::read(path)? {
+        let bad = |m: String| Error::parse(path, None, Some("cam"), m);
+        let n = cameras.len();
+        let cam = cameras.get_mut(row.camera.wrapping_sub(1)).ok_or_else(|| {
+            bad(format!(
+                "camera {} is not among the {n} cameras of the DLT coefficients",
+                row.camera
+            ))
+        })?;
+        if cam.distortion.is_some() {
+            return Err(bad(format!(
+                "camera {} (`{}`) already has a lens from its [[camera]] table",
+                row.camera, cam.name
+            )));
+        }
+        let size = [row.width, row.height];
+        if cam.image_size.is_some_and(|s| s != size) {
+            return Err(bad(format!(
+                "camera {} is {}x{} here, but `{}` is {:?} in the session",
+                row.camera, row.width, row.height, cam.name, cam.image_size
+            )));
+        }
+        cam.image_size = Some(size);
+        cam.distortion = Some(row.distortion());
+    }
+    Ok(())
 }
