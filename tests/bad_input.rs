@@ -211,3 +211,14 @@ fn a_camera_profile_with_the_wrong_column_count() {
         &["cams_profile.txt", "line 2", "11 columns", "12"],
     );
 }
+
+#[test]
+fn a_camera_profile_for_a_camera_that_is_not_there() {
+    let profile = "3 1177 1272 1024 636 512 1 0 0 0 0 0\n";
+    reconstruct_fails_with(
+        COEFS_2CAM,
+        XYPTS_2CAM,
+        Some(profile),
+        &["cams_profile.txt", "camera 3 is not among the 2 cameras"],
+    );
+}
