@@ -57,6 +57,7 @@ def test_usda_opens_validates_and_follows_the_fit(wingfit, tmp_path, seed):
         for tip in np.array(tips[frame]).reshape(-1, 3):
             worst = max(worst, float(np.min(np.linalg.norm(p - tip, axis=1))))
         checked += 1
+    print(f"seed {seed}: skinned wing surface, feather tips within {worst:.1e} m of feathers.csv over {checked} frames")
     assert checked >= 3 and worst < 1e-5, (checked, worst)
 
     # The marker mesh: eight points, seven triangles, glued to the markers of markers.csv.
