@@ -2,13 +2,14 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use wingfit_core::V3;
-use wingfit_core::fit::{FitOptions, Markers, fit};
 use wingfit_core::formats::{dltdv, fit_dir};
 use wingfit_core::gapfill::FillOptions;
 use wingfit_core::progress::Progress;
 use wingfit_core::reconstruct::OffsetRows;
-use wingfit_core::rig::Rig;
 use wingfit_core::session::{Input, Session, Solver};
+use wingfit_core::wing::fit::{FitOptions, fit};
+use wingfit_core::wing::markers::Markers;
+use wingfit_core::wing::rig::Rig;
 
 use crate::export::{Format, render};
 use crate::output::Outputs;
@@ -105,10 +106,9 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     .with_context(|| format!("fitting {}", a.session.display()))?;
     let report = result.report(&markers);
     let mut out = Outputs::default();
-    let poses: Vec<_> = result.frames.iter().map(|f| f.pose).collect();
     let fps = session.fps;
     out.add(a.out.join("joints.csv"), |w| {
-        fit_dir::write_joints(w, fps, &poses)
+        fit_dir::write_joints(w, fps, &result.frames)
     })?;
     out.add(a.out.join("kinematics.csv"), |w| {
         fit_dir::write_kinematics(w, fps, &result.angles)

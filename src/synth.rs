@@ -6,8 +6,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use wingfit_core::formats::dltdv::{self, HeaderStyle};
 use wingfit_core::formats::fit_dir;
-use wingfit_core::rig::Rig;
-use wingfit_core::synth_bird::{BirdOptions, fly};
+use wingfit_core::synth::bird::{BirdOptions, fly};
+use wingfit_core::wing::pose::{FramePose, JointStatus};
+use wingfit_core::wing::rig::Rig;
 
 use wingfit_core::V3;
 use wingfit_export::footage::{exposure, synthetic_frame};
@@ -65,7 +66,7 @@ const EXPOSURE_SAMPLES: usize = 9;
 /// The wing and the markers' paths over each exposure are the same for every camera: made once.
 fn footage(
     rig: &Rig,
-    bird: &wingfit_core::synth_bird::Bird,
+    bird: &wingfit_core::synth::bird::Bird,
     fps: f64,
     dirs: &[std::path::PathBuf],
 ) -> Result<Vec<Staged>> {
@@ -191,7 +192,15 @@ pub fn run(a: Args) -> Result<()> {
     out.add(a.out.join("truth_xyzpts.csv"), |w| {
         dltdv::write_xyzpts(w, &t.markers, HeaderStyle::Named)
     })?;
-    let poses: Vec<_> = t.poses.iter().copied().map(Some).collect();
+    let poses: Vec<FramePose> = t
+        .poses
+        .iter()
+        .map(|p| FramePose {
+            pose: Some(*p),
+            status: [JointStatus::Fitted; 4],
+            ..Default::default()
+        })
+        .collect();
     let angles: Vec<_> = t.angles.iter().copied().map(Some).collect();
     let feathers: Vec<_> = t.feathers.iter().cloned().map(Some).collect();
     out.add(a.out.join("truth_joints.csv"), |w| {

@@ -10,31 +10,21 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod band;
-pub mod body;
-pub mod bones;
 pub mod calibrate;
 pub mod camera;
 pub mod decompose;
 pub mod error;
-pub mod feathers;
-pub mod fit;
 pub mod formats;
 pub mod gapfill;
 pub mod info;
-pub mod kinematics;
 pub mod lens;
-pub mod lsq;
-pub mod nurbs;
-pub mod pose;
 pub mod progress;
 pub mod reconstruct;
-pub mod rig;
 pub mod session;
 pub mod spline;
 pub mod synth;
-pub mod synth_bird;
 pub mod tracks;
-pub mod wingmesh;
+pub mod wing;
 
 pub use error::{Error, Result};
 

@@ -9,8 +9,8 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::error::{Error, Result};
-use crate::rig::{LANDMARKS, base_landmark, line_of, toml_error};
 use crate::tracks::LengthUnit;
+use crate::wing::rig::{LANDMARKS, base_landmark, line_of, toml_error};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
 #[serde(rename_all = "lowercase")]

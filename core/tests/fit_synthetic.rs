@@ -4,13 +4,14 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use wingfit_core::V3;
-use wingfit_core::fit::{FitOptions, Markers, fit};
 use wingfit_core::gapfill::{FillOptions, fill_gaps};
 use wingfit_core::progress::Silent;
 use wingfit_core::reconstruct::reconstruct;
-use wingfit_core::rig::{Rig, Side};
 use wingfit_core::session::Solver;
-use wingfit_core::synth_bird::{BirdOptions, fly};
+use wingfit_core::synth::bird::{BirdOptions, fly};
+use wingfit_core::wing::fit::{FitOptions, fit};
+use wingfit_core::wing::markers::Markers;
+use wingfit_core::wing::rig::{Rig, Side};
 
 fn rig_named(name: &str) -> Rig {
     Rig::load(

@@ -6,11 +6,12 @@ use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use wingfit_core::V3;
-use wingfit_core::fit::{FitOptions, Markers, fit};
 use wingfit_core::formats::fit_dir;
-use wingfit_core::rig::{Rig, Side};
 use wingfit_core::session::Solver;
-use wingfit_core::synth_bird::{BirdOptions, fly};
+use wingfit_core::synth::bird::{BirdOptions, fly};
+use wingfit_core::wing::fit::{FitOptions, fit};
+use wingfit_core::wing::markers::Markers;
+use wingfit_core::wing::rig::{Rig, Side};
 use wingfit_export::fitdir::FitDir;
 use wingfit_export::{gltf, skeleton};
 
@@ -46,13 +47,14 @@ fn bench_export(c: &mut Criterion) {
     .expect("fit");
     let dir = tempfile::tempdir().expect("temp dir");
     let d = dir.path();
-    let poses: Vec<_> = r.frames.iter().map(|f| f.pose).collect();
     let write = |name: &str, f: &dyn Fn(&mut Vec<u8>) -> std::io::Result<()>| {
         let mut buf = Vec::new();
         f(&mut buf).expect("render");
         std::fs::write(d.join(name), buf).expect("write");
     };
-    write("joints.csv", &|w| fit_dir::write_joints(w, 500.0, &poses));
+    write("joints.csv", &|w| {
+        fit_dir::write_joints(w, 500.0, &r.frames)
+    });
     write("feathers.csv", &|w| {
         fit_dir::write_feathers(w, 500.0, &rig, &r.feathers)
     });

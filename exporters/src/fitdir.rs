@@ -3,10 +3,10 @@
 use std::path::{Path, PathBuf};
 
 use wingfit_core::V3;
-use wingfit_core::fit::Markers;
 use wingfit_core::formats::fit_dir;
-use wingfit_core::pose::Pose;
-use wingfit_core::rig::Rig;
+use wingfit_core::wing::markers::Markers;
+use wingfit_core::wing::pose::{JointStatus, Pose};
+use wingfit_core::wing::rig::Rig;
 
 use crate::{Error, Result};
 
@@ -17,6 +17,8 @@ pub struct FitDir {
     pub side: String,
     pub rig: Rig,
     pub joints: Vec<Option<Pose>>,
+    /// Per frame and joint (`pose::JOINTS` order): fitted from markers, carried, or unfitted.
+    pub joint_status: Vec<[JointStatus; 4]>,
     pub feather_names: Vec<String>,
     pub feathers: Vec<Option<Vec<V3>>>,
     pub markers: Markers,
@@ -103,7 +105,10 @@ impl FitDir {
         } else {
             Vec::new()
         };
-        let joints = fit_dir::read_joints(&dir.join("joints.csv"))?;
+        let fit_dir::Joints {
+            poses: joints,
+            status: joint_status,
+        } = fit_dir::read_joints(&dir.join("joints.csv"))?;
         let (feather_names, feathers) = fit_dir::read_feathers(&dir.join("feathers.csv"))?;
         let markers = fit_dir::read_markers(&dir.join("markers.csv"))?;
         let n = joints.len();
@@ -135,6 +140,7 @@ impl FitDir {
             side,
             rig,
             joints,
+            joint_status,
             feather_names,
             feathers,
             markers,

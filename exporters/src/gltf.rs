@@ -16,7 +16,7 @@ use crate::fitdir::FitDir;
 use crate::skeleton::{self, Skeleton, y_up};
 use crate::surface;
 use crate::{Error, Result};
-use wingfit_core::wingmesh;
+use wingfit_core::wing::marker_mesh;
 
 /// The binary chunk being assembled, with glTF's alignment rules.
 #[derive(Default)]
@@ -282,12 +282,12 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
     // The study's marker mesh on the fitted markers, rigid on their joints like the rods: it
     // deforms with the one armature, and shows where the fit puts the markers the mesh joins.
     let fitted = skeleton::fitted_markers(fit, sk);
-    let vertex: Vec<Option<&skeleton::FittedMarker>> = wingmesh::VERTICES
+    let vertex: Vec<Option<&skeleton::FittedMarker>> = marker_mesh::VERTICES
         .iter()
         .map(|v| fitted.iter().find(|m| m.landmark == *v))
         .collect();
     let (mut mpos, mut mjnt, mut midx) = (Vec::new(), Vec::new(), Vec::<u32>::new());
-    for tri in wingmesh::TRIANGLES {
+    for tri in marker_mesh::TRIANGLES {
         if tri.iter().any(|&k| vertex[k].is_none()) {
             continue;
         }
@@ -352,7 +352,7 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
             name: Some("marker mesh".into()),
             mesh: Some(m),
             skin: Some(skin),
-            extras: extras(json!({ "vertices": wingmesh::VERTICES, "placement": "fitted" })),
+            extras: extras(json!({ "vertices": marker_mesh::VERTICES, "placement": "fitted" })),
             ..Default::default()
         }));
     }

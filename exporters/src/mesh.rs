@@ -115,7 +115,7 @@ pub struct MeshSet {
 }
 
 impl MeshSet {
-    pub fn load(rig_dir: &Path, meshes: &wingfit_core::rig::Meshes) -> Result<MeshSet> {
+    pub fn load(rig_dir: &Path, meshes: &wingfit_core::wing::rig::Meshes) -> Result<MeshSet> {
         let load = |f: &Option<String>| {
             f.as_ref()
                 .map(|f| ElementMesh::load_obj(&rig_dir.join(f)))

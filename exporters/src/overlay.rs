@@ -5,9 +5,9 @@
 
 use tiny_skia::{FillRule, LineCap, LineJoin, Mask, Paint, PathBuilder, Pixmap, Stroke, Transform};
 use wingfit_core::V3;
-use wingfit_core::pose::Pose;
 use wingfit_core::tracks::Provenance;
-use wingfit_core::wingmesh;
+use wingfit_core::wing::marker_mesh;
+use wingfit_core::wing::pose::Pose;
 
 use crate::fitdir::FitDir;
 use crate::skeleton::{FittedMarker, Skeleton};
@@ -97,13 +97,13 @@ pub fn draw(
         }
     }
     // The study's mesh on the measured markers, in the frames where all of its markers exist.
-    let verts: Option<Vec<V3>> = wingmesh::VERTICES
+    let verts: Option<Vec<V3>> = marker_mesh::VERTICES
         .iter()
         .map(|l| fit.markers.get(l, f))
         .collect();
     if let Some(v) = verts {
         let mut pb = PathBuilder::new();
-        for t in wingmesh::TRIANGLES {
+        for t in marker_mesh::TRIANGLES {
             view.polygon(&t.map(|k| v[k]), &mut pb);
         }
         if let Some(path) = pb.finish() {

@@ -6,10 +6,10 @@
 
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion};
 use wingfit_core::V3;
-use wingfit_core::feathers::insertion;
-use wingfit_core::pose::Pose;
-use wingfit_core::rig::BoneName;
 use wingfit_core::tracks::Provenance;
+use wingfit_core::wing::feathers::insertion;
+use wingfit_core::wing::pose::Pose;
+use wingfit_core::wing::rig::BoneName;
 
 use crate::fitdir::FitDir;
 use crate::{Error, Result};

@@ -260,7 +260,7 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
     bound_mesh(w, "WingSurface", &pts, &tris, &ji)?;
 
     // The study's marker mesh, glued to its eight markers, in the frames where all eight exist.
-    let verts = wingfit_core::wingmesh::VERTICES;
+    let verts = wingfit_core::wing::marker_mesh::VERTICES;
     let mut mesh_ts = String::new();
     for f in 0..fit.markers.n_frames {
         let p: Option<Vec<V3>> = verts.iter().map(|l| fit.markers.get(l, f)).collect();
@@ -279,7 +279,7 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         e(writeln!(
             w,
             "{}",
-            triangle_faces(&wingfit_core::wingmesh::TRIANGLES)
+            triangle_faces(&wingfit_core::wing::marker_mesh::TRIANGLES)
         ))?;
         e(writeln!(
             w,

@@ -9,9 +9,9 @@ use tiny_skia::{Path, PathBuilder};
 use wingfit_core::V3;
 use wingfit_core::camera::{Camera, ImageConvention};
 use wingfit_core::decompose;
-use wingfit_core::feathers::insertion;
-use wingfit_core::pose::Pose;
-use wingfit_core::rig::Rig;
+use wingfit_core::wing::feathers::insertion;
+use wingfit_core::wing::pose::Pose;
+use wingfit_core::wing::rig::Rig;
 
 use crate::surface::{self, Vertex};
 use crate::{Error, Result};

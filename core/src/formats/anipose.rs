@@ -32,7 +32,7 @@ struct RawCamera {
 pub fn read(path: &Path) -> Result<Vec<Lens>> {
     let text = super::read_text(path)?;
     let tables: BTreeMap<String, toml::Value> =
-        toml::from_str(&text).map_err(|e| crate::rig::toml_error(path, &text, &e))?;
+        toml::from_str(&text).map_err(|e| crate::wing::rig::toml_error(path, &text, &e))?;
     let mut out = Vec::new();
     for (key, v) in tables {
         // `metadata` and any other table without a camera matrix are not cameras.

@@ -5,11 +5,11 @@ use std::io::Write;
 
 use super::num;
 use crate::V3;
-use crate::body::BodyFrame;
-use crate::fit::Markers;
-use crate::kinematics::Angles;
-use crate::pose::Pose;
-use crate::rig::Rig;
+use crate::wing::body::BodyFrame;
+use crate::wing::kinematics::Angles;
+use crate::wing::markers::Markers;
+use crate::wing::pose::{FramePose, JOINTS, JointStatus, Pose};
+use crate::wing::rig::Rig;
 
 fn time(fps: f64, f: usize) -> String {
     num(f as f64 / fps)
@@ -19,21 +19,24 @@ fn xyz(v: Option<V3>) -> [String; 3] {
     v.map_or([f64::NAN; 3], |v| [v.x, v.y, v.z]).map(num)
 }
 
-pub fn write_joints(w: &mut impl Write, fps: f64, poses: &[Option<Pose>]) -> std::io::Result<()> {
+/// joints.csv: per joint `x,y,z` (NaN where the joint is unfitted), then per joint its status
+/// (`fitted`, `carried` or `unfitted`, see `JointStatus`).
+pub fn write_joints(w: &mut impl Write, fps: f64, frames: &[FramePose]) -> std::io::Result<()> {
     let mut h = vec!["frame".to_owned(), "time".to_owned()];
-    for j in ["shoulder", "elbow", "wrist", "manus_tip"] {
+    for j in JOINTS {
         for a in ["x", "y", "z"] {
             h.push(format!("{j}_{a}"));
         }
     }
+    h.extend(JOINTS.map(|j| format!("{j}_status")));
     writeln!(w, "{}", h.join(","))?;
-    for (f, pose) in poses.iter().enumerate() {
+    for (f, fr) in frames.iter().enumerate() {
         let mut row = vec![f.to_string(), time(fps, f)];
         for k in 0..4 {
-            row.extend(xyz(
-                pose.map(|p| [p.shoulder, p.elbow, p.wrist, p.manus_tip][k])
-            ));
+            let placed = fr.status[k] != JointStatus::Unfitted;
+            row.extend(xyz(fr.pose.filter(|_| placed).map(|p| p.joints()[k])));
         }
+        row.extend(fr.status.map(|s| s.as_str().to_owned()));
         writeln!(w, "{}", row.join(","))?;
     }
     Ok(())
@@ -141,26 +144,27 @@ pub fn write_mesh(
     Ok(())
 }
 
-/// Reads joints.csv back: one pose per frame, None where the frame was not fitted.
-pub fn read_joints(path: &std::path::Path) -> crate::Result<Vec<Option<Pose>>> {
-    let t = super::table::read(path, true)?;
-    let want = [
-        "frame",
-        "time",
-        "shoulder_x",
-        "shoulder_y",
-        "shoulder_z",
-        "elbow_x",
-        "elbow_y",
-        "elbow_z",
-        "wrist_x",
-        "wrist_y",
-        "wrist_z",
-        "manus_tip_x",
-        "manus_tip_y",
-        "manus_tip_z",
-    ];
-    if t.header != want {
+/// joints.csv read back.
+pub struct Joints {
+    /// One pose per frame, None where the frame was not fitted. A manus tip that joints.csv leaves
+    /// unfitted is held as `pose::hold_manus` holds it (its status says so).
+    pub poses: Vec<Option<Pose>>,
+    pub status: Vec<[JointStatus; 4]>,
+}
+
+/// Reads joints.csv back. A frame is fitted when its shoulder, elbow and wrist are.
+pub fn read_joints(path: &std::path::Path) -> crate::Result<Joints> {
+    let text = super::read_text(path)?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let mut want = vec!["frame".to_owned(), "time".to_owned()];
+    for j in JOINTS {
+        for a in ["x", "y", "z"] {
+            want.push(format!("{j}_{a}"));
+        }
+    }
+    want.extend(JOINTS.map(|j| format!("{j}_status")));
+    if header != want {
         return Err(crate::Error::parse(
             path,
             Some(1),
@@ -168,18 +172,54 @@ pub fn read_joints(path: &std::path::Path) -> crate::Result<Vec<Option<Pose>>> {
             format!("expected the joints.csv header `{}`", want.join(",")),
         ));
     }
-    Ok(t.rows
+    let bad = |line: usize, msg: String| crate::Error::parse(path, Some(line), None, msg);
+    let mut poses = Vec::new();
+    let mut status = Vec::new();
+    for (i, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells.len() != want.len() {
+            return Err(bad(
+                i + 2,
+                format!("{} fields where the header has {}", cells.len(), want.len()),
+            ));
+        }
+        let mut v = [0.0; 12];
+        for (k, c) in cells[2..14].iter().enumerate() {
+            v[k] = c
+                .parse::<f64>()
+                .map_err(|_| bad(i + 2, format!("`{c}` is not a number")))?;
+        }
+        let mut st = [JointStatus::Unfitted; 4];
+        for (k, c) in cells[14..].iter().enumerate() {
+            st[k] = JointStatus::parse(c)
+                .ok_or_else(|| bad(i + 2, format!("`{c}` is not a joint status")))?;
+        }
+        let p = |k: usize| V3::new(v[3 * k], v[3 * k + 1], v[3 * k + 2]);
+        let fitted =
+            (0..3).all(|k| st[k] != JointStatus::Unfitted && p(k).iter().all(|x| x.is_finite()));
+        poses.push(fitted.then(|| Pose {
+            shoulder: p(0),
+            elbow: p(1),
+            wrist: p(2),
+            manus_tip: p(3),
+        }));
+        status.push(st);
+    }
+    // A manus tip that was not placed is NaN in the file; the exports need one in every fitted frame.
+    for (pose, st) in poses.iter_mut().zip(&mut status) {
+        if pose.is_some_and(|p| !p.manus_tip.iter().all(|x| x.is_finite())) {
+            st[3] = JointStatus::Unfitted;
+        }
+    }
+    let manus = poses
         .iter()
-        .map(|r| {
-            let v = |k: usize| V3::new(r[k], r[k + 1], r[k + 2]);
-            r[2..14].iter().all(|x| x.is_finite()).then(|| Pose {
-                shoulder: v(2),
-                elbow: v(5),
-                wrist: v(8),
-                manus_tip: v(11),
-            })
-        })
-        .collect())
+        .zip(&status)
+        .filter(|(_, s)| s[3] != JointStatus::Unfitted)
+        .filter_map(|(p, _)| p.map(|p| (p.manus_tip - p.wrist).norm()))
+        .next()
+        .unwrap_or(0.02);
+    crate::wing::pose::hold_manus(&mut poses, &status, manus);
+    Ok(Joints { poses, status })
 }
 
 /// Reads feathers.csv back: the feather names and their tips per frame.
@@ -247,7 +287,7 @@ pub fn read_markers(path: &std::path::Path) -> crate::Result<Markers> {
         .chunks(4)
         .map(|c| {
             c[0].strip_suffix("_x")
-                .and_then(crate::rig::base_landmark)
+                .and_then(crate::wing::rig::base_landmark)
                 .ok_or_else(|| bad(1, &format!("`{}` is not a landmark column", c[0])))
         })
         .collect::<crate::Result<_>>()?;

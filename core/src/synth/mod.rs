@@ -1,7 +1,8 @@
 //! Synthetic cameras: pinhole cameras made from a position and a target, the study's two cameras
 //! (1280 x 1024), and random camera rigs and points for round-trip tests. The synthetic bird that
-//! these cameras film is in `synth_bird`.
+//! these cameras film is in `bird`.
 
+pub mod bird;
 use nalgebra::{Matrix3, Matrix3x4, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -5,12 +5,12 @@
 //! and the feathers spread, as in the study.
 
 use crate::V3;
-use crate::body::BodyFrame;
 use crate::error::Result;
-use crate::fit::Markers;
-use crate::nurbs::Nurbs;
-use crate::pose::Pose;
-use crate::rig::{BoneName, Rig, SHOULDER_POINT, Side};
+use crate::wing::body::BodyFrame;
+use crate::wing::markers::Markers;
+use crate::wing::nurbs::Nurbs;
+use crate::wing::pose::Pose;
+use crate::wing::rig::{BoneName, Rig, SHOULDER_POINT, Side};
 
 /// Where a feather inserts in this pose.
 pub fn insertion(pose: &Pose, bone: BoneName, at: f64) -> V3 {

@@ -11,15 +11,15 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use crate::V3;
-use crate::body::BodyFrame;
 use crate::camera::Camera;
-use crate::feathers::{control_points, feather_tips, insertion};
-use crate::fit::Markers;
-use crate::kinematics::{Angles, angles};
-use crate::pose::{Chain, Pose, forward};
-use crate::rig::{BoneName, Rig, Side, base_landmark};
 use crate::synth::study_cameras;
 use crate::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
+use crate::wing::body::BodyFrame;
+use crate::wing::feathers::{control_points, feather_tips, insertion};
+use crate::wing::kinematics::{Angles, angles};
+use crate::wing::markers::Markers;
+use crate::wing::pose::{Chain, Pose, forward};
+use crate::wing::rig::{BoneName, Rig, Side, base_landmark};
 
 #[derive(Debug, Clone, Copy)]
 pub struct BirdOptions {

@@ -10,11 +10,11 @@
 
 use crate::V3;
 use crate::band::Band;
-use crate::body::BodyFrame;
 use crate::error::Result;
-use crate::fit::Markers;
-use crate::pose::{Chain, FramePose, Pose, ShoulderModel, chain_of, forward, shoulder_at};
-use crate::rig::{BoneName, Rig, Side, base_landmark};
+use crate::wing::body::BodyFrame;
+use crate::wing::markers::Markers;
+use crate::wing::pose::{Chain, FramePose, Pose, ShoulderModel, chain_of, forward, shoulder_at};
+use crate::wing::rig::{BoneName, Rig, Side, base_landmark};
 
 /// Weights of the least-squares terms.
 #[derive(Debug, Clone, Copy)]
@@ -217,7 +217,7 @@ pub fn solve_lsq(
                 manus_tip: world(m),
             };
             let fp = &mut out[k];
-            fp.residuals = crate::pose::residuals(markers, &pose, k);
+            fp.residuals = crate::wing::pose::residuals(markers, &pose, k);
             // The analytic start's notes (a wrist moved into reach) do not apply to this pose.
             fp.note = None;
             fp.pose = Some(pose);

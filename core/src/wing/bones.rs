@@ -4,9 +4,9 @@
 
 use serde::Serialize;
 
-use crate::fit::Markers;
-use crate::rig::{BoneName, Rig};
 use crate::tracks::Provenance;
+use crate::wing::markers::Markers;
+use crate::wing::rig::{BoneName, Rig};
 
 /// A bone whose robust spread exceeds this fraction of its length is called unstable.
 pub const UNSTABLE_SPREAD: f64 = 0.05;
@@ -136,7 +136,7 @@ pub fn bone_lengths(rig: &Rig, markers: &Markers) -> BoneReport {
             )
         };
         out.push(MarkerReliability {
-            landmark: crate::rig::base_landmark(l).unwrap_or("?"),
+            landmark: crate::wing::rig::base_landmark(l).unwrap_or("?"),
             reliable,
             reason,
         });

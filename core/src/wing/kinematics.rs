@@ -11,9 +11,9 @@
 use serde::Serialize;
 
 use crate::V3;
-use crate::body::BodyFrame;
-use crate::pose::Pose;
-use crate::rig::Side;
+use crate::wing::body::BodyFrame;
+use crate::wing::pose::Pose;
+use crate::wing::rig::Side;
 
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Angles {

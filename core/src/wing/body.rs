@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use crate::V3;
 use crate::error::{Error, Result};
-use crate::fit::Markers;
+use crate::wing::markers::Markers;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct BodyFrame {
@@ -95,6 +95,24 @@ impl BodyFrame {
             left: up.cross(&forward).into(),
             speed_m_s: speed,
             descent_deg: (-velocity.dot(&up) / speed).asin().to_degrees(),
+            line_rms_m: 0.0,
+            fps,
+        }
+    }
+
+    /// A frame whose axes are given (a wind tunnel, hovering): `forward` is made horizontal, the
+    /// reference stays at `origin`, and nothing travels.
+    pub fn fixed(reference: &'static str, origin: V3, forward: V3, up: V3, fps: f64) -> BodyFrame {
+        let forward = (forward - up * forward.dot(&up)).normalize();
+        BodyFrame {
+            reference,
+            origin: origin.into(),
+            velocity: [0.0; 3],
+            up: up.into(),
+            forward: forward.into(),
+            left: up.cross(&forward).into(),
+            speed_m_s: 0.0,
+            descent_deg: 0.0,
             line_rms_m: 0.0,
             fps,
         }

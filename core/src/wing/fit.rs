@@ -7,110 +7,17 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::V3;
-use crate::body::BodyFrame;
-use crate::bones::{BoneReport, bone_lengths};
 use crate::error::{Error, Result};
-use crate::feathers::{control_points, feather_tips};
-use crate::kinematics::{Angles, WingbeatSummary, angles, wingbeats};
-use crate::pose::{FramePose, ShoulderModel, correct_offsets, fit_sphere, solve_analytic};
-use crate::rig::{BoneName, Rig, SHOULDER_POINT, Side, base_landmark};
 use crate::session::Solver;
-use crate::tracks::{Provenance, Tracks3d};
-use crate::wingmesh::{VERTICES, area_and_span};
-
-/// 3D markers by rig landmark, in metres. Dorsal duplicates are merged with their ventral twin.
-#[derive(Debug, Clone)]
-pub struct Markers {
-    pub n_frames: usize,
-    tracks: BTreeMap<&'static str, (Vec<Option<V3>>, Vec<Provenance>)>,
-}
-
-impl Markers {
-    pub fn new(n_frames: usize) -> Self {
-        Markers {
-            n_frames,
-            tracks: BTreeMap::new(),
-        }
-    }
-
-    /// From reconstructed tracks and the session's map of capture point -> landmark.
-    pub fn from_tracks(t: &Tracks3d, map: &BTreeMap<String, String>) -> Result<Markers> {
-        let scale = t.units.metres_per_unit();
-        let mut m = Markers::new(t.n_frames);
-        // Sum of positions and counts per landmark and frame, to average ventral and dorsal twins.
-        let mut acc: BTreeMap<&'static str, Vec<(V3, usize, Provenance)>> = BTreeMap::new();
-        for (point, landmark) in map {
-            let p = t
-                .point_names
-                .iter()
-                .position(|n| n == point)
-                .ok_or_else(|| {
-                    Error::invalid(format!(
-                        "the session maps capture point `{point}`, but the capture has only: {}",
-                        t.point_names.join(", ")
-                    ))
-                })?;
-            let l = base_landmark(landmark)
-                .ok_or_else(|| Error::invalid(format!("unknown landmark `{landmark}`")))?;
-            let a = acc
-                .entry(l)
-                .or_insert_with(|| vec![(V3::zeros(), 0, Provenance::Measured); t.n_frames]);
-            for (f, s) in t.series(p).iter().enumerate() {
-                if s.is_present() {
-                    a[f].0 += V3::from(s.xyz) * scale;
-                    a[f].1 += 1;
-                    a[f].2 = a[f].2.combine(s.provenance);
-                }
-            }
-        }
-        for (l, a) in acc {
-            let pos = a
-                .iter()
-                .map(|(s, n, _)| (*n > 0).then(|| s / *n as f64))
-                .collect();
-            let prov = a
-                .iter()
-                .map(|(_, n, p)| if *n > 0 { *p } else { Provenance::Missing })
-                .collect();
-            m.tracks.insert(l, (pos, prov));
-        }
-        Ok(m)
-    }
-
-    pub fn insert(&mut self, landmark: &'static str, pos: Vec<Option<V3>>, prov: Vec<Provenance>) {
-        self.tracks.insert(landmark, (pos, prov));
-    }
-
-    pub fn get(&self, landmark: &str, f: usize) -> Option<V3> {
-        self.tracks
-            .get(landmark)
-            .and_then(|t| t.0.get(f).copied().flatten())
-    }
-
-    pub fn provenance(&self, landmark: &str, f: usize) -> Provenance {
-        self.tracks
-            .get(landmark)
-            .map_or(Provenance::Missing, |t| t.1[f])
-    }
-
-    /// A landmark's whole track: positions and provenance, one per frame (empty when absent), for
-    /// loops over frames that would otherwise look the landmark up at every frame.
-    pub fn series(&self, landmark: &str) -> (&[Option<V3>], &[Provenance]) {
-        self.tracks
-            .get(landmark)
-            .map_or((&[][..], &[][..]), |t| (&t.0[..], &t.1[..]))
-    }
-
-    pub fn count(&self, landmark: &str) -> usize {
-        self.tracks
-            .get(landmark)
-            .map_or(0, |t| t.0.iter().flatten().count())
-    }
-
-    pub fn landmarks(&self) -> impl Iterator<Item = &'static str> + '_ {
-        self.tracks.keys().copied()
-    }
-}
+use crate::tracks::Provenance;
+use crate::wing::body::BodyFrame;
+use crate::wing::bones::{BoneReport, bone_lengths};
+use crate::wing::feathers::{control_points, feather_tips};
+use crate::wing::kinematics::{Angles, WingbeatSummary, angles, wingbeats};
+use crate::wing::marker_mesh::{VERTICES, area_and_span};
+use crate::wing::markers::Markers;
+use crate::wing::pose::{FramePose, ShoulderModel, correct_offsets, fit_sphere, solve_analytic};
+use crate::wing::rig::{BoneName, Rig, SHOULDER_POINT, Side};
 
 #[derive(Debug, Clone, Copy)]
 pub struct FitOptions {
@@ -232,14 +139,14 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: FitOptions) -> 
     // Residuals are reported against the markers as measured.
     for (f, fr) in analytic.iter_mut().enumerate() {
         if let Some(p) = fr.pose {
-            fr.residuals = crate::pose::residuals(markers, &p, f);
+            fr.residuals = crate::wing::pose::residuals(markers, &p, f);
         }
     }
     let frames = match opts.solver {
         Solver::Analytic => analytic,
         Solver::Lsq => {
             let trust = |l: &str| bones.reliable(l);
-            crate::lsq::solve_lsq(
+            crate::wing::lsq::solve_lsq(
                 rig,
                 markers,
                 &body,
@@ -248,11 +155,15 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: FitOptions) -> 
                 &trust,
                 opts.side,
                 &analytic,
-                &crate::lsq::LsqOptions::default(),
+                &crate::wing::lsq::LsqOptions::default(),
             )?
         }
     };
 
+    let mut frames = frames;
+    for fr in frames.iter_mut().filter(|f| f.pose.is_some()) {
+        fr.status = [crate::wing::pose::JointStatus::Fitted; 4];
+    }
     let n = markers.n_frames;
     let lateral = body.from_body(&V3::new(0.0, opts.side.lateral_sign(), 0.0));
     // Frames are independent from here on.

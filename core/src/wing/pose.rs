@@ -13,8 +13,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::V3;
-use crate::body::BodyFrame;
-use crate::fit::Markers;
+use crate::wing::body::BodyFrame;
+use crate::wing::markers::Markers;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {
@@ -31,9 +31,93 @@ pub enum SwivelSource {
     S2Plane,
 }
 
+/// Where a joint's position in a frame comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum JointStatus {
+    /// Placed by this frame's markers.
+    Fitted,
+    /// Interpolated across a gap of at most `max_gap` frames between fitted frames.
+    Carried,
+    /// Not placed: a longer gap, or no markers at all. joints.csv writes NaN.
+    #[default]
+    Unfitted,
+}
+
+impl JointStatus {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JointStatus::Fitted => "fitted",
+            JointStatus::Carried => "carried",
+            JointStatus::Unfitted => "unfitted",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<JointStatus> {
+        [
+            JointStatus::Fitted,
+            JointStatus::Carried,
+            JointStatus::Unfitted,
+        ]
+        .into_iter()
+        .find(|j| j.as_str() == s)
+    }
+}
+
+/// The joints of a pose, in `Pose`'s order and as joints.csv names them.
+pub const JOINTS: [&str; 4] = ["shoulder", "elbow", "wrist", "manus_tip"];
+
+impl Pose {
+    pub fn joints(&self) -> [V3; 4] {
+        [self.shoulder, self.elbow, self.wrist, self.manus_tip]
+    }
+}
+
+/// Manus tips that no marker placed, held at the manus's direction in the forearm's frame (the
+/// forearm and the arm plane's normal) from the nearest frame whose manus was placed, or
+/// straight along the forearm when none was. The exports need a manus bone in every fitted frame;
+/// the status stays `Unfitted`, so joints.csv writes NaN and the exports flag it.
+pub fn hold_manus(poses: &mut [Option<Pose>], status: &[[JointStatus; 4]], lengths_manus: f64) {
+    let frame_of = |p: &Pose| {
+        let x = (p.wrist - p.elbow).normalize();
+        let n = (p.elbow - p.shoulder).cross(&(p.wrist - p.elbow));
+        let z = if n.norm() > 1e-12 {
+            n.normalize()
+        } else {
+            perp(V3::new(0.0, 0.0, 1.0), x)
+        };
+        (x, z.cross(&x), z)
+    };
+    let placed: Vec<usize> = (0..poses.len())
+        .filter(|&f| poses[f].is_some() && status[f][3] != JointStatus::Unfitted)
+        .collect();
+    for f in 0..poses.len() {
+        let Some(p) = poses[f] else { continue };
+        if status[f][3] != JointStatus::Unfitted {
+            continue;
+        }
+        let near = placed
+            .iter()
+            .min_by_key(|&&g| g.abs_diff(f))
+            .and_then(|&g| poses[g]);
+        let (x, y, z) = frame_of(&p);
+        let local = near.map_or(V3::new(lengths_manus, 0.0, 0.0), |q| {
+            let (qx, qy, qz) = frame_of(&q);
+            let d = q.manus_tip - q.wrist;
+            V3::new(d.dot(&qx), d.dot(&qy), d.dot(&qz))
+        });
+        poses[f] = Some(Pose {
+            manus_tip: p.wrist + x * local.x + y * local.y + z * local.z,
+            ..p
+        });
+    }
+}
+
 #[derive(Debug, Clone, Default)]
 pub struct FramePose {
     pub pose: Option<Pose>,
+    /// Per joint (`JOINTS` order): placed by markers, carried through a gap, or not placed.
+    pub status: [JointStatus; 4],
     pub swivel: Option<SwivelSource>,
     /// Distance of each marker from its fitted landmark, metres.
     pub residuals: BTreeMap<&'static str, f64>,
@@ -398,14 +482,14 @@ mod chain_tests {
 /// Markers moved back onto their landmarks: each sits `offset` ventral of its landmark (the rig
 /// says how far), along the arm plane's normal in the given poses.
 pub fn correct_offsets(
-    rig: &crate::rig::Rig,
+    rig: &crate::wing::rig::Rig,
     markers: &Markers,
     poses: &[FramePose],
     up: V3,
 ) -> Markers {
     let mut out = markers.clone();
     for m in &rig.markers {
-        let Some(l) = crate::rig::base_landmark(&m.landmark) else {
+        let Some(l) = crate::wing::rig::base_landmark(&m.landmark) else {
             continue;
         };
         if m.offset == 0.0 || markers.count(l) == 0 {

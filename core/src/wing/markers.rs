@@ -1,0 +1,103 @@
+//! The capture's 3D markers by rig landmark, in metres, with each sample's provenance: what every
+//! part of the wing fit reads. Dorsal duplicates are merged with their ventral twin.
+
+use std::collections::BTreeMap;
+
+use crate::V3;
+use crate::error::{Error, Result};
+use crate::tracks::{Provenance, Tracks3d};
+use crate::wing::rig::base_landmark;
+
+/// 3D markers by rig landmark, in metres. Dorsal duplicates are merged with their ventral twin.
+#[derive(Debug, Clone)]
+pub struct Markers {
+    pub n_frames: usize,
+    tracks: BTreeMap<&'static str, (Vec<Option<V3>>, Vec<Provenance>)>,
+}
+
+impl Markers {
+    pub fn new(n_frames: usize) -> Self {
+        Markers {
+            n_frames,
+            tracks: BTreeMap::new(),
+        }
+    }
+
+    /// From reconstructed tracks and the session's map of capture point -> landmark.
+    pub fn from_tracks(t: &Tracks3d, map: &BTreeMap<String, String>) -> Result<Markers> {
+        let scale = t.units.metres_per_unit();
+        let mut m = Markers::new(t.n_frames);
+        // Sum of positions and counts per landmark and frame, to average ventral and dorsal twins.
+        let mut acc: BTreeMap<&'static str, Vec<(V3, usize, Provenance)>> = BTreeMap::new();
+        for (point, landmark) in map {
+            let p = t
+                .point_names
+                .iter()
+                .position(|n| n == point)
+                .ok_or_else(|| {
+                    Error::invalid(format!(
+                        "the session maps capture point `{point}`, but the capture has only: {}",
+                        t.point_names.join(", ")
+                    ))
+                })?;
+            let l = base_landmark(landmark)
+                .ok_or_else(|| Error::invalid(format!("unknown landmark `{landmark}`")))?;
+            let a = acc
+                .entry(l)
+                .or_insert_with(|| vec![(V3::zeros(), 0, Provenance::Measured); t.n_frames]);
+            for (f, s) in t.series(p).iter().enumerate() {
+                if s.is_present() {
+                    a[f].0 += V3::from(s.xyz) * scale;
+                    a[f].1 += 1;
+                    a[f].2 = a[f].2.combine(s.provenance);
+                }
+            }
+        }
+        for (l, a) in acc {
+            let pos = a
+                .iter()
+                .map(|(s, n, _)| (*n > 0).then(|| s / *n as f64))
+                .collect();
+            let prov = a
+                .iter()
+                .map(|(_, n, p)| if *n > 0 { *p } else { Provenance::Missing })
+                .collect();
+            m.tracks.insert(l, (pos, prov));
+        }
+        Ok(m)
+    }
+
+    pub fn insert(&mut self, landmark: &'static str, pos: Vec<Option<V3>>, prov: Vec<Provenance>) {
+        self.tracks.insert(landmark, (pos, prov));
+    }
+
+    pub fn get(&self, landmark: &str, f: usize) -> Option<V3> {
+        self.tracks
+            .get(landmark)
+            .and_then(|t| t.0.get(f).copied().flatten())
+    }
+
+    pub fn provenance(&self, landmark: &str, f: usize) -> Provenance {
+        self.tracks
+            .get(landmark)
+            .map_or(Provenance::Missing, |t| t.1[f])
+    }
+
+    /// A landmark's whole track: positions and provenance, one per frame (empty when absent), for
+    /// loops over frames that would otherwise look the landmark up at every frame.
+    pub fn series(&self, landmark: &str) -> (&[Option<V3>], &[Provenance]) {
+        self.tracks
+            .get(landmark)
+            .map_or((&[][..], &[][..]), |t| (&t.0[..], &t.1[..]))
+    }
+
+    pub fn count(&self, landmark: &str) -> usize {
+        self.tracks
+            .get(landmark)
+            .map_or(0, |t| t.0.iter().flatten().count())
+    }
+
+    pub fn landmarks(&self) -> impl Iterator<Item = &'static str> + '_ {
+        self.tracks.keys().copied()
+    }
+}
