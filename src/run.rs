@@ -91,19 +91,36 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     recon.units = session.units;
     let markers = Markers::from_tracks(&recon, &session.markers)
         .with_context(|| format!("{}", a.session.display()))?;
+    // Each landmark's reconstruction noise in metres, for the fit's residual warnings.
+    let mut noise_m = std::collections::BTreeMap::new();
+    if !cameras.is_empty() {
+        let scale = recon.units.metres_per_unit();
+        for (p, v) in wingfit_core::reconstruct::noise(&recon, &cameras)
+            .into_iter()
+            .enumerate()
+        {
+            let landmark = session
+                .markers
+                .get(&recon.point_names[p])
+                .and_then(|l| wingfit_core::wing::rig::base_landmark(l));
+            if let (Some(l), true) = (landmark, v.is_finite()) {
+                noise_m.entry(l).or_insert(v * scale);
+            }
+        }
+    }
     let solver = match a.solver {
         Some(SolverArg::Analytic) => Solver::Analytic,
         Some(SolverArg::Lsq) => Solver::Lsq,
         None => session.solver,
     };
-    let result = fit(
-        &rig,
-        &markers,
-        V3::from(session.up),
-        session.fps,
-        FitOptions { solver, side },
-    )
-    .with_context(|| format!("fitting {}", a.session.display()))?;
+    let opts = FitOptions {
+        forward: session.forward.map(V3::from),
+        max_gap: session.max_gap,
+        noise_m,
+        ..FitOptions::new(solver, side)
+    };
+    let result = fit(&rig, &markers, V3::from(session.up), session.fps, &opts)
+        .with_context(|| format!("fitting {}", a.session.display()))?;
     let report = result.report(&markers);
     let mut out = Outputs::default();
     let fps = session.fps;
@@ -217,11 +234,48 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     for m in report.bones.markers.iter().filter(|m| !m.reliable) {
         outln!("  marker {} looks unreliable: {}", m.landmark, m.reason);
     }
-    outln!(
-        "  flight {:.2} m/s, descending {:.1} deg",
-        report.body.speed_m_s,
-        report.body.descent_deg
-    );
+    match (report.body.speed_m_s, report.body.descent_deg) {
+        (Some(v), Some(d)) => outln!("  flight {v:.2} m/s, descending {d:.1} deg"),
+        _ => outln!(
+            "  the bird does not travel (forward from {})",
+            report.body.forward_source
+        ),
+    }
+    for r in report.marker_residuals {
+        let which = |d: Option<wingfit_core::wing::residuals::Distances>, what: &str| {
+            d.map(|d| {
+                format!(
+                    "{:.2} mm RMS, max {:.2} mm over {} {what} frames",
+                    d.rms_m * 1e3,
+                    d.max_m * 1e3,
+                    d.frames
+                )
+            })
+        };
+        let parts: Vec<String> = [
+            which(r.measured, "measured"),
+            which(r.smoothed, "smoothed"),
+            which(r.filled, "filled"),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        let joint = r.joint_to_marker.map_or(String::new(), |d| {
+            format!("; its joint {:.2} mm RMS from it", d.rms_m * 1e3)
+        });
+        if !parts.is_empty() {
+            outln!(
+                "  {:<9} fitted {} to marker: {}{joint}",
+                r.landmark,
+                if r.kind == "joint" {
+                    "marker"
+                } else {
+                    "feather"
+                },
+                parts.join("; ")
+            );
+        }
+    }
     match report.wingbeats.frequency_hz {
         Some(f) => outln!(
             "  wingbeat {:.2} Hz over {} full cycles, downstroke {}",

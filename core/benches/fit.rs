@@ -55,17 +55,7 @@ fn bench_fit(c: &mut Criterion) {
     for solver in [Solver::Analytic, Solver::Lsq] {
         g.bench_function(format!("fit 5,000 frames ({solver:?})"), |b| {
             b.iter(|| {
-                fit(
-                    &rig,
-                    &m,
-                    up,
-                    500.0,
-                    FitOptions {
-                        solver,
-                        side: Side::Right,
-                    },
-                )
-                .expect("fits")
+                fit(&rig, &m, up, 500.0, &FitOptions::new(solver, Side::Right)).expect("fits")
             })
         });
     }

@@ -349,3 +349,51 @@ fn sample_sd(it: impl Iterator<Item = f64> + Clone) -> f64 {
     let ss: f64 = it.map(|x| (x - mean).powi(2)).sum();
     (ss / (n - 1) as f64).sqrt()
 }
+
+/// Each point's reconstruction noise in the calibration frame's units: the median over its
+/// measured samples of the DLT residual (pixels) times the length one pixel spans at the point
+/// in the cameras that saw it. NaN for a point with no measured, reconstructed sample.
+pub fn noise(tracks: &Tracks3d, cameras: &[Camera]) -> Vec<f64> {
+    (0..tracks.point_names.len())
+        .map(|p| {
+            let mut v: Vec<f64> = tracks
+                .series(p)
+                .iter()
+                .filter(|s| s.provenance == Provenance::Measured && s.residual.is_finite())
+                .filter_map(|s| {
+                    let used: Vec<&Camera> = cameras
+                        .iter()
+                        .enumerate()
+                        .filter(|(k, _)| s.cameras & (1 << k) != 0)
+                        .map(|(_, c)| c)
+                        .collect();
+                    let span = used.iter().map(|c| length_per_pixel(c, s.xyz)).sum::<f64>()
+                        / used.len() as f64;
+                    let v = s.residual * span;
+                    v.is_finite().then_some(v)
+                })
+                .collect();
+            v.sort_by(f64::total_cmp);
+            if v.is_empty() {
+                f64::NAN
+            } else {
+                v[v.len() / 2]
+            }
+        })
+        .collect()
+}
+
+/// How far a point moves for one pixel in a camera's image, by finite differences along the
+/// calibration axes (the RMS image motion per unit of motion, inverted).
+fn length_per_pixel(c: &Camera, x: [f64; 3]) -> f64 {
+    let h = 1e-4 * (x[0].abs() + x[1].abs() + x[2].abs()).max(1.0);
+    let uv = c.project_raw(x);
+    let mut ss = 0.0;
+    for k in 0..3 {
+        let mut y = x;
+        y[k] += h;
+        let q = c.project_raw(y);
+        ss += ((q[0] - uv[0]).powi(2) + (q[1] - uv[1]).powi(2)) / (h * h);
+    }
+    (ss / 3.0).sqrt().recip()
+}

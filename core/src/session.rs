@@ -39,6 +39,13 @@ struct Raw {
     /// One table per DLT column, in camera order.
     #[serde(default)]
     camera: Vec<RawCamera>,
+    body: Option<RawBody>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBody {
+    forward: Spanned<toml::Value>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -122,6 +129,9 @@ pub struct Session {
     /// Capture point name -> rig landmark.
     pub markers: BTreeMap<String, String>,
     pub cameras: Vec<CameraSpec>,
+    /// The bird's forward axis in the calibration frame (`[body] forward`), a unit vector: for a
+    /// wind tunnel or hovering, where the direction of travel is noise.
+    pub forward: Option<[f64; 3]>,
 }
 
 pub fn parse_up(s: &str) -> Option<[f64; 3]> {
@@ -221,6 +231,54 @@ impl Session {
             }
             markers.insert(point, name);
         }
+        let forward = match &raw.body {
+            None => None,
+            Some(b) => {
+                let line = line_of(&text, b.forward.span().start);
+                let bad = |msg: String| Error::parse(path, Some(line), Some("body.forward"), msg);
+                let v = match b.forward.get_ref() {
+                    toml::Value::String(s) => parse_up(s).ok_or_else(|| {
+                        bad(format!(
+                            "`{s}`: use +x, -x, +y, -y, +z, -z or a vector [x, y, z]"
+                        ))
+                    })?,
+                    toml::Value::Array(a) if a.len() == 3 => {
+                        let mut v = [0.0; 3];
+                        for (k, x) in a.iter().enumerate() {
+                            v[k] = match x {
+                                toml::Value::Float(f) => *f,
+                                toml::Value::Integer(i) => *i as f64,
+                                _ => return Err(bad(format!("`{x}` is not a number"))),
+                            };
+                        }
+                        v
+                    }
+                    other => {
+                        return Err(bad(format!(
+                            "`{other}`: use +x, -x, +y, -y, +z, -z or a vector [x, y, z]"
+                        )));
+                    }
+                };
+                let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                let horizontal = {
+                    let d = v[0] * up[0] + v[1] * up[1] + v[2] * up[2];
+                    let h = [v[0] - d * up[0], v[1] - d * up[1], v[2] - d * up[2]];
+                    (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt()
+                };
+                if !(n.is_finite() && n > 0.0) {
+                    return Err(bad(
+                        "a forward vector needs a finite, non-zero length".into()
+                    ));
+                }
+                if horizontal < 1e-3 * n {
+                    return Err(bad(format!(
+                        "forward cannot be the up axis ({}): the bird's forward is horizontal",
+                        raw.up
+                    )));
+                }
+                Some(v.map(|x| x / n))
+            }
+        };
         let mut cameras = Vec::with_capacity(raw.camera.len());
         for (i, c) in raw.camera.into_iter().enumerate() {
             let field = |f: &str| format!("camera[{i}].{f}");
@@ -278,6 +336,7 @@ impl Session {
             max_gap: c.max_gap,
             smooth: c.smooth,
             markers,
+            forward,
         })
     }
 }

@@ -79,7 +79,7 @@ fn run_with(rig: &Rig, side: Side, seed: u64, solver: Solver) -> Errors {
         &markers,
         V3::new(0.0, 0.0, 1.0),
         500.0,
-        FitOptions { solver, side },
+        &FitOptions::new(solver, side),
     )
     .unwrap();
     let (mut j2, mut nj, mut a2, mut na, mut f2, mut nf, mut fitted) = (0.0, 0, 0.0, 0, 0.0, 0, 0);

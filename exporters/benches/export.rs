@@ -39,10 +39,7 @@ fn bench_export(c: &mut Criterion) {
         &markers,
         V3::new(0.0, 0.0, 1.0),
         500.0,
-        FitOptions {
-            solver: Solver::Analytic,
-            side: Side::Right,
-        },
+        &FitOptions::new(Solver::Analytic, Side::Right),
     )
     .expect("fit");
     let dir = tempfile::tempdir().expect("temp dir");

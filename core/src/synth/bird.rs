@@ -15,7 +15,7 @@ use crate::camera::Camera;
 use crate::synth::study_cameras;
 use crate::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
 use crate::wing::body::BodyFrame;
-use crate::wing::feathers::{control_points, feather_tips, insertion};
+use crate::wing::feathers::{FeatherPlan, control_points, feather_tips, insertion};
 use crate::wing::kinematics::{Angles, angles};
 use crate::wing::markers::Markers;
 use crate::wing::pose::{Chain, Pose, forward};
@@ -86,7 +86,7 @@ fn phase(t: f64, o: &BirdOptions, phase0: f64) -> f64 {
 fn marker_landmarks(rig: &Rig) -> Vec<(&'static str, f64)> {
     rig.markers
         .iter()
-        .filter_map(|m| base_landmark(&m.landmark).map(|l| (l, m.offset)))
+        .filter_map(|m| base_landmark(&m.landmark).map(|l| (l, -m.offset.vector().z)))
         .collect()
 }
 
@@ -117,6 +117,11 @@ pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
     let mut truth_angles = Vec::with_capacity(o.n_frames);
     let mut feathers = Vec::with_capacity(o.n_frames);
     let mut phases = Vec::with_capacity(o.n_frames);
+    // This generator lays its true feathers on the study's control-point curve (see `fly`'s note).
+    let plan = FeatherPlan {
+        kind: crate::wing::rig::CurveKind::Control,
+        ..FeatherPlan::of_rig(rig)
+    };
     for f in 0..o.n_frames {
         let t = f as f64 / o.fps;
         let psi = phase(t, o, phase0);
@@ -131,6 +136,9 @@ pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
         };
         let wr = chain.wrist;
         let ([e_o, w_o, m_o], nrm) = forward(&chain, [lh, lf, lm]);
+        // This generator was made with the arm normal turned to face up; it keeps that, so the
+        // bundled sample stays the capture it was (the independent generator does not).
+        let nrm = if nrm.z < 0.0 { -nrm } else { nrm };
         let fd = (w_o - e_o) / lf;
         let md = (m_o - w_o) / lm;
         let s_b = V3::from(rig.shoulder_from_hip);
@@ -201,7 +209,7 @@ pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
         }
         let ctrl = control_points(rig, o.side, &exact, &body, &pose, 0);
         let tips = ctrl
-            .and_then(|c| feather_tips(rig, &pose, c).ok())
+            .and_then(|c| feather_tips(rig, &pose, c, &plan).ok())
             .map_or_else(|| vec![V3::repeat(f64::NAN); rig.feathers.len()], |t| t.0);
         truth_angles.push(angles(&pose, &body, o.side));
         poses.push(pose);

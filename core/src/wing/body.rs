@@ -1,6 +1,7 @@
-//! The body frame: the direction of travel from a linear fit of a body or shoulder marker, flight
-//! speed and descent angle, and trajectories re-expressed relative to the moving reference (the
-//! study's "frozen" view). Body axes: forward (horizontal component of travel), left, up.
+//! The body frame: forward from the session's `[body] forward` or else from the direction of
+//! travel (a linear fit of the shoulder or hip marker), flight speed and descent angle when the bird
+//! travels, and trajectories re-expressed relative to the moving reference (the study's "frozen"
+//! view). Body axes: forward (horizontal), left, up.
 
 use serde::Serialize;
 
@@ -19,24 +20,52 @@ pub struct BodyFrame {
     pub up: [f64; 3],
     pub forward: [f64; 3],
     pub left: [f64; 3],
-    pub speed_m_s: f64,
-    /// Positive when the bird descends.
-    pub descent_deg: f64,
+    /// Where `forward` comes from: `session` (`[body] forward`) or `travel` (the direction of travel).
+    pub forward_source: &'static str,
+    /// Whether the reference travels at least `travel_threshold_m_s`: flight speed and descent are
+    /// reported only then (a bird in a wind tunnel or hovering does not travel).
+    pub travels: bool,
+    pub travel_threshold_m_s: f64,
+    /// The reference's speed along its fitted line, m/s, when it travels.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub speed_m_s: Option<f64>,
+    /// Positive when the bird descends; when it travels.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub descent_deg: Option<f64>,
     /// RMS distance of the reference marker from its fitted line, metres: how straight the flight was.
     pub line_rms_m: f64,
+    /// How the moving reference is placed in each frame: `line` (the fitted straight path, for a
+    /// travelling bird) or `smoothed` (the reference marker averaged over one wingbeat, for a bird
+    /// that holds station and drifts, as in a wind tunnel).
+    pub reference_path: &'static str,
+    /// The averaging window of a `smoothed` path, frames.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub smoothing_frames: Option<usize>,
+    #[serde(skip)]
+    track: Option<Vec<V3>>,
     fps: f64,
 }
 
 impl BodyFrame {
-    /// Fits the line to the shoulder marker (the study's choice), or else the hip.
-    pub fn fit(markers: &Markers, up: V3, fps: f64) -> Result<BodyFrame> {
+    /// Fits the line to the shoulder marker (the study's choice), or else the hip. `forward`, when
+    /// given (the session's `[body] forward`), replaces the direction of travel. A reference slower
+    /// than `travel_threshold_m_s` does not travel: without `forward` its direction is noise, and the
+    /// returned warning names the session key that fixes it.
+    pub fn fit(
+        markers: &Markers,
+        up: V3,
+        fps: f64,
+        forward: Option<V3>,
+        travel_threshold_m_s: f64,
+    ) -> Result<(BodyFrame, Option<String>)> {
         let reference = ["shoulder", "hip"]
             .into_iter()
-            .find(|l| markers.count(l) >= 10)
+            .find(|l| markers.count(l) >= crate::wing::MIN_FRAMES)
             .ok_or_else(|| {
-                Error::invalid(
-                    "the direction of travel needs a shoulder or hip marker present in at least 10 frames",
-                )
+                Error::invalid(format!(
+                    "the body frame needs a shoulder or hip marker present in at least {} frames",
+                    crate::wing::MIN_FRAMES
+                ))
             })?;
         let pts: Vec<(f64, V3)> = (0..markers.n_frames)
             .filter_map(|f| markers.get(reference, f).map(|p| (f as f64 / fps, p)))
@@ -54,26 +83,48 @@ impl BodyFrame {
             / n)
             .sqrt();
         let speed = v.norm();
+        let travels = speed >= travel_threshold_m_s;
         let horizontal = v - up * v.dot(&up);
-        if horizontal.norm() < 1e-6 * speed.max(1e-12) || speed < 1e-6 {
+        let mut warning = None;
+        let (forward, source) = match forward {
+            Some(f) => (f - up * f.dot(&up), "session"),
+            None => {
+                if !travels {
+                    warning = Some(format!(
+                        "the {reference} marker travels {speed:.2} m/s, under {travel_threshold_m_s:.2} m/s (about a body length a second): its direction of travel is noise, so the body axes are too. Set the bird's forward axis in the session: [body] forward = \"+x\" (or -x, +y, -y, +z, -z, or [x, y, z])"
+                    ));
+                }
+                (horizontal, "travel")
+            }
+        };
+        if forward.norm() < 1e-9 {
             return Err(Error::invalid(
-                "the reference marker does not travel horizontally; no direction of travel",
+                "no horizontal forward direction: the reference does not travel horizontally (set [body] forward in the session)",
             ));
         }
-        let forward = horizontal.normalize();
+        let forward = forward.normalize();
         let left = up.cross(&forward);
-        Ok(BodyFrame {
-            reference,
-            origin: origin.into(),
-            velocity: v.into(),
-            up: up.into(),
-            forward: forward.into(),
-            left: left.into(),
-            speed_m_s: speed,
-            descent_deg: (-v.dot(&up) / speed).asin().to_degrees(),
-            line_rms_m: line_rms,
-            fps,
-        })
+        Ok((
+            BodyFrame {
+                reference,
+                origin: origin.into(),
+                velocity: v.into(),
+                up: up.into(),
+                forward: forward.into(),
+                left: left.into(),
+                forward_source: source,
+                travels,
+                travel_threshold_m_s,
+                speed_m_s: travels.then_some(speed),
+                descent_deg: travels.then(|| (-v.dot(&up) / speed).asin().to_degrees()),
+                line_rms_m: line_rms,
+                reference_path: "line",
+                smoothing_frames: None,
+                track: None,
+                fps,
+            },
+            warning,
+        ))
     }
 
     /// A frame from a known straight flight path (for synthetic ground truth).
@@ -93,9 +144,15 @@ impl BodyFrame {
             up: up.into(),
             forward: forward.into(),
             left: up.cross(&forward).into(),
-            speed_m_s: speed,
-            descent_deg: (-velocity.dot(&up) / speed).asin().to_degrees(),
+            forward_source: "travel",
+            travels: true,
+            travel_threshold_m_s: 0.0,
+            speed_m_s: Some(speed),
+            descent_deg: Some((-velocity.dot(&up) / speed).asin().to_degrees()),
             line_rms_m: 0.0,
+            reference_path: "line",
+            smoothing_frames: None,
+            track: None,
             fps,
         }
     }
@@ -111,9 +168,15 @@ impl BodyFrame {
             up: up.into(),
             forward: forward.into(),
             left: up.cross(&forward).into(),
-            speed_m_s: 0.0,
-            descent_deg: 0.0,
+            forward_source: "session",
+            travels: false,
+            travel_threshold_m_s: 0.0,
+            speed_m_s: None,
+            descent_deg: None,
             line_rms_m: 0.0,
+            reference_path: "line",
+            smoothing_frames: None,
+            track: None,
             fps,
         }
     }
@@ -122,9 +185,55 @@ impl BodyFrame {
         self.fps
     }
 
-    /// The reference's fitted position in a frame.
+    /// The reference's position in a frame: on the fitted line, or on the smoothed path.
     pub fn reference_at(&self, frame: usize) -> V3 {
-        V3::from(self.origin) + V3::from(self.velocity) * (frame as f64 / self.fps)
+        match &self.track {
+            Some(t) if !t.is_empty() => t[frame.min(t.len() - 1)],
+            _ => V3::from(self.origin) + V3::from(self.velocity) * (frame as f64 / self.fps),
+        }
+    }
+
+    /// Follows the reference marker instead of a line: its position averaged over `window`
+    /// frames (a wingbeat, so the skin's motion within a beat cancels and the drift stays),
+    /// linearly interpolated across gaps and held past its ends. A bird that holds station in a
+    /// wind tunnel drifts by more than its wing moves; a line through that drift would smear
+    /// the frozen view and any centre of rotation fitted in it.
+    pub fn follow(&mut self, markers: &Markers, window: usize) {
+        let (pos, _) = markers.series(self.reference);
+        let n = markers.n_frames;
+        let half = window.max(1) / 2;
+        let avg: Vec<Option<V3>> = (0..n)
+            .map(|f| {
+                let (lo, hi) = (f.saturating_sub(half), (f + half).min(n - 1));
+                let v: Vec<V3> = (lo..=hi)
+                    .filter_map(|k| pos.get(k).copied().flatten())
+                    .collect();
+                // At least half the window seen, so one sample cannot stand for a beat.
+                (v.len() * 2 > hi - lo).then(|| v.iter().sum::<V3>() / v.len() as f64)
+            })
+            .collect();
+        let known: Vec<usize> = (0..n).filter(|&f| avg[f].is_some()).collect();
+        if known.is_empty() {
+            return;
+        }
+        let track = (0..n)
+            .map(|f| {
+                let after = known.partition_point(|&k| k < f);
+                match (after.checked_sub(1).map(|i| known[i]), known.get(after)) {
+                    (_, Some(&b)) if b == f => avg[f].unwrap_or_default(),
+                    (Some(a), Some(&b)) => {
+                        let t = (f - a) as f64 / (b - a) as f64;
+                        avg[a].unwrap_or_default() * (1.0 - t) + avg[b].unwrap_or_default() * t
+                    }
+                    (Some(a), None) => avg[a].unwrap_or_default(),
+                    (None, Some(&b)) => avg[b].unwrap_or_default(),
+                    (None, None) => V3::zeros(),
+                }
+            })
+            .collect();
+        self.track = Some(track);
+        self.reference_path = "smoothed";
+        self.smoothing_frames = Some(2 * half + 1);
     }
 
     /// World vector -> (forward, left, up) components.

@@ -84,7 +84,7 @@ pub fn bone_lengths(rig: &Rig, markers: &Markers) -> BoneReport {
                 .collect()
         };
         let mut d = dist(true);
-        let measured_only = d.len() >= 10;
+        let measured_only = d.len() >= crate::wing::MIN_FRAMES;
         if !measured_only {
             d = dist(false);
         }
@@ -95,7 +95,7 @@ pub fn bone_lengths(rig: &Rig, markers: &Markers) -> BoneReport {
         let mut dev: Vec<f64> = d.iter().map(|x| (x - med).abs()).collect();
         let robust = 1.4826 * median(&mut dev);
         let rb = rig.bones.get(b);
-        let estimated = rb.estimate && n >= 10;
+        let estimated = rb.estimate && n >= crate::wing::MIN_FRAMES;
         bones.push(BoneStats {
             bone: b,
             frames: n,
@@ -106,14 +106,17 @@ pub fn bone_lengths(rig: &Rig, markers: &Markers) -> BoneReport {
             robust_sd_m: robust,
             length_m: if estimated { med } else { rb.length },
             estimated,
-            stable: n >= 10 && robust <= UNSTABLE_SPREAD * med,
+            stable: n >= crate::wing::MIN_FRAMES && robust <= UNSTABLE_SPREAD * med,
         });
     }
     let mut out = Vec::new();
     for l in ["shoulder", "elbow", "wrist", "manus"] {
         let own: Vec<&BoneStats> = bones
             .iter()
-            .filter(|s| s.frames >= 10 && (s.bone.ends().0 == l || s.bone.ends().1 == l))
+            .filter(|s| {
+                s.frames >= crate::wing::MIN_FRAMES
+                    && (s.bone.ends().0 == l || s.bone.ends().1 == l)
+            })
             .collect();
         if markers.count(l) == 0 {
             continue;

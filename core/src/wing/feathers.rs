@@ -10,7 +10,7 @@ use crate::wing::body::BodyFrame;
 use crate::wing::markers::Markers;
 use crate::wing::nurbs::Nurbs;
 use crate::wing::pose::Pose;
-use crate::wing::rig::{BoneName, Rig, SHOULDER_POINT, Side};
+use crate::wing::rig::{BoneName, CurveKind, Rig, SHOULDER_POINT, Side};
 
 /// Where a feather inserts in this pose.
 pub fn insertion(pose: &Pose, bone: BoneName, at: f64) -> V3 {
@@ -48,32 +48,110 @@ pub fn control_points(
         .collect()
 }
 
+/// How a frame's feathers are laid on the interremigial curve.
+#[derive(Debug, Clone)]
+pub struct FeatherPlan {
+    pub kind: CurveKind,
+    /// Per feather (rig order), metres: a marked feather's is measured from the data.
+    pub lengths: Vec<f64>,
+    /// (feather, control landmark) for each feather whose tip marker is a control landmark of
+    /// the curve, in feather order: on an interpolating curve it aims at its own marker, and the
+    /// feathers between two marked ones are spread evenly along the curve between them.
+    pub marked: Vec<(usize, usize)>,
+}
+
+impl FeatherPlan {
+    /// The rig's curve and lengths, with its marked feathers.
+    pub fn of_rig(rig: &Rig) -> FeatherPlan {
+        let mut marked: Vec<(usize, usize)> = rig
+            .markers
+            .iter()
+            .filter_map(|m| {
+                let fname = m.on.strip_prefix("feather:")?;
+                let l = crate::wing::rig::base_landmark(&m.landmark)?;
+                if !l.ends_with("_tip") {
+                    return None;
+                }
+                let fi = rig.feathers.iter().position(|f| f.name == fname)?;
+                let ci = rig.curve.control.iter().position(|c| c == l)?;
+                Some((fi, ci))
+            })
+            .collect();
+        marked.sort();
+        marked.dedup_by_key(|m| m.0);
+        FeatherPlan {
+            kind: rig.curve.kind,
+            lengths: rig.feathers.iter().map(|f| f.length).collect(),
+            marked,
+        }
+    }
+}
+
 /// Feather tips for one frame, in rig order, with the curve's length.
-pub fn feather_tips(rig: &Rig, pose: &Pose, controls: Vec<V3>) -> Result<(Vec<V3>, f64)> {
-    let curve = Nurbs::clamped(rig.curve.degree, controls, None)?;
+pub fn feather_tips(
+    rig: &Rig,
+    pose: &Pose,
+    controls: Vec<V3>,
+    plan: &FeatherPlan,
+) -> Result<(Vec<V3>, f64)> {
     let n = rig.feathers.len();
     let [a, b] = rig.curve.targets;
-    let fr: Vec<f64> = (0..n)
-        .map(|i| {
-            if n == 1 {
-                a
-            } else {
-                a + (b - a) * i as f64 / (n - 1) as f64
+    let even = |i: usize| {
+        if n == 1 {
+            a
+        } else {
+            a + (b - a) * i as f64 / (n - 1) as f64
+        }
+    };
+    let (curve, fr) = match plan.kind {
+        CurveKind::Control => (
+            Nurbs::clamped(rig.curve.degree, controls, None)?,
+            (0..n).map(even).collect::<Vec<f64>>(),
+        ),
+        CurveKind::Interpolating => {
+            let (curve, u) = Nurbs::interpolating(rig.curve.degree, &controls)?;
+            // Anchors (feather, length fraction): the marked feathers at their markers, and the
+            // target segment's ends where no marked feather is.
+            let mut anchors: Vec<(usize, f64)> = plan
+                .marked
+                .iter()
+                .map(|&(fi, ci)| (fi, curve.length_fraction_at(u[ci])))
+                .collect();
+            if anchors.first().is_none_or(|x| x.0 > 0) {
+                anchors.insert(0, (0, a));
             }
-        })
-        .collect();
+            if anchors.last().is_none_or(|x| x.0 < n - 1) {
+                anchors.push((n - 1, b.max(anchors.last().map_or(b, |x| x.1))));
+            }
+            let fr = (0..n)
+                .map(|i| {
+                    let k = anchors
+                        .partition_point(|x| x.0 <= i)
+                        .clamp(1, anchors.len().max(2) - 1);
+                    let ((i0, s0), (i1, s1)) = (anchors[k - 1], anchors[k.min(anchors.len() - 1)]);
+                    if i1 == i0 {
+                        s0
+                    } else {
+                        s0 + (s1 - s0) * (i as f64 - i0 as f64) / (i1 - i0) as f64
+                    }
+                })
+                .collect();
+            (curve, fr)
+        }
+    };
     let (targets, length) = curve.at_length_fractions(&fr);
     let tips = rig
         .feathers
         .iter()
         .zip(&targets)
-        .map(|(fe, t)| {
+        .zip(&plan.lengths)
+        .map(|((fe, t), len)| {
             let ins = insertion(pose, fe.bone, fe.at);
             let d = t - ins;
             if d.norm() < 1e-12 {
                 ins
             } else {
-                ins + d.normalize() * fe.length
+                ins + d.normalize() * *len
             }
         })
         .collect();

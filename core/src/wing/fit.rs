@@ -10,20 +10,58 @@ use crate::V3;
 use crate::error::{Error, Result};
 use crate::session::Solver;
 use crate::tracks::Provenance;
+use crate::wing::MIN_FRAMES;
 use crate::wing::body::BodyFrame;
 use crate::wing::bones::{BoneReport, bone_lengths};
-use crate::wing::feathers::{control_points, feather_tips};
+use crate::wing::carry::carry;
+use crate::wing::feathers::{FeatherPlan, control_points, feather_tips, insertion};
 use crate::wing::kinematics::{Angles, WingbeatSummary, angles, wingbeats};
+use crate::wing::lsq::{LsqOptions, solve_lsq};
 use crate::wing::marker_mesh::{VERTICES, area_and_span};
 use crate::wing::markers::Markers;
-use crate::wing::pose::{FramePose, ShoulderModel, correct_offsets, fit_sphere, solve_analytic};
-use crate::wing::rig::{BoneName, Rig, SHOULDER_POINT, Side};
+use crate::wing::pose::{
+    FramePose, JOINTS, JointStatus, ShoulderModel, correct_offsets, fit_sphere, solve_analytic,
+};
+use crate::wing::residuals::{MarkerResidual, marker_residuals};
+use crate::wing::rig::{BoneName, Placement, Rig, SHOULDER_POINT, Side, base_landmark};
 
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct FitOptions {
     pub solver: Solver,
     /// The side of the wing in the capture (the rig's side, or the other one when mirrored).
     pub side: Side,
+    /// The bird's forward axis when the session gives it (`[body] forward`), calibration axes.
+    pub forward: Option<V3>,
+    /// Longest run of frames (or of a hand's frames) carried across between fitted ones.
+    pub max_gap: usize,
+    /// Each landmark's reconstruction noise, metres, when the capture says it.
+    pub noise_m: BTreeMap<&'static str, f64>,
+}
+
+impl FitOptions {
+    pub fn new(solver: Solver, side: Side) -> FitOptions {
+        FitOptions {
+            solver,
+            side,
+            forward: None,
+            max_gap: 30,
+            noise_m: BTreeMap::new(),
+        }
+    }
+}
+
+/// The shoulder centre of rotation fitted to the elbow marker's path about the body, and whether
+/// it was used: it never overrides the humerus the markers measure.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShoulderCheck {
+    /// Forward, left, up from the body reference, metres.
+    pub centre: [f64; 3],
+    pub radius_m: f64,
+    pub rms_m: f64,
+    /// The shoulder-elbow marker distance's median, metres.
+    pub humerus_markers_m: f64,
+    pub used: bool,
+    pub reason: String,
 }
 
 pub struct FitResult {
@@ -34,13 +72,70 @@ pub struct FitResult {
     pub bones: BoneReport,
     pub lengths: [f64; 3],
     pub shoulder: ShoulderModel,
+    pub shoulder_check: Option<ShoulderCheck>,
     pub frames: Vec<FramePose>,
     pub feathers: Vec<Option<Vec<V3>>>,
     pub curve_length: Vec<Option<f64>>,
     pub angles: Vec<Option<Angles>>,
     pub mesh: Vec<Option<(f64, f64)>>,
     pub wingbeats: WingbeatSummary,
+    pub marker_residuals: Vec<MarkerResidual>,
+    pub carried_frames: usize,
+    pub feather_lengths: Vec<FeatherLength>,
     pub warnings: Vec<String>,
+}
+
+/// A feather's length: the rig's, and the one the fit used (measured from its tip marker for a
+/// marked feather; scaled like its marked neighbours otherwise).
+#[derive(Debug, Clone, Serialize)]
+pub struct FeatherLength {
+    pub feather: String,
+    pub rig_m: f64,
+    pub used_m: f64,
+    pub measured: bool,
+}
+
+/// The feathers' plan for this take: each marked feather's length is the median distance from its
+/// insertion to its tip marker over the fitted frames (a real feather is not the rig's), and the
+/// others are scaled by the ratio of their nearest marked neighbours, interpolated along the wing.
+fn feather_plan(rig: &Rig, markers: &Markers, frames: &[FramePose]) -> FeatherPlan {
+    let mut plan = FeatherPlan::of_rig(rig);
+    let mut ratios: Vec<(usize, f64)> = Vec::new();
+    plan.marked.retain(|&(fi, ci)| {
+        let fe = &rig.feathers[fi];
+        let l = rig.curve.control[ci].as_str();
+        let mut d: Vec<f64> = frames
+            .iter()
+            .enumerate()
+            .filter(|(_, fr)| fr.status[3] != JointStatus::Unfitted)
+            .filter_map(|(f, fr)| {
+                let p = fr.pose?;
+                Some((markers.get(l, f)? - insertion(&p, fe.bone, fe.at)).norm())
+            })
+            .collect();
+        if d.len() < MIN_FRAMES {
+            return false;
+        }
+        d.sort_by(f64::total_cmp);
+        ratios.push((fi, d[d.len() / 2] / fe.length));
+        true
+    });
+    if ratios.is_empty() {
+        return plan;
+    }
+    for (i, len) in plan.lengths.iter_mut().enumerate() {
+        let k = ratios.partition_point(|r| r.0 <= i);
+        let r = match (k.checked_sub(1).map(|j| ratios[j]), ratios.get(k)) {
+            (Some((i0, r0)), Some(&(i1, r1))) => {
+                r0 + (r1 - r0) * (i - i0) as f64 / (i1 - i0) as f64
+            }
+            (Some((_, r0)), None) => r0,
+            (None, Some(&(_, r1))) => r1,
+            (None, None) => 1.0,
+        };
+        *len *= r;
+    }
+    plan
 }
 
 #[derive(Default)]
@@ -56,10 +151,7 @@ struct PerFrame {
 fn check_landmarks(rig: &Rig, m: &Markers) -> Result<Vec<String>> {
     let has = |l: &str| m.count(l) > 0;
     let mut missing = Vec::new();
-    for (l, why) in [
-        ("wrist", "the end of the two-bone chain"),
-        ("manus", "the manus direction"),
-    ] {
+    for (l, why) in [("wrist", "the end of the two-bone chain")] {
         if !has(l) {
             missing.push(format!("`{l}` ({why})"));
         }
@@ -99,72 +191,103 @@ fn check_landmarks(rig: &Rig, m: &Markers) -> Result<Vec<String>> {
     )))
 }
 
-pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: FitOptions) -> Result<FitResult> {
-    let warnings = check_landmarks(rig, markers)?;
-    let body = BodyFrame::fit(markers, up, fps)?;
-    let bones = bone_lengths(rig, markers);
-    let mut lengths =
-        [BoneName::Humerus, BoneName::Forearm, BoneName::Manus].map(|b| bones.length(b));
-
-    let shoulder_ok = markers.count("shoulder") >= 10 && bones.reliable("shoulder");
-    let shoulder = if shoulder_ok {
-        ShoulderModel::Marker
-    } else {
-        let path: Vec<V3> = (0..markers.n_frames)
-            .filter_map(|f| markers.get("elbow", f).map(|e| body.frozen(&e, f)))
+/// Fits the wing to the markers: body frame, bone lengths, the shoulder, the pose of every frame
+/// the markers allow (then short gaps carried), feathers, kinematics, wingbeats and the residuals
+/// that say how well it fits. `up` is the calibration frame's up axis; `fps` the capture's rate.
+pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) -> Result<FitResult> {
+    let mut warnings = check_landmarks(rig, markers)?;
+    // About a body length a second: a bird is about three times its wing's bones long.
+    let nominal_arm: f64 = BoneName::ALL.iter().map(|b| rig.bones.get(*b).length).sum();
+    let (mut body, w) = BodyFrame::fit(markers, up, fps, opts.forward, 3.0 * nominal_arm)?;
+    warnings.extend(w);
+    if !body.travels {
+        // Holding station: the reference follows its marker's drift, averaged over a wingbeat
+        // (timed from the wrist's height above the reference marker itself).
+        let (r, _) = markers.series(body.reference);
+        let h: Vec<Option<f64>> = (0..markers.n_frames)
+            .map(|f| Some((markers.get("wrist", f)? - r.get(f).copied().flatten()?).dot(&up)))
             .collect();
-        let (c, r, rms) = fit_sphere(&path).ok_or_else(|| {
-            Error::invalid("the shoulder marker is missing or unreliable, and the elbow path is too short for a centre-of-rotation fit")
-        })?;
-        if rig.bones.humerus.estimate {
-            lengths[0] = r;
-        }
-        ShoulderModel::Sphere {
-            centre: c.into(),
-            radius_m: r,
-            rms_m: rms,
-        }
-    };
+        let beat = wingbeats(&h, fps).frequency_hz.unwrap_or(13.0);
+        body.follow(markers, (fps / beat).round() as usize);
+    }
+    let bones = bone_lengths(rig, markers);
+    let mut lengths = BoneName::ALL.map(|b| bones.length(b));
+    if !(lengths[2] > 0.0) {
+        // No wrist-manus distances: the rig's manus, and the report says so.
+        lengths[2] = rig.bones.manus.length;
+        warnings.push(format!(
+            "the manus length is the rig's {:.1} mm: the wrist and manus markers are never seen together",
+            lengths[2] * 1e3
+        ));
+    }
     if lengths.iter().any(|l| l.is_nan() || *l <= 0.0) {
         return Err(Error::invalid(
             "a bone length could not be measured; give it in the rig with `estimate = false`",
         ));
     }
+
+    // Timing comes from the wrist marker itself: it is present in more frames than full poses.
+    let n = markers.n_frames;
+    let wrist_height: Vec<Option<f64>> = (0..n)
+        .map(|f| markers.get("wrist", f).map(|w| body.frozen(&w, f).z))
+        .collect();
+    let wingbeats = wingbeats(&wrist_height, fps);
+
+    let (shoulder, shoulder_check) =
+        shoulder_model(markers, &body, &bones, lengths[0], &mut warnings)?;
     let trust_elbow = bones.reliable("elbow");
-    // Markers sit off their landmarks: solve, move each marker back along the arm's normal by the
-    // rig's offset, and solve again on the corrected markers.
+    // Markers sit off their landmarks: solve, move each marker back by the rig's nominal offset,
+    // and solve again on the corrected markers.
     let first = solve_analytic(markers, &body, lengths, &shoulder, trust_elbow);
-    let corrected = correct_offsets(rig, markers, &first, up);
-    let mut analytic = solve_analytic(&corrected, &body, lengths, &shoulder, trust_elbow);
-    // Residuals are reported against the markers as measured.
-    for (f, fr) in analytic.iter_mut().enumerate() {
-        if let Some(p) = fr.pose {
-            fr.residuals = crate::wing::pose::residuals(markers, &p, f);
-        }
-    }
-    let frames = match opts.solver {
-        Solver::Analytic => analytic,
+    let corrected = correct_offsets(rig, markers, &first, &body, opts.side);
+    let analytic = solve_analytic(&corrected, &body, lengths, &shoulder, trust_elbow);
+    let nominal: Vec<(&'static str, Placement, V3)> = rig
+        .markers
+        .iter()
+        .filter_map(|m| {
+            let l = base_landmark(&m.landmark)?;
+            let place = m.placement()?;
+            (markers.count(l) > 0).then_some((l, place, m.offset.vector()))
+        })
+        .filter(|(l, p, _)| {
+            *p != Placement::Body || matches!(shoulder, ShoulderModel::Marker) || *l != "shoulder"
+        })
+        .collect();
+    let (mut frames, lengths, offsets) = match opts.solver {
+        Solver::Analytic => (analytic, lengths, nominal),
         Solver::Lsq => {
             let trust = |l: &str| bones.reliable(l);
-            crate::wing::lsq::solve_lsq(
-                rig,
-                markers,
-                &body,
-                lengths,
-                &shoulder,
-                &trust,
-                opts.side,
-                &analytic,
-                &crate::wing::lsq::LsqOptions::default(),
-            )?
+            let lsq_opts = LsqOptions::for_wingbeat(wingbeats.frequency_hz.unwrap_or(13.0));
+            match solve_lsq(
+                rig, markers, &body, lengths, &shoulder, &trust, opts.side, &analytic, &lsq_opts,
+            ) {
+                Ok(r) => (r.frames, r.lengths, r.offsets),
+                Err(e) => {
+                    warnings.push(format!("lsq failed ({e}); the analytic poses are kept"));
+                    (analytic, lengths, nominal)
+                }
+            }
         }
     };
-
-    let mut frames = frames;
-    for fr in frames.iter_mut().filter(|f| f.pose.is_some()) {
-        fr.status = [crate::wing::pose::JointStatus::Fitted; 4];
+    let carried_frames = carry(&mut frames, &body, opts.side, opts.max_gap, lengths[2]);
+    // A frame is fitted (finite joints) or unfitted with its reason: never NaN in between.
+    for fr in &mut frames {
+        if fr
+            .pose
+            .is_some_and(|p| p.joints().iter().any(|j| !j.iter().all(|v| v.is_finite())))
+        {
+            fr.pose = None;
+            fr.status = [JointStatus::Unfitted; 4];
+            fr.note = Some("not fitted: the solver gave no finite pose".into());
+        }
+        if fr.pose.is_none() {
+            fr.status = [JointStatus::Unfitted; 4];
+            fr.note.get_or_insert_with(|| "not fitted".into());
+        }
     }
+
     let n = markers.n_frames;
+    let plan = feather_plan(rig, markers, &frames);
     let lateral = body.from_body(&V3::new(0.0, opts.side.lateral_sign(), 0.0));
     // Frames are independent from here on.
     let per_frame: Vec<PerFrame> = (0..n)
@@ -178,9 +301,18 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: FitOptions) -> 
             let Some(pose) = frames[f].pose else {
                 return Ok(out);
             };
-            out.angles = Some(angles(&pose, &body, opts.side));
+            let hand = frames[f].status[3] != JointStatus::Unfitted;
+            let mut a = angles(&pose, &body, opts.side);
+            if !hand {
+                a.wrist_deg = f64::NAN;
+            }
+            out.angles = Some(a);
+            // Feathers ride on the hand: an unplaced hand places none.
+            if !hand {
+                return Ok(out);
+            }
             if let Some(ctrl) = control_points(rig, opts.side, markers, &body, &pose, f) {
-                let (tips, len) = feather_tips(rig, &pose, ctrl)?;
+                let (tips, len) = feather_tips(rig, &pose, ctrl, &plan)?;
                 out.feathers = Some(tips);
                 out.curve_length = Some(len);
             }
@@ -197,12 +329,23 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: FitOptions) -> 
         ang.push(p.angles);
         mesh.push(p.mesh);
     }
-    // Timing comes from the wrist marker itself: it is present in more frames than full poses.
-    let wrist_height: Vec<Option<f64>> = (0..n)
-        .map(|f| markers.get("wrist", f).map(|w| body.frozen(&w, f).z))
-        .collect();
-    let wingbeats = wingbeats(&wrist_height, fps);
+    let noise = |l: &str| opts.noise_m.get(l).copied();
+    let (marker_residuals, w) = marker_residuals(
+        rig, markers, &body, opts.side, &frames, &offsets, &feathers, &noise,
+    );
+    warnings.extend(w);
     Ok(FitResult {
+        feather_lengths: rig
+            .feathers
+            .iter()
+            .zip(&plan.lengths)
+            .map(|(f, l)| FeatherLength {
+                feather: f.name.clone(),
+                rig_m: f.length,
+                used_m: *l,
+                measured: plan.marked.iter().any(|m| rig.feathers[m.0].name == f.name),
+            })
+            .collect(),
         fps,
         solver: opts.solver,
         side: opts.side,
@@ -210,41 +353,80 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: FitOptions) -> 
         bones,
         lengths,
         shoulder,
+        shoulder_check,
         frames,
         feathers,
         curve_length,
         angles: ang,
         mesh,
         wingbeats,
+        marker_residuals,
+        carried_frames,
         warnings,
     })
 }
 
-/// Per-marker residual statistics over the fitted frames, metres.
-#[derive(Debug, Clone, Serialize)]
-pub struct ResidualStats {
-    pub landmark: &'static str,
-    pub frames: usize,
-    pub rms_m: f64,
-    pub max_m: f64,
-}
-
-impl FitResult {
-    pub fn residual_stats(&self) -> Vec<ResidualStats> {
-        let mut by: BTreeMap<&'static str, Vec<f64>> = BTreeMap::new();
-        for fr in &self.frames {
-            for (l, r) in &fr.residuals {
-                by.entry(l).or_default().push(*r);
-            }
+/// The shoulder joint: from its marker when the marker is reliable; otherwise a centre of
+/// rotation fitted to the elbow marker's path about the body, used only when its radius agrees
+/// with the humerus the markers measure (within 10%). A fit that disagrees is reported, not used.
+fn shoulder_model(
+    markers: &Markers,
+    body: &BodyFrame,
+    bones: &BoneReport,
+    humerus: f64,
+    warnings: &mut Vec<String>,
+) -> Result<(ShoulderModel, Option<ShoulderCheck>)> {
+    let has_marker = markers.count("shoulder") >= MIN_FRAMES;
+    if has_marker && bones.reliable("shoulder") {
+        return Ok((ShoulderModel::Marker, None));
+    }
+    let path: Vec<V3> = (0..markers.n_frames)
+        .filter_map(|f| markers.get("elbow", f).map(|e| body.frozen(&e, f)))
+        .collect();
+    let sphere = fit_sphere(&path);
+    let check = sphere.map(|(c, r, rms)| {
+        let off = (r - humerus).abs() / humerus;
+        let used = off <= 0.1;
+        ShoulderCheck {
+            centre: c.into(),
+            radius_m: r,
+            rms_m: rms,
+            humerus_markers_m: humerus,
+            used,
+            reason: if used {
+                format!("its radius is within {:.0}% of the humerus the markers measure", off * 100.0)
+            } else {
+                format!(
+                    "its radius ({:.1} mm) is {:.0}% off the humerus the markers measure ({:.1} mm)",
+                    r * 1e3,
+                    off * 100.0,
+                    humerus * 1e3
+                )
+            },
         }
-        by.into_iter()
-            .map(|(l, v)| ResidualStats {
-                landmark: l,
-                frames: v.len(),
-                rms_m: (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt(),
-                max_m: v.iter().cloned().fold(0.0, f64::max),
-            })
-            .collect()
+    });
+    match (&check, has_marker) {
+        (Some(c), _) if c.used => Ok((
+            ShoulderModel::Sphere {
+                centre: c.centre,
+                radius_m: c.radius_m,
+                rms_m: c.rms_m,
+            },
+            check,
+        )),
+        (_, true) => {
+            warnings.push(format!(
+                "the shoulder marker looks unreliable, but a centre of rotation fitted to the elbow's path is not used ({}): the shoulder comes from its marker",
+                check.as_ref().map_or("the elbow path is too short".into(), |c| c.reason.clone())
+            ));
+            Ok((ShoulderModel::Marker, check))
+        }
+        _ => Err(Error::invalid(format!(
+            "the shoulder marker is missing, and a centre of rotation fitted to the elbow path cannot stand in for it: {}",
+            check
+                .as_ref()
+                .map_or("the elbow path is too short".into(), |c| c.reason.clone())
+        ))),
     }
 }
 
@@ -253,6 +435,13 @@ impl FitResult {
 pub struct Unfitted {
     pub reason: String,
     pub frames: Vec<usize>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct JointCounts {
+    pub fitted: usize,
+    pub carried: usize,
+    pub unfitted: usize,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -282,7 +471,17 @@ pub struct Report<'a> {
     /// Lengths used by the pose solve, metres: humerus, forearm, manus.
     pub lengths_m: [f64; 3],
     pub shoulder: &'a ShoulderModel,
-    pub residuals: Vec<ResidualStats>,
+    /// The shoulder centre fitted to the elbow's path, when the shoulder marker looked unreliable.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shoulder_check: &'a Option<ShoulderCheck>,
+    /// Fitted frames inside a gap, carried across from their fitted neighbours.
+    pub carried_frames: usize,
+    /// Per joint: frames it was fitted from markers, carried, or left unfitted.
+    pub joints: BTreeMap<&'static str, JointCounts>,
+    /// Per marker: the fit against the measured markers.
+    pub marker_residuals: &'a [MarkerResidual],
+    /// Per feather: the rig's length and the one used.
+    pub feather_lengths: &'a [FeatherLength],
     pub markers: Vec<MarkerCoverage>,
     pub wingbeats: &'a WingbeatSummary,
     pub mesh_area_m2_mean: Option<f64>,
@@ -349,7 +548,26 @@ impl FitResult {
             bones: &self.bones,
             lengths_m: self.lengths,
             shoulder: &self.shoulder,
-            residuals: self.residual_stats(),
+            shoulder_check: &self.shoulder_check,
+            carried_frames: self.carried_frames,
+            joints: JOINTS
+                .iter()
+                .enumerate()
+                .map(|(k, j)| {
+                    let count =
+                        |s: JointStatus| self.frames.iter().filter(|f| f.status[k] == s).count();
+                    (
+                        *j,
+                        JointCounts {
+                            fitted: count(JointStatus::Fitted),
+                            carried: count(JointStatus::Carried),
+                            unfitted: count(JointStatus::Unfitted),
+                        },
+                    )
+                })
+                .collect(),
+            marker_residuals: &self.marker_residuals,
+            feather_lengths: &self.feather_lengths,
             markers: cover,
             wingbeats: &self.wingbeats,
             mesh_area_m2_mean: mean(self.mesh.iter().flatten().map(|m| m.0)),

@@ -1,77 +1,222 @@
-//! The `lsq` pose solver: weighted least squares over every available marker, solved for all the
-//! frames of a run at once. Per frame the unknowns are the arm chain's six joint angles (see
-//! `pose::Chain`); the data are the joint markers (elbow, wrist, manus, each modelled off its
-//! landmark by the rig's ventral offset) and the marked feathers (p9/p4/s2 tips and mid-shaft
-//! markers must sit at their lengths from their insertions); a smoothness term penalises the
-//! angles' second differences across frames, in rad/s^2 so that it means the same at any frame
-//! rate. Joint limits bound every step. The problem is banded (each frame couples only with its
-//! two neighbours on each side), so each Gauss-Newton step is one banded solve: OpenSim's IK with
-//! coherence in time, without the frame-by-frame lag of warm starts.
+//! The `lsq` pose solver: robust weighted least squares over every marker and every frame at once.
+//!
+//! Unknowns: per frame, the arm (`chain::Arm`: the arm frame's rotation, the elbow and wrist
+//! angles and the pronation, stepped as a rotation vector and three angles); for the whole take,
+//! the humerus and forearm lengths, each joint marker's constant offset in its bone's frame (or, for
+//! the shoulder marker, in the body's), and each feather marker's distance from its feather's
+//! insertion. Markers sit off their joints, as the study's did; estimating where keeps the offsets
+//! from bending the bone lengths and the joints. Priors hold the offsets near the rig's nominal
+//! ones and the lengths near the median marker distances, so what the data cannot separate stays
+//! where the rig and the markers put it.
+//!
+//! Terms: joint markers (SD `marker_sd_m`, or `unreliable_sd_m` for a marker the bone-length
+//! report distrusts), feather markers (distance from their insertion, SD `feather_sd_m`: a feather
+//! bends and swings, so these steer the swivel and the hand without pulling a joint off its own
+//! marker), a Huber loss on each marker sample (outliers count linearly), and the angles' second
+//! differences in rad/s^2 with an SD scaled to the wingbeat (`acceleration_sd`). Joint limits bound
+//! every step. The per-frame part is banded (a frame couples with two neighbours each side) and
+//! the take-wide part is a border, so each Gauss-Newton step is a few banded solves and one small
+//! dense one (the Schur complement of the band).
+
+use nalgebra::{DMatrix, DVector};
 
 use crate::V3;
 use crate::band::Band;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::wing::body::BodyFrame;
+use crate::wing::chain::{Arm, mirror};
 use crate::wing::markers::Markers;
-use crate::wing::pose::{Chain, FramePose, Pose, ShoulderModel, chain_of, forward, shoulder_at};
-use crate::wing::rig::{BoneName, Rig, Side, base_landmark};
+use crate::wing::pose::{FramePose, JointStatus, Pose, ShoulderModel, dorsal, shoulder_at};
+use crate::wing::rig::{BoneName, Placement, Rig, Side, base_landmark};
 
 /// Weights of the least-squares terms.
 #[derive(Debug, Clone, Copy)]
 pub struct LsqOptions {
-    /// Standard deviation of a trusted joint marker about its model position, metres.
+    /// SD of a trusted joint marker about its modelled place, metres (noise and skin slide).
     pub marker_sd_m: f64,
     /// For a marker the bone-length report calls unreliable.
     pub unreliable_sd_m: f64,
-    /// How far a feather marker may sit from its length along the feather, metres.
+    /// How far a feather marker may stray from its distance to its insertion, metres.
     pub feather_sd_m: f64,
-    /// Expected angular acceleration, rad/s^2: larger follows the data more closely.
+    /// SD of a joint marker's offset about the rig's nominal one, metres.
+    pub offset_prior_sd_m: f64,
+    /// SD of the humerus and forearm lengths about the median marker distances, as a fraction.
+    pub length_prior_fraction: f64,
+    /// Expected angular acceleration, rad/s^2.
     pub acceleration_sd: f64,
+    /// Residuals beyond this many SDs count linearly (Huber).
+    pub huber_k: f64,
     pub iterations: usize,
 }
 
-impl Default for LsqOptions {
-    fn default() -> Self {
+impl LsqOptions {
+    /// Defaults for a wing beating at `wingbeat_hz`: a joint swinging one radian at that rate
+    /// accelerates by (2 pi f)^2 rad/s^2, and the smoothness term allows twice that, so it removes
+    /// noise without flattening the beat (a fixed SD tuned at 13 Hz held an 18 Hz wrist back).
+    pub fn for_wingbeat(wingbeat_hz: f64) -> LsqOptions {
+        let w = 2.0 * std::f64::consts::PI * wingbeat_hz.clamp(1.0, 100.0);
         LsqOptions {
             marker_sd_m: 0.001,
             unreliable_sd_m: 0.004,
-            feather_sd_m: 0.0015,
-            acceleration_sd: 4000.0,
-            iterations: 12,
+            feather_sd_m: 0.005,
+            offset_prior_sd_m: std::env::var("WF_OFF")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(0.003),
+            length_prior_fraction: std::env::var("WF_LEN")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(0.1),
+            acceleration_sd: 2.0 * w * w,
+            huber_k: 2.5,
+            iterations: 20,
         }
     }
 }
 
+/// What `solve_lsq` estimated for the whole take.
+#[derive(Debug, Clone)]
+pub struct LsqFit {
+    pub frames: Vec<FramePose>,
+    /// Humerus, forearm, manus, metres (the manus is not estimated: one marker on it cannot tell
+    /// its length from the marker's place along it).
+    pub lengths: [f64; 3],
+    /// Per joint marker (rig order): its landmark, placement and estimated offset (right-wing
+    /// bone or body frame, metres).
+    pub offsets: Vec<(&'static str, Placement, V3)>,
+    /// Per feather marker: its landmark and its estimated distance from its feather's insertion.
+    pub feather_distances: Vec<(&'static str, f64)>,
+    pub iterations: usize,
+}
+
 const NP: usize = 6;
 
-/// One frame's observations in right-wing body axes, relative to the shoulder.
+/// One joint marker of the rig, with its global parameter block.
+struct JointMarker {
+    landmark: &'static str,
+    place: Placement,
+    nominal: V3,
+    /// Index of its offset's x in the global vector.
+    g: usize,
+}
+
+struct FeatherMarker {
+    landmark: &'static str,
+    bone: BoneName,
+    at: f64,
+    nominal: f64,
+    g: usize,
+}
+
+/// One frame's observations, in right-wing body axes relative to the shoulder marker (or, for a
+/// fitted shoulder centre, to that centre).
 struct Obs {
-    /// The shoulder marker's ventral offset: the joint sits this far dorsal of the marker.
-    shoulder_offset: f64,
-    joints: Vec<(usize, V3, f64, f64)>, // (joint index 0 elbow 1 wrist 2 manus, marker, offset, weight)
-    feathers: Vec<(BoneName, f64, V3, f64, f64)>, // (bone, insertion fraction, marker, expected distance, weight)
+    /// (joint marker index, position, SD)
+    joints: Vec<(usize, V3, f64)>,
+    /// (feather marker index, position)
+    feathers: Vec<(usize, V3)>,
 }
 
-fn residuals(c: &[f64; NP], lengths: [f64; 3], o: &Obs, out: &mut Vec<f64>) {
-    out.clear();
-    let ([e, w, m], n) = forward(&Chain::from_array(*c), lengths);
-    let s = n * o.shoulder_offset;
-    let (e, w, m) = (s + e, s + w, s + m);
-    let joint = [e, w, m];
-    for &(j, mk, off, wt) in &o.joints {
-        let r = (joint[j] - n * off - mk) * wt;
-        out.extend([r.x, r.y, r.z]);
+struct Problem<'a> {
+    joints: &'a [JointMarker],
+    feathers: &'a [FeatherMarker],
+    manus: f64,
+    /// Whether the shoulder joint's offset from its marker is estimated (shoulder from a marker).
+    shoulder_marker: Option<usize>,
+    ng: usize,
+}
+
+const G_HUMERUS: usize = 0;
+const G_FOREARM: usize = 1;
+
+impl Problem<'_> {
+    /// The arm's joints and frames (right-wing body axes, relative to the shoulder marker) for a
+    /// chain and the global parameters.
+    fn model(&self, c: &Arm, g: &[f64]) -> ([V3; 4], V3) {
+        let lengths = [g[G_HUMERUS], g[G_FOREARM], self.manus];
+        let ([e, w, m], n) = c.forward(lengths);
+        // The shoulder joint sits at its marker minus the marker's offset (body axes).
+        let s = self.shoulder_marker.map_or(V3::zeros(), |k| {
+            -V3::new(
+                g[self.joints[k].g],
+                g[self.joints[k].g + 1],
+                g[self.joints[k].g + 2],
+            )
+        });
+        ([s, s + e, s + w, s + m], n)
     }
-    for &(bone, at, mk, dist, wt) in &o.feathers {
-        let ins = match bone {
-            BoneName::Humerus => s + (e - s) * at,
-            BoneName::Forearm => e + (w - e) * at,
-            BoneName::Manus => w + (m - w) * at,
+
+    fn residuals(&self, c: &Arm, g: &[f64], o: &Obs, robust: &[f64], out: &mut Vec<f64>) {
+        out.clear();
+        let ([s, e, w, m], n) = self.model(c, g);
+        let ends = |b: BoneName| match b {
+            BoneName::Humerus => (s, e),
+            BoneName::Forearm => (e, w),
+            BoneName::Manus => (w, m),
         };
-        out.push(((mk - ins).norm() - dist) * wt);
+        for (i, &(k, p, sd)) in o.joints.iter().enumerate() {
+            let jm = &self.joints[k];
+            let off = V3::new(g[jm.g], g[jm.g + 1], g[jm.g + 2]);
+            let pred = match jm.place {
+                // The shoulder marker defines the origin: its residual is zero by construction.
+                Placement::Body => s + off,
+                Placement::Bone(b, at) => {
+                    let (a, z) = ends(b);
+                    let x = (z - a).normalize();
+                    let nz = {
+                        let q = n - x * n.dot(&x);
+                        if q.norm() > 1e-12 { q.normalize() } else { n }
+                    };
+                    let y = nz.cross(&x);
+                    a + (z - a) * at + x * off.x + y * off.y + nz * off.z
+                }
+            };
+            let r = (pred - p) * (robust[i] / sd);
+            out.extend([r.x, r.y, r.z]);
+        }
+        let base = o.joints.len();
+        for (i, &(k, p)) in o.feathers.iter().enumerate() {
+            let fm = &self.feathers[k];
+            let (a, z) = ends(fm.bone);
+            let ins = a + (z - a) * fm.at;
+            out.push(((p - ins).norm() - g[fm.g]) * robust[base + i]);
+        }
+    }
+
+    /// Squared residuals in SD units of each observation, for the Huber weights.
+    fn scaled(&self, c: &Arm, g: &[f64], o: &Obs, feather_sd: f64) -> Vec<f64> {
+        let ones = vec![1.0; o.joints.len() + o.feathers.len()];
+        let mut r = Vec::new();
+        self.residuals(c, g, o, &ones, &mut r);
+        let mut out: Vec<f64> = r
+            .chunks(3)
+            .take(o.joints.len())
+            .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+            .collect();
+        out.extend(r[3 * o.joints.len()..].iter().map(|v| v.abs() / feather_sd));
+        out
+    }
+
+    /// The global parameters a frame's residuals depend on.
+    fn active(&self, o: &Obs) -> Vec<usize> {
+        let mut a = vec![G_HUMERUS, G_FOREARM];
+        if let Some(k) = self.shoulder_marker {
+            a.extend(self.joints[k].g..self.joints[k].g + 3);
+        }
+        for &(k, _, _) in &o.joints {
+            let g = self.joints[k].g;
+            if !a.contains(&g) {
+                a.extend(g..g + 3);
+            }
+        }
+        for &(k, _) in &o.feathers {
+            a.push(self.feathers[k].g);
+        }
+        a
     }
 }
 
+/// Solves every frame that `init` (the analytic solve) fitted, together.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_lsq(
     rig: &Rig,
@@ -83,186 +228,254 @@ pub fn solve_lsq(
     side: Side,
     init: &[FramePose],
     opts: &LsqOptions,
-) -> Result<Vec<FramePose>> {
+) -> Result<LsqFit> {
     let n = markers.n_frames;
-    let mirror = |v: V3| {
-        if side == Side::Left {
-            V3::new(v.x, -v.y, v.z)
-        } else {
-            v
-        }
-    };
-    let offset = |l: &str| {
-        rig.markers
-            .iter()
-            .find(|m| base_landmark(&m.landmark) == Some(l))
-            .map_or(0.0, |m| m.offset)
-    };
-    let feather_markers: Vec<(&str, &str, f64)> = vec![
-        ("p9_tip", "p9", 1.0),
-        ("p9_mid", "p9", 0.5),
-        ("p4_tip", "p4", 1.0),
-        ("p4_mid", "p4", 0.5),
-        ("s2_tip", "s2", 1.0),
+    let mirror = |v: V3| mirror(side, v);
+    // The global parameters: lengths, then a 3-vector per joint marker, then a distance per
+    // feather marker.
+    let mut g0: Vec<f64> = vec![lengths[0], lengths[1]];
+    let mut prior_sd: Vec<f64> = vec![
+        lengths[0] * opts.length_prior_fraction,
+        lengths[1] * opts.length_prior_fraction,
     ];
-    // Body-axes observations per frame, for the frames the analytic solve could start.
-    let mut shoulders = vec![None; n];
-    let mut obs: Vec<Option<Obs>> = Vec::with_capacity(n);
-    for f in 0..n {
-        let (Some(s), Some(_)) = (shoulder_at(shoulder, markers, body, f), init[f].pose) else {
-            // The analytic solve says why this frame cannot be fitted; keep its note.
-            obs.push(None);
+    let mut joints: Vec<JointMarker> = Vec::new();
+    let mut feathers: Vec<FeatherMarker> = Vec::new();
+    for m in &rig.markers {
+        let Some(l) = base_landmark(&m.landmark) else {
             continue;
         };
-        shoulders[f] = Some(s);
-        let local = |p: V3| mirror(body.to_body(&(p - s)));
-        let shoulder_offset = if matches!(shoulder, ShoulderModel::Marker) {
-            offset("shoulder")
-        } else {
-            0.0
+        if markers.count(l) == 0 || joints.iter().any(|j| j.landmark == l) {
+            continue;
+        }
+        if let Some(place) = m.placement() {
+            // A fitted shoulder centre replaces the shoulder marker.
+            if place == Placement::Body && !matches!(shoulder, ShoulderModel::Marker) {
+                continue;
+            }
+            let nominal = m.offset.vector();
+            joints.push(JointMarker {
+                landmark: l,
+                place,
+                nominal,
+                g: g0.len(),
+            });
+            g0.extend(nominal.iter());
+            prior_sd.extend([opts.offset_prior_sd_m; 3]);
+        } else if let Some(fname) = m.on.strip_prefix("feather:")
+            && let Some(fe) = rig.feather(fname)
+            && fe.bone != BoneName::Humerus
+        {
+            // Mid-shaft markers are named `_mid`; tips sit at the feather's length.
+            let frac = if l.ends_with("_mid") { 0.5 } else { 1.0 };
+            let nominal = fe.length * frac;
+            feathers.push(FeatherMarker {
+                landmark: l,
+                bone: fe.bone,
+                at: fe.at,
+                nominal,
+                g: g0.len(),
+            });
+            g0.push(nominal);
+            // The distance a feather marker keeps is the data's, not the rig's: a loose prior.
+            prior_sd.push(0.3 * nominal);
+        }
+    }
+    let shoulder_marker = joints.iter().position(|j| j.place == Placement::Body);
+    let problem = Problem {
+        joints: &joints,
+        feathers: &feathers,
+        manus: lengths[2],
+        shoulder_marker,
+        ng: g0.len(),
+    };
+    // Observations per frame, for the frames the analytic solve could start.
+    let origin_at = |f: usize| -> Option<V3> {
+        match shoulder {
+            ShoulderModel::Marker => markers.get("shoulder", f),
+            _ => shoulder_at(shoulder, markers, body, f),
+        }
+    };
+    let mut frames: Vec<usize> = Vec::new();
+    let mut obs: Vec<Obs> = Vec::new();
+    for f in 0..n {
+        let (Some(o), Some(_)) = (origin_at(f), init[f].pose) else {
+            continue;
         };
-        let mut o = Obs {
-            shoulder_offset,
+        let local = |p: V3| mirror(body.to_body(&(p - o)));
+        let mut ob = Obs {
             joints: Vec::new(),
             feathers: Vec::new(),
         };
-        for (j, l) in ["elbow", "wrist", "manus"].iter().enumerate() {
-            if let Some(p) = markers.get(l, f) {
-                let sd = if trust(l) {
+        for (k, j) in joints.iter().enumerate() {
+            if j.place == Placement::Body {
+                continue;
+            }
+            if let Some(p) = markers.get(j.landmark, f) {
+                let sd = if trust(j.landmark) {
                     opts.marker_sd_m
                 } else {
                     opts.unreliable_sd_m
                 };
-                o.joints.push((j, local(p), offset(l), 1.0 / sd));
+                ob.joints.push((k, local(p), sd));
             }
         }
-        for (l, fname, frac) in &feather_markers {
-            if let (Some(p), Some(fe)) = (markers.get(l, f), rig.feather(fname)) {
-                o.feathers.push((
-                    fe.bone,
-                    fe.at,
-                    local(p),
-                    fe.length * frac,
-                    1.0 / opts.feather_sd_m,
-                ));
+        for (k, fm) in feathers.iter().enumerate() {
+            if let Some(p) = markers.get(fm.landmark, f) {
+                ob.feathers.push((k, local(p)));
             }
         }
-        obs.push(Some(o));
+        frames.push(f);
+        obs.push(ob);
     }
-    let limits = [
-        rig.limits.elevation.map(f64::to_radians),
-        rig.limits.protraction.map(f64::to_radians),
-        [-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2],
-        rig.limits.elbow.map(f64::to_radians),
-        rig.limits.wrist.map(f64::to_radians),
-        [-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2],
-    ];
-    let clamp = |c: &mut [f64; NP]| {
-        for k in 0..NP {
-            c[k] = c[k].clamp(limits[k][0], limits[k][1]);
+    let mut out: Vec<FramePose> = init.to_vec();
+    let m = frames.len();
+    if m == 0 {
+        return Ok(LsqFit {
+            frames: out,
+            lengths,
+            offsets: joints
+                .iter()
+                .map(|j| (j.landmark, j.place, j.nominal))
+                .collect(),
+            feather_distances: feathers.iter().map(|f| (f.landmark, f.nominal)).collect(),
+            iterations: 0,
+        });
+    }
+    // The elbow and the wrist are bound by the rig's limits; the humerus is free (the arm frame is a
+    // rotation), and the pronation is unbounded and unwrapped across frames, so that a turn through
+    // +-180 degrees is no jump.
+    let elbow = rig.limits.elbow.map(f64::to_radians);
+    let wrist = rig.limits.wrist.map(f64::to_radians);
+    let clamp = |a: &mut Arm| {
+        a.elbow = a.elbow.clamp(elbow[0], elbow[1]);
+        a.wrist = a.wrist.clamp(wrist[0], wrist[1]);
+    };
+    // Start from the analytic poses, expressed about the shoulder as the nominal offset puts it.
+    let s0 = problem.model(&REST, &g0).0[0];
+    let mut arms: Vec<Arm> = Vec::with_capacity(m);
+    for &f in &frames {
+        let prev = arms.last().copied();
+        let a = match (init[f].pose, origin_at(f)) {
+            (Some(p), Some(o)) => {
+                let l = |q: V3| mirror(body.to_body(&(q - o))) - s0;
+                let hint = prev.map_or(V3::z(), |a: Arm| a.frame * V3::z());
+                let mut a = Arm::of(l(p.elbow), l(p.wrist), l(p.manus_tip), hint);
+                clamp(&mut a);
+                a
+            }
+            _ => prev.unwrap_or(REST),
+        };
+        let finite = a
+            .frame
+            .matrix()
+            .iter()
+            .chain([a.elbow, a.wrist, a.pronation].iter())
+            .all(|v| v.is_finite());
+        let mut a = if finite { a } else { prev.unwrap_or(REST) };
+        if let Some(q) = prev {
+            let tau = 2.0 * std::f64::consts::PI;
+            a.pronation -= tau * ((a.pronation - q.pronation) / tau).round();
+        }
+        arms.push(a);
+    }
+    // Smoothness links a frame with its neighbours only where the frames are consecutive.
+    let linked: Vec<bool> = (0..m)
+        .map(|i| {
+            i > 0 && i + 1 < m && frames[i - 1] + 1 == frames[i] && frames[i] + 1 == frames[i + 1]
+        })
+        .collect();
+    let ws = opts.acceleration_sd.recip() * body.fps() * body.fps();
+    let ws2 = ws * ws;
+    let mut g = g0.clone();
+    let cost = |arms: &[Arm], g: &[f64], robust: &[Vec<f64>]| -> f64 {
+        let mut r = Vec::new();
+        let mut c = 0.0;
+        for i in 0..m {
+            problem.residuals(&arms[i], g, &obs[i], &robust[i], &mut r);
+            c += r.iter().map(|v| v * v).sum::<f64>();
+            if linked[i] {
+                c += ws2
+                    * second_difference(&arms[i - 1..=i + 1])
+                        .iter()
+                        .map(|d| d * d)
+                        .sum::<f64>();
+            }
+        }
+        c + g
+            .iter()
+            .zip(&g0)
+            .zip(&prior_sd)
+            .map(|((a, b), s)| ((a - b) / s).powi(2))
+            .sum::<f64>()
+    };
+    let huber = |s: f64| {
+        if s <= opts.huber_k {
+            1.0
+        } else {
+            (opts.huber_k / s).sqrt()
         }
     };
-    let mut out: Vec<FramePose> = init.to_vec();
-    // Runs of consecutive frames with observations: smoothness links frames only within a run.
-    let mut f = 0;
-    while f < n {
-        if obs[f].is_none() {
-            f += 1;
-            continue;
-        }
-        let start = f;
-        while f < n && obs[f].is_some() {
-            f += 1;
-        }
-        let run: Vec<usize> = (start..f).collect();
-        let mut theta: Vec<[f64; NP]> = run
-            .iter()
-            .map(|&k| {
-                let (Some(p), Some(s)) = (init[k].pose, shoulders[k]) else {
-                    return [0.0; NP];
-                };
-                let l = |q: V3| mirror(body.to_body(&(q - s)));
-                let mut c = chain_of(l(p.elbow), l(p.wrist), l(p.manus_tip)).to_array();
-                clamp(&mut c);
-                c
+    let mut iterations = 0;
+    for _ in 0..opts.iterations {
+        iterations += 1;
+        let robust: Vec<Vec<f64>> = (0..m)
+            .map(|i| {
+                let o = &obs[i];
+                let sc = problem.scaled(&arms[i], &g, o, opts.feather_sd_m);
+                sc.iter()
+                    .enumerate()
+                    .map(|(k, &s)| {
+                        let w = huber(s);
+                        if k < o.joints.len() {
+                            w
+                        } else {
+                            w / opts.feather_sd_m
+                        }
+                    })
+                    .collect()
             })
             .collect();
-        // A start that is not finite (a degenerate analytic pose) takes its neighbour's.
-        for i in 0..theta.len() {
-            if theta[i].iter().any(|v| !v.is_finite()) {
-                theta[i] = if i > 0 { theta[i - 1] } else { [0.0; NP] };
-                clamp(&mut theta[i]);
-            }
-        }
-        let solved = solve_run(&run, &obs, lengths, body.fps(), opts, &mut theta, &clamp);
-        if solved.is_err() || theta.iter().flatten().any(|v| !v.is_finite()) {
-            // The run's markers do not pin the angles down: keep the analytic poses, and say so.
-            for &k in &run {
-                out[k].note =
-                    Some("lsq found no unique solution here; the analytic pose is kept".into());
-            }
-            continue;
-        }
-        for (i, &k) in run.iter().enumerate() {
-            let (Some(s), Some(o)) = (shoulders[k], &obs[k]) else {
-                continue;
-            };
-            let ([e, w, m], n) = forward(&Chain::from_array(theta[i]), lengths);
-            let sj = n * o.shoulder_offset;
-            let world = |v: V3| s + body.from_body(&mirror(sj + v));
-            let pose = Pose {
-                shoulder: world(V3::zeros()),
-                elbow: world(e),
-                wrist: world(w),
-                manus_tip: world(m),
-            };
-            let fp = &mut out[k];
-            fp.residuals = crate::wing::pose::residuals(markers, &pose, k);
-            // The analytic start's notes (a wrist moved into reach) do not apply to this pose.
-            fp.note = None;
-            fp.pose = Some(pose);
-        }
-    }
-    Ok(out)
-}
-
-/// Gauss-Newton on one run of frames, with the smoothness term's banded coupling.
-fn solve_run(
-    run: &[usize],
-    obs: &[Option<Obs>],
-    lengths: [f64; 3],
-    fps: f64,
-    opts: &LsqOptions,
-    theta: &mut [[f64; NP]],
-    clamp: &dyn Fn(&mut [f64; NP]),
-) -> Result<()> {
-    let m = run.len();
-    // Second differences per frame: acceleration * dt^2.
-    let ws = 1.0 / (opts.acceleration_sd / (fps * fps));
-    let ws2 = ws * ws;
-    let mut r0 = Vec::new();
-    let mut r1 = Vec::new();
-    for _ in 0..opts.iterations {
+        let ng = problem.ng;
         let mut band = Band::new(m * NP, 3 * NP - 1);
-        let mut g = vec![0.0; m * NP];
-        for (i, &k) in run.iter().enumerate() {
-            let Some(o) = &obs[k] else { continue };
-            residuals(&theta[i], lengths, o, &mut r0);
-            // Forward differences: the residuals are smooth, and 6 extra evaluations a frame
+        let mut border = vec![0.0; m * NP * ng]; // row-major: (i*NP + a) * ng + j
+        let mut cc = DMatrix::<f64>::zeros(ng, ng);
+        let mut gt = vec![0.0; m * NP];
+        let mut gg = DVector::<f64>::zeros(ng);
+        let mut r0 = Vec::new();
+        let mut r1 = Vec::new();
+        for i in 0..m {
+            let o = &obs[i];
+            problem.residuals(&arms[i], &g, o, &robust[i], &mut r0);
+            if r0.is_empty() {
+                continue;
+            }
+            let act = problem.active(o);
+            let h = 1e-7;
+            // Forward differences: the residuals are smooth, and a few extra evaluations a frame
             // cost less than the algebra of analytic derivatives through the chain.
-            let mut jac = vec![[0.0; NP]; r0.len()];
+            let mut jt = vec![[0.0; NP]; r0.len()];
             for p in 0..NP {
-                let h = 1e-7;
-                let mut t = theta[i];
-                t[p] += h;
-                residuals(&t, lengths, o, &mut r1);
-                for (row, (a, b)) in jac.iter_mut().zip(r1.iter().zip(&r0)) {
+                let t = step_arm(&arms[i], p, h);
+                problem.residuals(&t, &g, o, &robust[i], &mut r1);
+                for (row, (a, b)) in jt.iter_mut().zip(r1.iter().zip(&r0)) {
                     row[p] = (a - b) / h;
+                }
+            }
+            let mut jg = vec![vec![0.0; act.len()]; r0.len()];
+            let mut gp = g.clone();
+            for (q, &k) in act.iter().enumerate() {
+                let hk = 1e-7;
+                gp[k] += hk;
+                problem.residuals(&arms[i], &gp, o, &robust[i], &mut r1);
+                gp[k] = g[k];
+                for (row, (a, b)) in jg.iter_mut().zip(r1.iter().zip(&r0)) {
+                    row[q] = (a - b) / hk;
                 }
             }
             if r0
                 .iter()
-                .chain(jac.iter().flatten())
+                .chain(jt.iter().flatten())
+                .chain(jg.iter().flatten())
                 .any(|v| !v.is_finite())
             {
                 // A degenerate frame (markers on top of each other): the smoothness term carries it.
@@ -270,43 +483,206 @@ fn solve_run(
             }
             for a in 0..NP {
                 for b in a..NP {
-                    let v: f64 = jac.iter().map(|row| row[a] * row[b]).sum();
+                    let v: f64 = jt.iter().map(|row| row[a] * row[b]).sum();
                     band.add(i * NP + a, i * NP + b, v);
                 }
-                g[i * NP + a] -= jac.iter().zip(&r0).map(|(row, r)| row[a] * r).sum::<f64>();
+                gt[i * NP + a] -= jt.iter().zip(&r0).map(|(row, r)| row[a] * r).sum::<f64>();
+                for (q, &k) in act.iter().enumerate() {
+                    let v: f64 = jt.iter().zip(&jg).map(|(ra, rb)| ra[a] * rb[q]).sum();
+                    border[(i * NP + a) * ng + k] += v;
+                }
+            }
+            for (qa, &ka) in act.iter().enumerate() {
+                for (qb, &kb) in act.iter().enumerate() {
+                    cc[(ka, kb)] += jg.iter().map(|row| row[qa] * row[qb]).sum::<f64>();
+                }
+                gg[ka] -= jg.iter().zip(&r0).map(|(row, r)| row[qa] * r).sum::<f64>();
             }
         }
-        // Smoothness: ws^2 |theta[i-1] - 2 theta[i] + theta[i+1]|^2 for each interior frame.
-        for i in 1..m.saturating_sub(1) {
+        // The second difference is linear in the angles; for the frames it is the change of the
+        // frame-to-frame rotation, whose derivative in each frame's rotation step is +-1 to first
+        // order: the same band as for angles.
+        for i in (0..m).filter(|&i| linked[i]) {
             let idx = [i - 1, i, i + 1];
             let coef = [1.0, -2.0, 1.0];
+            let dd = second_difference(&arms[i - 1..=i + 1]);
             for p in 0..NP {
-                let d: f64 = (0..3).map(|q| coef[q] * theta[idx[q]][p]).sum();
+                let d = dd[p];
                 for a in 0..3 {
-                    g[idx[a] * NP + p] -= ws2 * coef[a] * d;
+                    gt[idx[a] * NP + p] -= ws2 * coef[a] * d;
                     for b in a..3 {
                         band.add(idx[a] * NP + p, idx[b] * NP + p, ws2 * coef[a] * coef[b]);
                     }
                 }
             }
         }
+        for k in 0..ng {
+            let w = prior_sd[k].powi(-2);
+            cc[(k, k)] += w;
+            gg[k] -= (g[k] - g0[k]) * w;
+        }
         // A little damping keeps steps sane where a frame's markers barely constrain an angle.
         for j in 0..m * NP {
             band.add(j, j, 1e-6);
         }
         let chol = band.factor()?;
-        chol.solve(&mut g);
-        let mut step = 0.0f64;
-        for i in 0..m {
-            for p in 0..NP {
-                theta[i][p] += g[i * NP + p];
-                step = step.max(g[i * NP + p].abs());
+        // Schur complement of the band: (C - B^T A^-1 B) dg = gg - B^T A^-1 gt.
+        let mut z = vec![vec![0.0; m * NP]; ng];
+        for (k, col) in z.iter_mut().enumerate() {
+            for (r, v) in col.iter_mut().enumerate() {
+                *v = border[r * ng + k];
             }
-            clamp(&mut theta[i]);
+            chol.solve(col);
         }
-        if step < 1e-9 {
+        let mut x0 = gt.clone();
+        chol.solve(&mut x0);
+        let mut schur = cc.clone();
+        let mut rhs = gg.clone();
+        for a in 0..ng {
+            for b in 0..ng {
+                schur[(a, b)] -= (0..m * NP)
+                    .map(|r| border[r * ng + a] * z[b][r])
+                    .sum::<f64>();
+            }
+            rhs[a] -= (0..m * NP).map(|r| border[r * ng + a] * x0[r]).sum::<f64>();
+        }
+        let dg = schur
+            .clone()
+            .cholesky()
+            .map(|c| c.solve(&rhs))
+            .or_else(|| schur.lu().solve(&rhs))
+            .ok_or_else(|| Error::invalid("lsq: the take-wide parameters are not determined"))?;
+        let dtheta: Vec<f64> = (0..m * NP)
+            .map(|r| x0[r] - (0..ng).map(|k| z[k][r] * dg[k]).sum::<f64>())
+            .collect();
+        // Backtrack on the same robust weights: a projected Gauss-Newton step can overshoot.
+        let before = cost(&arms, &g, &robust);
+        let mut alpha = 1.0;
+        let mut accepted = false;
+        for _ in 0..5 {
+            let t2: Vec<Arm> = (0..m)
+                .map(|i| {
+                    let mut a = apply(&arms[i], &dtheta[i * NP..(i + 1) * NP], alpha);
+                    clamp(&mut a);
+                    a
+                })
+                .collect();
+            let g2: Vec<f64> = g
+                .iter()
+                .enumerate()
+                .map(|(k, v)| v + alpha * dg[k])
+                .collect();
+            if cost(&t2, &g2, &robust) <= before {
+                arms = t2;
+                g = g2;
+                accepted = true;
+                break;
+            }
+            alpha *= 0.5;
+        }
+        let step = dtheta
+            .iter()
+            .chain(dg.iter())
+            .fold(0.0f64, |a, v| a.max(v.abs()))
+            * alpha;
+        if !accepted || step < 1e-9 {
             break;
         }
     }
-    Ok(())
+    if arms
+        .iter()
+        .flat_map(|a| [a.elbow, a.wrist, a.pronation, a.frame.matrix()[(0, 0)]])
+        .chain(g.iter().copied())
+        .any(|v| !v.is_finite())
+    {
+        return Err(Error::invalid("lsq: the solve diverged"));
+    }
+    for (i, &f) in frames.iter().enumerate() {
+        let Some(o) = origin_at(f) else { continue };
+        let ([s, e, w, t], _) = problem.model(&arms[i], &g);
+        let world = |v: V3| o + body.from_body(&mirror(v));
+        let pose = Pose {
+            shoulder: world(s),
+            elbow: world(e),
+            wrist: world(w),
+            manus_tip: world(t),
+        };
+        let fp = &mut out[f];
+        // The analytic start's notes (a wrist moved into reach) do not apply to this pose.
+        fp.note = None;
+        fp.pose = Some(pose);
+        fp.status = [JointStatus::Fitted; 4];
+        // A hand no marker saw was only carried by the smoothness term (or held by its start).
+        let hand_seen = markers.get("manus", f).is_some()
+            || feathers
+                .iter()
+                .any(|fm| fm.bone == BoneName::Manus && markers.get(fm.landmark, f).is_some());
+        if !hand_seen {
+            fp.status[3] = JointStatus::Unfitted;
+        }
+    }
+    let _ = dorsal;
+    Ok(LsqFit {
+        frames: out,
+        lengths: [g[G_HUMERUS], g[G_FOREARM], lengths[2]],
+        offsets: joints
+            .iter()
+            .map(|j| (j.landmark, j.place, V3::new(g[j.g], g[j.g + 1], g[j.g + 2])))
+            .collect(),
+        feather_distances: feathers.iter().map(|f| (f.landmark, g[f.g])).collect(),
+        iterations,
+    })
+}
+
+/// An arm for a frame without a start: spread to the side, elbow and wrist half bent.
+const REST: Arm = Arm {
+    frame: nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(
+        0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+    )),
+    elbow: 2.0,
+    wrist: 2.5,
+    pronation: 0.0,
+};
+
+/// The arm stepped by `h` in parameter `p`: 0-2 a rotation about a world (body) axis, then the
+/// elbow, the wrist and the pronation.
+fn step_arm(a: &Arm, p: usize, h: f64) -> Arm {
+    let mut b = *a;
+    match p {
+        0..=2 => {
+            let mut v = V3::zeros();
+            v[p] = h;
+            b.frame = nalgebra::Rotation3::new(v) * a.frame;
+        }
+        3 => b.elbow += h,
+        4 => b.wrist += h,
+        _ => b.pronation += h,
+    }
+    b
+}
+
+/// The arm after a Gauss-Newton step (a fraction `alpha` of it).
+fn apply(a: &Arm, d: &[f64], alpha: f64) -> Arm {
+    Arm {
+        frame: nalgebra::Rotation3::new(V3::new(d[0], d[1], d[2]) * alpha) * a.frame,
+        elbow: a.elbow + alpha * d[3],
+        wrist: a.wrist + alpha * d[4],
+        pronation: a.pronation + alpha * d[5],
+    }
+}
+
+/// Second differences over three consecutive arms: the change of the frame-to-frame rotation
+/// (a rotation vector, body axes), then those of the elbow, wrist and pronation.
+fn second_difference(a: &[Arm]) -> [f64; NP] {
+    let w0 = (a[1].frame * a[0].frame.inverse()).scaled_axis();
+    let w1 = (a[2].frame * a[1].frame.inverse()).scaled_axis();
+    let d = w1 - w0;
+    [
+        d.x,
+        d.y,
+        d.z,
+        a[0].elbow - 2.0 * a[1].elbow + a[2].elbow,
+        a[0].wrist - 2.0 * a[1].wrist + a[2].wrist,
+        a[0].pronation - 2.0 * a[1].pronation + a[2].pronation,
+    ]
 }

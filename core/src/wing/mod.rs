@@ -4,6 +4,8 @@
 
 pub mod body;
 pub mod bones;
+pub mod carry;
+pub mod chain;
 pub mod feathers;
 pub mod fit;
 pub mod kinematics;
@@ -12,4 +14,9 @@ pub mod marker_mesh;
 pub mod markers;
 pub mod nurbs;
 pub mod pose;
+pub mod residuals;
 pub mod rig;
+
+/// The fewest frames a statistic over time is taken from: a bone length, a body line, a shoulder
+/// centre. Fewer is not a measurement.
+pub const MIN_FRAMES: usize = 10;

@@ -40,6 +40,69 @@ impl Nurbs {
         })
     }
 
+    /// A curve of `degree` through every point (global interpolation, Piegl & Tiller's A9.1):
+    /// centripetal parameters (which keep a curve through unevenly spaced points from looping),
+    /// knots averaged from them, and control points solved so that the curve passes through each
+    /// point at its parameter. Returns the curve and those parameters.
+    pub fn interpolating(degree: usize, points: &[V3]) -> Result<(Nurbs, Vec<f64>)> {
+        let n = points.len();
+        if degree == 0 || degree > 5 || n <= degree {
+            return Err(Error::invalid(format!(
+                "a degree-{degree} curve needs more than {degree} points (at most degree 5)"
+            )));
+        }
+        let steps: Vec<f64> = points
+            .windows(2)
+            .map(|w| (w[1] - w[0]).norm().sqrt())
+            .collect();
+        let total: f64 = steps.iter().sum();
+        if !(total > 0.0) || steps.iter().any(|d| *d < 1e-9 * total) {
+            return Err(Error::invalid(
+                "an interpolating curve needs distinct, finite points",
+            ));
+        }
+        let mut u = vec![0.0; n];
+        for k in 1..n {
+            u[k] = u[k - 1] + steps[k - 1] / total;
+        }
+        u[n - 1] = 1.0;
+        let p = degree;
+        let mut knots = vec![0.0; p + 1];
+        for j in 1..n - p {
+            knots.push(u[j..j + p].iter().sum::<f64>() / p as f64);
+        }
+        knots.extend(std::iter::repeat_n(1.0, p + 1));
+        let mut a = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for (k, &uk) in u.iter().enumerate() {
+            let span = find_span(&knots, p, uk);
+            let mut ders = [[0.0; 6]; 1];
+            basis_ders(&knots, p, span, uk, 0, &mut ders);
+            for j in 0..=p {
+                a[(k, span - p + j)] = ders[0][j];
+            }
+        }
+        let lu = a.lu();
+        let mut ctrl = vec![V3::zeros(); n];
+        for axis in 0..3 {
+            let b = nalgebra::DVector::from_iterator(n, points.iter().map(|q| q[axis]));
+            let x = lu
+                .solve(&b)
+                .ok_or_else(|| Error::invalid("the interpolating curve's system is singular"))?;
+            for k in 0..n {
+                ctrl[k][axis] = x[k];
+            }
+        }
+        Ok((
+            Nurbs {
+                degree: p,
+                knots,
+                points: ctrl,
+                weights: vec![1.0; n],
+            },
+            u,
+        ))
+    }
+
     /// The point at parameter u in [0, 1].
     pub fn eval(&self, u: f64) -> V3 {
         let u = u.clamp(0.0, 1.0);
@@ -61,18 +124,13 @@ impl Nurbs {
     /// is measured on a 96-segment polyline: for a curve that turns a right angle its length is
     /// then off by about 1e-5 of itself and its points by a few micrometres on a bird's wing.
     pub fn at_length_fractions(&self, fractions: &[f64]) -> (Vec<V3>, f64) {
-        const N: usize = 96;
-        let pts: Vec<V3> = (0..=N).map(|i| self.eval(i as f64 / N as f64)).collect();
-        let mut cum = vec![0.0; N + 1];
-        for i in 1..=N {
-            cum[i] = cum[i - 1] + (pts[i] - pts[i - 1]).norm();
-        }
-        let total = cum[N];
+        let (pts, cum) = self.polyline();
+        let total = cum[POLYLINE];
         let out = fractions
             .iter()
             .map(|&f| {
                 let s = f.clamp(0.0, 1.0) * total;
-                let i = cum.partition_point(|&c| c < s).clamp(1, N);
+                let i = cum.partition_point(|&c| c < s).clamp(1, POLYLINE);
                 let seg = cum[i] - cum[i - 1];
                 let t = if seg > 0.0 {
                     (s - cum[i - 1]) / seg
@@ -84,11 +142,73 @@ impl Nurbs {
             .collect();
         (out, total)
     }
+
+    /// The fraction of the curve's length from its start to parameter `u`.
+    pub fn length_fraction_at(&self, u: f64) -> f64 {
+        let (_, cum) = self.polyline();
+        let x = u.clamp(0.0, 1.0) * POLYLINE as f64;
+        let i = (x.floor() as usize).min(POLYLINE - 1);
+        let s = cum[i] + (cum[i + 1] - cum[i]) * (x - i as f64);
+        if cum[POLYLINE] > 0.0 {
+            s / cum[POLYLINE]
+        } else {
+            0.0
+        }
+    }
+
+    /// The curve sampled at even parameters, with the cumulative length at each sample.
+    fn polyline(&self) -> (Vec<V3>, Vec<f64>) {
+        let pts: Vec<V3> = (0..=POLYLINE)
+            .map(|i| self.eval(i as f64 / POLYLINE as f64))
+            .collect();
+        let mut cum = vec![0.0; POLYLINE + 1];
+        for i in 1..=POLYLINE {
+            cum[i] = cum[i - 1] + (pts[i] - pts[i - 1]).norm();
+        }
+        (pts, cum)
+    }
 }
+
+/// Segments of the polyline that measures a curve's length.
+const POLYLINE: usize = 96;
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn interpolating_passes_through_every_point() {
+        let pts = vec![
+            V3::new(0.08, -0.05, 0.0),
+            V3::new(0.05, -0.07, 0.01),
+            V3::new(0.0, -0.06, 0.005),
+            V3::new(-0.01, -0.02, 0.0),
+            V3::new(-0.01, 0.0, 0.0),
+        ];
+        for degree in [2, 3] {
+            let (c, u) = Nurbs::interpolating(degree, &pts).unwrap();
+            for (p, uk) in pts.iter().zip(&u) {
+                assert!((c.eval(*uk) - p).norm() < 1e-12, "degree {degree}: {p:?}");
+            }
+            // The clamped curve through the same points as control points misses the inner ones.
+            let clamped = Nurbs::clamped(degree, pts.clone(), None).unwrap();
+            let miss = pts[1..4]
+                .iter()
+                .map(|p| {
+                    (0..=200)
+                        .map(|i| (clamped.eval(i as f64 / 200.0) - p).norm())
+                        .fold(f64::MAX, f64::min)
+                })
+                .fold(0.0, f64::max);
+            assert!(miss > 1e-3, "degree {degree}: {miss}");
+            let f = u
+                .iter()
+                .map(|&x| c.length_fraction_at(x))
+                .collect::<Vec<_>>();
+            assert!(f[0] == 0.0 && (f[4] - 1.0).abs() < 1e-12 && f.windows(2).all(|w| w[1] > w[0]));
+        }
+        assert!(Nurbs::interpolating(3, &[V3::zeros(), V3::zeros(), V3::x(), V3::y()]).is_err());
+    }
 
     #[test]
     fn clamped_ends_and_straight_lines() {

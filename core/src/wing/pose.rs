@@ -15,6 +15,7 @@ use serde::Serialize;
 use crate::V3;
 use crate::wing::body::BodyFrame;
 use crate::wing::markers::Markers;
+use crate::wing::rig::{BoneName, Placement, Rig, Side, base_landmark};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {
@@ -249,7 +250,6 @@ pub fn solve_analytic(
                     shoulder_at(shoulder, markers, body, f).is_none(),
                 ),
                 ("wrist", markers.get("wrist", f).is_none()),
-                ("manus", markers.get("manus", f).is_none()),
                 (
                     "elbow or s2_tip",
                     markers.get("elbow", f).is_none() && markers.get("s2_tip", f).is_none(),
@@ -262,10 +262,9 @@ pub fn solve_analytic(
                 out.note = Some(format!("not fitted: no {}", missing.join(", ")));
                 return out;
             }
-            let (Some(s), Some(w_m), Some(m_m)) = (
+            let (Some(s), Some(w_m)) = (
                 shoulder_at(shoulder, markers, body, f),
                 markers.get("wrist", f),
-                markers.get("manus", f),
             ) else {
                 return out;
             };
@@ -317,7 +316,10 @@ pub fn solve_analytic(
                 return out;
             };
             let e = c + u * r;
-            let mdir = (m_m - w).normalize();
+            // Without its marker the manus is placed later (carried across a short gap, else held
+            // and flagged); straight along the forearm until then.
+            let manus = markers.get("manus", f);
+            let mdir = manus.map_or((w - e).normalize(), |m| (m - w).normalize());
             let tip = w + mdir * lm;
             let pose = Pose {
                 shoulder: s,
@@ -328,6 +330,10 @@ pub fn solve_analytic(
             out.residuals = residuals(markers, &pose, f);
             out.pose = Some(pose);
             out.swivel = Some(src);
+            out.status = [JointStatus::Fitted; 4];
+            if manus.is_none() {
+                out.status[3] = JointStatus::Unfitted;
+            }
             out
         })
         .collect()
@@ -414,7 +420,8 @@ fn perp(v: V3, axis: V3) -> V3 {
 }
 
 /// Forward kinematics from the shoulder: the elbow, wrist and manus tip relative to the shoulder,
-/// and the arm plane's dorsal normal (right-wing body axes).
+/// and the arm plane's dorsal normal (right-wing body axes; the elbow bends forward, so
+/// humerus x forearm points dorsally).
 pub fn forward(c: &Chain, lengths: [f64; 3]) -> ([V3; 3], V3) {
     let [lh, lf, lm] = lengths;
     let h = (LAT * c.protraction.cos() + FWD * c.protraction.sin()) * c.elevation.cos()
@@ -427,10 +434,9 @@ pub fn forward(c: &Chain, lengths: [f64; 3]) -> ([V3; 3], V3) {
     let q = perp(h, fd);
     let wb = std::f64::consts::PI - c.wrist;
     let md = rotate(fd * wb.cos() + q * wb.sin(), fd, c.pronation);
-    let mut n = h.cross(&fd).normalize();
-    if n.z < 0.0 {
-        n = -n;
-    }
+    // The arm plane's dorsal normal comes from the chain's order (humerus then forearm), never from
+    // world up: a normal flipped to face up turns every frame over when the wing plane passes vertical.
+    let n = h.cross(&fd).normalize();
     let e = h * lh;
     let w = e + fd * lf;
     ([e, w, w + md * lm], n)
@@ -479,34 +485,82 @@ mod chain_tests {
     }
 }
 
-/// Markers moved back onto their landmarks: each sits `offset` ventral of its landmark (the rig
-/// says how far), along the arm plane's normal in the given poses.
+/// The arm plane's dorsal normal in world axes: humerus x forearm for a right wing, its negative for
+/// a left one (mirroring turns cross products over). None for a straight arm.
+pub fn dorsal(pose: &Pose, side: Side) -> Option<V3> {
+    let n = (pose.elbow - pose.shoulder).cross(&(pose.wrist - pose.elbow)) * -side.lateral_sign();
+    (n.norm() > 1e-12).then(|| n.normalize())
+}
+
+/// A bone's frame in world axes for a pose: x along the bone, y towards the leading edge, z
+/// dorsal; the manus's z is the arm plane's normal made perpendicular to it.
+pub fn bone_frame(pose: &Pose, side: Side, bone: BoneName, normal: V3) -> (V3, [V3; 3]) {
+    let (a, b) = match bone {
+        BoneName::Humerus => (pose.shoulder, pose.elbow),
+        BoneName::Forearm => (pose.elbow, pose.wrist),
+        BoneName::Manus => (pose.wrist, pose.manus_tip),
+    };
+    let x = (b - a).normalize();
+    let z = perp(normal, x);
+    // y = z x x is the leading edge of a right wing; a left wing's frame is its mirror image.
+    let y = z.cross(&x) * -side.lateral_sign();
+    (a, [x, y, z])
+}
+
+/// Where a marker with `offset` (right-wing bone or body frame, metres) sits in a pose.
+pub fn marker_position(
+    pose: &Pose,
+    body: &BodyFrame,
+    side: Side,
+    place: Placement,
+    offset: V3,
+    normal: V3,
+) -> V3 {
+    match place {
+        Placement::Body => {
+            let o = V3::new(offset.x, -side.lateral_sign() * offset.y, offset.z);
+            pose.shoulder + body.from_body(&o)
+        }
+        Placement::Bone(bone, at) => {
+            let (_, [x, y, z]) = bone_frame(pose, side, bone, normal);
+            let (a, b) = match bone {
+                BoneName::Humerus => (pose.shoulder, pose.elbow),
+                BoneName::Forearm => (pose.elbow, pose.wrist),
+                BoneName::Manus => (pose.wrist, pose.manus_tip),
+            };
+            a + (b - a) * at + x * offset.x + y * offset.y + z * offset.z
+        }
+    }
+}
+
+/// Markers moved back onto their joints by the rig's nominal offsets, in the given poses: the
+/// analytic solver's second pass.
 pub fn correct_offsets(
-    rig: &crate::wing::rig::Rig,
+    rig: &Rig,
     markers: &Markers,
     poses: &[FramePose],
-    up: V3,
+    body: &BodyFrame,
+    side: Side,
 ) -> Markers {
     let mut out = markers.clone();
     for m in &rig.markers {
-        let Some(l) = crate::wing::rig::base_landmark(&m.landmark) else {
+        let (Some(l), Some(place)) = (base_landmark(&m.landmark), m.placement()) else {
             continue;
         };
-        if m.offset == 0.0 || markers.count(l) == 0 {
+        let off = m.offset.vector();
+        if off == V3::zeros() || markers.count(l) == 0 {
             continue;
         }
         let (pos, prov): (Vec<Option<V3>>, Vec<_>) = (0..markers.n_frames)
             .map(|f| {
                 let p = markers.get(l, f).map(|p| match poses[f].pose {
-                    Some(q) => {
-                        let mut n = (q.elbow - q.shoulder)
-                            .cross(&(q.wrist - q.elbow))
-                            .normalize();
-                        if n.dot(&up) < 0.0 {
-                            n = -n;
+                    Some(q) => match dorsal(&q, side) {
+                        Some(n) => {
+                            let on = marker_position(&q, body, side, place, V3::zeros(), n);
+                            p - (marker_position(&q, body, side, place, off, n) - on)
                         }
-                        p + n * m.offset
-                    }
+                        None => p,
+                    },
                     None => p,
                 });
                 (p, markers.provenance(l, f))

@@ -129,9 +129,22 @@ pub struct Feather {
     pub at: f64,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CurveKind {
+    #[default]
+    Interpolating,
+    Control,
+}
+
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Curve {
+    /// `interpolating` (the default): the curve passes through every control landmark, and each
+    /// marked feather aims at its own marker; `control`: the study's Maya curve, with the
+    /// landmarks as control points (it passes through the first and last only).
+    #[serde(default)]
+    pub kind: CurveKind,
     pub degree: usize,
     /// Control landmarks in order; `shoulder_point` is the point near the shoulder.
     pub control: Vec<String>,
@@ -149,9 +162,73 @@ pub struct Marker {
     pub landmark: String,
     /// What the marker is glued to: a bone name, `body`, or `feather:<name>`.
     pub on: String,
-    /// How far the marker sits off its landmark, towards the ventral side, metres.
+    /// The marker's nominal place off the point it rides on, metres: a number is a distance towards
+    /// the ventral side; `[x, y, z]` is in the bone's frame (x along the bone from its proximal
+    /// joint, y towards the leading edge, z dorsal) or, on `body`, in the body axes (forward, left,
+    /// up), for a right wing (mirrored for a left one). The fit estimates each joint marker's
+    /// constant offset from the data, regularised towards this.
     #[serde(default)]
-    pub offset: f64,
+    pub offset: Offset,
+    /// Where along its bone the point it rides on is, as a fraction from the proximal joint (0) to
+    /// the distal one (1). Defaults to the landmark's joint: `elbow` on the humerus 1, on the
+    /// forearm 0; `wrist` on the forearm 1, on the manus 0; `manus` on the manus 1; `shoulder` on
+    /// the humerus 0.
+    #[serde(default)]
+    pub at: Option<f64>,
+}
+
+/// A marker's nominal offset: see `Marker::offset`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(untagged)]
+pub enum Offset {
+    Ventral(f64),
+    Vector([f64; 3]),
+}
+
+impl Default for Offset {
+    fn default() -> Self {
+        Offset::Ventral(0.0)
+    }
+}
+
+impl Offset {
+    /// In the bone's (or body's) frame of a right wing, metres.
+    pub fn vector(self) -> crate::V3 {
+        match self {
+            Offset::Ventral(d) => crate::V3::new(0.0, 0.0, -d),
+            Offset::Vector(v) => crate::V3::from(v),
+        }
+    }
+}
+
+/// What a joint marker rides on, resolved from the rig.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Placement {
+    /// On the body, off the shoulder joint (a shoulder marker).
+    Body,
+    /// On a bone, at a fraction from its proximal joint.
+    Bone(BoneName, f64),
+}
+
+impl Marker {
+    /// Where a marker on a bone or the body rides; None for feather markers and body markers that
+    /// are not the shoulder (the hip and ankle place the body, not the wing).
+    pub fn placement(&self) -> Option<Placement> {
+        let l = base_landmark(&self.landmark)?;
+        if self.on == "body" {
+            return (l == "shoulder").then_some(Placement::Body);
+        }
+        let bone = BoneName::ALL.into_iter().find(|b| b.as_str() == self.on)?;
+        let at = self.at.or(match (l, bone) {
+            ("elbow", BoneName::Humerus) | ("wrist", BoneName::Forearm) => Some(1.0),
+            ("manus", BoneName::Manus) => Some(1.0),
+            ("elbow", BoneName::Forearm)
+            | ("wrist", BoneName::Manus)
+            | ("shoulder", BoneName::Humerus) => Some(0.0),
+            _ => None,
+        })?;
+        Some(Placement::Bone(bone, at))
+    }
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -200,11 +277,11 @@ impl Rig {
     pub fn load(path: &Path) -> Result<Rig> {
         let text = crate::formats::read_text(path)?;
         let rig: Rig = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
-        rig.validate(path)?;
+        rig.validate(path, &text)?;
         Ok(rig)
     }
 
-    fn validate(&self, path: &Path) -> Result<()> {
+    fn validate(&self, path: &Path, text: &str) -> Result<()> {
         let bad = |field: &str, msg: String| Error::parse(path, None, Some(field), msg);
         for b in BoneName::ALL {
             let l = self.bones.get(b).length;
@@ -272,9 +349,13 @@ impl Rig {
             }
         }
         for (i, m) in self.markers.iter().enumerate() {
+            let line = array_table_line(text, "markers", i);
+            let bad = |field: &str, msg: String| {
+                Error::parse(path, line, Some(&format!("markers[{i}].{field}")), msg)
+            };
             if base_landmark(&m.landmark).is_none() {
                 return Err(bad(
-                    &format!("markers[{i}].landmark"),
+                    "landmark",
                     format!(
                         "unknown landmark `{}` (known: {})",
                         m.landmark,
@@ -282,18 +363,43 @@ impl Rig {
                     ),
                 ));
             }
+            let bone = BoneName::ALL.iter().any(|b| b.as_str() == m.on);
             let ok = m.on == "body"
-                || BoneName::ALL.iter().any(|b| b.as_str() == m.on)
+                || bone
                 || m.on
                     .strip_prefix("feather:")
                     .is_some_and(|f| self.feathers.iter().any(|x| x.name == f));
             if !ok {
                 return Err(bad(
-                    &format!("markers[{i}].on"),
+                    "on",
                     format!(
-                        "`{}` is not a bone, `body` or `feather:<name>` of this rig",
+                        "`{}` is not a bone (humerus, forearm, manus), `body` or `feather:<name>` of this rig",
                         m.on
                     ),
+                ));
+            }
+            if let Some(at) = m.at
+                && !(bone && (0.0..=1.0).contains(&at))
+            {
+                return Err(bad(
+                    "at",
+                    format!("{at}: `at` is a fraction 0..1 along a bone, for markers on a bone"),
+                ));
+            }
+            if bone && m.placement().is_none() {
+                return Err(bad(
+                    "at",
+                    format!(
+                        "`{}` on the {} has no default place: give `at`, the fraction along the bone",
+                        m.landmark, m.on
+                    ),
+                ));
+            }
+            let v = m.offset.vector();
+            if !(v.iter().all(|x| x.is_finite()) && v.norm() < 0.05) {
+                return Err(bad(
+                    "offset",
+                    "a marker's offset is a finite distance under 0.05 m".into(),
                 ));
             }
         }
@@ -309,6 +415,16 @@ impl Rig {
 pub(crate) fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error {
     let line = e.span().map(|s| line_of(text, s.start));
     Error::parse(path, line, None, e.message().trim().to_owned())
+}
+
+/// The line of the `i`th `[[name]]` table, for errors in fields serde has already parsed.
+fn array_table_line(text: &str, name: &str, i: usize) -> Option<usize> {
+    let head = format!("[[{name}]]");
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| l.trim() == head)
+        .nth(i)
+        .map(|(k, _)| k + 1)
 }
 
 pub(crate) fn line_of(text: &str, offset: usize) -> usize {
