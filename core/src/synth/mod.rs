@@ -1,8 +1,10 @@
 //! Synthetic cameras: pinhole cameras made from a position and a target, the study's two cameras
-//! (1280 x 1024), and random camera rigs and points for round-trip tests. The synthetic bird that
-//! these cameras film is in `bird`.
+//! (1280 x 1024), and random camera rigs and points for round-trip tests. The synthetic birds that
+//! these cameras film are in `bird` (truth made with the fit's own model) and `independent` (truth
+//! made without it).
 
 pub mod bird;
+pub mod independent;
 use nalgebra::{Matrix3, Matrix3x4, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -1,0 +1,731 @@
+//! A synthetic bird whose ground truth is made without wingfit's fitting code, so that a fit tested
+//! on it can be shown wrong where the fit's model is. It owns its own arm (a ball-joint shoulder and
+//! hinge-like elbow and wrist composed from quaternions), markers glued 1-5 mm off the joints in
+//! each bone's frame with slow skin slide, a manus marker anywhere on the distal 40% of the manus,
+//! feathers fanned by their own rule, deviated per seed and bent along circular arcs, a travelling
+//! or wind-tunnel body, the truth angles from their definitions, and the study cameras' view of it
+//! all with pixel noise and upstroke occlusions. From the rig it reads only data: bone and feather
+//! lengths, where feathers insert, and which markers exist and what they are glued to.
+
+use std::f64::consts::{PI, TAU};
+
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal, UnitSphere};
+use serde::Serialize;
+
+use crate::V3;
+use crate::synth::bird::{Bird, Truth};
+use crate::synth::study_cameras;
+use crate::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
+use crate::wing::body::BodyFrame;
+use crate::wing::kinematics::Angles;
+use crate::wing::pose::Pose;
+use crate::wing::rig::{BoneName, Rig, Side, base_landmark};
+
+#[derive(Debug, Clone, Copy)]
+pub struct IndependentOptions {
+    pub seed: u64,
+    pub fps: f64,
+    pub n_frames: usize,
+    /// Wingbeat frequency, Hz (small birds: 13-18).
+    pub frequency_hz: f64,
+    /// Fraction of a beat spent in the downstroke; held to 0.35-0.65, where the phase warp that
+    /// makes it stays monotonic.
+    pub downstroke_fraction: f64,
+    pub speed_m_s: f64,
+    pub descent_deg: f64,
+    pub noise_px: f64,
+    /// Chance that a marker is hidden in a camera during one upstroke (scaled up proximally).
+    pub occlusion: f64,
+    /// Longest occlusion of the most proximal marker, frames.
+    pub max_gap: usize,
+    pub side: Side,
+    /// The bird holds station (a wind tunnel): forward is +x, the body drifts a few millimetres,
+    /// and there are no hip or ankle markers.
+    pub wind_tunnel: bool,
+    /// Peak skin slide of a skin marker about its glued place, metres.
+    pub skin_slide_m: f64,
+}
+
+impl Default for IndependentOptions {
+    fn default() -> Self {
+        IndependentOptions {
+            seed: 1,
+            fps: 500.0,
+            n_frames: 150,
+            frequency_hz: 15.0,
+            downstroke_fraction: 0.52,
+            speed_m_s: 4.5,
+            descent_deg: 8.0,
+            noise_px: 0.5,
+            occlusion: 0.35,
+            max_gap: 10,
+            side: Side::Right,
+            wind_tunnel: false,
+            skin_slide_m: 0.0005,
+        }
+    }
+}
+
+/// Joint markers sit this far off their joints, metres.
+pub const JOINT_OFFSET_M: [f64; 2] = [0.001, 0.005];
+/// The manus marker sits this far along the manus, as fractions of its length.
+pub const MANUS_ALONG: [f64; 2] = [0.6, 1.0];
+
+/// A marker glued on skin, as drawn for this seed. Offsets are for a right wing (a left wing
+/// mirrors them) in the frame of what the marker is glued to: a bone's frame has x along the bone,
+/// y towards the leading edge and z dorsal; the body's is (forward, left, up).
+#[derive(Debug, Clone, Serialize)]
+pub struct DrawnMarker {
+    pub landmark: String,
+    /// `body` or a bone.
+    pub on: String,
+    /// From the joint (the manus marker: from its spot on the manus's axis), metres.
+    pub offset_m: [f64; 3],
+    pub distance_m: f64,
+    /// The manus marker's spot on the axis, as a fraction of the manus from the wrist.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub along: Option<f64>,
+    /// Peak skin slide about the glued place, metres.
+    pub slide_m: f64,
+}
+
+/// A feather as drawn for this seed.
+#[derive(Debug, Clone, Serialize)]
+pub struct DrawnFeather {
+    pub name: String,
+    /// The quill's offset from the rig's insertion point, in its bone's frame, metres.
+    pub insertion_offset_m: [f64; 3],
+    /// Deviation from the fan rule in the wing plane (towards distal) and out of it (dorsal),
+    /// degrees.
+    pub yaw_deg: f64,
+    pub pitch_deg: f64,
+    /// Rest bend of the shaft from insertion to tip, degrees; load changes it by +-40% over a beat.
+    pub bend_deg: f64,
+    /// Where the bend turns the shaft: 0 = ventrally, +-90 = within the vane.
+    pub curl_deg: f64,
+}
+
+/// What was drawn for this seed, beyond the truth a `Bird` carries.
+#[derive(Debug, Clone, Serialize)]
+pub struct Drawn {
+    pub markers: Vec<DrawnMarker>,
+    pub feathers: Vec<DrawnFeather>,
+    /// Fraction of a beat at frame 0.
+    pub phase0: f64,
+    /// Wind tunnel: the shoulder's drift amplitude in body axes, metres.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub drift_m: Option<[f64; 3]>,
+}
+
+/// One feather's shaft in one frame, in world coordinates: a circular arc from its insertion.
+#[derive(Debug, Clone, Copy)]
+pub struct Shaft {
+    pub insertion: V3,
+    /// Unit direction of the shaft at the insertion.
+    pub tangent: V3,
+    /// Unit direction, perpendicular to `tangent`, that the shaft curves towards.
+    pub curl: V3,
+    /// The angle between the tangents at the insertion and the tip, radians.
+    pub bend_rad: f64,
+    /// Arc length, metres: the rig's feather length.
+    pub length: f64,
+    /// Where the fan rule alone would aim the feather (no deviation, no bend).
+    pub fan: V3,
+}
+
+impl Shaft {
+    /// The point at arc length `s` from the insertion.
+    pub fn point(&self, s: f64) -> V3 {
+        if self.bend_rad.abs() < 1e-12 {
+            return self.insertion + self.tangent * s;
+        }
+        let r = self.length / self.bend_rad;
+        let a = s / r;
+        self.insertion + self.tangent * (r * a.sin()) + self.curl * (r * (1.0 - a.cos()))
+    }
+
+    pub fn tip(&self) -> V3 {
+        self.point(self.length)
+    }
+}
+
+pub struct IndependentBird {
+    pub bird: Bird,
+    pub drawn: Drawn,
+    /// Per frame, per rig feather (rig order).
+    pub shafts: Vec<Vec<Shaft>>,
+}
+
+/// One seed's wingbeat, degrees.
+struct Beat {
+    /// Humerus elevation: mean and amplitude (top of the stroke at phase 0).
+    elevation: [f64; 2],
+    /// Humerus protraction: mean and amplitude (forward in the downstroke).
+    protraction: [f64; 2],
+    /// Humerus long-axis rotation: least (mid-downstroke) and most (mid-upstroke). Past 90 degrees
+    /// the arm plane stands beyond vertical, as in a supinated upstroke.
+    twist: [f64; 2],
+    /// Included elbow and wrist angles: most flexed and most extended.
+    elbow: [f64; 2],
+    wrist: [f64; 2],
+    /// Amplitudes of the elbow's motion out of its flexion plane and of the manus's pronation.
+    elbow_out: f64,
+    pronation: f64,
+    /// A slow change of stroke amplitude from beat to beat: frequency (Hz) and phase.
+    modulation: [f64; 2],
+}
+
+impl Beat {
+    fn draw(rng: &mut ChaCha8Rng) -> Beat {
+        Beat {
+            elevation: [rng.gen_range(0.0..8.0), rng.gen_range(36.0..44.0)],
+            protraction: [rng.gen_range(-20.0..-10.0), rng.gen_range(15.0..25.0)],
+            twist: [rng.gen_range(-15.0..-5.0), rng.gen_range(100.0..110.0)],
+            elbow: [rng.gen_range(110.0..118.0), rng.gen_range(158.0..165.0)],
+            wrist: [rng.gen_range(120.0..128.0), rng.gen_range(162.0..170.0)],
+            elbow_out: rng.gen_range(2.0..5.0),
+            pronation: rng.gen_range(4.0..8.0),
+            modulation: [rng.gen_range(1.0..2.5), rng.gen_range(0.0..TAU)],
+        }
+    }
+}
+
+/// The joint rotations of one instant, radians; elbow and wrist as flexion from straight.
+struct JointAngles {
+    elevation: f64,
+    protraction: f64,
+    twist: f64,
+    elbow_flex: f64,
+    elbow_out: f64,
+    wrist_flex: f64,
+    pronation: f64,
+}
+
+/// Wingbeat phase in [0, 2 pi), the downstroke filling [0, pi). A smooth warp of the beat
+/// fraction (not a piecewise-linear one) keeps joint velocities continuous at the stroke reversals.
+fn phase(t: f64, o: &IndependentOptions, phase0: f64) -> f64 {
+    let d = o.downstroke_fraction.clamp(0.35, 0.65);
+    let s = (t * o.frequency_hz + phase0).rem_euclid(1.0);
+    let k = PI * (1.0 - 2.0 * d) / (1.0 - (TAU * d).cos());
+    (TAU * s + k * (1.0 - (TAU * s).cos())).clamp(0.0, TAU - 1e-12)
+}
+
+fn joint_angles(b: &Beat, psi: f64, t: f64) -> JointAngles {
+    // Amplitudes only shrink (by up to 6%), so the elbow's and wrist's extension limits hold.
+    let m = 1.0 - 0.06 * (0.5 + 0.5 * (TAU * b.modulation[0] * t + b.modulation[1]).sin());
+    // Extension peaks a little before mid-downstroke and is least in the upstroke.
+    let ext = |lag: f64| 0.5 + 0.5 * (psi - lag * PI).cos();
+    let elbow = b.elbow[0] + (b.elbow[1] - b.elbow[0]) * m * ext(0.45);
+    let wrist = b.wrist[0] + (b.wrist[1] - b.wrist[0]) * m * ext(0.5);
+    let twist = b.twist[0] + (b.twist[1] - b.twist[0]) * (0.5 - 0.5 * (psi - 0.5 * PI).cos());
+    JointAngles {
+        elevation: (b.elevation[0] + b.elevation[1] * m * psi.cos()).to_radians(),
+        protraction: (b.protraction[0] + b.protraction[1] * m * psi.sin()).to_radians(),
+        twist: twist.to_radians(),
+        elbow_flex: (180.0 - elbow).to_radians(),
+        elbow_out: (b.elbow_out * psi.sin()).to_radians(),
+        wrist_flex: (180.0 - wrist).to_radians(),
+        pronation: (b.pronation * psi.sin()).to_radians(),
+    }
+}
+
+/// Bone frames of a right wing in body axes (forward, left, up): each maps x to along the bone,
+/// y to its leading edge, z to its dorsal side.
+struct Arm {
+    humerus: UnitQuaternion<f64>,
+    forearm: UnitQuaternion<f64>,
+    manus: UnitQuaternion<f64>,
+}
+
+fn arm(j: &JointAngles) -> Arm {
+    let (x, y, z) = (Vector3::x_axis(), Vector3::y_axis(), Vector3::z_axis());
+    let rot = UnitQuaternion::from_axis_angle;
+    // At rest the wing is spread flat and straight out to the right: along -left, leading edge
+    // forward, dorsal side up.
+    let rest = UnitQuaternion::from_rotation_matrix(&Rotation3::from_basis_unchecked(&[
+        V3::new(0.0, -1.0, 0.0),
+        V3::new(1.0, 0.0, 0.0),
+        V3::new(0.0, 0.0, 1.0),
+    ]));
+    // Elevation turns the humerus about the body's forward axis, then protraction swings it about
+    // the vertical, so the two are exactly the angles measured above and within the horizontal.
+    // The long-axis rotation turns the bone's own frame and leaves its direction alone.
+    let humerus = rot(&z, j.protraction) * rot(&x, -j.elevation) * rest * rot(&x, j.twist);
+    // The elbow flexes the forearm towards the leading edge, the wrist folds the manus back.
+    let forearm = humerus * rot(&z, j.elbow_flex) * rot(&y, j.elbow_out);
+    let manus = forearm * rot(&z, -j.wrist_flex) * rot(&x, j.pronation);
+    Arm {
+        humerus,
+        forearm,
+        manus,
+    }
+}
+
+/// Two slow sinusoids with random directions and phases; |slide| <= peak.
+#[derive(Clone, Copy)]
+struct Slide {
+    dirs: [V3; 2],
+    hz: [f64; 2],
+    phase: [f64; 2],
+    amplitude: f64,
+}
+
+impl Slide {
+    fn draw(rng: &mut ChaCha8Rng, peak: f64) -> Slide {
+        let mut dir = || V3::from(UnitSphere.sample(&mut *rng));
+        let dirs = [dir(), dir()];
+        Slide {
+            dirs,
+            hz: [rng.gen_range(0.5..2.0), rng.gen_range(2.0..5.0)],
+            phase: [rng.gen_range(0.0..TAU), rng.gen_range(0.0..TAU)],
+            amplitude: 0.5 * peak,
+        }
+    }
+
+    fn at(&self, t: f64) -> V3 {
+        (0..2)
+            .map(|k| self.dirs[k] * (self.amplitude * (TAU * self.hz[k] * t + self.phase[k]).sin()))
+            .sum()
+    }
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Frame {
+    Body,
+    Bone(BoneName),
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Joint {
+    Shoulder,
+    Elbow,
+    Wrist,
+}
+
+#[derive(Clone, Copy)]
+enum Glue {
+    /// Off a joint by a constant offset in `frame`.
+    Joint {
+        joint: Joint,
+        frame: Frame,
+        offset: V3,
+        slide: Slide,
+    },
+    /// On the manus: `along` of the way from the wrist, plus an offset square to its axis.
+    Manus {
+        along: f64,
+        offset: V3,
+        slide: Slide,
+    },
+    /// On the body, at a point in body axes from the body's reference.
+    Body { at: V3, slide: Slide },
+    /// At arc length `fraction` of a feather's shaft.
+    Feather { index: usize, fraction: f64 },
+}
+
+struct FeatherDraw {
+    offset: V3,
+    yaw: f64,
+    pitch: f64,
+    bend: f64,
+    curl: f64,
+}
+
+fn unit_perpendicular(rng: &mut ChaCha8Rng, axis: V3) -> V3 {
+    loop {
+        let v = V3::from(UnitSphere.sample(rng));
+        let p = v - axis * v.dot(&axis);
+        if p.norm() > 0.1 {
+            return p.normalize();
+        }
+    }
+}
+
+/// The glue of each rig marker this bird carries, in the rig's order. A dorsal duplicate is left
+/// out: this bird has one glue spot per landmark.
+fn glue_markers(
+    rig: &Rig,
+    o: &IndependentOptions,
+    rng: &mut ChaCha8Rng,
+) -> Vec<(String, String, Glue)> {
+    let mut out: Vec<(String, String, Glue)> = Vec::new();
+    for m in &rig.markers {
+        let Some(l) = base_landmark(&m.landmark) else {
+            continue;
+        };
+        if l != m.landmark || out.iter().any(|(n, _, _)| n == l) {
+            continue;
+        }
+        if o.wind_tunnel && matches!(l, "hip" | "ankle") {
+            continue;
+        }
+        let frame = match m.on.as_str() {
+            "body" => Some(Frame::Body),
+            s => BoneName::ALL
+                .into_iter()
+                .find(|b| b.as_str() == s)
+                .map(Frame::Bone),
+        };
+        let slide = Slide::draw(rng, o.skin_slide_m);
+        let glue = match l {
+            "shoulder" | "elbow" | "wrist" => {
+                let joint = match l {
+                    "shoulder" => Joint::Shoulder,
+                    "elbow" => Joint::Elbow,
+                    _ => Joint::Wrist,
+                };
+                let default = match joint {
+                    Joint::Shoulder => Frame::Body,
+                    Joint::Elbow => Frame::Bone(BoneName::Humerus),
+                    Joint::Wrist => Frame::Bone(BoneName::Forearm),
+                };
+                let dir = V3::from(UnitSphere.sample(rng));
+                let offset = dir * rng.gen_range(JOINT_OFFSET_M[0]..JOINT_OFFSET_M[1]);
+                Glue::Joint {
+                    joint,
+                    frame: frame.unwrap_or(default),
+                    offset,
+                    slide,
+                }
+            }
+            "manus" => {
+                let along = rng.gen_range(MANUS_ALONG[0]..MANUS_ALONG[1]);
+                let offset = unit_perpendicular(rng, V3::x())
+                    * rng.gen_range(JOINT_OFFSET_M[0]..JOINT_OFFSET_M[1]);
+                Glue::Manus {
+                    along,
+                    offset,
+                    slide,
+                }
+            }
+            "hip" => Glue::Body {
+                at: V3::zeros(),
+                slide,
+            },
+            // Tucked under the body, behind and below the hip.
+            "ankle" => Glue::Body {
+                at: V3::new(-0.02, 0.0, -0.015),
+                slide,
+            },
+            _ => {
+                // A feather marker: `pN_tip` or `pN_mid`, on the feather `on` names.
+                let (name, part) = l.rsplit_once('_').unwrap_or((l, "tip"));
+                let name = m.on.strip_prefix("feather:").unwrap_or(name);
+                let Some(index) = rig.feathers.iter().position(|f| f.name == name) else {
+                    continue;
+                };
+                let fraction = if part == "mid" { 0.5 } else { 1.0 };
+                Glue::Feather { index, fraction }
+            }
+        };
+        out.push((l.to_owned(), m.on.clone(), glue));
+    }
+    out
+}
+
+/// The fan rule: a feather's angle from its bone's trailing direction towards the bone's distal
+/// end, degrees, at joint extension `e` (0 = folded as far as this bird folds, 1 = spread).
+/// Primaries fan from near-caudal (p1) to near-distal (p9) and close up along the manus as the
+/// wrist folds; secondaries trail nearly square to the forearm and swing towards the elbow as it
+/// flexes, so they keep trailing behind the body rather than turning with the forearm.
+fn fan_deg(bone: BoneName, at: f64, e: f64) -> f64 {
+    let spread = 0.3 + 0.7 * e.clamp(0.0, 1.0);
+    let (folded, spread_out) = match bone {
+        BoneName::Manus => (88.0, 15.0 + 65.0 * at),
+        _ => (-60.0, 10.0 - 30.0 * (1.0 - at)),
+    };
+    folded + (spread_out - folded) * spread
+}
+
+/// Included angle between two vectors, degrees (180 = opposite).
+fn included_deg(a: V3, b: V3) -> f64 {
+    a.cross(&b).norm().atan2(a.dot(&b)).to_degrees()
+}
+
+/// The truth angles, from their definitions: the humerus's angle above the horizontal plane and,
+/// within it, forward of the lateral axis; elbow and wrist included angles.
+pub fn truth_angles(p: &Pose, body: &BodyFrame, side: Side) -> Angles {
+    let h = p.elbow - p.shoulder;
+    let forward = h.dot(&V3::from(body.forward));
+    let lateral = h.dot(&(V3::from(body.left) * side.lateral_sign()));
+    let up = h.dot(&V3::from(body.up));
+    Angles {
+        elevation_deg: up.atan2(forward.hypot(lateral)).to_degrees(),
+        protraction_deg: forward.atan2(lateral).to_degrees(),
+        elbow_deg: included_deg(p.shoulder - p.elbow, p.wrist - p.elbow),
+        wrist_deg: included_deg(p.elbow - p.wrist, p.manus_tip - p.wrist),
+    }
+}
+
+pub fn fly(rig: &Rig, o: &IndependentOptions) -> IndependentBird {
+    let mut rng = ChaCha8Rng::seed_from_u64(o.seed);
+    let phase0: f64 = rng.gen_range(0.0..1.0);
+    let beat = Beat::draw(&mut rng);
+    let up = V3::new(0.0, 0.0, 1.0);
+    let t_mid = 0.5 * o.n_frames as f64 / o.fps;
+    // Wind tunnel: the shoulder is the reference and wanders about it; travelling: the hip flies
+    // a straight line through the cameras' target at mid-take.
+    let (body, drift) = if o.wind_tunnel {
+        let dir = V3::from(UnitSphere.sample(&mut rng));
+        let amp = rng.gen_range(0.0015..0.0025);
+        let hz = rng.gen_range(2.0..4.0);
+        let ph = rng.gen_range(0.0..TAU);
+        let origin = V3::new(0.0, 0.04, 0.0);
+        let body = BodyFrame::fixed("shoulder", origin, V3::x(), up, o.fps);
+        (body, Some((dir * amp, hz, ph)))
+    } else {
+        let dsc = o.descent_deg.to_radians();
+        let velocity = V3::new(o.speed_m_s * dsc.cos(), 0.0, -o.speed_m_s * dsc.sin());
+        let hip0 = -velocity * t_mid + V3::new(0.0, 0.04, 0.0);
+        (BodyFrame::from_line("hip", hip0, velocity, up, o.fps), None)
+    };
+    let glue = glue_markers(rig, o, &mut rng);
+    let feather_draws: Vec<FeatherDraw> = rig
+        .feathers
+        .iter()
+        .map(|_| FeatherDraw {
+            // Quills sit on the trailing, ventral side of the bone.
+            offset: V3::new(
+                rng.gen_range(-0.0005..0.0005),
+                -rng.gen_range(0.0005..0.0015),
+                -rng.gen_range(0.0..0.001),
+            ),
+            // Each within 14 degrees: together at most 20 from the fan.
+            yaw: rng.gen_range(-14.0f64..14.0).to_radians(),
+            pitch: rng.gen_range(-14.0f64..14.0).to_radians(),
+            bend: rng.gen_range(5.0f64..10.0).to_radians(),
+            curl: rng.gen_range(-45.0f64..45.0).to_radians(),
+        })
+        .collect();
+
+    let [lh, lf, lm] = BoneName::ALL.map(|b| rig.bones.get(b).length);
+    let mirror = |v: V3| {
+        if o.side == Side::Left {
+            V3::new(v.x, -v.y, v.z)
+        } else {
+            v
+        }
+    };
+    let names: Vec<String> = glue.iter().map(|(l, _, _)| l.clone()).collect();
+    let mut truth_markers = Tracks3d::new(names.clone(), o.n_frames);
+    truth_markers.fps = Some(o.fps);
+    let mut poses = Vec::with_capacity(o.n_frames);
+    let mut angles = Vec::with_capacity(o.n_frames);
+    let mut feathers = Vec::with_capacity(o.n_frames);
+    let mut shafts_all = Vec::with_capacity(o.n_frames);
+    let mut phases = Vec::with_capacity(o.n_frames);
+    for f in 0..o.n_frames {
+        let t = f as f64 / o.fps;
+        let psi = phase(t, o, phase0);
+        phases.push(psi);
+        let j = joint_angles(&beat, psi, t);
+        let a = arm(&j);
+        // Right-wing body axes relative to the body's reference from here on.
+        let s_b = match drift {
+            Some((amp, hz, ph)) => amp * (TAU * hz * t + ph).sin(),
+            None => V3::from(rig.shoulder_from_hip),
+        };
+        let e_b = s_b + a.humerus * V3::x() * lh;
+        let w_b = e_b + a.forearm * V3::x() * lf;
+        let m_b = w_b + a.manus * V3::x() * lm;
+        let anchor = body.reference_at(f);
+        let vec_world = |v: V3| body.from_body(&mirror(v));
+        let to_world = |p: V3| anchor + vec_world(p);
+        let pose = Pose {
+            shoulder: to_world(s_b),
+            elbow: to_world(e_b),
+            wrist: to_world(w_b),
+            manus_tip: to_world(m_b),
+        };
+        let elbow_inc = 180.0 - (j.elbow_flex.cos() * j.elbow_out.cos()).acos().to_degrees();
+        let wrist_inc = 180.0 - j.wrist_flex.to_degrees();
+        // Aerodynamic load in the downstroke pushes the tips up against their ventral curvature.
+        let load = 1.0 - 0.4 * psi.sin();
+        let shafts: Vec<Shaft> = rig
+            .feathers
+            .iter()
+            .zip(&feather_draws)
+            .map(|(fe, d)| {
+                let (q, start, len, e) = match fe.bone {
+                    BoneName::Manus => (a.manus, w_b, lm, (wrist_inc - 110.0) / 65.0),
+                    _ => (a.forearm, e_b, lf, (elbow_inc - 100.0) / 70.0),
+                };
+                let ins = start + q * (V3::x() * (fe.at * len) + d.offset);
+                let th = fan_deg(fe.bone, fe.at, e).to_radians();
+                let fan = q * V3::new(th.sin(), -th.cos(), 0.0);
+                let (tw, p) = (th + d.yaw, d.pitch);
+                let tangent = q * V3::new(tw.sin() * p.cos(), -tw.cos() * p.cos(), p.sin());
+                let dorsal = q * V3::z();
+                let dorsal = (dorsal - tangent * dorsal.dot(&tangent)).normalize();
+                let in_vane = dorsal.cross(&tangent);
+                let curl = -dorsal * d.curl.cos() + in_vane * d.curl.sin();
+                Shaft {
+                    insertion: to_world(ins),
+                    tangent: vec_world(tangent),
+                    curl: vec_world(curl),
+                    bend_rad: d.bend * load,
+                    length: fe.length,
+                    fan: vec_world(fan),
+                }
+            })
+            .collect();
+        let bone_frame = |fr: Frame| match fr {
+            Frame::Body => UnitQuaternion::identity(),
+            Frame::Bone(BoneName::Humerus) => a.humerus,
+            Frame::Bone(BoneName::Forearm) => a.forearm,
+            Frame::Bone(BoneName::Manus) => a.manus,
+        };
+        for (k, (_, _, g)) in glue.iter().enumerate() {
+            let p = match *g {
+                Glue::Joint {
+                    joint,
+                    frame,
+                    offset,
+                    slide,
+                } => {
+                    let at = match joint {
+                        Joint::Shoulder => s_b,
+                        Joint::Elbow => e_b,
+                        Joint::Wrist => w_b,
+                    };
+                    to_world(at + bone_frame(frame) * (offset + slide.at(t)))
+                }
+                Glue::Manus {
+                    along,
+                    offset,
+                    slide,
+                } => to_world(w_b + a.manus * (V3::x() * (along * lm) + offset + slide.at(t))),
+                Glue::Body { at, slide } => to_world(at + slide.at(t)),
+                Glue::Feather { index, fraction } => {
+                    let sh = &shafts[index];
+                    sh.point(fraction * sh.length)
+                }
+            };
+            truth_markers.set(
+                k,
+                f,
+                Sample3 {
+                    xyz: p.into(),
+                    provenance: Provenance::Measured,
+                    cameras: 0,
+                    residual: f64::NAN,
+                },
+            );
+        }
+        angles.push(truth_angles(&pose, &body, o.side));
+        poses.push(pose);
+        feathers.push(shafts.iter().map(Shaft::tip).collect());
+        shafts_all.push(shafts);
+    }
+
+    let cameras = study_cameras();
+    let mut xypts = Tracks2d::new(names.clone(), cameras.len(), o.n_frames);
+    xypts.fps = Some(o.fps);
+    let noise = Normal::new(0.0, o.noise_px.max(0.0))
+        .unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("zero sd"));
+    // Proximal markers are hidden more often and for longer, and only in the upstroke, when the
+    // flexed wing turns edge-on and folds over its joints.
+    let proximal = |l: &str| match l {
+        "shoulder" => 1.0,
+        "elbow" => 0.9,
+        "s2_tip" => 0.6,
+        "wrist" => 0.5,
+        "manus" => 0.35,
+        _ => 0.2,
+    };
+    for (k, l) in names.iter().enumerate() {
+        for (c, cam) in cameras.iter().enumerate() {
+            let [w, h] = cam
+                .image_size
+                .map_or([f64::INFINITY; 2], |s| s.map(f64::from));
+            for f in 0..o.n_frames {
+                let uv = cam.project_raw(truth_markers.get(k, f).xyz);
+                let uv = [
+                    uv[0] + noise.sample(&mut rng),
+                    uv[1] + noise.sample(&mut rng),
+                ];
+                // Out of the picture is not digitised.
+                if (0.0..w).contains(&uv[0]) && (0.0..h).contains(&uv[1]) {
+                    xypts.set(k, c, f, uv, Provenance::Measured);
+                }
+            }
+            if l == "hip" {
+                continue;
+            }
+            let wgt = proximal(l);
+            let mut f = 0;
+            while f < o.n_frames {
+                let starts_up = phases[f] >= PI && (f == 0 || phases[f - 1] < PI);
+                if starts_up && rng.gen_bool((o.occlusion * wgt).clamp(0.0, 1.0)) {
+                    let len = ((o.max_gap as f64 * wgt * rng.gen_range(0.4..1.0)).round() as usize)
+                        .max(1);
+                    let start = f + rng.gen_range(0..4);
+                    for g in start..(start + len).min(o.n_frames) {
+                        xypts.set(k, c, g, [f64::NAN; 2], Provenance::Missing);
+                    }
+                    f = start + len;
+                }
+                f += 1;
+            }
+        }
+    }
+
+    let drawn = Drawn {
+        markers: glue
+            .iter()
+            .filter_map(|(l, on, g)| {
+                let (offset, along, slide) = match *g {
+                    Glue::Joint { offset, slide, .. } => (offset, None, slide),
+                    Glue::Manus {
+                        along,
+                        offset,
+                        slide,
+                    } => (offset, Some(along), slide),
+                    Glue::Body { at, slide } => (at, None, slide),
+                    Glue::Feather { .. } => return None,
+                };
+                Some(DrawnMarker {
+                    landmark: l.clone(),
+                    on: on.clone(),
+                    offset_m: offset.into(),
+                    distance_m: offset.norm(),
+                    along,
+                    slide_m: 2.0 * slide.amplitude,
+                })
+            })
+            .collect(),
+        feathers: rig
+            .feathers
+            .iter()
+            .zip(&feather_draws)
+            .map(|(fe, d)| DrawnFeather {
+                name: fe.name.clone(),
+                insertion_offset_m: d.offset.into(),
+                yaw_deg: d.yaw.to_degrees(),
+                pitch_deg: d.pitch.to_degrees(),
+                bend_deg: d.bend.to_degrees(),
+                curl_deg: d.curl.to_degrees(),
+            })
+            .collect(),
+        phase0,
+        drift_m: drift.map(|(amp, _, _)| amp.into()),
+    };
+    IndependentBird {
+        bird: Bird {
+            cameras,
+            xypts,
+            truth: Truth {
+                body,
+                poses,
+                angles,
+                feathers,
+                markers: truth_markers,
+            },
+        },
+        drawn,
+        shafts: shafts_all,
+    }
+}
