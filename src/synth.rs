@@ -6,7 +6,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use wingfit_core::formats::dltdv::{self, HeaderStyle};
 use wingfit_core::formats::fit_dir;
-use wingfit_core::synth::bird::{BirdOptions, fly};
+use wingfit_core::synth::bird::{Bird, BirdOptions, fly};
+use wingfit_core::synth::independent::{self, IndependentOptions};
 use wingfit_core::wing::pose::{FramePose, JointStatus};
 use wingfit_core::wing::rig::Rig;
 
@@ -25,6 +26,15 @@ pub enum SideArg {
     Mirrored,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Generator {
+    /// The study's bird: its truth is made with the fit's own model.
+    Study,
+    /// A bird whose truth is made without the fit's code: markers off the joints with skin slide,
+    /// deviated and bent feathers.
+    Independent,
+}
+
 #[derive(clap::Args)]
 pub struct Args {
     /// The rig to fly (TOML).
@@ -41,17 +51,25 @@ pub struct Args {
     /// Standard deviation of the pixel noise on digitised points.
     #[arg(long, default_value_t = 0.5)]
     noise: f64,
-    #[arg(long, default_value_t = 100)]
-    frames: usize,
+    /// Frames to make [default: 100 for the study bird, 150 for the independent one].
+    #[arg(long)]
+    frames: Option<usize>,
     /// Chance that a marker is hidden in one camera during an upstroke (higher for proximal ones).
     #[arg(long, default_value_t = 0.35)]
     occlusion: f64,
     /// Longest occlusion gap of the most proximal marker, frames.
     #[arg(long, default_value_t = 10)]
     max_gap: usize,
-    /// Wingbeat frequency, Hz.
-    #[arg(long, default_value_t = 13.0)]
-    frequency: f64,
+    /// Wingbeat frequency, Hz [default: 13 for the study bird, 15 for the independent one].
+    #[arg(long)]
+    frequency: Option<f64>,
+    /// Which bird to make.
+    #[arg(long, value_enum, default_value = "study")]
+    generator: Generator,
+    /// The bird holds station in a wind tunnel, facing +x, with no hip or ankle marker (the
+    /// independent generator only).
+    #[arg(long)]
+    wind_tunnel: bool,
     /// Do not render footage (footage/CAMERA/00000.png ...).
     #[arg(long)]
     no_footage: bool,
@@ -64,12 +82,7 @@ const EXPOSURE_SAMPLES: usize = 9;
 
 /// Footage of every camera: the true wing and markers, a marker drawn where that camera saw it.
 /// The wing and the markers' paths over each exposure are the same for every camera: made once.
-fn footage(
-    rig: &Rig,
-    bird: &wingfit_core::synth::bird::Bird,
-    fps: f64,
-    dirs: &[std::path::PathBuf],
-) -> Result<Vec<Staged>> {
+fn footage(rig: &Rig, bird: &Bird, fps: f64, dirs: &[std::path::PathBuf]) -> Result<Vec<Staged>> {
     use rayon::prelude::*;
     let t = &bird.truth;
     let shapes: Vec<Option<WingShape>> = (0..t.poses.len())
@@ -129,22 +142,47 @@ fn relative(to: &std::path::Path, from: &std::path::Path) -> PathBuf {
 }
 
 pub fn run(a: Args) -> Result<()> {
+    if a.wind_tunnel && a.generator == Generator::Study {
+        anyhow::bail!("--wind-tunnel needs --generator independent: the study bird always travels");
+    }
     let rig = Rig::load(&a.rig)?;
     let side = match a.side {
         SideArg::Rig => rig.side,
         SideArg::Mirrored => rig.side.mirrored(),
     };
-    let opts = BirdOptions {
-        seed: a.seed,
-        n_frames: a.frames,
-        noise_px: a.noise,
-        occlusion: a.occlusion,
-        max_gap: a.max_gap,
-        frequency_hz: a.frequency,
-        side,
-        ..Default::default()
+    // The independent bird's drawn glue and feathers go into capture.json.
+    let (bird, fps, drawn) = match a.generator {
+        Generator::Study => {
+            let d = BirdOptions::default();
+            let opts = BirdOptions {
+                seed: a.seed,
+                n_frames: a.frames.unwrap_or(d.n_frames),
+                noise_px: a.noise,
+                occlusion: a.occlusion,
+                max_gap: a.max_gap,
+                frequency_hz: a.frequency.unwrap_or(d.frequency_hz),
+                side,
+                ..d
+            };
+            (fly(&rig, &opts), opts.fps, None)
+        }
+        Generator::Independent => {
+            let d = IndependentOptions::default();
+            let opts = IndependentOptions {
+                seed: a.seed,
+                n_frames: a.frames.unwrap_or(d.n_frames),
+                noise_px: a.noise,
+                occlusion: a.occlusion,
+                max_gap: a.max_gap,
+                frequency_hz: a.frequency.unwrap_or(d.frequency_hz),
+                side,
+                wind_tunnel: a.wind_tunnel,
+                ..d
+            };
+            let b = independent::fly(&rig, &opts);
+            (b.bird, opts.fps, Some(b.drawn))
+        }
     };
-    let bird = fly(&rig, &opts);
     let dlts: Vec<_> = bird.cameras.iter().map(|c| c.dlt).collect();
 
     // A calibration cube: a 3 x 3 x 3 lattice, 0.3 m on a side, digitised with the same noise.
@@ -204,26 +242,35 @@ pub fn run(a: Args) -> Result<()> {
     let angles: Vec<_> = t.angles.iter().copied().map(Some).collect();
     let feathers: Vec<_> = t.feathers.iter().cloned().map(Some).collect();
     out.add(a.out.join("truth_joints.csv"), |w| {
-        fit_dir::write_joints(w, opts.fps, &poses)
+        fit_dir::write_joints(w, fps, &poses)
     })?;
     out.add(a.out.join("truth_kinematics.csv"), |w| {
-        fit_dir::write_kinematics(w, opts.fps, &angles)
+        fit_dir::write_kinematics(w, fps, &angles)
     })?;
     out.add(a.out.join("truth_feathers.csv"), |w| {
-        fit_dir::write_feathers(w, opts.fps, &rig, &feathers)
+        fit_dir::write_feathers(w, fps, &rig, &feathers)
     })?;
     let rig_path = relative(&a.rig, &a.out)
         .display()
         .to_string()
         .replace('\\', "/");
+    let generator = match a.generator {
+        Generator::Study => "wingfit synth",
+        Generator::Independent => "wingfit synth --generator independent",
+    };
     let mut session = format!(
-        "# A synthetic capture made by `wingfit synth` (seed {seed}); ground truth in truth_*.csv.\n\
+        "# A synthetic capture made by `{generator}` (seed {seed}); ground truth in truth_*.csv.\n\
          fps = {fps}\nunits = \"m\"\nup = \"+z\"\nrig = \"{rig_path}\"\nmirror = {mirror}\n\n\
-         [capture]\ndlt = \"cal_dltCoefs.csv\"\nxypts = \"trial_xypts.csv\"\nmax_gap = 30\nsmooth = 0.5\n\n[markers]\n",
+         [capture]\ndlt = \"cal_dltCoefs.csv\"\nxypts = \"trial_xypts.csv\"\nmax_gap = 30\nsmooth = 0.5\n\n",
         seed = a.seed,
-        fps = opts.fps,
+        fps = fps,
         mirror = side != rig.side,
     );
+    if a.wind_tunnel {
+        // Nothing travels, so the body's forward axis cannot come from the flight path.
+        session += "[body]\nforward = \"+x\"\n\n";
+    }
+    session += "[markers]\n";
     for n in &bird.xypts.point_names {
         session += &format!("{n} = \"{n}\"\n");
     }
@@ -241,7 +288,7 @@ pub fn run(a: Args) -> Result<()> {
             footage_dirs.push(dir);
         }
     }
-    for s in footage(&rig, &bird, opts.fps, &footage_dirs)? {
+    for s in footage(&rig, &bird, fps, &footage_dirs)? {
         out.push(s);
     }
     out.add(a.out.join("session.toml"), |w| {
@@ -249,18 +296,22 @@ pub fn run(a: Args) -> Result<()> {
         Ok(())
     })?;
     out.add(a.out.join("capture.json"), |w| {
-        let meta = serde_json::json!({
-            "generator": "wingfit synth",
+        let mut meta = serde_json::json!({
+            "generator": generator,
             "seed": a.seed,
             "noise_px": a.noise,
             "rig": rig.name,
             "side": side,
-            "fps": opts.fps,
+            "fps": fps,
             "units": "m",
             "up": "+z",
             "image_convention": bird.cameras[0].convention,
             "cameras": bird.cameras.iter().map(|c| serde_json::json!({"name": c.name, "image_size": c.image_size})).collect::<Vec<_>>(),
         });
+        if let Some(d) = &drawn {
+            meta["wind_tunnel"] = a.wind_tunnel.into();
+            meta["drawn"] = serde_json::to_value(d)?;
+        }
         serde_json::to_writer_pretty(&mut *w, &meta)?;
         w.push(b'\n');
         Ok(())
