@@ -376,7 +376,7 @@ fn shoulder_model(
     humerus: f64,
     warnings: &mut Vec<String>,
 ) -> Result<(ShoulderModel, Option<ShoulderCheck>)> {
-    let has_marker = markers.count("shoulder") >= MIN_FRAMES;
+    let has_marker = markers.count("shoulder") > 0;
     if has_marker && bones.reliable("shoulder") {
         return Ok((ShoulderModel::Marker, None));
     }
