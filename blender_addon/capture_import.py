@@ -1,7 +1,8 @@
 """File > Import > Wing capture (session .toml): `wingfit run` in the background (a modal operator
 polls it and shows its progress), then the fitted wing (wing.glb, through Blender's glTF
 importer), one camera per calibrated camera with its own resolution, each camera's footage, the
-capture's frame range and rate, and the measured markers with their provenance."""
+capture's frame range and rate, the measured markers with their provenance, and on each arm bone
+whether the markers placed it (joints.csv's status columns)."""
 
 import csv
 import json
@@ -137,6 +138,55 @@ def provenance_runs(markers_csv):
     return out
 
 
+# joints.csv's joints, and the bones between them: a bone's head and tail.
+BONE_JOINTS = {"humerus": ("shoulder", "elbow"), "forearm": ("elbow", "wrist"), "manus": ("wrist", "manus_tip")}
+# `wingfit_status` on a pose bone: how much of the bone's pose is estimated.
+STATUS_CODES = {"fitted": 0, "carried": 1, "unfitted": 2}
+
+
+def bone_status_runs(joints_csv):
+    """{bone: [[first, last, status], ...]} over every frame of joints.csv, a bone's status being
+    the less measured of its head's and its tail's; {} for a fit written before joints.csv had
+    status columns."""
+    with open(joints_csv, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows or "shoulder_status" not in rows[0]:
+        return {}
+    out = {}
+    for bone, ends in BONE_JOINTS.items():
+        runs = []
+        for r in rows:
+            f = int(r["frame"])
+            s = max((r[f"{j}_status"] for j in ends), key=STATUS_CODES.__getitem__)
+            if runs and runs[-1][2] == s and runs[-1][1] + 1 == f:
+                runs[-1][1] = f
+            else:
+                runs.append([f, f, s])
+        out[bone] = runs
+    return out
+
+
+def mark_bone_status(arm, runs):
+    """Each bone's runs as a JSON custom property on its pose bone, and `wingfit_status` keyed
+    (constant) over the take: 0 where the markers placed both its ends, 1 where one was carried
+    across a gap, 2 where one was not placed (the glb has no key for such a frame, which plays
+    interpolated, and an unplaced manus tip is held on the forearm)."""
+    arm["wingfit_status_codes"] = json.dumps(STATUS_CODES)
+    for bone, bone_runs in runs.items():
+        pb = arm.pose.bones.get(bone)
+        if pb is None:
+            continue
+        pb["wingfit_status_runs"] = json.dumps(bone_runs)
+        for first, _last, s in bone_runs:
+            pb["wingfit_status"] = STATUS_CODES[s]
+            pb.keyframe_insert('["wingfit_status"]', frame=first)
+    for fc in fcurves_of(arm):
+        if fc.data_path.endswith('["wingfit_status"]'):
+            for k in fc.keyframe_points:
+                k.interpolation = "CONSTANT"
+    arm.update_tag()
+
+
 def fcurves_of(obj):
     """The object's F-curves: slotted actions (Blender 4.4 and later) keep them in a channel bag."""
     ad = obj.animation_data
@@ -223,6 +273,10 @@ def build_scene(context, session, fit_dir, cameras):
         # shows the bones, feathers and markers.
         if base in ("marker mesh", "wing surface"):
             o.hide_render = True
+    status = bone_status_runs(fit_dir / "joints.csv")
+    for o in imported:
+        if o.type == "ARMATURE":
+            mark_bone_status(o, status)
     runs = provenance_runs(fit_dir / "markers.csv")
     markers = []
     for o in imported:

@@ -2,8 +2,9 @@
 //! animators' tools. Y up, metres. BVH joints have no rest rotation, so the rest pose is the fit's
 //! first fitted frame with every joint's axes aligned to the world, and each frame's rotations
 //! take that rest pose to the fitted one. BVH needs a row for every frame and has no place for
-//! provenance: frames that were not fitted are interpolated between their fitted neighbours (the
-//! glb and usda exports mark them).
+//! provenance or joint status (the format has no comments and no metadata): frames that were not
+//! fitted are interpolated between their fitted neighbours (the glb and usda exports mark them,
+//! and which joints were carried or not placed).
 
 use std::fmt::Write;
 

@@ -5,16 +5,20 @@ use std::path::{Path, PathBuf};
 use wingfit_core::V3;
 use wingfit_core::formats::fit_dir;
 use wingfit_core::wing::markers::Markers;
-use wingfit_core::wing::pose::{JointStatus, Pose};
-use wingfit_core::wing::rig::Rig;
+use wingfit_core::wing::pose::{JOINTS, JointStatus, Pose};
+use wingfit_core::wing::rig::{Rig, Side};
 
 use crate::{Error, Result};
+
+/// Runs of frames with one status: (first frame, last frame, status).
+pub type StatusRuns = Vec<(usize, usize, &'static str)>;
 
 pub struct FitDir {
     pub path: PathBuf,
     pub fps: f64,
     pub solver: String,
-    pub side: String,
+    /// Which wing was fitted: it sets which side of the arm's plane is dorsal.
+    pub side: Side,
     pub rig: Rig,
     pub joints: Vec<Option<Pose>>,
     /// Per frame and joint (`pose::JOINTS` order): fitted from markers, carried, or unfitted.
@@ -76,7 +80,19 @@ impl FitDir {
                 message: "`fps` is not a positive number".into(),
             })?;
         let solver = field("solver")?.as_str().unwrap_or("?").to_owned();
-        let side = field("side")?.as_str().unwrap_or("?").to_owned();
+        let side = match field("side")?.as_str() {
+            Some("right") => Side::Right,
+            Some("left") => Side::Left,
+            other => {
+                return Err(Error::Input {
+                    path: rp.clone(),
+                    message: format!(
+                        "`side` is {}, where it must be \"right\" or \"left\"",
+                        other.map_or_else(|| report["side"].to_string(), |s| format!("\"{s}\""))
+                    ),
+                });
+            }
+        };
         let cycles = report["wingbeats"]["cycles"]
             .as_array()
             .map(|a| {
@@ -148,5 +164,34 @@ impl FitDir {
             meshes,
             cameras,
         })
+    }
+
+    /// Each joint's status over the take, as runs of frames that cover every frame: per joint
+    /// (`pose::JOINTS` order, with its joints.csv name), [first, last, status] with the status
+    /// `fitted`, `carried` or `unfitted`, the markers' provenance runs' encoding.
+    pub fn joint_status_runs(&self) -> Vec<(&'static str, StatusRuns)> {
+        JOINTS
+            .iter()
+            .enumerate()
+            .map(|(k, name)| {
+                let mut runs: StatusRuns = Vec::new();
+                for (f, st) in self.joint_status.iter().enumerate() {
+                    let s = st[k].as_str();
+                    match runs.last_mut() {
+                        Some(r) if r.2 == s => r.1 = f,
+                        _ => runs.push((f, f, s)),
+                    }
+                }
+                (*name, runs)
+            })
+            .collect()
+    }
+}
+
+/// The side as report.json and the exports spell it.
+pub fn side_name(side: Side) -> &'static str {
+    match side {
+        Side::Right => "right",
+        Side::Left => "left",
     }
 }

@@ -1,8 +1,9 @@
 //! glTF 2.0 binary (.glb) of the fitted wing: one skin (root, humerus, forearm, manus and a joint
 //! per feather) so that Blender imports one armature, rod meshes rigidly skinned to their joints,
 //! animated empties for the markers, and one animation at the capture rate with keyframes only
-//! on fitted frames (a viewer interpolates across the others; extras say which frames were fitted
-//! and, per marker keyframe, whether the sample was measured, smoothed or filled). Y up, metres.
+//! on fitted frames (a viewer interpolates across the others; extras say which frames were fitted,
+//! per joint whether the markers placed it, it was carried across a gap or it was not placed, and,
+//! per marker keyframe, whether the sample was measured, smoothed or filled). Y up, metres.
 
 use gltf::json;
 use json::validation::{Checked::Valid, USize64};
@@ -519,6 +520,13 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         }));
     }
     let fitted_flags: Vec<bool> = sk.frames.iter().map(Option::is_some).collect();
+    // A keyed pose says nothing of how it was found: these say which joints the markers placed
+    // and which were carried across a gap or held (an unfitted manus tip rides on the forearm).
+    let joint_status: serde_json::Map<String, serde_json::Value> = fit
+        .joint_status_runs()
+        .into_iter()
+        .map(|(name, runs)| (name.to_owned(), json!(runs)))
+        .collect();
     let scene = b.root.push(json::Scene {
         extensions: None,
         extras: extras(json!({
@@ -526,11 +534,12 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
             "up": "+y (the capture's +z)",
             "source": fit.path.display().to_string(),
             "rig": fit.rig.name,
-            "side": fit.side,
+            "side": crate::fitdir::side_name(fit.side),
             "solver": fit.solver,
             "fps": fit.fps,
             "clip": { "fps": opts.fps, "max_error_mm_deg": opts.max_error, "loop_frames": opts.looping },
             "fitted": fitted_flags,
+            "joint_status": joint_status,
         })),
         name: Some("wingfit".into()),
         nodes: [vec![Index::new(0)], mesh_nodes, vec![markers_node], camera_nodes].concat(),

@@ -3,13 +3,17 @@
 //! (Blender's bone convention) and +Z towards the dorsal side of the arm's plane. Transforms are
 //! global, in the capture's Z-up axes (USD) or in a Y-up frame (glTF), where the capture's axes
 //! map as (x, y, z) -> (x, z, -y).
+//!
+//! Dorsal is anatomical, not "towards world up": a wing rolled past vertical (in a turn, or at
+//! the top of an upstroke) still has its dorsal side where it was, and a normal flipped to face up
+//! would turn every frame by 180 degrees about its bone there.
 
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion};
 use wingfit_core::V3;
 use wingfit_core::tracks::Provenance;
 use wingfit_core::wing::feathers::insertion;
 use wingfit_core::wing::pose::Pose;
-use wingfit_core::wing::rig::BoneName;
+use wingfit_core::wing::rig::{BoneName, Side};
 
 use crate::fitdir::FitDir;
 use crate::{Error, Result};
@@ -73,6 +77,25 @@ pub struct FittedMarker {
     pub local: V3,
 }
 
+/// The dorsal normal of the arm's plane, unit length, or None for a straight (or folded flat)
+/// arm. For a right wing (E - S) x (W - E) is dorsal: with the wing out to the side and the elbow
+/// bent forward it points up. A left wing is the mirror image, whose cross product points the
+/// other way. Both axes the skeleton is built in are right-handed, so this holds in either.
+pub fn dorsal_normal(side: Side, p: &Pose) -> Option<V3> {
+    let a = p.elbow - p.shoulder;
+    let b = p.wrist - p.elbow;
+    let n = a.cross(&b);
+    // sin of the elbow's bend below 1e-9: the plane is lost in rounding.
+    if n.norm() <= 1e-9 * a.norm() * b.norm() {
+        return None;
+    }
+    let n = n.normalize();
+    Some(match side {
+        Side::Right => n,
+        Side::Left => -n,
+    })
+}
+
 /// A bone frame at `head` with +Y towards `tail` and +Z as close to `normal` as it can be.
 fn frame(head: V3, tail: V3, normal: V3) -> Iso {
     let y = (tail - head).normalize();
@@ -133,9 +156,21 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
             radius: 0.0006,
         });
     }
-    let up = axes.up();
     let y_up = |p: V3| axes.convert(p);
-    let mut normal = up;
+    let converted = |p: &Pose| Pose {
+        shoulder: y_up(p.shoulder),
+        elbow: y_up(p.elbow),
+        wrist: y_up(p.wrist),
+        manus_tip: y_up(p.manus_tip),
+    };
+    // Until the first bent arm, the plane of the first one (a take that starts straight); world up
+    // only when no frame has a plane at all.
+    let mut normal = fit
+        .joints
+        .iter()
+        .flatten()
+        .find_map(|p| dorsal_normal(fit.side, &converted(p)))
+        .unwrap_or_else(|| axes.up());
     let mut bind: Option<Vec<Iso>> = None;
     let mut frames = Vec::with_capacity(fit.joints.len());
     for (k, pose) in fit.joints.iter().enumerate() {
@@ -143,20 +178,10 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
             frames.push(None);
             continue;
         };
-        let q = Pose {
-            shoulder: y_up(p.shoulder),
-            elbow: y_up(p.elbow),
-            wrist: y_up(p.wrist),
-            manus_tip: y_up(p.manus_tip),
-        };
-        let n = (q.elbow - q.shoulder).cross(&(q.wrist - q.elbow));
+        let q = converted(p);
         // A straight arm has no plane: keep the last one, which the wing cannot have left in a frame.
-        if n.norm() > 1e-12 {
-            normal = if n.dot(&up) < 0.0 {
-                -n.normalize()
-            } else {
-                n.normalize()
-            };
+        if let Some(n) = dorsal_normal(fit.side, &q) {
+            normal = n;
         }
         let mut g = vec![
             Iso::from_parts(Translation3::from(q.shoulder), UnitQuaternion::identity()),

@@ -1,6 +1,7 @@
 //! USD (.usda) of the fitted wing: a SkelRoot with a Skeleton and its SkelAnimation, the rods
 //! rigidly bound to their joints, and the markers as UsdGeomPoints with time samples and a
-//! per-point provenance primvar. Z up, metres, one time code per capture frame.
+//! per-point provenance primvar. The SkelAnimation's customData says, per joint and run of frames,
+//! whether the markers placed the joint. Z up, metres, one time code per capture frame.
 //!
 //! Written as USDA text by hand because no Rust crate that builds on our toolchain writes USD that
 //! Pixar's library opens (openusd 0.6 writes unbracketed one-item lists and bad usdc); the suite
@@ -120,7 +121,7 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
     e(writeln!(
         w,
         "#usda 1.0\n(\n    defaultPrim = \"Wing\"\n    doc = \"wingfit: {} wing fitted with the {} solver, from {}\"",
-        fit.side,
+        crate::fitdir::side_name(fit.side),
         fit.solver,
         fit.path.display().to_string().replace('"', "'")
     ))?;
@@ -177,9 +178,25 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         w,
         "        rel skel:animationSource = </Wing/Skeleton/Motion>\n"
     ))?;
+    // Which joints the markers placed, as runs of frames per joint (the glTF's `joint_status`
+    // extras): USD dictionaries hold no mixed arrays, so a run is one entry of each of `first`,
+    // `last` and `status`.
+    let mut status = String::new();
+    for (name, runs) in fit.joint_status_runs() {
+        let col = |f: &dyn Fn(&(usize, usize, &str)) -> String| {
+            runs.iter().map(f).collect::<Vec<_>>().join(", ")
+        };
+        e(writeln!(
+            status,
+            "                    dictionary {name} = {{\n                        int[] first = [{}]\n                        int[] last = [{}]\n                        string[] status = [{}]\n                    }}",
+            col(&|r| r.0.to_string()),
+            col(&|r| r.1.to_string()),
+            col(&|r| format!("\"{}\"", r.2)),
+        ))?;
+    }
     e(writeln!(
         w,
-        "        def SkelAnimation \"Motion\"\n        {{\n            uniform token[] joints = {}",
+        "        def SkelAnimation \"Motion\" (\n            customData = {{\n                dictionary joint_status = {{\n{status}                }}\n            }}\n        )\n        {{\n            uniform token[] joints = {}",
         tokens(&paths)
     ))?;
     let mut tr = String::new();

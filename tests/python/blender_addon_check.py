@@ -9,7 +9,7 @@ import pathlib
 import sys
 
 import bpy
-from blender_install import ROOT, install_addon
+from blender_install import BINARY, install_addon
 
 session, work, frames = sys.argv[1], pathlib.Path(sys.argv[2]), [int(f) for f in sys.argv[3:]]
 out = {}
@@ -32,12 +32,27 @@ out["markers"] = {m.name: json.loads(m["wingfit_provenance_runs"]) for m in mark
 arm = armatures[0]
 heads = {}
 filled = {}
+status = {}
 for f in frames:
     scene.frame_set(f)
     heads[f] = {b: list(arm.matrix_world @ arm.pose.bones[b].head) for b in ("humerus", "forearm", "manus")}
     filled[f] = {m.name: m["wingfit_filled"] for m in markers}
+    status[f] = {b: arm.pose.bones[b]["wingfit_status"] for b in ("humerus", "forearm", "manus")}
 out["heads"] = heads
 out["filled"] = filled
+out["bone_status"] = status
+out["bone_status_runs"] = {b: json.loads(arm.pose.bones[b]["wingfit_status_runs"]) for b in ("humerus", "forearm", "manus")}
+out["status_codes"] = json.loads(arm["wingfit_status_codes"])
+# The sample's joints are all fitted: a joints.csv with estimated ones, for the bones' runs.
+gapped = work / "gapped_joints.csv"
+cols = [f"{j}_{a}" for j in ("shoulder", "elbow", "wrist", "manus_tip") for a in "xyz"]
+statuses = ["fitted,fitted,fitted,fitted"] * 3 + ["fitted,carried,fitted,fitted"] * 2 + ["fitted,fitted,fitted,unfitted"]
+gapped.write_text(
+    ",".join(["frame", "time", *cols, "shoulder_status", "elbow_status", "wrist_status", "manus_tip_status"])
+    + "\n"
+    + "".join(f"{f},{f / 500},{','.join(['0'] * 12)},{st}\n" for f, st in enumerate(statuses))
+)
+out["gapped_bone_status_runs"] = addon.capture_import.bone_status_runs(gapped)
 
 # Renders from the side camera: the marker dots, the bones, the feathers and the wing surface, each alone
 # (flat white on a transparent film, no compositing), and the composite over the footage.
@@ -90,7 +105,7 @@ try:
     bpy.ops.import_scene.wingfit_session(filepath=session, fit_dir=str(work / "fit2"))
 except RuntimeError as e:
     errors["missing binary"] = str(e)
-prefs.binary = str(ROOT / "target" / "release" / "wingfit")
+prefs.binary = BINARY
 bad = work / "bad_session.toml"
 bad.write_text("fps = -1\nunits = \"m\"\nup = \"+z\"\n\n[capture]\nxyzpts = \"none.csv\"\n")
 try:

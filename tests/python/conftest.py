@@ -1,3 +1,5 @@
+import csv
+import math
 import os
 import pathlib
 import subprocess
@@ -5,6 +7,24 @@ import subprocess
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+# joints.csv's joints, in its column order, and the bones whose heads they are.
+JOINTS = ("shoulder", "elbow", "wrist", "manus_tip")
+BONE_HEADS = [("humerus", "shoulder"), ("forearm", "elbow"), ("manus", "wrist")]
+
+
+def read_joints(path):
+    """joints.csv by header name: one dict per frame with each joint's [x, y, z] (NaN where the
+    joint was not placed) and, under "status", each joint's fitted, carried or unfitted."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return [{**{j: [float(r[f"{j}_{a}"]) for a in "xyz"] for j in JOINTS}, "frame": int(r["frame"]), "status": {j: r[f"{j}_status"] for j in JOINTS}} for r in rows]
+
+
+def posed_frames(rows):
+    """The frames the exports pose: shoulder, elbow and wrist all placed (a manus tip that was not
+    is held on the forearm)."""
+    return [i for i, r in enumerate(rows) if all(r["status"][j] != "unfitted" and not math.isnan(r[j][0]) for j in JOINTS[:3])]
 
 
 def wingfit_bin():

@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from conftest import ROOT
+from conftest import BONE_HEADS, ROOT, posed_frames, read_joints
 from test_gltf import run_capture
 
 BLENDER_PY = ROOT / ".venv-blender" / "bin" / "python"
@@ -20,9 +20,8 @@ def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, se
     if not BLENDER_PY.exists():
         pytest.fail(f"{BLENDER_PY} is missing: tests/run_all.sh makes it")
     fit = run_capture(wingfit, tmp_path, seed)
-    with open(fit / "joints.csv") as f:
-        rows = [[float(v) for v in r] for r in list(csv.reader(f))[1:]]
-    fitted = [i for i, r in enumerate(rows) if r[2] == r[2]]
+    rows = read_joints(fit / "joints.csv")
+    fitted = posed_frames(rows)
     frames = fitted[:: max(1, len(fitted) // 6)]
     p = subprocess.run(
         [str(BLENDER_PY), str(ROOT / "tests" / "python" / "blender_heads.py"), str(fit / name), "500", *map(str, frames)],
@@ -37,8 +36,8 @@ def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, se
     worst = 0.0
     for f in frames:
         heads = out["heads"][str(f)]
-        for bone, col in [("humerus", 2), ("forearm", 5), ("manus", 8)]:
-            worst = max(worst, max(abs(heads[bone][k] - rows[f][col + k]) for k in range(3)))
+        for bone, joint in BONE_HEADS:
+            worst = max(worst, max(abs(heads[bone][k] - rows[f][joint][k]) for k in range(3)))
     assert worst < 1e-4, f"{name}: bone heads off by {worst} m"
     if name == "wing.glb":
         # The marker mesh rides on the armature: its vertices stay near the markers they stand for,

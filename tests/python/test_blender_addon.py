@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import ROOT
+from conftest import BONE_HEADS, ROOT, read_joints
 from test_blender import BLENDER_PY
 from test_gltf import validate
 from test_overlay import xypts
@@ -66,10 +66,30 @@ def test_the_import_builds_the_capture_scene(addon):
     # A camera's own resolution is applied when it becomes the scene's camera.
     assert out["resolution_after_switch"] == [640, 512]
     assert out["resolution_after_switch_back"] == [1280, 1024]
-    with open(work / "fit" / "joints.csv") as f:
-        rows = [[float(v) for v in r] for r in list(csv.reader(f))[1:]]
-    worst = max(abs(out["heads"][str(fr)][bone][k] - rows[fr][col + k]) for fr in FRAMES for bone, col in [("humerus", 2), ("forearm", 5), ("manus", 8)] for k in range(3))
+    rows = read_joints(work / "fit" / "joints.csv")
+    worst = max(abs(out["heads"][str(fr)][bone][k] - rows[fr][joint][k]) for fr in FRAMES for bone, joint in BONE_HEADS for k in range(3))
     assert worst < 1e-4, f"bone heads off by {worst} m"
+
+
+def test_bones_carry_their_joints_status(addon):
+    """Each arm bone says whether the markers placed its ends: runs over the take, and a keyed
+    `wingfit_status` (0 fitted, 1 carried, 2 unfitted), the less measured of its two ends."""
+    work, out = addon
+    rows = read_joints(work / "fit" / "joints.csv")
+    codes = out["status_codes"]
+    assert codes == {"fitted": 0, "carried": 1, "unfitted": 2}
+    ends = {"humerus": ("shoulder", "elbow"), "forearm": ("elbow", "wrist"), "manus": ("wrist", "manus_tip")}
+    for bone, (head, tail) in ends.items():
+        want = {r["frame"]: max(r["status"][head], r["status"][tail], key=codes.__getitem__) for r in rows}
+        got = {f: s for a, b, s in out["bone_status_runs"][bone] for f in range(a, b + 1)}
+        assert got == want, bone
+        for fr in FRAMES:
+            assert out["bone_status"][str(fr)][bone] == codes[want[fr]], (bone, fr)
+    assert out["gapped_bone_status_runs"] == {
+        "humerus": [[0, 2, "fitted"], [3, 4, "carried"], [5, 5, "fitted"]],
+        "forearm": [[0, 2, "fitted"], [3, 4, "carried"], [5, 5, "fitted"]],
+        "manus": [[0, 4, "fitted"], [5, 5, "unfitted"]],
+    }
 
 
 def test_markers_carry_their_provenance(addon):

@@ -1,10 +1,8 @@
 """The BVH export, played back by forward kinematics, against joints.csv."""
 
-import csv
-
 import numpy as np
 
-from test_gltf import ROOT
+from conftest import BONE_HEADS, ROOT, read_joints
 
 
 def rot(axis, deg):
@@ -64,14 +62,13 @@ def test_bvh_plays_back_the_fitted_joints(wingfit, tmp_path):
     wingfit("export", fit, "--format", "bvh", "--out", tmp_path / "wing.bvh")
     joints, frames = parse_bvh(tmp_path / "wing.bvh")
     assert [j["name"] for j in joints] == ["root", "humerus", "forearm", "manus"]
-    with open(fit / "joints.csv") as f:
-        rows = [[float(v) for v in r] for r in list(csv.reader(f))[1:]]
+    rows = read_joints(fit / "joints.csv")
     assert len(frames) == len(rows)
     worst = 0.0
     for k in range(0, len(rows), 9):
         p = positions(joints, frames[k])
-        for j, col in [(1, 2), (2, 5), (3, 8)]:
-            x, y, z = rows[k][col : col + 3]
+        for j, (_, joint) in enumerate(BONE_HEADS, start=1):
+            x, y, z = rows[k][joint]
             worst = max(worst, float(np.max(np.abs(p[j] - np.array([x, z, -y])))))
     # BVH is written with 6 decimals.
     assert worst < 1e-5, worst

@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import BONE_HEADS, JOINTS, ROOT, posed_frames, read_joints
 
 NODE_TOOLS = ROOT / "tests" / "node"
 RIG = ROOT / "rigs" / "red_winged_blackbird.toml"
@@ -96,6 +96,76 @@ def joint_heads(doc, binary, t):
     return {nodes[j]["name"]: world(j)[1] for j in skin}
 
 
+def check_joint_status(extras, rows):
+    """The scene's `joint_status` runs say, frame by frame, what joints.csv's status columns say."""
+    runs = extras["joint_status"]
+    assert sorted(runs) == sorted(JOINTS)
+    for j in JOINTS:
+        got = {}
+        for a, b, s in runs[j]:
+            assert a <= b and s in ("fitted", "carried", "unfitted"), (j, a, b, s)
+            for f in range(a, b + 1):
+                assert f not in got, (j, f)
+                got[f] = s
+        assert got == {r["frame"]: r["status"][j] for r in rows}, j
+        # Runs are maximal: two neighbours never share a status.
+        assert all(x[2] != y[2] for x, y in zip(runs[j], runs[j][1:])), j
+
+
+def with_gaps(fit):
+    """The fit with estimated joints written into joints.csv as the fit writes them: the elbow
+    carried over frames 20-23, nothing placed over 40-44 (NaN), the manus tip not placed over
+    60-62 (NaN, held on the forearm by the exports)."""
+    path = fit / "joints.csv"
+    with open(path, newline="") as f:
+        table = list(csv.reader(f))
+    header = table[0]
+    col = {h: k for k, h in enumerate(header)}
+
+    def mark(frames, joint, status):
+        for fr in frames:
+            r = table[1 + fr]
+            r[col[f"{joint}_status"]] = status
+            if status == "unfitted":
+                for a in "xyz":
+                    r[col[f"{joint}_{a}"]] = "NaN"
+
+    mark(range(20, 24), "elbow", "carried")
+    for j in JOINTS:
+        mark(range(40, 45), j, "unfitted")
+    mark(range(60, 63), "manus_tip", "unfitted")
+    with open(path, "w", newline="") as f:
+        csv.writer(f, lineterminator="\n").writerows(table)
+    return fit
+
+
+def test_joint_status_reaches_the_glb(wingfit, tmp_path):
+    """Carried and unfitted joints are told apart in the glb's extras, and unfitted frames get no
+    keyframes."""
+    fit = with_gaps(run_capture(wingfit, tmp_path, None))
+    out = tmp_path / "gaps.glb"
+    wingfit("export", fit, "--out", out)
+    issues = validate(out)["issues"]
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:10]
+    doc, binary = read_glb(out)
+    extras = doc["scenes"][0]["extras"]
+    rows = read_joints(fit / "joints.csv")
+    check_joint_status(extras, rows)
+    assert extras["joint_status"]["elbow"][:3] == [[0, 19, "fitted"], [20, 23, "carried"], [24, 39, "fitted"]]
+    assert [f for f, x in enumerate(extras["fitted"]) if not x] == list(range(40, 45))
+    # The skeleton is keyed where its pose was fitted or carried, never where it was not placed.
+    anim = doc["animations"][0]
+    skin = set(doc["skins"][0]["joints"])
+    for ch in anim["channels"]:
+        if ch["target"]["node"] not in skin:
+            continue
+        times = accessor(doc, binary, anim["samplers"][ch["sampler"]]["input"])
+        if len(times) == 1:
+            continue  # a constant channel: one key holds it
+        keyed = {round(float(t) * 500) for t in times}
+        assert keyed == set(posed_frames(rows)), doc["nodes"][ch["target"]["node"]]["name"]
+
+
 def run_capture(wingfit, tmp_path, seed):
     if seed is None:
         session = ROOT / "examples" / "sample" / "session.toml"
@@ -118,16 +188,16 @@ def test_glb_is_valid_and_follows_the_fit(wingfit, tmp_path, seed):
     extras = doc["scenes"][0]["extras"]
     assert extras["units"] == "m" and extras["fps"] == 500
     fitted = [i for i, f in enumerate(extras["fitted"]) if f]
-    with open(fit / "joints.csv") as f:
-        rows = list(csv.reader(f))[1:]
+    rows = read_joints(fit / "joints.csv")
     assert len(extras["fitted"]) == len(rows)
+    assert fitted == posed_frames(rows)
+    check_joint_status(extras, rows)
     # Humerus, forearm and manus heads are the shoulder, elbow and wrist: compare at several frames.
     worst = 0.0
     for frame in fitted[:: max(1, len(fitted) // 7)]:
-        row = [float(v) for v in rows[frame]]
         heads = joint_heads(doc, binary, frame / 500)
-        for name, col in [("humerus", 2), ("forearm", 5), ("manus", 8)]:
-            x, y, z = row[col : col + 3]
+        for name, joint in BONE_HEADS:
+            x, y, z = rows[frame][joint]
             want = np.array([x, z, -y])  # the capture's Z-up in glTF's Y-up
             worst = max(worst, float(np.max(np.abs(heads[name] - want))))
     assert worst < 1e-5, f"joint heads off by {worst} m"

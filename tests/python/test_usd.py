@@ -8,8 +8,21 @@ import pytest
 import numpy as np
 from pxr import Gf, Usd, UsdGeom, UsdSkel, UsdValidation, Vt
 
-from conftest import ROOT
-from test_gltf import run_capture
+from conftest import BONE_HEADS, JOINTS, ROOT, posed_frames, read_joints
+from test_gltf import run_capture, with_gaps
+
+
+def check_joint_status(stage, rows):
+    """The SkelAnimation's customData `joint_status`: per joint, runs of frames (first, last,
+    status) that say what joints.csv's status columns say."""
+    data = stage.GetPrimAtPath("/Wing/Skeleton/Motion").GetCustomData()["joint_status"]
+    assert sorted(data) == sorted(JOINTS)
+    for j in JOINTS:
+        d = data[j]
+        assert len(d["first"]) == len(d["last"]) == len(d["status"])
+        got = {f: s for a, b, s in zip(d["first"], d["last"], d["status"]) for f in range(a, b + 1)}
+        assert got == {r["frame"]: r["status"][j] for r in rows}, j
+    return data
 
 
 @pytest.mark.parametrize("seed", [None, 2, 3])
@@ -29,15 +42,15 @@ def test_usda_opens_validates_and_follows_the_fit(wingfit, tmp_path, seed):
     cache.Populate(UsdSkel.Root(stage.GetPrimAtPath("/Wing")), Usd.PrimDefaultPredicate)
     query = cache.GetSkelQuery(UsdSkel.Skeleton(stage.GetPrimAtPath("/Wing/Skeleton")))
     names = [str(j).split("/")[-1] for j in query.GetJointOrder()]
-    with open(fit / "joints.csv") as f:
-        rows = [[float(v) for v in r] for r in list(csv.reader(f))[1:]]
-    fitted = [i for i, r in enumerate(rows) if r[2] == r[2]]
+    rows = read_joints(fit / "joints.csv")
+    fitted = posed_frames(rows)
+    check_joint_status(stage, rows)
     worst = 0.0
     for frame in fitted[:: max(1, len(fitted) // 7)]:
         xf = query.ComputeJointWorldTransforms(UsdGeom.XformCache(Usd.TimeCode(frame)))
-        for name, col in [("humerus", 2), ("forearm", 5), ("manus", 8)]:
+        for name, joint in BONE_HEADS:
             t = xf[names.index(name)].ExtractTranslation()
-            worst = max(worst, max(abs(t[k] - rows[frame][col + k]) for k in range(3)))
+            worst = max(worst, max(abs(t[k] - rows[frame][joint][k]) for k in range(3)))
     assert worst < 1e-5, f"joint world positions off by {worst} m"
 
     # The wing surface, skinned by UsdSkel, carries the fitted feather tips of feathers.csv.
@@ -111,3 +124,20 @@ def test_usda_cameras_see_the_markers_where_the_dlt_does(wingfit, tmp_path, seed
             vd = (L[4] * x[0] + L[5] * x[1] + L[6] * x[2] + L[7]) / den + 0.5
             worst = max(worst, float(np.hypot(u - ud, v - vd)))
         assert worst < 0.05, f"{prim.GetName()}: {worst} px from the DLT"
+
+
+def test_joint_status_reaches_the_usda(wingfit, tmp_path):
+    """Carried and unfitted joints are told apart in the usda, which validates, and unfitted
+    frames get no time samples."""
+    fit = with_gaps(run_capture(wingfit, tmp_path, None))
+    out = tmp_path / "gaps.usda"
+    wingfit("export", fit, "--format", "usda", "--out", out)
+    stage = Usd.Stage.Open(str(out))
+    registry = UsdValidation.ValidationRegistry()
+    errors = UsdValidation.ValidationContext(registry.GetOrLoadAllValidators()).Validate(stage)
+    assert not errors, [(e.GetName(), e.GetMessage()) for e in errors]
+    rows = read_joints(fit / "joints.csv")
+    data = check_joint_status(stage, rows)
+    assert list(data["elbow"]["status"])[:3] == ["fitted", "carried", "fitted"]
+    anim = UsdSkel.Animation(stage.GetPrimAtPath("/Wing/Skeleton/Motion"))
+    assert [int(t) for t in anim.GetRotationsAttr().GetTimeSamples()] == posed_frames(rows)
