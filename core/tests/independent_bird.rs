@@ -363,7 +363,7 @@ fn wind_tunnel_bird_holds_station_without_hip_markers() {
     for seed in 1..=3 {
         let b = bird(seed, Side::Right, true);
         let t = &b.bird.truth;
-        assert_eq!(t.body.speed_m_s, 0.0);
+        assert!(t.body.speed_m_s.is_none() && !t.body.travels);
         assert_eq!(t.body.forward, [1.0, 0.0, 0.0]);
         let s0 = t.poses[0].shoulder;
         let travel = t

@@ -73,6 +73,7 @@ pub struct FitResult {
     pub lengths: [f64; 3],
     pub shoulder: ShoulderModel,
     pub shoulder_check: Option<ShoulderCheck>,
+    pub shoulder_offset: Option<ShoulderOffset>,
     pub frames: Vec<FramePose>,
     pub feathers: Vec<Option<Vec<V3>>>,
     pub curve_length: Vec<Option<f64>>,
@@ -233,13 +234,24 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
         .collect();
     let wingbeats = wingbeats(&wrist_height, fps);
 
-    let (shoulder, shoulder_check) =
-        shoulder_model(markers, &body, &bones, lengths[0], &mut warnings)?;
+    let shoulder_offset = shoulder_offset(markers, &body, opts.side, lengths[0]);
+    let (shoulder, shoulder_check) = if shoulder_offset.as_ref().is_some_and(|o| o.used) {
+        // The shoulder marker turns the elbow about a fixed centre: it rides on the body, and
+        // the centre is the joint, whatever the bone-length spread says of it.
+        (ShoulderModel::Marker, None)
+    } else {
+        shoulder_model(markers, &body, &bones, lengths[0], &mut warnings)?
+    };
     let trust_elbow = bones.reliable("elbow");
-    // Markers sit off their landmarks: solve, move each marker back by the rig's nominal offset,
-    // and solve again on the corrected markers.
+    let overrides: Vec<(&'static str, V3, V3)> = shoulder_offset
+        .iter()
+        .filter(|o| o.used)
+        .map(|o| ("shoulder", V3::from(o.offset_m), V3::from(o.sd_m)))
+        .collect();
+    // Markers sit off their landmarks: solve, move each marker back by its offset (the rig's, or
+    // the shoulder's from its rotation centre), and solve again on the corrected markers.
     let first = solve_analytic(markers, &body, lengths, &shoulder, trust_elbow);
-    let corrected = correct_offsets(rig, markers, &first, &body, opts.side);
+    let corrected = correct_offsets(rig, markers, &first, &body, opts.side, &overrides);
     let analytic = solve_analytic(&corrected, &body, lengths, &shoulder, trust_elbow);
     let nominal: Vec<(&'static str, Placement, V3)> = rig
         .markers
@@ -247,7 +259,11 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
         .filter_map(|m| {
             let l = base_landmark(&m.landmark)?;
             let place = m.placement()?;
-            (markers.count(l) > 0).then_some((l, place, m.offset.vector()))
+            let off = overrides
+                .iter()
+                .find(|o| o.0 == l)
+                .map_or(m.offset.vector(), |o| o.1);
+            (markers.count(l) > 0).then_some((l, place, off))
         })
         .filter(|(l, p, _)| {
             *p != Placement::Body || matches!(shoulder, ShoulderModel::Marker) || *l != "shoulder"
@@ -260,6 +276,7 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
             let lsq_opts = LsqOptions::for_wingbeat(wingbeats.frequency_hz.unwrap_or(13.0));
             match solve_lsq(
                 rig, markers, &body, lengths, &shoulder, &trust, opts.side, &analytic, &lsq_opts,
+                &overrides,
             ) {
                 Ok(r) => (r.frames, r.lengths, r.offsets),
                 Err(e) => {
@@ -354,6 +371,7 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
         lengths,
         shoulder,
         shoulder_check,
+        shoulder_offset,
         frames,
         feathers,
         curve_length,
@@ -363,6 +381,95 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
         marker_residuals,
         carried_frames,
         warnings,
+    })
+}
+
+/// Where the shoulder joint is from its marker: the centre of the sphere the elbow marker moves on
+/// about the shoulder marker (the humerus turns about the joint; SCoRE's idea for a ball joint
+/// whose proximal segment carries one marker). The radius absorbs the elbow marker's own offset,
+/// so this needs nothing the rig assumes about it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShoulderOffset {
+    /// The marker's place from the joint, right-wing body axes (forward, left, up), metres.
+    pub offset_m: [f64; 3],
+    /// How sure, per axis, metres: 0.5 mm. The sphere fit's own standard error is smaller, but
+    /// the elbow marker's slide is correlated in time, and letting the rest of the fit move the
+    /// centre along its weak axis made it worse on the independent synthetic birds.
+    pub sd_m: [f64; 3],
+    pub radius_m: f64,
+    pub rms_m: f64,
+    pub frames: usize,
+    pub used: bool,
+    pub reason: String,
+}
+
+fn shoulder_offset(
+    markers: &Markers,
+    body: &BodyFrame,
+    side: Side,
+    humerus: f64,
+) -> Option<ShoulderOffset> {
+    let (e, ep) = markers.series("elbow");
+    let (s, sp) = markers.series("shoulder");
+    let local: Vec<V3> = (0..markers.n_frames)
+        .filter(|&f| {
+            ep.get(f) != Some(&Provenance::Filled) && sp.get(f) != Some(&Provenance::Filled)
+        })
+        .filter_map(|f| {
+            let d = e.get(f).copied().flatten()? - s.get(f).copied().flatten()?;
+            Some(crate::wing::chain::mirror(side, body.to_body(&d)))
+        })
+        .collect();
+    if local.len() < MIN_FRAMES {
+        return None;
+    }
+    let (c, r, rms) = fit_sphere(&local)?;
+    // The radius runs from the joint to the elbow marker, the humerus the markers measure from
+    // marker to marker: they differ by up to the shoulder marker's offset, and by 10% more no more.
+    let off = ((r - humerus).abs() - c.norm()).max(0.0) / humerus;
+    // A centre further from its marker than half a humerus, a radius that is not the humerus, or
+    // an elbow that strays from its sphere, is a sphere through noise (a skin marker that slides
+    // with the wing), not a joint.
+    let (used, reason) = if off > 0.1 {
+        (
+            false,
+            format!(
+                "its radius ({:.1} mm) is {:.0}% off the humerus the markers measure ({:.1} mm)",
+                r * 1e3,
+                off * 100.0,
+                humerus * 1e3
+            ),
+        )
+    } else if c.norm() > 0.5 * humerus {
+        (
+            false,
+            format!(
+                "its centre is {:.1} mm from the shoulder marker, over half the humerus",
+                c.norm() * 1e3
+            ),
+        )
+    } else if rms > 0.05 * humerus {
+        (
+            false,
+            format!(
+                "the elbow marker strays {:.1} mm RMS from the sphere",
+                rms * 1e3
+            ),
+        )
+    } else {
+        (
+            true,
+            "the elbow marker's rotation centre about the shoulder marker".to_owned(),
+        )
+    };
+    Some(ShoulderOffset {
+        offset_m: (-c).into(),
+        sd_m: [0.0005; 3],
+        radius_m: r,
+        rms_m: rms,
+        frames: local.len(),
+        used,
+        reason,
     })
 }
 
@@ -474,6 +581,9 @@ pub struct Report<'a> {
     /// The shoulder centre fitted to the elbow's path, when the shoulder marker looked unreliable.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shoulder_check: &'a Option<ShoulderCheck>,
+    /// The shoulder joint's place from its marker, as the elbow marker's centre of rotation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shoulder_offset: &'a Option<ShoulderOffset>,
     /// Fitted frames inside a gap, carried across from their fitted neighbours.
     pub carried_frames: usize,
     /// Per joint: frames it was fitted from markers, carried, or left unfitted.
@@ -549,6 +659,7 @@ impl FitResult {
             lengths_m: self.lengths,
             shoulder: &self.shoulder,
             shoulder_check: &self.shoulder_check,
+            shoulder_offset: &self.shoulder_offset,
             carried_frames: self.carried_frames,
             joints: JOINTS
                 .iter()

@@ -26,7 +26,7 @@ use crate::error::{Error, Result};
 use crate::wing::body::BodyFrame;
 use crate::wing::chain::{Arm, mirror};
 use crate::wing::markers::Markers;
-use crate::wing::pose::{FramePose, JointStatus, Pose, ShoulderModel, dorsal, shoulder_at};
+use crate::wing::pose::{FramePose, JointStatus, Pose, ShoulderModel, shoulder_at};
 use crate::wing::rig::{BoneName, Placement, Rig, Side, base_landmark};
 
 /// Weights of the least-squares terms.
@@ -38,7 +38,10 @@ pub struct LsqOptions {
     pub unreliable_sd_m: f64,
     /// How far a feather marker may stray from its distance to its insertion, metres.
     pub feather_sd_m: f64,
-    /// SD of a joint marker's offset about the rig's nominal one, metres.
+    /// SD of a joint marker's offset about the rig's nominal one, metres, where the rig gives
+    /// none (`offset_sd`). With one marker per bone the data cannot tell a marker's offset out of
+    /// the arm's plane from the humerus's long-axis rotation, nor much of the rest from skin
+    /// slide: what it cannot tell stays at the rig's word, so the rig's word should be tight.
     pub offset_prior_sd_m: f64,
     /// SD of the humerus and forearm lengths about the median marker distances, as a fraction.
     pub length_prior_fraction: f64,
@@ -59,14 +62,8 @@ impl LsqOptions {
             marker_sd_m: 0.001,
             unreliable_sd_m: 0.004,
             feather_sd_m: 0.005,
-            offset_prior_sd_m: std::env::var("WF_OFF")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(0.003),
-            length_prior_fraction: std::env::var("WF_LEN")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(0.1),
+            offset_prior_sd_m: 0.001,
+            length_prior_fraction: 0.05,
             acceleration_sd: 2.0 * w * w,
             huber_k: 2.5,
             iterations: 20,
@@ -228,6 +225,7 @@ pub fn solve_lsq(
     side: Side,
     init: &[FramePose],
     opts: &LsqOptions,
+    overrides: &[(&'static str, V3, V3)],
 ) -> Result<LsqFit> {
     let n = markers.n_frames;
     let mirror = |v: V3| mirror(side, v);
@@ -252,7 +250,14 @@ pub fn solve_lsq(
             if place == Placement::Body && !matches!(shoulder, ShoulderModel::Marker) {
                 continue;
             }
-            let nominal = m.offset.vector();
+            // The data's own estimate of an offset, where the fit has one, stands for the rig's.
+            let (nominal, sd) = overrides.iter().find(|o| o.0 == l).map_or(
+                (
+                    m.offset.vector(),
+                    V3::repeat(m.offset_sd.unwrap_or(opts.offset_prior_sd_m)),
+                ),
+                |o| (o.1, o.2),
+            );
             joints.push(JointMarker {
                 landmark: l,
                 place,
@@ -260,7 +265,7 @@ pub fn solve_lsq(
                 g: g0.len(),
             });
             g0.extend(nominal.iter());
-            prior_sd.extend([opts.offset_prior_sd_m; 3]);
+            prior_sd.extend(sd.iter());
         } else if let Some(fname) = m.on.strip_prefix("feather:")
             && let Some(fe) = rig.feather(fname)
             && fe.bone != BoneName::Humerus
@@ -621,7 +626,6 @@ pub fn solve_lsq(
             fp.status[3] = JointStatus::Unfitted;
         }
     }
-    let _ = dorsal;
     Ok(LsqFit {
         frames: out,
         lengths: [g[G_HUMERUS], g[G_FOREARM], lengths[2]],

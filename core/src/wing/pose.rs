@@ -2,8 +2,9 @@
 //! (the study's inverse kinematics done right). The shoulder comes from its marker, or, when that
 //! marker is unreliable, from a least-squares sphere fit of the elbow path about the body; two-bone
 //! IK with fixed lengths places the elbow on its circle, turned towards the elbow marker when it is
-//! present and trusted, otherwise away from the s2_tip marker (the elbow leads, the secondary
-//! trails); the manus points at the manus marker. A frame without the markers for this is left
+//! present and trusted, otherwise towards the side of the s2_tip marker (the elbow points back,
+//! behind the shoulder-wrist line, and the secondaries trail behind it); the manus points at the
+//! manus marker. A frame without the markers for this is left
 //! unfitted and reported, never invented.
 
 use std::collections::BTreeMap;
@@ -303,7 +304,7 @@ pub fn solve_analytic(
                 markers
                     .get("s2_tip", f)
                     .and_then(|t| perp(t - c))
-                    .map(|u| (-u, SwivelSource::S2Plane))
+                    .map(|u| (u, SwivelSource::S2Plane))
             };
             let choice = if trust_elbow {
                 from_elbow().or_else(from_s2)
@@ -541,13 +542,17 @@ pub fn correct_offsets(
     poses: &[FramePose],
     body: &BodyFrame,
     side: Side,
+    overrides: &[(&'static str, V3, V3)],
 ) -> Markers {
     let mut out = markers.clone();
     for m in &rig.markers {
         let (Some(l), Some(place)) = (base_landmark(&m.landmark), m.placement()) else {
             continue;
         };
-        let off = m.offset.vector();
+        let off = overrides
+            .iter()
+            .find(|o| o.0 == l)
+            .map_or(m.offset.vector(), |o| o.1);
         if off == V3::zeros() || markers.count(l) == 0 {
             continue;
         }

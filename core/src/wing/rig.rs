@@ -169,6 +169,10 @@ pub struct Marker {
     /// constant offset from the data, regularised towards this.
     #[serde(default)]
     pub offset: Offset,
+    /// How sure the rig is of `offset`: the SD of each of its components, metres (the fit's
+    /// default, 1 mm, when absent).
+    #[serde(default)]
+    pub offset_sd: Option<f64>,
     /// Where along its bone the point it rides on is, as a fraction from the proximal joint (0) to
     /// the distal one (1). Defaults to the landmark's joint: `elbow` on the humerus 1, on the
     /// forearm 0; `wrist` on the forearm 1, on the manus 0; `manus` on the manus 1; `shoulder` on
@@ -393,6 +397,14 @@ impl Rig {
                         "`{}` on the {} has no default place: give `at`, the fraction along the bone",
                         m.landmark, m.on
                     ),
+                ));
+            }
+            if let Some(sd) = m.offset_sd
+                && !(sd > 0.0 && sd < 0.05)
+            {
+                return Err(bad(
+                    "offset_sd",
+                    format!("{sd}: an SD is over 0 and under 0.05 m"),
                 ));
             }
             let v = m.offset.vector();
