@@ -3,6 +3,8 @@
 
 mod common;
 
+use wingfit_core::V3;
+
 use std::path::Path;
 
 use common::{data, files_in, read_csv, run, stderr};
@@ -125,20 +127,27 @@ fn run_on_the_sample_writes_a_documented_fit_directory() {
     assert!(markers.contains(",filled") || markers.contains(",smoothed"));
 }
 
+/// The starling's session: its four arm markers, and the wind tunnel's forward axis (the bird
+/// faces -y of the calibration frame, ../shared/data/starling-windtunnel/SOURCES.md).
+fn starling_session(d: &Path, dir: &Path, body: &str) -> std::path::PathBuf {
+    let session = format!(
+        "fps = 250.0\nunits = \"m\"\nup = \"+z\"\nrig = \"{}\"\n[capture]\ndlt = \"{}\"\nxypts = \"{}\"\nmax_gap = 10\n[markers]\npt1 = \"wrist\"\npt2 = \"elbow\"\npt3 = \"shoulder\"\npt4 = \"manus\"\n{body}",
+        common::BLACKBIRD,
+        d.join("calib_02_dltCoefs.csv").display(),
+        d.join("r07_xypts.csv").display()
+    );
+    let sp = dir.join("session.toml");
+    std::fs::write(&sp, session).unwrap();
+    sp
+}
+
 #[test]
 fn run_fits_the_real_starling_wing() {
     let Some(d) = data("starling-windtunnel") else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let rig = common::BLACKBIRD;
-    let session = format!(
-        "fps = 250.0\nunits = \"m\"\nup = \"+z\"\nrig = \"{rig}\"\n[capture]\ndlt = \"{}\"\nxypts = \"{}\"\nmax_gap = 10\n[markers]\npt1 = \"wrist\"\npt2 = \"elbow\"\npt3 = \"shoulder\"\npt4 = \"manus\"\n",
-        d.join("calib_02_dltCoefs.csv").display(),
-        d.join("r07_xypts.csv").display()
-    );
-    let sp = dir.path().join("session.toml");
-    std::fs::write(&sp, session).unwrap();
+    let sp = starling_session(&d, dir.path(), "[body]\nforward = \"-y\"\n");
     let out = dir.path().join("fit");
     let o = run(&[
         "run",
@@ -148,29 +157,126 @@ fn run_fits_the_real_starling_wing() {
         "--json",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    // Every frame with the four arm markers reconstructed (after filling 2D gaps) is fitted.
-    let (_, markers) = read_csv(&out.join("markers.csv"));
-    let allowed = markers
-        .iter()
-        .filter(|row| (0..4).all(|m| row[2 + 4 * m].is_finite()))
-        .count();
-    assert!(allowed > 50);
-    assert_eq!(r["fitted_frames"].as_u64().unwrap() as usize, allowed);
-    for b in r["bones"]["bones"].as_array().unwrap() {
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(!text.contains("null") && !text.contains("NaN"), "{text}");
+    let r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    // Every frame with the shoulder, elbow and wrist markers (measured or filled) is fitted; the
+    // manus is not needed.
+    let (h, markers) = read_csv(&out.join("markers.csv"));
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let arm: Vec<usize> = (0..markers.len())
+        .filter(|&f| {
+            ["shoulder", "elbow", "wrist"]
+                .iter()
+                .all(|l| markers[f][col(&format!("{l}_x"))].is_finite())
+        })
+        .collect();
+    let (jh, joints) = read_csv(&out.join("joints.csv"));
+    let fitted: Vec<usize> = (0..joints.len())
+        .filter(|&f| joints[f][2].is_finite())
+        .collect();
+    println!(
+        "starling: {} frames with the arm's markers, {} fitted",
+        arm.len(),
+        fitted.len()
+    );
+    assert!(arm.len() >= 300);
+    assert_eq!(fitted, arm);
+    assert_eq!(r["fitted_frames"].as_u64().unwrap() as usize, arm.len());
+    // The fitted markers (joint plus estimated offset) against the measured ones.
+    for m in r["marker_residuals"].as_array().unwrap() {
+        let l = m["landmark"].as_str().unwrap();
+        let fitted = m["measured"]["rms_m"].as_f64();
+        let joint = m["joint_to_marker"]["rms_m"].as_f64().unwrap();
+        println!("starling {l}: fitted marker {fitted:?} m RMS, joint {joint} m RMS from it");
+        if l != "shoulder" {
+            assert!(fitted.unwrap() <= 0.004, "{l}: {fitted:?}");
+        }
+        // The joints themselves sit several millimetres off these skin markers (measured 5.6 to
+        // 7.3 mm RMS): the fit says so rather than pinning the joints to them.
+        assert!(joint <= 0.008, "{l}: joint {joint} m from its marker");
+    }
+    // The bone lengths stay near the marker distances (measured: humerus +16%, forearm +3%).
+    let median = |k: usize| r["bones"]["bones"][k]["median_m"].as_f64().unwrap();
+    let used = |k: usize| r["lengths_m"][k].as_f64().unwrap();
+    for (k, bound) in [(0, 0.2), (1, 0.1)] {
+        let off = (used(k) - median(k)).abs() / median(k);
+        println!(
+            "starling bone {k}: {:.1} mm, marker median {:.1} mm",
+            used(k) * 1e3,
+            median(k) * 1e3
+        );
         assert!(
-            b["sd_m"].as_f64().unwrap().is_finite() && b["median_m"].as_f64().unwrap() > 0.01,
-            "{b}"
+            off <= bound,
+            "bone {k}: {:.1}% off the marker median",
+            off * 100.0
         );
     }
-    let f = r["wingbeats"]["frequency_hz"].as_f64().unwrap();
-    assert!(f > 5.0 && f < 30.0, "wingbeat {f} Hz");
-    assert!(
-        r["warnings"][0]
-            .as_str()
-            .unwrap()
-            .contains("feathers not fitted")
+    // The elbow or wrist at a joint limit (the blackbird rig's elbow 30-180, wrist 40-180): the
+    // starling's own markers fold below 31 degrees in 43 of 302 frames, so some are.
+    let (kh, kin) = read_csv(&out.join("kinematics.csv"));
+    let (e, w) = (
+        kh.iter().position(|c| c == "elbow_deg").unwrap(),
+        kh.iter().position(|c| c == "wrist_deg").unwrap(),
     );
+    let at_limit = kin
+        .iter()
+        .filter(|row| row[e].is_finite())
+        .filter(|row| {
+            row[e] < 31.0
+                || row[e] > 179.0
+                || (row[w].is_finite() && (row[w] < 41.0 || row[w] > 179.0))
+        })
+        .count();
+    println!(
+        "starling: {at_limit} of {} fitted frames at a joint limit",
+        fitted.len()
+    );
+    assert!((at_limit as f64) < 0.08 * fitted.len() as f64);
+    let f = r["wingbeats"]["frequency_hz"].as_f64().unwrap();
+    assert!((17.5..=18.5).contains(&f), "wingbeat {f} Hz");
+    // A wind tunnel: the forward axis is the session's, and no flight speed is claimed.
+    assert_eq!(r["body"]["forward_source"], "session");
+    assert_eq!(r["body"]["travels"], false);
+    assert!(r["body"].get("speed_m_s").is_none());
+    // No frame's arm plane turns over: the dorsal normal (right wing) between consecutive frames.
+    let p = |f: usize, k: usize| {
+        V3::new(
+            joints[f][2 + 3 * k],
+            joints[f][3 + 3 * k],
+            joints[f][4 + 3 * k],
+        )
+    };
+    let normal = |f: usize| (p(f, 1) - p(f, 0)).cross(&(p(f, 2) - p(f, 1))).normalize();
+    let worst = fitted
+        .windows(2)
+        .filter(|w| w[1] == w[0] + 1)
+        .map(|w| {
+            normal(w[0])
+                .dot(&normal(w[1]))
+                .clamp(-1.0, 1.0)
+                .acos()
+                .to_degrees()
+        })
+        .fold(0.0, f64::max);
+    println!("starling: the arm plane turns at most {worst:.1} deg between frames");
+    assert!(worst < 90.0, "a roll flip of {worst:.1} deg");
+    assert_eq!(jh.len(), 18, "joints.csv carries a status per joint");
+}
+
+#[test]
+fn a_wind_tunnel_without_a_forward_axis_is_warned_about() {
+    let Some(d) = data("starling-windtunnel") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let sp = starling_session(&d, dir.path(), "");
+    let out = dir.path().join("fit");
+    let o = run(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("[body] forward"), "{text}");
+    assert!(text.contains("does not travel"), "{text}");
 }
 
 fn run_fails(session: &str, expect: &[&str]) {
@@ -212,6 +318,64 @@ fn unknown_keys_and_landmarks_give_the_line() {
 }
 
 #[test]
+fn a_bad_forward_axis_gives_the_line() {
+    let full = format!(
+        "{GOOD}wrist = \"wrist\"\nmanus = \"manus\"\nelbow = \"elbow\"\nshoulder = \"shoulder\"\n"
+    );
+    for (body, expect) in [
+        ("forward = \"sideways\"", "`sideways`: use +x"),
+        ("forward = [0.0, 0.0, 2.0]", "cannot be the up axis"),
+        ("forward = [0, 0, 0]", "non-zero length"),
+        ("forward = [1.0, \"a\", 0.0]", "is not a number"),
+        ("forward = 3", "use +x"),
+    ] {
+        run_fails(
+            &format!("{full}[body]\n{body}\n"),
+            &["bad_session.toml", "line 14", "body.forward", expect],
+        );
+    }
+}
+
+#[test]
+fn a_rig_marker_on_an_unknown_bone_gives_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = std::fs::read_to_string(common::BLACKBIRD).unwrap();
+    let bad = rig.replacen("on = \"humerus\"", "on = \"wing\"", 1);
+    assert_ne!(bad, rig);
+    let line = bad.lines().position(|l| l == "on = \"wing\"").unwrap();
+    // The error names the [[markers]] table the line is in.
+    let table = bad
+        .lines()
+        .take(line)
+        .collect::<Vec<_>>()
+        .iter()
+        .rposition(|l| *l == "[[markers]]")
+        .unwrap()
+        + 1;
+    let rp = dir.path().join("bad_rig.toml");
+    std::fs::write(&rp, bad).unwrap();
+    let out = dir.path().join("fit");
+    let o = run(&[
+        "run",
+        sample_session(),
+        "--rig",
+        rp.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    for e in [
+        "bad_rig.toml",
+        &format!("line {table}"),
+        "`wing` is not a bone",
+    ] {
+        assert!(err.contains(e), "`{e}` not in: {err}");
+    }
+    assert!(!out.exists(), "a fit directory was left behind");
+}
+
+#[test]
 fn missing_landmarks_are_named_with_what_would_do() {
     let only_tips = format!("{GOOD}p9_tip = \"p9_tip\"\np4_tip = \"p4_tip\"\nhip = \"hip\"\n");
     run_fails(
@@ -219,7 +383,6 @@ fn missing_landmarks_are_named_with_what_would_do() {
         &[
             "lacks landmarks",
             "`wrist`",
-            "`manus`",
             "`elbow` or `s2_tip`",
             "It has: hip, p4_tip, p9_tip",
         ],

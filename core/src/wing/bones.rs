@@ -89,6 +89,10 @@ pub fn bone_lengths(rig: &Rig, markers: &Markers) -> BoneReport {
             d = dist(false);
         }
         let n = d.len();
+        // A bone whose end markers are never seen together has no statistics to report.
+        if n == 0 {
+            continue;
+        }
         let mean = d.iter().sum::<f64>() / n.max(1) as f64;
         let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n.max(2) - 1) as f64).sqrt();
         let med = median(&mut d.clone());

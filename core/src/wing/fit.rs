@@ -251,7 +251,9 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
     // Markers sit off their landmarks: solve, move each marker back by its offset (the rig's, or
     // the shoulder's from its rotation centre), and solve again on the corrected markers.
     let first = solve_analytic(markers, &body, lengths, &shoulder, trust_elbow);
-    let corrected = correct_offsets(rig, markers, &first, &body, opts.side, &overrides);
+    // The analytic IK keeps marker-to-marker bone lengths, so its shoulder stays at the marker
+    // (less the rig's nominal offset); the rotation centre goes to lsq, which fits the lengths.
+    let corrected = correct_offsets(rig, markers, &first, &body, opts.side, &[]);
     let analytic = solve_analytic(&corrected, &body, lengths, &shoulder, trust_elbow);
     let nominal: Vec<(&'static str, Placement, V3)> = rig
         .markers
@@ -259,11 +261,7 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
         .filter_map(|m| {
             let l = base_landmark(&m.landmark)?;
             let place = m.placement()?;
-            let off = overrides
-                .iter()
-                .find(|o| o.0 == l)
-                .map_or(m.offset.vector(), |o| o.1);
-            (markers.count(l) > 0).then_some((l, place, off))
+            (markers.count(l) > 0).then_some((l, place, m.offset.vector()))
         })
         .filter(|(l, p, _)| {
             *p != Placement::Body || matches!(shoulder, ShoulderModel::Marker) || *l != "shoulder"
@@ -594,8 +592,11 @@ pub struct Report<'a> {
     pub feather_lengths: &'a [FeatherLength],
     pub markers: Vec<MarkerCoverage>,
     pub wingbeats: &'a WingbeatSummary,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub mesh_area_m2_mean: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub mesh_span_m_max: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub curve_length_m_mean: Option<f64>,
 }
 

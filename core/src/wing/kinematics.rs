@@ -60,7 +60,9 @@ pub struct Wingbeat {
 #[derive(Debug, Clone, Serialize)]
 pub struct WingbeatSummary {
     pub cycles: Vec<Wingbeat>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub frequency_hz: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub downstroke_fraction: Option<f64>,
 }
 

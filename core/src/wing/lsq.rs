@@ -103,6 +103,10 @@ struct FeatherMarker {
     at: f64,
     nominal: f64,
     g: usize,
+    /// For a feather on the forearm: its marker's constant height above the arm plane (global
+    /// index). The secondaries lie near the arm's plane, so this is what lets a secondary stand in
+    /// for a missing elbow marker: a distance alone leaves the elbow two places on its circle.
+    plane: Option<usize>,
 }
 
 /// One frame's observations, in right-wing body axes relative to the shoulder marker (or, for a
@@ -177,6 +181,9 @@ impl Problem<'_> {
             let (a, z) = ends(fm.bone);
             let ins = a + (z - a) * fm.at;
             out.push(((p - ins).norm() - g[fm.g]) * robust[base + i]);
+            if let Some(h) = fm.plane {
+                out.push(((p - ins).dot(&n) - g[h]) * robust[base + i]);
+            }
         }
     }
 
@@ -190,7 +197,16 @@ impl Problem<'_> {
             .take(o.joints.len())
             .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
             .collect();
-        out.extend(r[3 * o.joints.len()..].iter().map(|v| v.abs() / feather_sd));
+        let mut rest = r[3 * o.joints.len()..].iter();
+        for &(k, _) in &o.feathers {
+            let d = rest.next().copied().unwrap_or(0.0);
+            let h = if self.feathers[k].plane.is_some() {
+                rest.next().copied().unwrap_or(0.0)
+            } else {
+                0.0
+            };
+            out.push((d * d + h * h).sqrt() / feather_sd);
+        }
         out
     }
 
@@ -208,6 +224,7 @@ impl Problem<'_> {
         }
         for &(k, _) in &o.feathers {
             a.push(self.feathers[k].g);
+            a.extend(self.feathers[k].plane);
         }
         a
     }
@@ -279,10 +296,15 @@ pub fn solve_lsq(
                 at: fe.at,
                 nominal,
                 g: g0.len(),
+                plane: (fe.bone == BoneName::Forearm).then_some(g0.len() + 1),
             });
             g0.push(nominal);
             // The distance a feather marker keeps is the data's, not the rig's: a loose prior.
             prior_sd.push(0.3 * nominal);
+            if fe.bone == BoneName::Forearm {
+                g0.push(0.0);
+                prior_sd.push(0.3 * nominal);
+            }
         }
     }
     let shoulder_marker = joints.iter().position(|j| j.place == Placement::Body);

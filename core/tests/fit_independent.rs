@@ -1,0 +1,305 @@
+//! The fit's accuracy on birds its model did not make (`synth::independent`): markers 1-5 mm off
+//! their joints in random directions, a manus marker anywhere on the distal 40% of the manus, bent
+//! and deviated feathers, skin slide, travelling and wind-tunnel flight, 0.5 px noise. Figures
+//! are printed (`cargo test --release -p wingfit-core --test fit_independent -- --nocapture`);
+//! the bounds are what the fit achieves, with a margin, and what a user may count on.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use wingfit_core::V3;
+use wingfit_core::gapfill::{FillOptions, fill_gaps};
+use wingfit_core::progress::Silent;
+use wingfit_core::reconstruct::reconstruct;
+use wingfit_core::session::Solver;
+use wingfit_core::synth::independent::{IndependentBird, IndependentOptions, fly};
+use wingfit_core::tracks::Provenance;
+use wingfit_core::wing::fit::{FitOptions, FitResult, fit};
+use wingfit_core::wing::markers::Markers;
+use wingfit_core::wing::pose::{JointStatus, Pose, dorsal};
+use wingfit_core::wing::rig::{Rig, Side};
+
+fn rig() -> Rig {
+    Rig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../rigs/red_winged_blackbird.toml"))
+        .unwrap()
+}
+
+struct Case {
+    name: String,
+    bird: IndependentBird,
+    markers: Markers,
+    fit: FitResult,
+}
+
+fn case(seed: u64, wind_tunnel: bool, solver: Solver) -> Case {
+    let rig = rig();
+    let bird = fly(
+        &rig,
+        &IndependentOptions {
+            seed,
+            wind_tunnel,
+            ..Default::default()
+        },
+    );
+    let mut xy = bird.bird.xypts.clone();
+    // As `wingfit synth` writes the session: gaps up to 30 frames filled, p = 0.5.
+    let fill = FillOptions {
+        max_gap: 30,
+        smooth: Some(0.5),
+        replace_measured: true,
+        ..Default::default()
+    };
+    fill_gaps(&mut xy, &fill, &Silent).unwrap();
+    let recon = reconstruct(&bird.bird.cameras, &xy, &Silent).unwrap();
+    let map: BTreeMap<String, String> = recon
+        .point_names
+        .iter()
+        .map(|n| (n.clone(), n.clone()))
+        .collect();
+    let markers = Markers::from_tracks(&recon, &map).unwrap();
+    let opts = FitOptions {
+        forward: wind_tunnel.then(V3::x),
+        ..FitOptions::new(solver, Side::Right)
+    };
+    let fit = fit(&rig, &markers, V3::z(), 500.0, &opts).unwrap();
+    Case {
+        name: format!(
+            "seed {seed} {}",
+            if wind_tunnel {
+                "wind tunnel"
+            } else {
+                "travelling"
+            }
+        ),
+        bird,
+        markers,
+        fit,
+    }
+}
+
+fn cases(solver: Solver) -> Vec<Case> {
+    (1..=3)
+        .flat_map(|seed| [case(seed, false, solver), case(seed, true, solver)])
+        .collect()
+}
+
+/// RMS and max distance of the fitted joint `k` from the truth, and the raw marker's RMS from it.
+fn joint_errors(c: &Case, k: usize) -> (f64, f64, f64) {
+    let landmark = ["shoulder", "elbow", "wrist"][k];
+    let truth = &c.bird.bird.truth.poses;
+    let (mut se, mut max, mut n) = (0.0, 0.0f64, 0);
+    let (mut raw, mut nr) = (0.0, 0);
+    for (f, fr) in c.fit.frames.iter().enumerate() {
+        let t = truth[f].joints()[k];
+        if let Some(p) = fr.pose {
+            let d = (p.joints()[k] - t).norm();
+            se += d * d;
+            max = max.max(d);
+            n += 1;
+        }
+        if let Some(m) = c.markers.get(landmark, f) {
+            raw += (m - t).norm_squared();
+            nr += 1;
+        }
+    }
+    ((se / n as f64).sqrt(), max, (raw / nr.max(1) as f64).sqrt())
+}
+
+fn check(solver: Solver, max_rms_m: f64, max_max_m: f64) {
+    for c in cases(solver) {
+        let mut line = format!("{solver:?} {}:", c.name);
+        for k in 0..3 {
+            let (rms, max, raw) = joint_errors(&c, k);
+            line += &format!(
+                " {} {:.2} mm RMS (max {:.2}; its marker {:.2})",
+                ["shoulder", "elbow", "wrist"][k],
+                rms * 1e3,
+                max * 1e3,
+                raw * 1e3
+            );
+            assert!(
+                rms <= max_rms_m && max <= max_max_m,
+                "{line}: the {} is {:.2} mm RMS, max {:.2} mm",
+                ["shoulder", "elbow", "wrist"][k],
+                rms * 1e3,
+                max * 1e3
+            );
+        }
+        println!("{line}");
+    }
+}
+
+#[test]
+fn lsq_places_the_joints_of_a_bird_it_did_not_make() {
+    // Measured: shoulder 0.7-2.5, elbow 0.8-2.4, wrist 1.2-4.5 mm RMS over the six takes; max
+    // 5.8 mm. The raw markers: 1.3-4.7 mm. Out of the arm's plane, an elbow or wrist marker's
+    // offset trades with the humerus's long-axis rotation, and no marker of this set tells them
+    // apart: with the true offsets given, the same solve places all three joints within 0.8 mm.
+    check(Solver::Lsq, 0.005, 0.0065);
+}
+
+#[test]
+fn analytic_places_the_joints_of_a_bird_it_did_not_make() {
+    // Measured: shoulder 1.4-4.6, elbow 1.6-3.0, wrist 1.0-4.6 mm RMS; max 6.7 mm: one frame at a
+    // time, with the rig's nominal offsets.
+    check(Solver::Analytic, 0.005, 0.0085);
+}
+
+#[test]
+fn every_frame_the_markers_allow_is_fitted_and_none_is_nan() {
+    for c in cases(Solver::Lsq) {
+        let xy = &c.bird.bird.xypts;
+        let seen = |l: &str, f: usize| {
+            let p = xy.point_names.iter().position(|n| n == l).unwrap();
+            (0..xy.n_cameras)
+                .filter(|&cam| xy.provenance(p, cam, f) == Provenance::Measured)
+                .count()
+                >= 2
+        };
+        let report = c.fit.report(&c.markers);
+        let unfitted: Vec<usize> = report
+            .unfitted
+            .iter()
+            .flat_map(|u| u.frames.iter().copied())
+            .collect();
+        for (f, fr) in c.fit.frames.iter().enumerate() {
+            if ["shoulder", "elbow", "wrist"].iter().all(|l| seen(l, f)) {
+                assert!(
+                    fr.pose.is_some(),
+                    "{}: frame {f} is seen but not fitted",
+                    c.name
+                );
+            }
+            match fr.pose {
+                Some(p) => assert!(
+                    p.joints().iter().all(|j| j.iter().all(|v| v.is_finite())),
+                    "{}: frame {f} has a NaN joint",
+                    c.name
+                ),
+                None => assert!(unfitted.contains(&f), "{}: frame {f} is not listed", c.name),
+            }
+            if fr.pose.is_some() {
+                assert!(fr.status[0] != JointStatus::Unfitted);
+            }
+        }
+        let json = serde_json::to_string(&report).unwrap();
+        assert!(
+            !json.contains("null") && !json.contains("NaN"),
+            "{}: {json}",
+            c.name
+        );
+    }
+}
+
+/// The angle between two frames' dorsal normals, degrees.
+fn turn(a: &Pose, b: &Pose) -> f64 {
+    match (dorsal(a, Side::Right), dorsal(b, Side::Right)) {
+        (Some(x), Some(y)) => x.dot(&y).clamp(-1.0, 1.0).acos().to_degrees(),
+        _ => 0.0,
+    }
+}
+
+#[test]
+fn the_arm_plane_never_flips_where_the_wing_passes_vertical() {
+    for c in cases(Solver::Lsq) {
+        let truth = &c.bird.bird.truth.poses;
+        // The generator's wing plane passes vertical twice a beat (its own test checks that).
+        let mut worst = 0.0f64;
+        for f in 1..truth.len() {
+            let (Some(a), Some(b)) = (c.fit.frames[f - 1].pose, c.fit.frames[f].pose) else {
+                continue;
+            };
+            let excess = turn(&a, &b) - turn(&truth[f - 1], &truth[f]);
+            worst = worst.max(excess);
+        }
+        println!(
+            "{}: the fitted arm plane turns at most {worst:.1} deg more than the truth's between frames",
+            c.name
+        );
+        // A sign flip turns the plane by about 180 degrees in one frame. Near full extension
+        // (the arm bent 15 degrees) the plane rests on the elbow's 2 mm off the shoulder-wrist
+        // line, and a millimetre of error drifts it by tens of degrees over a few frames: that
+        // is the data, not a flip.
+        assert!(worst < 90.0, "{}: a flip of {worst:.1} deg", c.name);
+    }
+}
+
+#[test]
+fn marked_feathers_reach_their_markers() {
+    for c in cases(Solver::Lsq) {
+        for r in c
+            .fit
+            .marker_residuals
+            .iter()
+            .filter(|r| r.kind == "feather" && r.landmark.ends_with("_tip"))
+        {
+            let d = r
+                .smoothed
+                .or(r.measured)
+                .expect("a marked feather was fitted");
+            println!(
+                "{}: {} tip {:.2} mm median from its marker",
+                c.name,
+                r.landmark,
+                d.median_m * 1e3
+            );
+            assert!(
+                d.median_m <= 0.003,
+                "{}: {} {:.2} mm",
+                c.name,
+                r.landmark,
+                d.median_m * 1e3
+            );
+        }
+    }
+}
+
+#[test]
+fn a_take_the_solver_cannot_fit_in_part_lists_every_frame_it_leaves() {
+    let c = case(1, false, Solver::Lsq);
+    let mut m = c.markers.clone();
+    let (pos, prov) = m.series("wrist");
+    let (mut pos, mut prov) = (pos.to_vec(), prov.to_vec());
+    let (s, _) = m.series("shoulder");
+    let s = s.to_vec();
+    for f in 0..pos.len() {
+        // A short gap (carried), a long one (left unfitted), and a wrist on its shoulder
+        // (degenerate: no arm to place).
+        if (20..25).contains(&f) || (60..110).contains(&f) {
+            pos[f] = None;
+            prov[f] = Provenance::Missing;
+        } else if (130..133).contains(&f) {
+            pos[f] = s[f];
+        }
+    }
+    m.insert("wrist", pos, prov);
+    let opts = FitOptions::new(Solver::Lsq, Side::Right);
+    let r = fit(&rig(), &m, V3::z(), 500.0, &opts).unwrap();
+    let report = r.report(&m);
+    let unfitted: Vec<usize> = report
+        .unfitted
+        .iter()
+        .flat_map(|u| u.frames.iter().copied())
+        .collect();
+    for (f, fr) in r.frames.iter().enumerate() {
+        match fr.pose {
+            Some(p) => assert!(
+                p.joints().iter().all(|j| j.iter().all(|v| v.is_finite())),
+                "frame {f}"
+            ),
+            None => assert!(
+                unfitted.contains(&f),
+                "frame {f} is neither fitted nor listed"
+            ),
+        }
+    }
+    assert!(
+        (60..110).all(|f| unfitted.contains(&f)),
+        "{:?}",
+        report.unfitted
+    );
+    assert!((20..25).all(|f| r.frames[f].status[2] == JointStatus::Carried));
+    assert!(report.carried_frames >= 5);
+    let json = serde_json::to_string(&report).unwrap();
+    assert!(!json.contains("null") && !json.contains("NaN"), "{json}");
+}
