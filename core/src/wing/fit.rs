@@ -213,7 +213,7 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
     }
     let bones = bone_lengths(rig, markers);
     let mut lengths = BoneName::ALL.map(|b| bones.length(b));
-    if !(lengths[2] > 0.0) {
+    if lengths[2].is_nan() || lengths[2] <= 0.0 {
         // No wrist-manus distances: the rig's manus, and the report says so.
         lengths[2] = rig.bones.manus.length;
         warnings.push(format!(

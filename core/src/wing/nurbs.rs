@@ -56,7 +56,7 @@ impl Nurbs {
             .map(|w| (w[1] - w[0]).norm().sqrt())
             .collect();
         let total: f64 = steps.iter().sum();
-        if !(total > 0.0) || steps.iter().any(|d| *d < 1e-9 * total) {
+        if total.is_nan() || total <= 0.0 || steps.iter().any(|d| *d < 1e-9 * total) {
             return Err(Error::invalid(
                 "an interpolating curve needs distinct, finite points",
             ));
