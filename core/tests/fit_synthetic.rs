@@ -1,8 +1,7 @@
 //! The fit against the study generator's synthetic birds: joints, angles, feathers and bone
 //! lengths. That generator flies the fit's own model (its feathers on the control-point curve,
 //! markers where the rig says), so these figures are a regression test of the fit, not a claim
-//! of accuracy: that is `fit_independent`, on birds the model did not make. The rig's curve is
-//! set to the study's control-point kind here, as the generator lays its feathers.
+//! of accuracy: that is `fit_independent`, on birds the model did not make.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -15,7 +14,7 @@ use wingfit_core::session::Solver;
 use wingfit_core::synth::bird::{BirdOptions, fly};
 use wingfit_core::wing::fit::{FitOptions, fit};
 use wingfit_core::wing::markers::Markers;
-use wingfit_core::wing::rig::{CurveKind, Rig, Side};
+use wingfit_core::wing::rig::{Rig, Side};
 
 fn rig_named(name: &str) -> Rig {
     Rig::load(
@@ -44,8 +43,7 @@ fn run(seed: u64, solver: Solver) -> Errors {
 }
 
 fn run_with(rig: &Rig, side: Side, seed: u64, solver: Solver) -> Errors {
-    let mut rig = rig.clone();
-    rig.curve.kind = CurveKind::Control;
+    let rig = rig.clone();
     let noise_px = std::env::var("NOISE")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -210,11 +208,8 @@ fn check(solver: Solver, max_angle_deg: f64, max_jump_excess_deg: f64) {
 
 #[test]
 fn analytic_solver_recovers_the_synthetic_bird() {
-    // Measured: angles 3.4-4.0 deg RMS, jump excess 1.9-7.3 deg over seeds 1-3. (2.0-2.5 deg
-    // before the fit took the arm's normal from the anatomy: this generator glues its markers
-    // along a normal turned to face up, which the fit's rigid model disagrees with whenever the
-    // wing plane passes vertical.)
-    check(Solver::Analytic, 4.5, 9.0);
+    // Measured: angles 2.1-2.6 deg RMS, jump excess 2.0-6.8 deg over seeds 1-3.
+    check(Solver::Analytic, 3.0, 8.0);
 }
 
 #[test]
@@ -240,7 +235,7 @@ fn a_mirrored_left_wing_and_the_pigeon_rig_fit_too() {
 
 #[test]
 fn lsq_solver_recovers_the_synthetic_bird() {
-    // Measured: angles 1.6-1.9 deg RMS, jump excess 1.7-3.8 deg; bone lengths within 3.4% (the
-    // lengths are now fitted with the markers' offsets, which this generator's markers break).
+    // Measured: angles 1.3-1.8 deg RMS, jump excess 1.6-3.2 deg; bone lengths within 2.9% (lsq
+    // fits the lengths with the markers' offsets; the markers here sit 1 mm off).
     check(Solver::Lsq, 2.0, 5.0);
 }

@@ -232,6 +232,18 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
         };
         joint.length = (tail - bind[j].translation.vector).norm();
     }
+    // A feather is as long as the fit made it (a marked feather's length is measured from its
+    // marker), which feathers.csv says: its distance from insertion to tip in a fitted frame.
+    if let Some((pose, tips)) = fit
+        .joints
+        .iter()
+        .zip(&fit.feathers)
+        .find_map(|(p, t)| Some(((*p)?, t.as_ref()?)))
+    {
+        for (i, fe) in rig.feathers.iter().enumerate() {
+            joints[4 + i].length = (tips[i] - insertion(&pose, fe.bone, fe.at)).norm();
+        }
+    }
     Ok(Skeleton {
         joints,
         frames,

@@ -8,11 +8,10 @@ use std::f64::consts::PI;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
 
 use crate::V3;
 use crate::camera::Camera;
-use crate::synth::study_cameras;
+use crate::synth::{Filming, film, study_cameras};
 use crate::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
 use crate::wing::body::BodyFrame;
 use crate::wing::feathers::{FeatherPlan, control_points, feather_tips, insertion};
@@ -117,11 +116,9 @@ pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
     let mut truth_angles = Vec::with_capacity(o.n_frames);
     let mut feathers = Vec::with_capacity(o.n_frames);
     let mut phases = Vec::with_capacity(o.n_frames);
-    // This generator lays its true feathers on the study's control-point curve (see `fly`'s note).
-    let plan = FeatherPlan {
-        kind: crate::wing::rig::CurveKind::Control,
-        ..FeatherPlan::of_rig(rig)
-    };
+    // The true feathers lie on the rig's own curve, as the fit lays them: this generator flies
+    // the fit's model (`synth::independent` does not).
+    let plan = FeatherPlan::of_rig(rig);
     for f in 0..o.n_frames {
         let t = f as f64 / o.fps;
         let psi = phase(t, o, phase0);
@@ -136,9 +133,6 @@ pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
         };
         let wr = chain.wrist;
         let ([e_o, w_o, m_o], nrm) = forward(&chain, [lh, lf, lm]);
-        // This generator was made with the arm normal turned to face up; it keeps that, so the
-        // bundled sample stays the capture it was (the independent generator does not).
-        let nrm = if nrm.z < 0.0 { -nrm } else { nrm };
         let fd = (w_o - e_o) / lf;
         let md = (m_o - w_o) / lm;
         let s_b = V3::from(rig.shoulder_from_hip);
@@ -193,8 +187,15 @@ pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
         for (k, (l, off)) in landmarks.iter().enumerate() {
             if let Some(p) = landmark_pos(l) {
                 exact.insert(l, vec![Some(to_world(p))], vec![Provenance::Measured]);
-                // Glued on the skin, a little ventral of the landmark.
-                let m = to_world(p - nrm * *off);
+                // Glued on the skin, a little ventral of the landmark: of the arm's plane for the
+                // wing's markers, of the body (down) for the body's, so each rides rigidly on
+                // what it is glued to.
+                let ventral = if matches!(*l, "shoulder" | "hip" | "ankle") {
+                    V3::new(0.0, 0.0, 1.0)
+                } else {
+                    nrm
+                };
+                let m = to_world(p - ventral * *off);
                 truth_markers.set(
                     k,
                     f,
@@ -217,59 +218,14 @@ pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
     }
 
     let cameras = study_cameras();
-    let mut xypts = Tracks2d::new(names.clone(), cameras.len(), o.n_frames);
-    xypts.fps = Some(o.fps);
-    let noise = Normal::new(0.0, o.noise_px.max(0.0))
-        .unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("zero sd"));
-    // Proximal markers are hidden more often and for longer, and only in the upstroke, when the
-    // flexed wing turns edge-on and folds over its joints.
-    let proximal = |l: &str| match l {
-        "shoulder" => 1.0,
-        "elbow" => 0.9,
-        "s2_tip" => 0.6,
-        "wrist" => 0.5,
-        "manus" => 0.35,
-        _ => 0.2,
+    let how = Filming {
+        noise_px: o.noise_px,
+        occlusion: o.occlusion,
+        max_gap: o.max_gap,
+        clip_to_image: false,
     };
-    for (k, (l, _)) in landmarks.iter().enumerate() {
-        for (c, cam) in cameras.iter().enumerate() {
-            for f in 0..o.n_frames {
-                let s = truth_markers.get(k, f);
-                if s.is_present() {
-                    let uv = cam.project_raw(s.xyz);
-                    xypts.set(
-                        k,
-                        c,
-                        f,
-                        [
-                            uv[0] + noise.sample(&mut rng),
-                            uv[1] + noise.sample(&mut rng),
-                        ],
-                        Provenance::Measured,
-                    );
-                }
-            }
-            if *l == "hip" {
-                continue;
-            }
-            let w = proximal(l);
-            let mut f = 0;
-            while f < o.n_frames {
-                // At the start of each upstroke, maybe hide the marker for a while.
-                let starts_up = phases[f] >= PI && (f == 0 || phases[f - 1] < PI);
-                if starts_up && rng.gen_bool((o.occlusion * w).clamp(0.0, 1.0)) {
-                    let len =
-                        ((o.max_gap as f64 * w * rng.gen_range(0.4..1.0)).round() as usize).max(1);
-                    let start = f + rng.gen_range(0..4);
-                    for g in start..(start + len).min(o.n_frames) {
-                        xypts.set(k, c, g, [f64::NAN; 2], Provenance::Missing);
-                    }
-                    f = start + len;
-                }
-                f += 1;
-            }
-        }
-    }
+    let mut xypts = film(&cameras, &truth_markers, &names, &phases, &how, &mut rng);
+    xypts.fps = Some(o.fps);
     Bird {
         cameras,
         xypts,

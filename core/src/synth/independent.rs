@@ -12,13 +12,13 @@ use std::f64::consts::{PI, TAU};
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal, UnitSphere};
+use rand_distr::{Distribution, UnitSphere};
 use serde::Serialize;
 
 use crate::V3;
 use crate::synth::bird::{Bird, Truth};
-use crate::synth::study_cameras;
-use crate::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
+use crate::synth::{Filming, film, study_cameras};
+use crate::tracks::{Provenance, Sample3, Tracks3d};
 use crate::wing::body::BodyFrame;
 use crate::wing::kinematics::Angles;
 use crate::wing::pose::Pose;
@@ -622,56 +622,14 @@ pub fn fly(rig: &Rig, o: &IndependentOptions) -> IndependentBird {
     }
 
     let cameras = study_cameras();
-    let mut xypts = Tracks2d::new(names.clone(), cameras.len(), o.n_frames);
-    xypts.fps = Some(o.fps);
-    let noise = Normal::new(0.0, o.noise_px.max(0.0))
-        .unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("zero sd"));
-    // Proximal markers are hidden more often and for longer, and only in the upstroke, when the
-    // flexed wing turns edge-on and folds over its joints.
-    let proximal = |l: &str| match l {
-        "shoulder" => 1.0,
-        "elbow" => 0.9,
-        "s2_tip" => 0.6,
-        "wrist" => 0.5,
-        "manus" => 0.35,
-        _ => 0.2,
+    let how = Filming {
+        noise_px: o.noise_px,
+        occlusion: o.occlusion,
+        max_gap: o.max_gap,
+        clip_to_image: true,
     };
-    for (k, l) in names.iter().enumerate() {
-        for (c, cam) in cameras.iter().enumerate() {
-            let [w, h] = cam
-                .image_size
-                .map_or([f64::INFINITY; 2], |s| s.map(f64::from));
-            for f in 0..o.n_frames {
-                let uv = cam.project_raw(truth_markers.get(k, f).xyz);
-                let uv = [
-                    uv[0] + noise.sample(&mut rng),
-                    uv[1] + noise.sample(&mut rng),
-                ];
-                // Out of the picture is not digitised.
-                if (0.0..w).contains(&uv[0]) && (0.0..h).contains(&uv[1]) {
-                    xypts.set(k, c, f, uv, Provenance::Measured);
-                }
-            }
-            if l == "hip" {
-                continue;
-            }
-            let wgt = proximal(l);
-            let mut f = 0;
-            while f < o.n_frames {
-                let starts_up = phases[f] >= PI && (f == 0 || phases[f - 1] < PI);
-                if starts_up && rng.gen_bool((o.occlusion * wgt).clamp(0.0, 1.0)) {
-                    let len = ((o.max_gap as f64 * wgt * rng.gen_range(0.4..1.0)).round() as usize)
-                        .max(1);
-                    let start = f + rng.gen_range(0..4);
-                    for g in start..(start + len).min(o.n_frames) {
-                        xypts.set(k, c, g, [f64::NAN; 2], Provenance::Missing);
-                    }
-                    f = start + len;
-                }
-                f += 1;
-            }
-        }
-    }
+    let mut xypts = film(&cameras, &truth_markers, &names, &phases, &how, &mut rng);
+    xypts.fps = Some(o.fps);
 
     let drawn = Drawn {
         markers: glue

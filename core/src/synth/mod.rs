@@ -114,3 +114,85 @@ pub fn random_points(n: usize, seed: u64) -> Vec<[f64; 3]> {
         .map(|_| std::array::from_fn(|_| rng.gen_range(-0.5..0.5)))
         .collect()
 }
+
+/// How the synthetic birds are digitised: Gaussian pixel noise on every point, and occlusion gaps
+/// that start in the upstroke and run longer for proximal markers (the flexed wing turns edge-on
+/// and folds over its joints).
+pub struct Filming {
+    pub noise_px: f64,
+    /// Chance that a marker is hidden in one camera during one upstroke (scaled up proximally).
+    pub occlusion: f64,
+    /// Longest occlusion of the most proximal marker, frames.
+    pub max_gap: usize,
+    /// Points outside the picture are not digitised.
+    pub clip_to_image: bool,
+}
+
+/// The 2D tracks of `markers` (points named `names`) in `cameras`, for a wingbeat whose phase in
+/// each frame is `phases` (the downstroke fills [0, pi)).
+pub fn film(
+    cameras: &[Camera],
+    markers: &crate::tracks::Tracks3d,
+    names: &[String],
+    phases: &[f64],
+    how: &Filming,
+    rng: &mut ChaCha8Rng,
+) -> crate::tracks::Tracks2d {
+    use crate::tracks::Provenance;
+    use rand_distr::{Distribution, Normal};
+    use std::f64::consts::PI;
+    let n = markers.n_frames;
+    let mut xypts = crate::tracks::Tracks2d::new(names.to_vec(), cameras.len(), n);
+    let noise = Normal::new(0.0, how.noise_px.max(0.0))
+        .unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("zero sd"));
+    let proximal = |l: &str| match l {
+        "shoulder" => 1.0,
+        "elbow" => 0.9,
+        "s2_tip" => 0.6,
+        "wrist" => 0.5,
+        "manus" => 0.35,
+        _ => 0.2,
+    };
+    for (k, l) in names.iter().enumerate() {
+        for (c, cam) in cameras.iter().enumerate() {
+            for f in 0..n {
+                let s = markers.get(k, f);
+                if !s.is_present() {
+                    continue;
+                }
+                let uv = cam.project_raw(s.xyz);
+                let uv = [
+                    uv[0] + noise.sample(&mut *rng),
+                    uv[1] + noise.sample(&mut *rng),
+                ];
+                let inside = cam.image_size.is_none_or(|[w, h]| {
+                    (0.0..f64::from(w)).contains(&uv[0]) && (0.0..f64::from(h)).contains(&uv[1])
+                });
+                if inside || !how.clip_to_image {
+                    xypts.set(k, c, f, uv, Provenance::Measured);
+                }
+            }
+            if l == "hip" {
+                continue;
+            }
+            let wgt = proximal(l);
+            let mut f = 0;
+            while f < n {
+                // At the start of each upstroke, maybe hide the marker for a while.
+                let starts_up = phases[f] >= PI && (f == 0 || phases[f - 1] < PI);
+                if starts_up && rng.gen_bool((how.occlusion * wgt).clamp(0.0, 1.0)) {
+                    let len = ((how.max_gap as f64 * wgt * rng.gen_range(0.4..1.0)).round()
+                        as usize)
+                        .max(1);
+                    let start = f + rng.gen_range(0..4);
+                    for g in start..(start + len).min(n) {
+                        xypts.set(k, c, g, [f64::NAN; 2], Provenance::Missing);
+                    }
+                    f = start + len;
+                }
+                f += 1;
+            }
+        }
+    }
+    xypts
+}

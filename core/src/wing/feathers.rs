@@ -103,43 +103,62 @@ pub fn feather_tips(
             a + (b - a) * i as f64 / (n - 1) as f64
         }
     };
+    // Anchors (feather, length fraction along the curve): the marked feathers at their markers,
+    // and the target segment's ends where no marked feather is; the feathers between two anchors
+    // spread evenly between them.
+    let spread = |marked: Vec<(usize, f64)>| -> Vec<f64> {
+        let mut anchors = marked;
+        if anchors.first().is_none_or(|x| x.0 > 0) {
+            anchors.insert(0, (0, a));
+        }
+        if anchors.last().is_none_or(|x| x.0 < n - 1) {
+            anchors.push((n - 1, b.max(anchors.last().map_or(b, |x| x.1))));
+        }
+        (0..n)
+            .map(|i| {
+                let k = anchors
+                    .partition_point(|x| x.0 <= i)
+                    .clamp(1, anchors.len().max(2) - 1);
+                let ((i0, s0), (i1, s1)) = (anchors[k - 1], anchors[k.min(anchors.len() - 1)]);
+                if i1 == i0 {
+                    s0
+                } else {
+                    s0 + (s1 - s0) * (i as f64 - i0 as f64) / (i1 - i0) as f64
+                }
+            })
+            .collect()
+    };
     let (curve, fr) = match plan.kind {
         CurveKind::Control => (
-            Nurbs::clamped(rig.curve.degree, controls, None)?,
+            Nurbs::clamped(rig.curve.degree, controls.clone(), None)?,
             (0..n).map(even).collect::<Vec<f64>>(),
         ),
+        CurveKind::Anchored => {
+            let curve = Nurbs::clamped(rig.curve.degree, controls.clone(), None)?;
+            let marked = plan
+                .marked
+                .iter()
+                .map(|&(fi, ci)| (fi, curve.nearest_length_fraction(controls[ci])))
+                .collect();
+            (curve, spread(marked))
+        }
         CurveKind::Interpolating => {
             let (curve, u) = Nurbs::interpolating(rig.curve.degree, &controls)?;
-            // Anchors (feather, length fraction): the marked feathers at their markers, and the
-            // target segment's ends where no marked feather is.
-            let mut anchors: Vec<(usize, f64)> = plan
+            let marked = plan
                 .marked
                 .iter()
                 .map(|&(fi, ci)| (fi, curve.length_fraction_at(u[ci])))
                 .collect();
-            if anchors.first().is_none_or(|x| x.0 > 0) {
-                anchors.insert(0, (0, a));
-            }
-            if anchors.last().is_none_or(|x| x.0 < n - 1) {
-                anchors.push((n - 1, b.max(anchors.last().map_or(b, |x| x.1))));
-            }
-            let fr = (0..n)
-                .map(|i| {
-                    let k = anchors
-                        .partition_point(|x| x.0 <= i)
-                        .clamp(1, anchors.len().max(2) - 1);
-                    let ((i0, s0), (i1, s1)) = (anchors[k - 1], anchors[k.min(anchors.len() - 1)]);
-                    if i1 == i0 {
-                        s0
-                    } else {
-                        s0 + (s1 - s0) * (i as f64 - i0 as f64) / (i1 - i0) as f64
-                    }
-                })
-                .collect();
-            (curve, fr)
+            (curve, spread(marked))
         }
     };
-    let (targets, length) = curve.at_length_fractions(&fr);
+    let (mut targets, length) = curve.at_length_fractions(&fr);
+    // A marked feather aims at its own marker, wherever the curve passes.
+    if plan.kind != CurveKind::Control {
+        for &(fi, ci) in &plan.marked {
+            targets[fi] = controls[ci];
+        }
+    }
     let tips = rig
         .feathers
         .iter()

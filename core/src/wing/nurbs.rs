@@ -156,6 +156,23 @@ impl Nurbs {
         }
     }
 
+    /// The fraction of the curve's length at its polyline point nearest to `p`.
+    pub fn nearest_length_fraction(&self, p: V3) -> f64 {
+        let (pts, cum) = self.polyline();
+        let i = (0..pts.len())
+            .min_by(|&a, &b| {
+                (pts[a] - p)
+                    .norm_squared()
+                    .total_cmp(&(pts[b] - p).norm_squared())
+            })
+            .unwrap_or(0);
+        if cum[POLYLINE] > 0.0 {
+            cum[i] / cum[POLYLINE]
+        } else {
+            0.0
+        }
+    }
+
     /// The curve sampled at even parameters, with the cumulative length at each sample.
     fn polyline(&self) -> (Vec<V3>, Vec<f64>) {
         let pts: Vec<V3> = (0..=POLYLINE)

@@ -132,17 +132,26 @@ pub struct Feather {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum CurveKind {
-    #[default]
+    /// Through every control landmark.
     Interpolating,
+    /// The study's control-point curve, with each marked feather aimed at its own marker and the
+    /// feathers between spread along the curve between the points nearest those markers: the
+    /// default, as smooth as the study's and with marked feathers where their markers are (an
+    /// interpolating curve bends more as its markers move, and put the sample's fitted wing
+    /// further from its footage).
+    #[default]
+    Anchored,
+    /// The study's: targets spread evenly along the control-point curve.
     Control,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Curve {
-    /// `interpolating` (the default): the curve passes through every control landmark, and each
-    /// marked feather aims at its own marker; `control`: the study's Maya curve, with the
-    /// landmarks as control points (it passes through the first and last only).
+    /// `anchored` (the default): the study's Maya curve, with the landmarks as control points (it
+    /// passes through the first and last only), and each marked feather aimed at its own marker;
+    /// `interpolating`: a curve through every control landmark, marked feathers likewise;
+    /// `control`: the study's curve with the targets spread evenly, marked or not.
     #[serde(default)]
     pub kind: CurveKind,
     pub degree: usize,
