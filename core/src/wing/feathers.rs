@@ -128,31 +128,32 @@ pub fn feather_tips(
             })
             .collect()
     };
-    let (curve, fr) = match plan.kind {
+    let (m, fr) = match plan.kind {
         CurveKind::Control => (
-            Nurbs::clamped(rig.curve.degree, controls.clone(), None)?,
+            Nurbs::clamped(rig.curve.degree, controls.clone(), None)?.measure(),
             (0..n).map(even).collect::<Vec<f64>>(),
         ),
         CurveKind::Anchored => {
-            let curve = Nurbs::clamped(rig.curve.degree, controls.clone(), None)?;
+            let m = Nurbs::clamped(rig.curve.degree, controls.clone(), None)?.measure();
             let marked = plan
                 .marked
                 .iter()
-                .map(|&(fi, ci)| (fi, curve.nearest_length_fraction(controls[ci])))
+                .map(|&(fi, ci)| (fi, m.nearest_fraction(controls[ci])))
                 .collect();
-            (curve, spread(marked))
+            (m, spread(marked))
         }
         CurveKind::Interpolating => {
             let (curve, u) = Nurbs::interpolating(rig.curve.degree, &controls)?;
+            let m = curve.measure();
             let marked = plan
                 .marked
                 .iter()
-                .map(|&(fi, ci)| (fi, curve.length_fraction_at(u[ci])))
+                .map(|&(fi, ci)| (fi, m.fraction_at(u[ci])))
                 .collect();
-            (curve, spread(marked))
+            (m, spread(marked))
         }
     };
-    let (mut targets, length) = curve.at_length_fractions(&fr);
+    let (mut targets, length) = (m.at_fractions(&fr), m.length());
     // A marked feather aims at its own marker, wherever the curve passes.
     if plan.kind != CurveKind::Control {
         for &(fi, ci) in &plan.marked {

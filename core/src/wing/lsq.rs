@@ -19,6 +19,7 @@
 //! dense one (the Schur complement of the band).
 
 use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 
 use crate::V3;
 use crate::band::Band;
@@ -415,11 +416,15 @@ pub fn solve_lsq(
     let ws2 = ws * ws;
     let mut g = g0.clone();
     let cost = |arms: &[Arm], g: &[f64], robust: &[Vec<f64>]| -> f64 {
-        let mut r = Vec::new();
-        let mut c = 0.0;
+        let mut c: f64 = (0..m)
+            .into_par_iter()
+            .map(|i| {
+                let mut r = Vec::new();
+                problem.residuals(&arms[i], g, &obs[i], &robust[i], &mut r);
+                r.iter().map(|v| v * v).sum::<f64>()
+            })
+            .sum();
         for i in 0..m {
-            problem.residuals(&arms[i], g, &obs[i], &robust[i], &mut r);
-            c += r.iter().map(|v| v * v).sum::<f64>();
             if linked[i] {
                 c += ws2
                     * second_difference(&arms[i - 1..=i + 1])
@@ -468,62 +473,93 @@ pub fn solve_lsq(
         let mut cc = DMatrix::<f64>::zeros(ng, ng);
         let mut gt = vec![0.0; m * NP];
         let mut gg = DVector::<f64>::zeros(ng);
-        let mut r0 = Vec::new();
-        let mut r1 = Vec::new();
-        for i in 0..m {
-            let o = &obs[i];
-            problem.residuals(&arms[i], &g, o, &robust[i], &mut r0);
-            if r0.is_empty() {
-                continue;
-            }
-            let act = problem.active(o);
-            let h = 1e-7;
-            // Forward differences: the residuals are smooth, and a few extra evaluations a frame
-            // cost less than the algebra of analytic derivatives through the chain.
-            let mut jt = vec![[0.0; NP]; r0.len()];
-            for p in 0..NP {
-                let t = step_arm(&arms[i], p, h);
-                problem.residuals(&t, &g, o, &robust[i], &mut r1);
-                for (row, (a, b)) in jt.iter_mut().zip(r1.iter().zip(&r0)) {
-                    row[p] = (a - b) / h;
+        // Each frame's normal-equation terms, in parallel: the frames' Jacobians are independent.
+        let terms: Vec<Option<FrameTerms>> = (0..m)
+            .into_par_iter()
+            .map(|i| {
+                let o = &obs[i];
+                let mut r0 = Vec::new();
+                let mut r1 = Vec::new();
+                problem.residuals(&arms[i], &g, o, &robust[i], &mut r0);
+                if r0.is_empty() {
+                    return None;
                 }
-            }
-            let mut jg = vec![vec![0.0; act.len()]; r0.len()];
-            let mut gp = g.clone();
-            for (q, &k) in act.iter().enumerate() {
-                let hk = 1e-7;
-                gp[k] += hk;
-                problem.residuals(&arms[i], &gp, o, &robust[i], &mut r1);
-                gp[k] = g[k];
-                for (row, (a, b)) in jg.iter_mut().zip(r1.iter().zip(&r0)) {
-                    row[q] = (a - b) / hk;
+                let act = problem.active(o);
+                let h = 1e-7;
+                // Forward differences: the residuals are smooth, and a few extra evaluations a
+                // frame cost less than the algebra of analytic derivatives through the chain.
+                let mut jt = vec![[0.0; NP]; r0.len()];
+                for p in 0..NP {
+                    let t = step_arm(&arms[i], p, h);
+                    problem.residuals(&t, &g, o, &robust[i], &mut r1);
+                    for (row, (a, b)) in jt.iter_mut().zip(r1.iter().zip(&r0)) {
+                        row[p] = (a - b) / h;
+                    }
                 }
-            }
-            if r0
-                .iter()
-                .chain(jt.iter().flatten())
-                .chain(jg.iter().flatten())
-                .any(|v| !v.is_finite())
-            {
-                // A degenerate frame (markers on top of each other): the smoothness term carries it.
-                continue;
-            }
+                let mut jg = vec![vec![0.0; act.len()]; r0.len()];
+                let mut gp = g.clone();
+                for (q, &k) in act.iter().enumerate() {
+                    gp[k] += h;
+                    problem.residuals(&arms[i], &gp, o, &robust[i], &mut r1);
+                    gp[k] = g[k];
+                    for (row, (a, b)) in jg.iter_mut().zip(r1.iter().zip(&r0)) {
+                        row[q] = (a - b) / h;
+                    }
+                }
+                if r0
+                    .iter()
+                    .chain(jt.iter().flatten())
+                    .chain(jg.iter().flatten())
+                    .any(|v| !v.is_finite())
+                {
+                    // A degenerate frame (markers on top of each other): the smoothness term
+                    // carries it.
+                    return None;
+                }
+                let mut t = FrameTerms {
+                    ata: [[0.0; NP]; NP],
+                    gt: [0.0; NP],
+                    border: vec![[0.0; NP]; act.len()],
+                    cc: vec![0.0; act.len() * act.len()],
+                    gg: vec![0.0; act.len()],
+                    act,
+                };
+                for a in 0..NP {
+                    for b in a..NP {
+                        t.ata[a][b] = jt.iter().map(|row| row[a] * row[b]).sum();
+                    }
+                    t.gt[a] = -jt.iter().zip(&r0).map(|(row, r)| row[a] * r).sum::<f64>();
+                    for q in 0..t.act.len() {
+                        t.border[q][a] = jt.iter().zip(&jg).map(|(ra, rb)| ra[a] * rb[q]).sum();
+                    }
+                }
+                let na = t.act.len();
+                for qa in 0..na {
+                    for qb in 0..na {
+                        t.cc[qa * na + qb] = jg.iter().map(|row| row[qa] * row[qb]).sum::<f64>();
+                    }
+                    t.gg[qa] = -jg.iter().zip(&r0).map(|(row, r)| row[qa] * r).sum::<f64>();
+                }
+                Some(t)
+            })
+            .collect();
+        for (i, t) in terms.iter().enumerate() {
+            let Some(t) = t else { continue };
             for a in 0..NP {
                 for b in a..NP {
-                    let v: f64 = jt.iter().map(|row| row[a] * row[b]).sum();
-                    band.add(i * NP + a, i * NP + b, v);
+                    band.add(i * NP + a, i * NP + b, t.ata[a][b]);
                 }
-                gt[i * NP + a] -= jt.iter().zip(&r0).map(|(row, r)| row[a] * r).sum::<f64>();
-                for (q, &k) in act.iter().enumerate() {
-                    let v: f64 = jt.iter().zip(&jg).map(|(ra, rb)| ra[a] * rb[q]).sum();
-                    border[(i * NP + a) * ng + k] += v;
-                }
+                gt[i * NP + a] += t.gt[a];
             }
-            for (qa, &ka) in act.iter().enumerate() {
-                for (qb, &kb) in act.iter().enumerate() {
-                    cc[(ka, kb)] += jg.iter().map(|row| row[qa] * row[qb]).sum::<f64>();
+            let na = t.act.len();
+            for (qa, &ka) in t.act.iter().enumerate() {
+                for a in 0..NP {
+                    border[(i * NP + a) * ng + ka] += t.border[qa][a];
                 }
-                gg[ka] -= jg.iter().zip(&r0).map(|(row, r)| row[qa] * r).sum::<f64>();
+                for (qb, &kb) in t.act.iter().enumerate() {
+                    cc[(ka, kb)] += t.cc[qa * na + qb];
+                }
+                gg[ka] += t.gg[qa];
             }
         }
         // The second difference is linear in the angles; for the frames it is the change of the
@@ -554,24 +590,36 @@ pub fn solve_lsq(
         }
         let chol = band.factor()?;
         // Schur complement of the band: (C - B^T A^-1 B) dg = gg - B^T A^-1 gt.
-        let mut z = vec![vec![0.0; m * NP]; ng];
-        for (k, col) in z.iter_mut().enumerate() {
-            for (r, v) in col.iter_mut().enumerate() {
-                *v = border[r * ng + k];
-            }
-            chol.solve(col);
-        }
+        // The border by column (one per take-wide unknown), each solved against the band; the
+        // columns are independent, and so are the Schur complement's rows.
+        let columns: Vec<Vec<f64>> = (0..ng)
+            .map(|k| (0..m * NP).map(|r| border[r * ng + k]).collect())
+            .collect();
+        let z: Vec<Vec<f64>> = columns
+            .par_iter()
+            .map(|c| {
+                let mut col = c.clone();
+                chol.solve(&mut col);
+                col
+            })
+            .collect();
         let mut x0 = gt.clone();
         chol.solve(&mut x0);
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        let rows: Vec<(Vec<f64>, f64)> = (0..ng)
+            .into_par_iter()
+            .map(|a| {
+                let row = (0..ng).map(|b| dot(&columns[a], &z[b])).collect();
+                (row, dot(&columns[a], &x0))
+            })
+            .collect();
         let mut schur = cc.clone();
         let mut rhs = gg.clone();
-        for a in 0..ng {
+        for (a, (row, r)) in rows.iter().enumerate() {
             for b in 0..ng {
-                schur[(a, b)] -= (0..m * NP)
-                    .map(|r| border[r * ng + a] * z[b][r])
-                    .sum::<f64>();
+                schur[(a, b)] -= row[b];
             }
-            rhs[a] -= (0..m * NP).map(|r| border[r * ng + a] * x0[r]).sum::<f64>();
+            rhs[a] -= r;
         }
         let dg = schur
             .clone()
@@ -658,6 +706,18 @@ pub fn solve_lsq(
         feather_distances: feathers.iter().map(|f| (f.landmark, g[f.g])).collect(),
         iterations,
     })
+}
+
+/// One frame's share of the normal equations: its block of the band, its gradient, and its
+/// products with the take-wide parameters it touches (`act`).
+struct FrameTerms {
+    ata: [[f64; NP]; NP],
+    gt: [f64; NP],
+    act: Vec<usize>,
+    /// Per active global, its column against the frame's six unknowns.
+    border: Vec<[f64; NP]>,
+    cc: Vec<f64>,
+    gg: Vec<f64>,
 }
 
 /// An arm for a frame without a start: spread to the side, elbow and wrist half bent.

@@ -120,16 +120,46 @@ impl Nurbs {
         num / den
     }
 
-    /// Points at the given fractions of the curve's length (0 = first control point). The length
-    /// is measured on a 96-segment polyline: for a curve that turns a right angle its length is
-    /// then off by about 1e-5 of itself and its points by a few micrometres on a bird's wing.
+    /// Points at the given fractions of the curve's length (0 = first control point), and the
+    /// length.
     pub fn at_length_fractions(&self, fractions: &[f64]) -> (Vec<V3>, f64) {
-        let (pts, cum) = self.polyline();
-        let total = cum[POLYLINE];
-        let out = fractions
+        let m = self.measure();
+        (m.at_fractions(fractions), m.length())
+    }
+
+    /// The curve measured along a 96-segment polyline: for a curve that turns a right angle its
+    /// length is then off by about 1e-5 of itself and its points by a few micrometres on a bird's
+    /// wing. One measure serves every look-up along the curve in a frame.
+    pub fn measure(&self) -> Measured {
+        let pts: Vec<V3> = (0..=POLYLINE)
+            .map(|i| self.eval(i as f64 / POLYLINE as f64))
+            .collect();
+        let mut cum = vec![0.0; POLYLINE + 1];
+        for i in 1..=POLYLINE {
+            cum[i] = cum[i - 1] + (pts[i] - pts[i - 1]).norm();
+        }
+        Measured { pts, cum }
+    }
+}
+
+/// A curve sampled at even parameters, with the cumulative length at each sample.
+pub struct Measured {
+    pts: Vec<V3>,
+    cum: Vec<f64>,
+}
+
+impl Measured {
+    pub fn length(&self) -> f64 {
+        self.cum[POLYLINE]
+    }
+
+    /// Points at the given fractions of the length.
+    pub fn at_fractions(&self, fractions: &[f64]) -> Vec<V3> {
+        let (pts, cum) = (&self.pts, &self.cum);
+        fractions
             .iter()
             .map(|&f| {
-                let s = f.clamp(0.0, 1.0) * total;
+                let s = f.clamp(0.0, 1.0) * self.length();
                 let i = cum.partition_point(|&c| c < s).clamp(1, POLYLINE);
                 let seg = cum[i] - cum[i - 1];
                 let t = if seg > 0.0 {
@@ -139,50 +169,35 @@ impl Nurbs {
                 };
                 pts[i - 1] + (pts[i] - pts[i - 1]) * t
             })
-            .collect();
-        (out, total)
+            .collect()
     }
 
-    /// The fraction of the curve's length from its start to parameter `u`.
-    pub fn length_fraction_at(&self, u: f64) -> f64 {
-        let (_, cum) = self.polyline();
+    /// The fraction of the length from the start to parameter `u`.
+    pub fn fraction_at(&self, u: f64) -> f64 {
         let x = u.clamp(0.0, 1.0) * POLYLINE as f64;
         let i = (x.floor() as usize).min(POLYLINE - 1);
-        let s = cum[i] + (cum[i + 1] - cum[i]) * (x - i as f64);
-        if cum[POLYLINE] > 0.0 {
-            s / cum[POLYLINE]
+        let s = self.cum[i] + (self.cum[i + 1] - self.cum[i]) * (x - i as f64);
+        if self.length() > 0.0 {
+            s / self.length()
         } else {
             0.0
         }
     }
 
-    /// The fraction of the curve's length at its polyline point nearest to `p`.
-    pub fn nearest_length_fraction(&self, p: V3) -> f64 {
-        let (pts, cum) = self.polyline();
-        let i = (0..pts.len())
+    /// The fraction of the length at the sample nearest to `p`.
+    pub fn nearest_fraction(&self, p: V3) -> f64 {
+        let i = (0..self.pts.len())
             .min_by(|&a, &b| {
-                (pts[a] - p)
+                (self.pts[a] - p)
                     .norm_squared()
-                    .total_cmp(&(pts[b] - p).norm_squared())
+                    .total_cmp(&(self.pts[b] - p).norm_squared())
             })
             .unwrap_or(0);
-        if cum[POLYLINE] > 0.0 {
-            cum[i] / cum[POLYLINE]
+        if self.length() > 0.0 {
+            self.cum[i] / self.length()
         } else {
             0.0
         }
-    }
-
-    /// The curve sampled at even parameters, with the cumulative length at each sample.
-    fn polyline(&self) -> (Vec<V3>, Vec<f64>) {
-        let pts: Vec<V3> = (0..=POLYLINE)
-            .map(|i| self.eval(i as f64 / POLYLINE as f64))
-            .collect();
-        let mut cum = vec![0.0; POLYLINE + 1];
-        for i in 1..=POLYLINE {
-            cum[i] = cum[i - 1] + (pts[i] - pts[i - 1]).norm();
-        }
-        (pts, cum)
     }
 }
 
@@ -218,10 +233,8 @@ mod tests {
                 })
                 .fold(0.0, f64::max);
             assert!(miss > 1e-3, "degree {degree}: {miss}");
-            let f = u
-                .iter()
-                .map(|&x| c.length_fraction_at(x))
-                .collect::<Vec<_>>();
+            let m = c.measure();
+            let f = u.iter().map(|&x| m.fraction_at(x)).collect::<Vec<_>>();
             assert!(f[0] == 0.0 && (f[4] - 1.0).abs() < 1e-12 && f.windows(2).all(|w| w[1] > w[0]));
         }
         assert!(Nurbs::interpolating(3, &[V3::zeros(), V3::zeros(), V3::x(), V3::y()]).is_err());
