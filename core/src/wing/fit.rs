@@ -20,10 +20,11 @@ use crate::wing::lsq::{LsqOptions, solve_lsq};
 use crate::wing::marker_mesh::{VERTICES, area_and_span};
 use crate::wing::markers::Markers;
 use crate::wing::pose::{
-    FramePose, JOINTS, JointStatus, ShoulderModel, correct_offsets, fit_sphere, solve_analytic,
+    FramePose, JOINTS, JointStatus, ShoulderModel, correct_offsets, solve_analytic,
 };
 use crate::wing::residuals::{MarkerResidual, marker_residuals};
 use crate::wing::rig::{BoneName, Placement, Rig, SHOULDER_POINT, Side, base_landmark};
+use crate::wing::shoulder::{ShoulderCheck, ShoulderOffset, shoulder_model, shoulder_offset};
 
 #[derive(Debug, Clone)]
 pub struct FitOptions {
@@ -48,20 +49,6 @@ impl FitOptions {
             noise_m: BTreeMap::new(),
         }
     }
-}
-
-/// The shoulder centre of rotation fitted to the elbow marker's path about the body, and whether
-/// it was used: it never overrides the humerus the markers measure.
-#[derive(Debug, Clone, Serialize)]
-pub struct ShoulderCheck {
-    /// Forward, left, up from the body reference, metres.
-    pub centre: [f64; 3],
-    pub radius_m: f64,
-    pub rms_m: f64,
-    /// The shoulder-elbow marker distance's median, metres.
-    pub humerus_markers_m: f64,
-    pub used: bool,
-    pub reason: String,
 }
 
 pub struct FitResult {
@@ -248,11 +235,11 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
         .filter(|o| o.used)
         .map(|o| ("shoulder", V3::from(o.offset_m), V3::from(o.sd_m)))
         .collect();
-    // Markers sit off their landmarks: solve, move each marker back by its offset (the rig's, or
-    // the shoulder's from its rotation centre), and solve again on the corrected markers.
+    // Markers sit off their landmarks: solve, move each marker back by the rig's nominal offset,
+    // and solve again on the corrected markers. The analytic IK keeps marker-to-marker bone
+    // lengths, so its shoulder stays at the marker; the rotation centre goes to lsq, which fits
+    // the lengths with it.
     let first = solve_analytic(markers, &body, lengths, &shoulder, trust_elbow);
-    // The analytic IK keeps marker-to-marker bone lengths, so its shoulder stays at the marker
-    // (less the rig's nominal offset); the rotation centre goes to lsq, which fits the lengths.
     let corrected = correct_offsets(rig, markers, &first, &body, opts.side, &[]);
     let analytic = solve_analytic(&corrected, &body, lengths, &shoulder, trust_elbow);
     let nominal: Vec<(&'static str, Placement, V3)> = rig
@@ -263,9 +250,8 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
             let place = m.placement()?;
             (markers.count(l) > 0).then_some((l, place, m.offset.vector()))
         })
-        .filter(|(l, p, _)| {
-            *p != Placement::Body || matches!(shoulder, ShoulderModel::Marker) || *l != "shoulder"
-        })
+        // A shoulder centre fitted about the body stands in for the shoulder marker.
+        .filter(|(_, p, _)| *p != Placement::Body || matches!(shoulder, ShoulderModel::Marker))
         .collect();
     let (mut frames, lengths, offsets) = match opts.solver {
         Solver::Analytic => (analytic, lengths, nominal),
@@ -380,159 +366,6 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
         carried_frames,
         warnings,
     })
-}
-
-/// Where the shoulder joint is from its marker: the centre of the sphere the elbow marker moves on
-/// about the shoulder marker (the humerus turns about the joint; SCoRE's idea for a ball joint
-/// whose proximal segment carries one marker). The radius absorbs the elbow marker's own offset,
-/// so this needs nothing the rig assumes about it.
-#[derive(Debug, Clone, Serialize)]
-pub struct ShoulderOffset {
-    /// The marker's place from the joint, right-wing body axes (forward, left, up), metres.
-    pub offset_m: [f64; 3],
-    /// How sure, per axis, metres: 0.5 mm. The sphere fit's own standard error is smaller, but
-    /// the elbow marker's slide is correlated in time, and letting the rest of the fit move the
-    /// centre along its weak axis made it worse on the independent synthetic birds.
-    pub sd_m: [f64; 3],
-    pub radius_m: f64,
-    pub rms_m: f64,
-    pub frames: usize,
-    pub used: bool,
-    pub reason: String,
-}
-
-fn shoulder_offset(
-    markers: &Markers,
-    body: &BodyFrame,
-    side: Side,
-    humerus: f64,
-) -> Option<ShoulderOffset> {
-    let (e, ep) = markers.series("elbow");
-    let (s, sp) = markers.series("shoulder");
-    let local: Vec<V3> = (0..markers.n_frames)
-        .filter(|&f| {
-            ep.get(f) != Some(&Provenance::Filled) && sp.get(f) != Some(&Provenance::Filled)
-        })
-        .filter_map(|f| {
-            let d = e.get(f).copied().flatten()? - s.get(f).copied().flatten()?;
-            Some(crate::wing::chain::mirror(side, body.to_body(&d)))
-        })
-        .collect();
-    if local.len() < MIN_FRAMES {
-        return None;
-    }
-    let (c, r, rms) = fit_sphere(&local)?;
-    // The radius runs from the joint to the elbow marker, the humerus the markers measure from
-    // marker to marker: they differ by up to the shoulder marker's offset, and by 10% more no more.
-    let off = ((r - humerus).abs() - c.norm()).max(0.0) / humerus;
-    // A centre further from its marker than half a humerus, a radius that is not the humerus, or
-    // an elbow that strays from its sphere, is a sphere through noise (a skin marker that slides
-    // with the wing), not a joint.
-    let (used, reason) = if off > 0.1 {
-        (
-            false,
-            format!(
-                "its radius ({:.1} mm) is {:.0}% off the humerus the markers measure ({:.1} mm)",
-                r * 1e3,
-                off * 100.0,
-                humerus * 1e3
-            ),
-        )
-    } else if c.norm() > 0.5 * humerus {
-        (
-            false,
-            format!(
-                "its centre is {:.1} mm from the shoulder marker, over half the humerus",
-                c.norm() * 1e3
-            ),
-        )
-    } else if rms > 0.05 * humerus {
-        (
-            false,
-            format!(
-                "the elbow marker strays {:.1} mm RMS from the sphere",
-                rms * 1e3
-            ),
-        )
-    } else {
-        (
-            true,
-            "the elbow marker's rotation centre about the shoulder marker".to_owned(),
-        )
-    };
-    Some(ShoulderOffset {
-        offset_m: (-c).into(),
-        sd_m: [0.0005; 3],
-        radius_m: r,
-        rms_m: rms,
-        frames: local.len(),
-        used,
-        reason,
-    })
-}
-
-/// The shoulder joint: from its marker when the marker is reliable; otherwise a centre of
-/// rotation fitted to the elbow marker's path about the body, used only when its radius agrees
-/// with the humerus the markers measure (within 10%). A fit that disagrees is reported, not used.
-fn shoulder_model(
-    markers: &Markers,
-    body: &BodyFrame,
-    bones: &BoneReport,
-    humerus: f64,
-    warnings: &mut Vec<String>,
-) -> Result<(ShoulderModel, Option<ShoulderCheck>)> {
-    let has_marker = markers.count("shoulder") > 0;
-    if has_marker && bones.reliable("shoulder") {
-        return Ok((ShoulderModel::Marker, None));
-    }
-    let path: Vec<V3> = (0..markers.n_frames)
-        .filter_map(|f| markers.get("elbow", f).map(|e| body.frozen(&e, f)))
-        .collect();
-    let sphere = fit_sphere(&path);
-    let check = sphere.map(|(c, r, rms)| {
-        let off = (r - humerus).abs() / humerus;
-        let used = off <= 0.1;
-        ShoulderCheck {
-            centre: c.into(),
-            radius_m: r,
-            rms_m: rms,
-            humerus_markers_m: humerus,
-            used,
-            reason: if used {
-                format!("its radius is within {:.0}% of the humerus the markers measure", off * 100.0)
-            } else {
-                format!(
-                    "its radius ({:.1} mm) is {:.0}% off the humerus the markers measure ({:.1} mm)",
-                    r * 1e3,
-                    off * 100.0,
-                    humerus * 1e3
-                )
-            },
-        }
-    });
-    match (&check, has_marker) {
-        (Some(c), _) if c.used => Ok((
-            ShoulderModel::Sphere {
-                centre: c.centre,
-                radius_m: c.radius_m,
-                rms_m: c.rms_m,
-            },
-            check,
-        )),
-        (_, true) => {
-            warnings.push(format!(
-                "the shoulder marker looks unreliable, but a centre of rotation fitted to the elbow's path is not used ({}): the shoulder comes from its marker",
-                check.as_ref().map_or("the elbow path is too short".into(), |c| c.reason.clone())
-            ));
-            Ok((ShoulderModel::Marker, check))
-        }
-        _ => Err(Error::invalid(format!(
-            "the shoulder marker is missing, and a centre of rotation fitted to the elbow path cannot stand in for it: {}",
-            check
-                .as_ref()
-                .map_or("the elbow path is too short".into(), |c| c.reason.clone())
-        ))),
-    }
 }
 
 /// Frames that were not fitted, grouped by reason.

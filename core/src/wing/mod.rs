@@ -16,6 +16,7 @@ pub mod nurbs;
 pub mod pose;
 pub mod residuals;
 pub mod rig;
+pub mod shoulder;
 
 /// The fewest frames a statistic over time is taken from: a bone length, a body line, a shoulder
 /// centre. Fewer is not a measurement.
