@@ -6,29 +6,24 @@
 
 use crate::V3;
 use crate::wing::body::BodyFrame;
-use crate::wing::pose::{Chain, FramePose, JointStatus, Pose, chain_of, forward, hold_manus};
+use crate::wing::chain::Arm;
+use crate::wing::pose::{FramePose, JointStatus, Pose, dorsal, hold_manus};
 use crate::wing::rig::Side;
 
-/// A pose as (shoulder, chain angles, lengths) in right-wing body axes.
+/// A pose as its shoulder, its arm (right-wing body axes) and its bones' lengths.
 struct Local {
     shoulder: V3,
-    chain: [f64; 6],
+    arm: Arm,
     lengths: [f64; 3],
 }
 
-fn mirror(side: Side, v: V3) -> V3 {
-    if side == Side::Left {
-        V3::new(v.x, -v.y, v.z)
-    } else {
-        v
-    }
-}
-
 fn to_local(p: &Pose, body: &BodyFrame, side: Side) -> Local {
-    let l = |q: V3| mirror(side, body.to_body(&(q - p.shoulder)));
+    let hint = dorsal(p, side).map_or(V3::z(), |n| {
+        crate::wing::chain::mirror(side, body.to_body(&n))
+    });
     Local {
         shoulder: p.shoulder,
-        chain: chain_of(l(p.elbow), l(p.wrist), l(p.manus_tip)).to_array(),
+        arm: Arm::from_pose(p, body, side, hint),
         lengths: [
             (p.elbow - p.shoulder).norm(),
             (p.wrist - p.elbow).norm(),
@@ -37,22 +32,23 @@ fn to_local(p: &Pose, body: &BodyFrame, side: Side) -> Local {
     }
 }
 
-fn to_pose(l: &Local, body: &BodyFrame, side: Side) -> Pose {
-    let ([e, w, m], _) = forward(&Chain::from_array(l.chain), l.lengths);
-    let world = |v: V3| l.shoulder + body.from_body(&mirror(side, v));
-    Pose {
-        shoulder: l.shoulder,
-        elbow: world(e),
-        wrist: world(w),
-        manus_tip: world(m),
-    }
+fn lerp3(a: [f64; 3], b: [f64; 3], t: f64) -> [f64; 3] {
+    std::array::from_fn(|k| a[k] + (b[k] - a[k]) * t)
 }
 
-/// The angle from `a` to `b` the short way round, so that interpolation never spins a joint.
-fn lerp_angle(a: f64, b: f64, t: f64) -> f64 {
-    let d = (b - a + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
-        - std::f64::consts::PI;
-    a + d * t
+/// Gaps of at most `max_gap` frames between consecutive frames where `placed` holds.
+fn gaps(
+    frames: &[FramePose],
+    max_gap: usize,
+    placed: impl Fn(&FramePose) -> bool,
+) -> Vec<(usize, usize)> {
+    let ends: Vec<usize> = (0..frames.len())
+        .filter(|&f| frames[f].pose.is_some() && placed(&frames[f]))
+        .collect();
+    ends.windows(2)
+        .map(|w| (w[0], w[1]))
+        .filter(|&(a, b)| b - a > 1 && b - a - 1 <= max_gap)
+        .collect()
 }
 
 /// Carries frames and hands across gaps of at most `max_gap` frames, then holds the hands that
@@ -64,16 +60,8 @@ pub fn carry(
     max_gap: usize,
     manus_length: f64,
 ) -> usize {
-    let n = frames.len();
-    let fitted: Vec<usize> = (0..n)
-        .filter(|&f| frames[f].pose.is_some() && frames[f].status[0] == JointStatus::Fitted)
-        .collect();
     let mut carried = 0;
-    for w in fitted.windows(2) {
-        let (a, b) = (w[0], w[1]);
-        if b - a <= 1 || b - a - 1 > max_gap {
-            continue;
-        }
+    for (a, b) in gaps(frames, max_gap, |f| f.status[0] == JointStatus::Fitted) {
         let (Some(pa), Some(pb)) = (frames[a].pose, frames[b].pose) else {
             continue;
         };
@@ -82,15 +70,10 @@ pub fn carry(
             && frames[b].status[3] != JointStatus::Unfitted;
         for f in a + 1..b {
             let t = (f - a) as f64 / (b - a) as f64;
-            let l = Local {
-                shoulder: la.shoulder + (lb.shoulder - la.shoulder) * t,
-                chain: std::array::from_fn(|k| lerp_angle(la.chain[k], lb.chain[k], t)),
-                lengths: std::array::from_fn(|k| {
-                    la.lengths[k] + (lb.lengths[k] - la.lengths[k]) * t
-                }),
-            };
+            let shoulder = la.shoulder + (lb.shoulder - la.shoulder) * t;
+            let arm = la.arm.lerp(&lb.arm, t);
             let fr = &mut frames[f];
-            fr.pose = Some(to_pose(&l, body, side));
+            fr.pose = Some(arm.to_pose(shoulder, lerp3(la.lengths, lb.lengths, t), body, side));
             fr.status = [JointStatus::Carried; 4];
             if !hand {
                 fr.status[3] = JointStatus::Unfitted;
@@ -101,14 +84,7 @@ pub fn carry(
     }
     // Hands: a fitted arm whose manus no marker placed takes the wrist and pronation angles
     // interpolated between the nearest placed hands, when they are at most max_gap apart.
-    let placed: Vec<usize> = (0..n)
-        .filter(|&f| frames[f].pose.is_some() && frames[f].status[3] != JointStatus::Unfitted)
-        .collect();
-    for w in placed.windows(2) {
-        let (a, b) = (w[0], w[1]);
-        if b - a <= 1 || b - a - 1 > max_gap {
-            continue;
-        }
+    for (a, b) in gaps(frames, max_gap, |f| f.status[3] != JointStatus::Unfitted) {
         let (Some(pa), Some(pb)) = (frames[a].pose, frames[b].pose) else {
             continue;
         };
@@ -117,11 +93,11 @@ pub fn carry(
             let Some(p) = frames[f].pose else { continue };
             let t = (f - a) as f64 / (b - a) as f64;
             let mut l = to_local(&p, body, side);
-            for k in [4, 5] {
-                l.chain[k] = lerp_angle(la.chain[k], lb.chain[k], t);
-            }
+            let hand = la.arm.lerp(&lb.arm, t);
+            l.arm.wrist = hand.wrist;
+            l.arm.pronation = hand.pronation;
             l.lengths[2] = la.lengths[2] + (lb.lengths[2] - la.lengths[2]) * t;
-            frames[f].pose = Some(to_pose(&l, body, side));
+            frames[f].pose = Some(l.arm.to_pose(l.shoulder, l.lengths, body, side));
             frames[f].status[3] = JointStatus::Carried;
         }
     }
