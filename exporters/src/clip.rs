@@ -146,10 +146,19 @@ pub fn channels(
             times: times.clone(),
             values: Values::Translation(locals.iter().map(|l| l.translation.vector).collect()),
         });
+        // Each key in the hemisphere of the one before: q and -q are one rotation, but a player
+        // or an importer that interpolates the components (Blender's f-curves) swings through
+        // every orientation between them.
+        let mut rotations: Vec<UnitQuaternion<f64>> = locals.iter().map(|l| l.rotation).collect();
+        for i in 1..rotations.len() {
+            if rotations[i].coords.dot(&rotations[i - 1].coords) < 0.0 {
+                rotations[i] = UnitQuaternion::new_unchecked(-rotations[i].into_inner());
+            }
+        }
         out.push(Channel {
             target: Target::Joint(j),
             times,
-            values: Values::Rotation(locals.iter().map(|l| l.rotation).collect()),
+            values: Values::Rotation(rotations),
         });
     }
     for (m, track) in markers.iter().enumerate() {
@@ -220,9 +229,20 @@ fn close_loop(c: &mut Channel) {
             }
         }
         Values::Rotation(q) => {
-            let drift = q[0] * q[n - 1].inverse();
+            // The drift the short way round; a cycle whose keys came back to -q0 (one rotation,
+            // the other sign) ends on -q0, and its last key is turned to q0's sign so that the
+            // loop closes to the component.
+            let last = if q[0].coords.dot(&q[n - 1].coords) < 0.0 {
+                UnitQuaternion::new_unchecked(-q[n - 1].into_inner())
+            } else {
+                q[n - 1]
+            };
+            let drift = q[0] * last.inverse();
             for (i, v) in q.iter_mut().enumerate() {
                 *v = slerp(&UnitQuaternion::identity(), &drift, s(c.times[i])) * *v;
+            }
+            if q[0].coords.dot(&q[n - 1].coords) < 0.0 {
+                q[n - 1] = UnitQuaternion::new_unchecked(-q[n - 1].into_inner());
             }
         }
     }

@@ -201,6 +201,9 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
     ))?;
     let mut tr = String::new();
     let mut ro = String::new();
+    // Each joint's quaternion in the hemisphere of its previous sample: one rotation either
+    // sign, but an interpolation of the components between opposite signs swings around.
+    let mut prev: Vec<Option<nalgebra::Vector4<f64>>> = vec![None; sk.joints.len()];
     for &f in &fitted {
         let Some(g) = &sk.frames[f] else { continue };
         let locals: Vec<Iso> = (0..sk.joints.len()).map(|j| sk.local(g, j)).collect();
@@ -208,8 +211,13 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         // USD writes quaternions real part first.
         let q: Vec<String> = locals
             .iter()
-            .map(|l| {
-                let q = l.rotation.coords;
+            .enumerate()
+            .map(|(j, l)| {
+                let mut q = l.rotation.coords;
+                if prev[j].is_some_and(|p| p.dot(&q) < 0.0) {
+                    q = -q;
+                }
+                prev[j] = Some(q);
                 format!(
                     "({}, {}, {}, {})",
                     q.w as f32, q.x as f32, q.y as f32, q.z as f32

@@ -76,3 +76,11 @@ def test_resampling_and_a_seamless_loop(wingfit, tmp_path):
             continue  # markers are data; a one-key channel holds still, and loops trivially
         assert abs(t[0]) < 1e-6 and abs(t[-1] - (end - start) / 500) < 1e-6
         assert np.allclose(v[0], v[-1], atol=1e-6), (name, path)
+    # Every rotation key in the hemisphere of the one before, in the take and in the loop: an
+    # importer that interpolates quaternion components (Blender's f-curves) would otherwise swing
+    # the bone through every orientation between q and -q.
+    for f in (fit / "wing.glb", loop):
+        for (name, path), (t, v) in channels(f)[1].items():
+            if path == "rotation" and len(t) > 1:
+                v = np.asarray(v)
+                assert ((v[1:] * v[:-1]).sum(axis=1) >= 0).all(), (f.name, name)
