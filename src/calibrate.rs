@@ -69,7 +69,11 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         results.push(cal);
     }
     let dlts: Vec<_> = results.iter().map(|r| r.dlt).collect();
-    let mut out = Outputs::default();
+    let mut out = Outputs::reading(
+        std::iter::once(&a.object)
+            .chain(&a.images)
+            .map(|p| p.as_path()),
+    );
     out.add(&a.out, |w| dltdv::write_coefficients(w, &dlts))?;
     out.commit()?;
 

@@ -94,7 +94,7 @@ pub fn run(a: Args) -> Result<()> {
         bail!("--fps, --max-error and --loop apply to glb and gltf exports");
     }
     let bytes = render(&fit, a.format, &opts)?;
-    let mut out = Outputs::default();
+    let mut out = Outputs::reading(fit.inputs().iter().map(|p| p.as_path()));
     out.add(&a.out, |w| {
         w.extend_from_slice(&bytes);
         Ok(())

@@ -2,6 +2,10 @@
 //! renamed into place once every one of them was written: an error never leaves a half-written or
 //! partial set of outputs behind. Dropped without a commit, an `Outputs` removes its temporary
 //! files and the folders it made for them.
+//!
+//! An output never replaces one of the command's own inputs (`Outputs::reading`), nor anything
+//! that is not a regular file: a symbolic link, a device, a FIFO or a folder at an output's path
+//! is refused, as is a read-only file, before anything is written.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -57,9 +61,70 @@ pub struct Outputs {
     files: Vec<Staged>,
     /// The outermost folders made for the outputs, removed again if nothing lands in them.
     made: Vec<PathBuf>,
+    /// The command's inputs, as canonical paths: no output may land on one.
+    inputs: Vec<PathBuf>,
+}
+
+/// The canonical path an output would have: its folder's canonical path and its name (the output
+/// itself need not exist).
+fn canonical_target(path: &Path) -> Option<PathBuf> {
+    let dir = std::fs::canonicalize(folder_of(path)).ok()?;
+    Some(dir.join(path.file_name()?))
 }
 
 impl Outputs {
+    /// Outputs for a command that reads `inputs` (files that do not exist are passed over).
+    pub fn reading<'a>(inputs: impl IntoIterator<Item = &'a Path>) -> Outputs {
+        Outputs {
+            files: Vec::new(),
+            made: Vec::new(),
+            inputs: inputs
+                .into_iter()
+                .filter_map(|p| std::fs::canonicalize(p).ok())
+                .collect(),
+        }
+    }
+
+    /// Refuses an output path that is an input, or holds what an output must not replace.
+    pub fn check(&self, path: &Path) -> Result<()> {
+        if let Some(target) = canonical_target(path)
+            && self.inputs.contains(&target)
+        {
+            anyhow::bail!(
+                "{}: this output would replace one of the command's own inputs; write it elsewhere",
+                path.display()
+            );
+        }
+        let Ok(meta) = std::fs::symlink_metadata(path) else {
+            return Ok(());
+        };
+        let kind = meta.file_type();
+        if kind.is_symlink() {
+            anyhow::bail!(
+                "{}: is a symbolic link, which wingfit does not replace; give the path it points to",
+                path.display()
+            );
+        }
+        if !kind.is_file() {
+            let what = if kind.is_dir() {
+                "a folder"
+            } else {
+                "not a regular file (a device, FIFO or socket)"
+            };
+            anyhow::bail!(
+                "{}: is {what}, which an output does not replace",
+                path.display()
+            );
+        }
+        if meta.permissions().readonly() {
+            anyhow::bail!(
+                "{}: is read-only; wingfit does not replace it (make it writable, or write elsewhere)",
+                path.display()
+            );
+        }
+        Ok(())
+    }
+
     /// Makes a folder for outputs (and its parents), remembering what did not exist before.
     pub fn make_dir(&mut self, dir: &Path) -> Result<()> {
         if let Some(top) = dir
@@ -80,6 +145,7 @@ impl Outputs {
         f: impl FnOnce(&mut Vec<u8>) -> std::io::Result<()>,
     ) -> Result<()> {
         let path = path.into();
+        self.check(&path)?;
         let mut buf = Vec::new();
         f(&mut buf).with_context(|| format!("rendering {}", path.display()))?;
         self.make_dir(&folder_of(&path))?;
@@ -88,8 +154,10 @@ impl Outputs {
     }
 
     /// Takes a file staged elsewhere (by a worker thread, in a folder made by `make_dir`).
-    pub fn push(&mut self, s: Staged) {
+    pub fn push(&mut self, s: Staged) -> Result<()> {
+        self.check(&s.path)?;
         self.files.push(s);
+        Ok(())
     }
 
     pub fn paths(&self) -> impl Iterator<Item = &Path> {

@@ -115,7 +115,15 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         ImageFormat::Png => "png",
         ImageFormat::Exr => "exr",
     };
-    let mut out = Outputs::default();
+    // Its inputs: the session, the fit directory's files, and the footage frames it draws over.
+    let mut inputs = fit.inputs();
+    inputs.push(a.session.clone());
+    if let Some(f) = &footage {
+        for &k in &frames {
+            inputs.extend(f.path(k).ok());
+        }
+    }
+    let mut out = Outputs::reading(inputs.iter().map(|p| p.as_path()));
     out.make_dir(&a.out)?;
     progress.start("overlay", frames.len() as u64);
     let staged: Vec<_> = frames
@@ -158,7 +166,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         })?;
     }
     for s in staged.into_iter().flatten() {
-        out.push(s);
+        out.push(s)?;
     }
     out.commit()?;
     outln!(

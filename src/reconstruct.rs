@@ -162,7 +162,7 @@ fn add_xypts(out: &mut Outputs, prefix: &str, t: &Tracks2d) -> Result<()> {
 pub fn run_fill(a: FillArgs, progress: &dyn Progress) -> Result<()> {
     let mut tracks = wingfit_core::formats::read_2d(&a.xypts)?;
     let summary = fill(&mut tracks, &a.spline.options(a.max_gap), progress)?;
-    let mut out = Outputs::default();
+    let mut out = Outputs::reading([a.xypts.as_path()]);
     add_xypts(&mut out, &a.out, &tracks)?;
     let written: Vec<String> = out.paths().map(|p| p.display().to_string()).collect();
     out.commit()?;
@@ -314,7 +314,17 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     }
 
     let style = dltdv::HeaderStyle::for_names(&recon.point_names);
-    let mut out = Outputs::default();
+    let mut out = Outputs::reading(
+        [
+            Some(&a.dlt),
+            Some(&a.xypts),
+            a.offsets.as_ref(),
+            a.profile.as_ref(),
+        ]
+        .into_iter()
+        .flatten()
+        .map(|p| p.as_path()),
+    );
     out.add(format!("{}xyzpts.csv", a.out), |w| {
         dltdv::write_xyzpts(w, &recon, style)
     })?;

@@ -122,7 +122,28 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     let result = fit(&rig, &markers, V3::from(session.up), session.fps, &opts)
         .with_context(|| format!("fitting {}", a.session.display()))?;
     let report = result.report(&markers);
-    let mut out = Outputs::default();
+    // What the run read: no output of it may land on one of these.
+    let rig_dir = rig_path.parent().unwrap_or(std::path::Path::new("."));
+    let mut inputs: Vec<PathBuf> = vec![a.session.clone(), rig_path.clone()];
+    inputs.extend(rig.meshes.files().map(|f| rig_dir.join(f)));
+    match &session.input {
+        Input::TwoD {
+            dlt,
+            xypts,
+            offsets,
+            profile,
+        } => inputs.extend(
+            [Some(dlt), Some(xypts), offsets.as_ref(), profile.as_ref()]
+                .into_iter()
+                .flatten()
+                .cloned(),
+        ),
+        Input::ThreeD { xyzpts } => inputs.push(xyzpts.clone()),
+    }
+    for c in &session.cameras {
+        inputs.extend(c.profile.iter().chain(&c.calibration).cloned());
+    }
+    let mut out = Outputs::reading(inputs.iter().map(|p| p.as_path()));
     let fps = session.fps;
     out.add(a.out.join("joints.csv"), |w| {
         fit_dir::write_joints(w, fps, &result.frames)
@@ -149,7 +170,6 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         w.extend_from_slice(&rig_text);
         Ok(())
     })?;
-    let rig_dir = rig_path.parent().unwrap_or(std::path::Path::new("."));
     for f in rig.meshes.files() {
         let src = rig_dir.join(f);
         let bytes = std::fs::read(&src).with_context(|| {
@@ -193,7 +213,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     let glb = render(&fit_dir, Format::Glb, &Default::default()).context("exporting wing.glb")?;
     let usda =
         render(&fit_dir, Format::Usda, &Default::default()).context("exporting wing.usda")?;
-    let mut out = Outputs::default();
+    let mut out = Outputs::reading(inputs.iter().map(|p| p.as_path()));
     out.add(a.out.join("wing.glb"), |w| {
         w.extend_from_slice(&glb);
         Ok(())

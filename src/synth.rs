@@ -191,7 +191,7 @@ pub fn run(a: Args) -> Result<()> {
         .collect();
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed ^ 0xC0BE);
     let noise = Normal::new(0.0, a.noise.max(0.0))?;
-    let mut out = Outputs::default();
+    let mut out = Outputs::reading([a.rig.as_path()]);
     out.add(a.out.join("calib_object.csv"), |w| {
         use std::io::Write;
         writeln!(w, "name,x,y,z")?;
@@ -289,7 +289,7 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     for s in footage(&rig, &bird, fps, &footage_dirs)? {
-        out.push(s);
+        out.push(s)?;
     }
     out.add(a.out.join("session.toml"), |w| {
         w.extend_from_slice(session.as_bytes());

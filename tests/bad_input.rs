@@ -222,3 +222,110 @@ fn a_camera_profile_for_a_camera_that_is_not_there() {
         &["cams_profile.txt", "camera 3 is not among the 2 cameras"],
     );
 }
+
+/// The sample fitted into a fresh folder: (the temp dir, the fit directory).
+fn sample_fit() -> (tempfile::TempDir, std::path::PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let fit = dir.path().join("fit");
+    let session = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/sample/session.toml");
+    let o = run(&[
+        "run",
+        session.to_str().unwrap(),
+        "--out",
+        fit.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    (dir, fit)
+}
+
+/// `export` into `out` fails with `expect`, and leaves the fit directory as it was.
+fn export_refused(fit: &Path, out: &Path, expect: &str) {
+    let before: Vec<(String, Vec<u8>)> = files_in(fit)
+        .into_iter()
+        .map(|f| (f.clone(), std::fs::read(fit.join(&f)).unwrap()))
+        .collect();
+    let o = run(&[
+        "export",
+        fit.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains(expect), "`{expect}` not in: {err}");
+    for (f, bytes) in before {
+        assert_eq!(std::fs::read(fit.join(&f)).unwrap(), bytes, "{f} changed");
+    }
+}
+
+#[test]
+fn an_output_never_replaces_an_input_or_what_is_not_a_regular_file() {
+    let (dir, fit) = sample_fit();
+    // One of the fit directory's own files.
+    export_refused(
+        &fit,
+        &fit.join("joints.csv"),
+        "replace one of the command's own inputs",
+    );
+    // A folder.
+    export_refused(&fit, dir.path(), "is a folder");
+    // A symbolic link: refused, and left pointing where it did.
+    #[cfg(unix)]
+    {
+        let target = dir.path().join("target.glb");
+        std::fs::write(&target, b"keep").unwrap();
+        let link = dir.path().join("link.glb");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        export_refused(&fit, &link, "symbolic link");
+        assert_eq!(std::fs::read(&target).unwrap(), b"keep");
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        // A FIFO.
+        let fifo = dir.path().join("fifo.glb");
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap();
+        assert!(made.success());
+        export_refused(&fit, &fifo, "not a regular file");
+        // A read-only file.
+        use std::os::unix::fs::PermissionsExt;
+        let ro = dir.path().join("ro.glb");
+        std::fs::write(&ro, b"keep").unwrap();
+        std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o444)).unwrap();
+        export_refused(&fit, &ro, "read-only");
+        assert_eq!(std::fs::read(&ro).unwrap(), b"keep");
+    }
+}
+
+#[test]
+fn reconstruct_never_writes_over_its_own_tracks() {
+    // `--fill-gaps` writes PREFIXxypts.csv: with the prefix of the input, that is the input.
+    let dir = tempfile::tempdir().unwrap();
+    let (c, x) = (
+        dir.path().join("coefs.csv"),
+        dir.path().join("r07_xypts.csv"),
+    );
+    std::fs::write(&c, COEFS_2CAM).unwrap();
+    std::fs::write(&x, XYPTS_2CAM).unwrap();
+    let before = files_in(dir.path());
+    let prefix = format!("{}/r07_", dir.path().display());
+    let o = run(&[
+        "reconstruct",
+        "--dlt",
+        c.to_str().unwrap(),
+        "--xypts",
+        x.to_str().unwrap(),
+        "--fill-gaps",
+        "5",
+        "--out",
+        &prefix,
+    ]);
+    check_failure(&o, dir.path(), &before, &["r07_xypts.csv", "own inputs"]);
+    assert_eq!(std::fs::read_to_string(&x).unwrap(), XYPTS_2CAM);
+}

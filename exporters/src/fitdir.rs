@@ -42,6 +42,15 @@ const FILES: [&str; 5] = [
 ];
 
 impl FitDir {
+    /// The files of a fit directory that reading it reads: what a command that reads the
+    /// directory must not write over.
+    pub fn inputs(&self) -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = FILES.iter().map(|f| self.path.join(f)).collect();
+        v.push(self.path.join("cameras.json"));
+        v.extend(self.rig.meshes.files().map(|f| self.path.join(f)));
+        v
+    }
+
     pub fn load(dir: &Path) -> Result<FitDir> {
         let missing: Vec<&str> = FILES
             .iter()
