@@ -54,11 +54,14 @@ pub fn render(fit: &FitDir, format: Format, opts: &ClipOptions) -> Result<Vec<u8
     })
 }
 
+/// The fastest clip rate: above any camera's, so a bound on the keys a clip can have.
+const MAX_FPS: f64 = 100_000.0;
+
 fn clip_options(a: &Args, fit: &FitDir) -> Result<ClipOptions> {
     if let Some(f) = a.fps
-        && !(f > 0.0 && f.is_finite())
+        && !(f > 0.0 && f <= MAX_FPS)
     {
-        bail!("--fps must be a positive number of frames per second");
+        bail!("--fps {f}: a clip's rate is over 0 and at most {MAX_FPS} frames per second");
     }
     if let Some(e) = a.max_error
         && !(e > 0.0 && e.is_finite())

@@ -63,6 +63,8 @@ pub struct Outputs {
     made: Vec<PathBuf>,
     /// The command's inputs, as canonical paths: no output may land on one.
     inputs: Vec<PathBuf>,
+    /// Files of an earlier run to remove on commit.
+    stale: Vec<PathBuf>,
 }
 
 /// The canonical path an output would have: its folder's canonical path and its name (the output
@@ -78,6 +80,7 @@ impl Outputs {
         Outputs {
             files: Vec::new(),
             made: Vec::new(),
+            stale: Vec::new(),
             inputs: inputs
                 .into_iter()
                 .filter_map(|p| std::fs::canonicalize(p).ok())
@@ -164,13 +167,27 @@ impl Outputs {
         self.files.iter().map(|s| s.path.as_path())
     }
 
-    /// Renames every staged file into place.
+    /// A file an earlier run wrote here that this one does not: removed when the outputs are
+    /// committed, so that it cannot pass for part of this run's output. Never an input.
+    pub fn stale(&mut self, path: impl Into<PathBuf>) {
+        self.stale.push(path.into());
+    }
+
+    /// Renames every staged file into place, then removes the stale ones.
     pub fn commit(mut self) -> Result<()> {
         self.made.clear();
         for s in std::mem::take(&mut self.files) {
             s.tmp
                 .persist(&s.path)
                 .with_context(|| format!("moving the output into place at {}", s.path.display()))?;
+        }
+        for p in std::mem::take(&mut self.stale) {
+            let is_input = canonical_target(&p).is_some_and(|t| self.inputs.contains(&t));
+            let is_file = std::fs::symlink_metadata(&p).is_ok_and(|m| m.file_type().is_file());
+            if is_file && !is_input {
+                std::fs::remove_file(&p)
+                    .with_context(|| format!("removing the stale {}", p.display()))?;
+            }
         }
         Ok(())
     }

@@ -81,8 +81,9 @@ pub struct Args {
     /// Bootstrap 95% intervals in DLTdv's scheme (writes PREFIXxyzCI.csv).
     #[arg(long)]
     ci: bool,
-    #[arg(long, default_value_t = 250)]
-    ci_draws: usize,
+    /// Bootstrap draws, 20 to 100,000 (fewer cannot give a 95% interval).
+    #[arg(long, default_value_t = 250, value_parser = clap::value_parser!(u32).range(20..=100_000))]
+    ci_draws: u32,
     /// Seed of the bootstrap; the same seed gives the same intervals.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -307,7 +308,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     recon.units = LengthUnit::parse(&a.units).unwrap_or_default();
     if a.ci {
         let opts = CiOptions {
-            draws: a.ci_draws,
+            draws: a.ci_draws as usize,
             seed: a.seed,
         };
         bootstrap_ci(&cameras, &tracks, &mut recon, opts, progress)?;
@@ -338,6 +339,9 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         out.add(format!("{}xyzCI.csv", a.out), |w| {
             dltdv::write_xyzci(w, &recon, style)
         })?;
+    } else {
+        // An earlier run's intervals belong to other points.
+        out.stale(format!("{}xyzCI.csv", a.out));
     }
     if fill_summary.is_some() {
         add_xypts(&mut out, &a.out, &tracks)?;

@@ -184,7 +184,10 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             Ok(())
         })?;
     }
-    // The session's cameras, for the exporters' camera nodes and prims.
+    // The session's cameras, for the exporters' camera nodes and prims; an earlier run's go.
+    if session.cameras.is_empty() || cameras.is_empty() {
+        out.stale(a.out.join("cameras.json"));
+    }
     if !session.cameras.is_empty() {
         if cameras.is_empty() {
             eprintln!(

@@ -75,6 +75,9 @@ pub struct Args {
     no_footage: bool,
 }
 
+/// The longest synthetic take, frames (33 minutes at 500 fps).
+const MAX_FRAMES: usize = 1_000_000;
+
 /// The study's shutter: 2 ms, at 500 fps the whole frame interval.
 const SHUTTER_S: f64 = 0.002;
 /// Instants per exposure: enough that a wingtip's streak is a line of overlapping dots.
@@ -144,6 +147,26 @@ fn relative(to: &std::path::Path, from: &std::path::Path) -> PathBuf {
 pub fn run(a: Args) -> Result<()> {
     if a.wind_tunnel && a.generator == Generator::Study {
         anyhow::bail!("--wind-tunnel needs --generator independent: the study bird always travels");
+    }
+    // Bounds checked before anything is allocated: a take is at most a million frames.
+    if !(a.noise >= 0.0 && a.noise.is_finite()) {
+        anyhow::bail!(
+            "--noise {}: a pixel noise SD is a finite number, 0 or more",
+            a.noise
+        );
+    }
+    if !(0.0..=1.0).contains(&a.occlusion) {
+        anyhow::bail!("--occlusion {}: a chance is between 0 and 1", a.occlusion);
+    }
+    if let Some(f) = a.frequency
+        && !(f > 0.0 && f <= 100.0)
+    {
+        anyhow::bail!("--frequency {f}: a wingbeat is over 0 and at most 100 Hz");
+    }
+    if let Some(n) = a.frames
+        && !(2..=MAX_FRAMES).contains(&n)
+    {
+        anyhow::bail!("--frames {n}: a synthetic take has 2 to {MAX_FRAMES} frames");
     }
     let rig = Rig::load(&a.rig)?;
     let side = match a.side {

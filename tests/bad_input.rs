@@ -329,3 +329,59 @@ fn reconstruct_never_writes_over_its_own_tracks() {
     check_failure(&o, dir.path(), &before, &["r07_xypts.csv", "own inputs"]);
     assert_eq!(std::fs::read_to_string(&x).unwrap(), XYPTS_2CAM);
 }
+
+#[test]
+fn options_out_of_bounds_are_refused_before_anything_is_made() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = Path::new(env!("CARGO_MANIFEST_DIR")).join("rigs/red_winged_blackbird.toml");
+    let out = dir.path().join("cap");
+    for (opt, val, expect) in [
+        ("--occlusion", "NaN", "a chance is between 0 and 1"),
+        ("--frames", "100000000000", "2 to 1000000 frames"),
+        ("--noise=-1", "", "0 or more"),
+        ("--frequency", "inf", "at most 100 Hz"),
+    ] {
+        let mut args = vec![
+            "synth",
+            "--rig",
+            rig.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            opt,
+        ];
+        if !val.is_empty() {
+            args.push(val);
+        }
+        let o = run(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{opt} {val}: {err}");
+        assert!(err.contains(expect), "{opt} {val}: `{expect}` not in {err}");
+        assert!(!out.exists());
+    }
+    // Bootstrap draws are bounded by the argument parser (exit 2, the usage error).
+    let (c, x) = (dir.path().join("coefs.csv"), dir.path().join("xy.csv"));
+    std::fs::write(&c, COEFS_2CAM).unwrap();
+    std::fs::write(&x, XYPTS_2CAM).unwrap();
+    for draws in ["1", "18446744073709551615"] {
+        let prefix = format!("{}/o_", dir.path().display());
+        let o = run(&[
+            "reconstruct",
+            "--dlt",
+            c.to_str().unwrap(),
+            "--xypts",
+            x.to_str().unwrap(),
+            "--ci",
+            "--ci-draws",
+            draws,
+            "--out",
+            &prefix,
+        ]);
+        assert!(
+            !o.status.success() && o.status.code() != Some(101),
+            "{}",
+            stderr(&o)
+        );
+        assert!(stderr(&o).contains("ci-draws"), "{}", stderr(&o));
+    }
+    assert_eq!(files_in(dir.path()), vec!["coefs.csv", "xy.csv"]);
+}

@@ -582,3 +582,115 @@ fn rig_obj_meshes_reach_the_exports_and_bad_ones_are_refused() {
     assert!(err.contains("vane.obj"), "{err}");
     assert!(!fit.exists());
 }
+
+/// The sample's session with its paths made absolute, written into `dir` after `edit`.
+fn edited_sample(dir: &Path, edit: impl Fn(String) -> String) -> std::path::PathBuf {
+    let sample = Path::new(sample_session()).parent().unwrap();
+    let text = std::fs::read_to_string(sample_session()).unwrap();
+    let text = text
+        .replace(
+            "\"../../rigs",
+            &format!("\"{}/../../rigs", sample.display()),
+        )
+        .replace(
+            "\"cal_dltCoefs.csv\"",
+            &format!("\"{}/cal_dltCoefs.csv\"", sample.display()),
+        )
+        .replace(
+            "\"trial_xypts.csv\"",
+            &format!("\"{}/trial_xypts.csv\"", sample.display()),
+        )
+        .replace("\"footage/", &format!("\"{}/footage/", sample.display()));
+    let p = dir.join("session.toml");
+    std::fs::write(&p, edit(text)).unwrap();
+    p
+}
+
+#[test]
+fn a_duplicate_marker_mapping_or_camera_name_and_an_absurd_rate_give_the_line() {
+    let full = format!(
+        "{GOOD}wrist = \"wrist\"\nmanus = \"manus\"\nelbow = \"elbow\"\nshoulder = \"shoulder\"\n"
+    );
+    run_fails(
+        &format!("{full}pt9 = \"elbow\"\n"),
+        &[
+            "bad_session.toml",
+            "line 13",
+            "markers.pt9",
+            "already the landmark of `elbow`",
+        ],
+    );
+    // A dorsal twin is not a duplicate.
+    let dir = tempfile::tempdir().unwrap();
+    let twin = edited_sample(dir.path(), |t| {
+        t.replace(
+            "hip = \"hip\"",
+            "hip = \"hip\"\np9_tip_again = \"p9_tip_dorsal\"",
+        )
+    });
+    let o = run(&[
+        "run",
+        twin.to_str().unwrap(),
+        "--out",
+        dir.path().join("fit").to_str().unwrap(),
+    ]);
+    assert!(
+        !stderr(&o).contains("already the landmark"),
+        "{}",
+        stderr(&o)
+    );
+    run_fails(
+        &full.replace("fps = 500.0", "fps = 1e300"),
+        &["bad_session.toml", "line 1", "at most 1,000,000"],
+    );
+    let cams = format!(
+        "{full}[[camera]]\nname = \"side\"\nimage_size = [1280, 1024]\n[[camera]]\nname = \"side\"\nimage_size = [1280, 1024]\n"
+    );
+    run_fails(
+        &cams,
+        &[
+            "bad_session.toml",
+            "line 16",
+            "camera[1].name",
+            "another camera",
+        ],
+    );
+}
+
+#[test]
+fn a_rerun_leaves_no_file_of_the_earlier_run_it_did_not_write() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fit");
+    let o = run(&["run", sample_session(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("cameras.json").is_file());
+    // The same capture without its [[camera]] tables: the earlier cameras.json must go.
+    let no_cams = edited_sample(dir.path(), |t| {
+        t[..t.find("[[camera]]").unwrap()].to_owned()
+    });
+    let o = run(&[
+        "run",
+        no_cams.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        !out.join("cameras.json").exists(),
+        "a stale cameras.json stayed"
+    );
+}
+
+#[test]
+fn lengths_in_the_wrong_units_are_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    let cm = edited_sample(dir.path(), |t| t.replace("units = \"m\"", "units = \"cm\""));
+    let o = run(&[
+        "run",
+        cm.to_str().unwrap(),
+        "--out",
+        dir.path().join("fit").to_str().unwrap(),
+    ]);
+    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
+    assert!(text.contains("1/100 times the rig's"), "{text}");
+}

@@ -162,12 +162,15 @@ impl Session {
         };
         let dir = path.parent().unwrap_or(Path::new("."));
         let rel = |p: &str| dir.join(p);
-        if !(raw.fps > 0.0 && raw.fps.is_finite()) {
+        if !(raw.fps > 0.0 && raw.fps <= 1e6) {
             return Err(Error::parse(
                 path,
                 key_line("fps"),
                 Some("fps"),
-                "must be a positive number of frames per second",
+                format!(
+                    "{}: the capture's rate is over 0 and at most 1,000,000 frames per second",
+                    raw.fps
+                ),
             ));
         }
         let units = LengthUnit::parse(&raw.units).ok_or_else(|| {
@@ -226,6 +229,18 @@ impl Session {
                     format!(
                         "unknown landmark `{name}`; known: {} (a dorsal duplicate ends in _dorsal)",
                         LANDMARKS.join(", ")
+                    ),
+                ));
+            }
+            // A dorsal twin (`wrist_dorsal`) is averaged with its ventral marker; the same landmark
+            // twice is a mistake in the mapping.
+            if let Some((other, _)) = markers.iter().find(|(_, l)| **l == name) {
+                return Err(Error::parse(
+                    path,
+                    Some(line),
+                    Some(&format!("markers.{point}")),
+                    format!(
+                        "`{name}` is already the landmark of `{other}`; a landmark has one marker (and a `_dorsal` twin)"
                     ),
                 ));
             }
@@ -308,6 +323,14 @@ impl Session {
                     key_line("calibration"),
                     Some(&field("calibration")),
                     "give a lens `profile` or a `calibration`, not both",
+                ));
+            }
+            if cameras.iter().any(|x: &CameraSpec| x.name == c.name) {
+                return Err(Error::parse(
+                    path,
+                    crate::wing::rig::array_table_line(&text, "camera", i),
+                    Some(&field("name")),
+                    format!("`{}`: another camera has this name", c.name),
                 ));
             }
             cameras.push(CameraSpec {

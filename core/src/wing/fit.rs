@@ -208,6 +208,16 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
             lengths[2] * 1e3
         ));
     }
+    // A humerus five times the rig's or a fifth of it is a units mistake more often than a bird.
+    let ratio = lengths[0] / rig.bones.humerus.length;
+    if ratio.is_finite() && !(0.2..=5.0).contains(&ratio) {
+        warnings.push(format!(
+            "the humerus measures {:.4} m, {} times the rig's {:.4} m: the session's `units` may not be the capture's (1000 is mm given as m, 100 cm as m, 10 mm as cm; their inverses the other way)",
+            lengths[0],
+            if ratio >= 1.0 { format!("{ratio:.0}") } else { format!("1/{:.0}", 1.0 / ratio) },
+            rig.bones.humerus.length
+        ));
+    }
     if lengths.iter().any(|l| l.is_nan() || *l <= 0.0) {
         return Err(Error::invalid(
             "a bone length could not be measured; give it in the rig with `estimate = false`",

@@ -439,7 +439,7 @@ pub(crate) fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> Error 
 }
 
 /// The line of the `i`th `[[name]]` table, for errors in fields serde has already parsed.
-fn array_table_line(text: &str, name: &str, i: usize) -> Option<usize> {
+pub(crate) fn array_table_line(text: &str, name: &str, i: usize) -> Option<usize> {
     let head = format!("[[{name}]]");
     text.lines()
         .enumerate()
