@@ -4,7 +4,7 @@
 //! angles and the pronation, stepped as a rotation vector and three angles); for the whole take,
 //! the humerus and forearm lengths, each joint marker's constant offset in its bone's frame (or, for
 //! the shoulder marker, in the body's), and each feather marker's distance from its feather's
-//! insertion. Markers sit off their joints, as the study's did; estimating where keeps the offsets
+//! insertion (and, for secondaries, its height above the arm plane). Markers sit off their joints, as the study's did; estimating where keeps the offsets
 //! from bending the bone lengths and the joints. Priors hold the offsets near the rig's nominal
 //! ones and the lengths near the median marker distances, so what the data cannot separate stays
 //! where the rig and the markers put it.
@@ -13,8 +13,8 @@
 //! report distrusts), feather markers (distance from their insertion, SD `feather_sd_m`: a feather
 //! bends and swings, so these steer the swivel and the hand without pulling a joint off its own
 //! marker), a Huber loss on each marker sample (outliers count linearly), and the angles' second
-//! differences in rad/s^2 with an SD scaled to the wingbeat (`acceleration_sd`). Joint limits bound
-//! every step. The per-frame part is banded (a frame couples with two neighbours each side) and
+//! differences in rad/s^2 with an SD scaled to the wingbeat (`acceleration_sd`). The elbow's and
+//! wrist's limits bound every step; the humerus is free. The per-frame part is banded (a frame couples with two neighbours each side) and
 //! the take-wide part is a border, so each Gauss-Newton step is a few banded solves and one small
 //! dense one (the Schur complement of the band).
 
