@@ -201,3 +201,75 @@ impl Drop for Outputs {
         }
     }
 }
+
+/// A claim on an output while a command writes it: `.NAME.wingfit-lock` beside the output,
+/// holding the writer's process id, removed when the claim is dropped. A second writer is refused
+/// with the holder's id; a claim whose process is gone (killed, say) is taken over.
+pub struct OutputLock {
+    path: Option<PathBuf>,
+}
+
+impl OutputLock {
+    pub fn take(out: &Path) -> Result<OutputLock> {
+        let parent = folder_of(out);
+        let Some(name) = out.file_name() else {
+            return Ok(OutputLock { path: None });
+        };
+        // An output whose folder does not exist yet has no writer to meet: none is made here, so
+        // that a refused command leaves no folder behind.
+        if !parent.is_dir() {
+            return Ok(OutputLock { path: None });
+        }
+        let path = parent.join(format!(".{}.wingfit-lock", name.to_string_lossy()));
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    writeln!(f, "{}", std::process::id())
+                        .with_context(|| format!("writing {}", path.display()))?;
+                    return Ok(OutputLock { path: Some(path) });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path).unwrap_or_default();
+                    let pid = holder.trim().parse::<u32>().ok();
+                    if let Some(pid) = pid
+                        && alive(pid)
+                    {
+                        anyhow::bail!(
+                            "{}: another wingfit (process {pid}) is writing it; wait for it, or remove {} if that process is not wingfit",
+                            out.display(),
+                            path.display()
+                        );
+                    }
+                    // Its writer is gone: the claim is stale.
+                    let _ = std::fs::remove_file(&path);
+                }
+                Err(e) => {
+                    return Err(e).with_context(|| format!("creating {}", path.display()));
+                }
+            }
+        }
+        anyhow::bail!("{}: could not claim it ({})", out.display(), path.display())
+    }
+}
+
+/// Whether a process runs: Linux's /proc, elsewhere assumed so (a stale claim is then removed by
+/// hand, as the message says).
+fn alive(pid: u32) -> bool {
+    if cfg!(target_os = "linux") {
+        Path::new(&format!("/proc/{pid}")).exists()
+    } else {
+        true
+    }
+}
+
+impl Drop for OutputLock {
+    fn drop(&mut self) {
+        if let Some(p) = &self.path {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}

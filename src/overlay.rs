@@ -71,6 +71,7 @@ fn frame_range(s: &str, n: usize) -> Result<Vec<usize>> {
 }
 
 pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
+    let _claim = crate::output::OutputLock::take(&a.out)?;
     let session = Session::load(&a.session)?;
     let Input::TwoD { dlt, .. } = &session.input else {
         bail!(

@@ -41,6 +41,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
+    let _claim = crate::output::OutputLock::take(&a.out)?;
     let session = Session::load(&a.session)?;
     let rig_path = match (&a.rig, &session.rig) {
         (Some(r), _) => r.clone(),

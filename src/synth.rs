@@ -145,6 +145,7 @@ fn relative(to: &std::path::Path, from: &std::path::Path) -> PathBuf {
 }
 
 pub fn run(a: Args) -> Result<()> {
+    let _claim = crate::output::OutputLock::take(&a.out)?;
     if a.wind_tunnel && a.generator == Generator::Study {
         anyhow::bail!("--wind-tunnel needs --generator independent: the study bird always travels");
     }

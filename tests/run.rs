@@ -694,3 +694,28 @@ fn lengths_in_the_wrong_units_are_warned_about() {
     let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
     assert!(text.contains("1/100 times the rig's"), "{text}");
 }
+
+#[test]
+fn a_second_writer_is_refused_and_a_dead_ones_claim_taken_over() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fit");
+    let lock = dir.path().join(".fit.wingfit-lock");
+    // A live writer: this test's own process.
+    std::fs::write(&lock, format!("{}\n", std::process::id())).unwrap();
+    let o = run(&["run", sample_session(), "--out", out.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(&format!("process {}", std::process::id())),
+        "{err}"
+    );
+    assert!(!out.exists() && lock.exists());
+    // A writer that is gone: its claim is stale, and the run goes ahead and releases its own.
+    let mut gone = std::process::Command::new("true").spawn().unwrap();
+    let pid = gone.id();
+    gone.wait().unwrap();
+    std::fs::write(&lock, format!("{pid}\n")).unwrap();
+    let o = run(&["run", sample_session(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("report.json").is_file() && !lock.exists());
+}
