@@ -192,14 +192,15 @@ fn run_fits_the_real_starling_wing() {
         if l != "shoulder" {
             assert!(fitted.unwrap() <= 0.004, "{l}: {fitted:?}");
         }
-        // The joints themselves sit several millimetres off these skin markers (measured 5.6 to
-        // 7.3 mm RMS): the fit says so rather than pinning the joints to them.
-        assert!(joint <= 0.008, "{l}: joint {joint} m from its marker");
+        // The joints themselves sit several millimetres off these skin markers (measured 4.2 to
+        // 6.6 mm RMS, the shoulder furthest): the fit says so rather than pinning them there.
+        assert!(joint <= 0.007, "{l}: joint {joint} m from its marker");
     }
-    // The bone lengths stay near the marker distances (measured: humerus +16%, forearm +3%).
+    // The bone lengths stay near the marker distances: lsq's own estimate of the humerus (31.3 mm
+    // against 27.6) is refused, and the take fitted with the marker lengths.
     let median = |k: usize| r["bones"]["bones"][k]["median_m"].as_f64().unwrap();
     let used = |k: usize| r["lengths_m"][k].as_f64().unwrap();
-    for (k, bound) in [(0, 0.2), (1, 0.1)] {
+    for (k, bound) in [(0, 0.1), (1, 0.1)] {
         let off = (used(k) - median(k)).abs() / median(k);
         println!(
             "starling bone {k}: {:.1} mm, marker median {:.1} mm",
@@ -232,7 +233,8 @@ fn run_fits_the_real_starling_wing() {
         "starling: {at_limit} of {} fitted frames at a joint limit",
         fitted.len()
     );
-    assert!((at_limit as f64) < 0.08 * fitted.len() as f64);
+    // Measured: 13 of 323.
+    assert!((at_limit as f64) < 0.05 * fitted.len() as f64);
     let f = r["wingbeats"]["frequency_hz"].as_f64().unwrap();
     assert!((17.5..=18.5).contains(&f), "wingbeat {f} Hz");
     // A wind tunnel: the forward axis is the session's, and no flight speed is claimed.

@@ -131,8 +131,8 @@ fn check(solver: Solver, max_rms_m: f64, max_max_m: f64) {
 
 #[test]
 fn lsq_places_the_joints_of_a_bird_it_did_not_make() {
-    // Measured: shoulder 0.7-2.5, elbow 0.8-2.4, wrist 1.2-4.5 mm RMS over the six takes; max
-    // 5.8 mm. The raw markers: 1.3-4.7 mm; lsq is closer than them for 15 of the 18. Out of the arm's plane, an elbow or wrist marker's
+    // Measured: shoulder 0.7-2.5, elbow 0.9-2.4, wrist 1.1-4.5 mm RMS over the six takes; max
+    // 5.5 mm. The raw markers: 1.3-4.7 mm; lsq is closer than them for 12 of the 18. Out of the arm's plane, an elbow or wrist marker's
     // offset trades with the humerus's long-axis rotation, and no marker of this set tells them
     // apart: with the true offsets given, the same solve places all three joints within 0.8 mm.
     check(Solver::Lsq, 0.005, 0.0065);

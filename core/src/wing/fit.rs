@@ -267,11 +267,42 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
         Solver::Analytic => (analytic, lengths, nominal),
         Solver::Lsq => {
             let trust = |l: &str| bones.reliable(l);
-            let lsq_opts = LsqOptions::for_wingbeat(wingbeats.frequency_hz.unwrap_or(13.0));
-            match solve_lsq(
-                rig, markers, &body, lengths, &shoulder, &trust, opts.side, &analytic, &lsq_opts,
-                &overrides,
-            ) {
+            let mut lsq_opts = LsqOptions::for_wingbeat(wingbeats.frequency_hz.unwrap_or(13.0));
+            let solve = |o: &LsqOptions| {
+                solve_lsq(
+                    rig, markers, &body, lengths, &shoulder, &trust, opts.side, &analytic, o,
+                    &overrides,
+                )
+            };
+            // The bones the markers measure bound what the fit may make of them: a length more
+            // than 10% off its marker distance is the markers' slide and the body's unseen
+            // turns absorbed into the skeleton, not a bone. It is reported, and the take
+            // solved again with the marker lengths.
+            let mut solved = solve(&lsq_opts);
+            if let Ok(r) = &solved {
+                let off: Vec<String> = [BoneName::Humerus, BoneName::Forearm]
+                    .iter()
+                    .enumerate()
+                    .filter(|&(k, _)| (r.lengths[k] - lengths[k]).abs() > 0.1 * lengths[k])
+                    .map(|(k, b)| {
+                        format!(
+                            "{} {:.1} mm against {:.1} mm",
+                            b.as_str(),
+                            r.lengths[k] * 1e3,
+                            lengths[k] * 1e3
+                        )
+                    })
+                    .collect();
+                if !off.is_empty() {
+                    warnings.push(format!(
+                        "lsq's bone lengths strayed more than 10% from the marker distances ({}): not used; the take is fitted with the marker lengths",
+                        off.join(", ")
+                    ));
+                    lsq_opts.length_prior_fraction = 1e-6;
+                    solved = solve(&lsq_opts);
+                }
+            }
+            match solved {
                 Ok(r) => (r.frames, r.lengths, r.offsets),
                 Err(e) => {
                     warnings.push(format!("lsq failed ({e}); the analytic poses are kept"));

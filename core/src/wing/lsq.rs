@@ -24,6 +24,7 @@ use rayon::prelude::*;
 use crate::V3;
 use crate::band::Band;
 use crate::error::{Error, Result};
+use crate::tracks::Provenance;
 use crate::wing::body::BodyFrame;
 use crate::wing::chain::{Arm, mirror};
 use crate::wing::markers::Markers;
@@ -88,6 +89,10 @@ pub struct LsqFit {
 }
 
 const NP: usize = 6;
+
+/// How much less a gap-filled joint-marker sample counts than a measured one, as an SD factor:
+/// a spline across a gap of a third of a wingbeat can be a centimetre off.
+const FILLED_SD_FACTOR: f64 = 4.0;
 
 /// One joint marker of the rig, with its global parameter block.
 struct JointMarker {
@@ -343,6 +348,13 @@ pub fn solve_lsq(
                     opts.marker_sd_m
                 } else {
                     opts.unreliable_sd_m
+                };
+                // A filled sample is the gap filler's guess, not a measurement: it keeps the
+                // solve continuous through a gap but must not outvote the measured frames.
+                let sd = if markers.provenance(j.landmark, f) == Provenance::Filled {
+                    sd * FILLED_SD_FACTOR
+                } else {
+                    sd
                 };
                 ob.joints.push((k, local(p), sd));
             }
