@@ -98,10 +98,14 @@ pub fn hold_manus(poses: &mut [Option<Pose>], status: &[[JointStatus; 4]], lengt
         if status[f][3] != JointStatus::Unfitted {
             continue;
         }
-        let near = placed
-            .iter()
-            .min_by_key(|&&g| g.abs_diff(f))
-            .and_then(|&g| poses[g]);
+        // `placed` is in frame order: the nearest is beside where `f` would go.
+        let k = placed.partition_point(|&g| g < f);
+        let near = [k.checked_sub(1), Some(k)]
+            .into_iter()
+            .flatten()
+            .filter_map(|i| placed.get(i).copied())
+            .min_by_key(|&g| g.abs_diff(f))
+            .and_then(|g| poses[g]);
         let (x, y, z) = frame_of(&p);
         let local = near.map_or(V3::new(lengths_manus, 0.0, 0.0), |q| {
             let (qx, qy, qz) = frame_of(&q);
