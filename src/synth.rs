@@ -6,6 +6,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use wingfit_core::formats::dltdv::{self, HeaderStyle};
 use wingfit_core::formats::fit_dir;
+use wingfit_core::synth::Filming;
 use wingfit_core::synth::bird::{Bird, BirdOptions, fly};
 use wingfit_core::synth::independent::{self, IndependentOptions};
 use wingfit_core::wing::pose::{FramePose, JointStatus};
@@ -181,9 +182,12 @@ pub fn run(a: Args) -> Result<()> {
             let opts = BirdOptions {
                 seed: a.seed,
                 n_frames: a.frames.unwrap_or(d.n_frames),
-                noise_px: a.noise,
-                occlusion: a.occlusion,
-                max_gap: a.max_gap,
+                filming: Filming {
+                    noise_px: a.noise,
+                    occlusion: a.occlusion,
+                    max_gap: a.max_gap,
+                    ..d.filming
+                },
                 frequency_hz: a.frequency.unwrap_or(d.frequency_hz),
                 side,
                 ..d
@@ -195,9 +199,12 @@ pub fn run(a: Args) -> Result<()> {
             let opts = IndependentOptions {
                 seed: a.seed,
                 n_frames: a.frames.unwrap_or(d.n_frames),
-                noise_px: a.noise,
-                occlusion: a.occlusion,
-                max_gap: a.max_gap,
+                filming: Filming {
+                    noise_px: a.noise,
+                    occlusion: a.occlusion,
+                    max_gap: a.max_gap,
+                    ..d.filming
+                },
                 frequency_hz: a.frequency.unwrap_or(d.frequency_hz),
                 side,
                 wind_tunnel: a.wind_tunnel,

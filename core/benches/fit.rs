@@ -10,6 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use wingfit_core::V3;
 use wingfit_core::session::Solver;
+use wingfit_core::synth::Filming;
 use wingfit_core::synth::bird::{BirdOptions, fly};
 use wingfit_core::tracks::Provenance;
 use wingfit_core::wing::fit::{FitOptions, fit};
@@ -23,7 +24,10 @@ fn markers(rig: &Rig, n_frames: usize) -> Markers {
         rig,
         &BirdOptions {
             n_frames,
-            occlusion: 0.0,
+            filming: Filming {
+                occlusion: 0.0,
+                ..Filming::default()
+            },
             ..Default::default()
         },
     );

@@ -11,6 +11,7 @@ use wingfit_core::gapfill::{FillOptions, fill_gaps};
 use wingfit_core::progress::Silent;
 use wingfit_core::reconstruct::reconstruct;
 use wingfit_core::session::Solver;
+use wingfit_core::synth::Filming;
 use wingfit_core::synth::bird::{BirdOptions, fly};
 use wingfit_core::wing::fit::{FitOptions, fit};
 use wingfit_core::wing::markers::Markers;
@@ -56,8 +57,11 @@ fn run_with(rig: &Rig, side: Side, seed: u64, solver: Solver) -> Errors {
         &rig,
         &BirdOptions {
             seed,
-            noise_px,
-            occlusion,
+            filming: Filming {
+                noise_px,
+                occlusion,
+                ..Filming::default()
+            },
             side,
             ..Default::default()
         },

@@ -8,6 +8,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use wingfit_core::V3;
 use wingfit_core::formats::fit_dir;
 use wingfit_core::session::Solver;
+use wingfit_core::synth::Filming;
 use wingfit_core::synth::bird::{BirdOptions, fly};
 use wingfit_core::wing::fit::{FitOptions, fit};
 use wingfit_core::wing::markers::Markers;
@@ -23,7 +24,10 @@ fn bench_export(c: &mut Criterion) {
         &rig,
         &BirdOptions {
             n_frames: 5000,
-            occlusion: 0.0,
+            filming: Filming {
+                occlusion: 0.0,
+                ..Filming::default()
+            },
             ..Default::default()
         },
     );

@@ -29,11 +29,8 @@ pub struct BirdOptions {
     pub downstroke_fraction: f64,
     pub speed_m_s: f64,
     pub descent_deg: f64,
-    pub noise_px: f64,
-    /// Chance that a marker is hidden in a camera during one upstroke (scaled up proximally).
-    pub occlusion: f64,
-    /// Longest occlusion of the most proximal marker, frames.
-    pub max_gap: usize,
+    /// How the cameras digitise it: pixel noise and occlusion gaps.
+    pub filming: Filming,
     pub side: Side,
 }
 
@@ -47,9 +44,10 @@ impl Default for BirdOptions {
             downstroke_fraction: 0.52,
             speed_m_s: 4.4,
             descent_deg: 13.0,
-            noise_px: 0.5,
-            occlusion: 0.35,
-            max_gap: 10,
+            filming: Filming {
+                clip_to_image: false,
+                ..Filming::default()
+            },
             side: Side::Right,
         }
     }
@@ -218,13 +216,14 @@ pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
     }
 
     let cameras = study_cameras();
-    let how = Filming {
-        noise_px: o.noise_px,
-        occlusion: o.occlusion,
-        max_gap: o.max_gap,
-        clip_to_image: false,
-    };
-    let mut xypts = film(&cameras, &truth_markers, &names, &phases, &how, &mut rng);
+    let mut xypts = film(
+        &cameras,
+        &truth_markers,
+        &names,
+        &phases,
+        &o.filming,
+        &mut rng,
+    );
     xypts.fps = Some(o.fps);
     Bird {
         cameras,

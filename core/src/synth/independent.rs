@@ -36,11 +36,8 @@ pub struct IndependentOptions {
     pub downstroke_fraction: f64,
     pub speed_m_s: f64,
     pub descent_deg: f64,
-    pub noise_px: f64,
-    /// Chance that a marker is hidden in a camera during one upstroke (scaled up proximally).
-    pub occlusion: f64,
-    /// Longest occlusion of the most proximal marker, frames.
-    pub max_gap: usize,
+    /// How the cameras digitise it: pixel noise and occlusion gaps.
+    pub filming: Filming,
     pub side: Side,
     /// The bird holds station (a wind tunnel): forward is +x, the body drifts a few millimetres,
     /// and there are no hip or ankle markers.
@@ -59,9 +56,10 @@ impl Default for IndependentOptions {
             downstroke_fraction: 0.52,
             speed_m_s: 4.5,
             descent_deg: 8.0,
-            noise_px: 0.5,
-            occlusion: 0.35,
-            max_gap: 10,
+            filming: Filming {
+                clip_to_image: true,
+                ..Filming::default()
+            },
             side: Side::Right,
             wind_tunnel: false,
             skin_slide_m: 0.0005,
@@ -622,13 +620,14 @@ pub fn fly(rig: &Rig, o: &IndependentOptions) -> IndependentBird {
     }
 
     let cameras = study_cameras();
-    let how = Filming {
-        noise_px: o.noise_px,
-        occlusion: o.occlusion,
-        max_gap: o.max_gap,
-        clip_to_image: true,
-    };
-    let mut xypts = film(&cameras, &truth_markers, &names, &phases, &how, &mut rng);
+    let mut xypts = film(
+        &cameras,
+        &truth_markers,
+        &names,
+        &phases,
+        &o.filming,
+        &mut rng,
+    );
     xypts.fps = Some(o.fps);
 
     let drawn = Drawn {

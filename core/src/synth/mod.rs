@@ -118,6 +118,7 @@ pub fn random_points(n: usize, seed: u64) -> Vec<[f64; 3]> {
 /// How the synthetic birds are digitised: Gaussian pixel noise on every point, and occlusion gaps
 /// that start in the upstroke and run longer for proximal markers (the flexed wing turns edge-on
 /// and folds over its joints).
+#[derive(Debug, Clone, Copy)]
 pub struct Filming {
     pub noise_px: f64,
     /// Chance that a marker is hidden in one camera during one upstroke (scaled up proximally).
@@ -126,6 +127,18 @@ pub struct Filming {
     pub max_gap: usize,
     /// Points outside the picture are not digitised.
     pub clip_to_image: bool,
+}
+
+impl Default for Filming {
+    /// The study's: 0.5 px of noise, occlusions in a third of the upstrokes, up to 10 frames.
+    fn default() -> Self {
+        Filming {
+            noise_px: 0.5,
+            occlusion: 0.35,
+            max_gap: 10,
+            clip_to_image: false,
+        }
+    }
 }
 
 /// The 2D tracks of `markers` (points named `names`) in `cameras`, for a wingbeat whose phase in
