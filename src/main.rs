@@ -10,6 +10,8 @@ macro_rules! outln {
 }
 
 mod calibrate;
+mod check;
+mod claim;
 mod cameras;
 mod convention;
 mod export;
@@ -57,12 +59,16 @@ enum Command {
     Overlay(overlay::Args),
     /// Summarise any capture file wingfit reads: points, cameras, frames, coverage and gaps.
     Info(info::Args),
+    /// Check an output (a fit directory, an overlay or synth folder, or a reconstruct prefix)
+    /// against its manifest, completing a commit that an interrupted command left half done.
+    Check(check::Args),
     /// Write a synthetic capture (cameras, calibration object, 2D tracks, ground truth).
     Synth(synth::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    claim::on_signals();
     let reporter = progress::Reporter::new(cli.progress);
     let result = match cli.command {
         Command::Calibrate(a) => calibrate::run(a, &reporter),
@@ -74,6 +80,7 @@ fn main() -> ExitCode {
         Command::Info(a) => info::run(a),
         Command::Overlay(a) => overlay::run(a, &reporter),
         Command::Synth(a) => synth::run(a),
+        Command::Check(a) => check::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -11,7 +11,7 @@ use wingfit_export::overlay;
 use wingfit_export::skeleton::{self, Axes};
 use wingfit_export::view::View;
 
-use crate::output::{Outputs, stage};
+use crate::output::Outputs;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ImageFormat {
@@ -71,7 +71,7 @@ fn frame_range(s: &str, n: usize) -> Result<Vec<usize>> {
 }
 
 pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
-    let _claim = crate::output::OutputLock::take(&a.out)?;
+    let mut out = Outputs::folder(&a.out, "overlay", &a.fit)?;
     let session = Session::load(&a.session)?;
     let Input::TwoD { dlt, .. } = &session.input else {
         bail!(
@@ -124,8 +124,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             inputs.extend(f.path(k).ok());
         }
     }
-    let mut out = Outputs::reading(inputs.iter().map(|p| p.as_path()));
-    out.make_dir(&a.out)?;
+    out.also_reading(inputs.iter().map(|p| p.as_path()))?;
     progress.start("overlay", frames.len() as u64);
     let staged: Vec<_> = frames
         .par_iter()
@@ -141,7 +140,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                 ImageFormat::Png => overlay::png(&canvas, footage.is_some())?,
                 ImageFormat::Exr => overlay::exr(&canvas)?,
             };
-            let mut out = vec![stage(
+            let mut staged = vec![out.write(
                 a.out.join(format!("{}_{f:05}.{ext}", camera.name)),
                 &bytes,
             )?];
@@ -149,13 +148,13 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                 let m = overlay::wing_mask(&view, shape.as_ref())
                     .context("the camera's image size is too large to draw")?;
                 let png = overlay::png_grey(m.data(), view.size[0], view.size[1])?;
-                out.push(stage(
+                staged.push(out.write(
                     a.out.join(format!("{}_mask_{f:05}.png", camera.name)),
                     &png,
                 )?);
             }
             progress.advance(1);
-            Ok(out)
+            Ok(staged)
         })
         .collect::<Result<_>>()?;
     progress.finish();
@@ -167,7 +166,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         })?;
     }
     for s in staged.into_iter().flatten() {
-        out.push(s)?;
+        out.push(s);
     }
     out.commit()?;
     outln!(

@@ -161,9 +161,10 @@ fn add_xypts(out: &mut Outputs, prefix: &str, t: &Tracks2d) -> Result<()> {
 }
 
 pub fn run_fill(a: FillArgs, progress: &dyn Progress) -> Result<()> {
+    let mut out = Outputs::prefix(&a.out, "fill", &a.xypts)?;
     let mut tracks = wingfit_core::formats::read_2d(&a.xypts)?;
     let summary = fill(&mut tracks, &a.spline.options(a.max_gap), progress)?;
-    let mut out = Outputs::reading([a.xypts.as_path()]);
+    out.also_reading([a.xypts.as_path()])?;
     add_xypts(&mut out, &a.out, &tracks)?;
     let written: Vec<String> = out.paths().map(|p| p.display().to_string()).collect();
     out.commit()?;
@@ -282,6 +283,7 @@ pub fn prepare(i: &Inputs, progress: &dyn Progress) -> Result<Prepared> {
 }
 
 pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
+    let mut out = Outputs::prefix(&a.out, "reconstruct", &a.xypts)?;
     let convention = a.convention.convention();
     let rows = match a.offset_rows {
         OffsetRowsArg::Master => OffsetRows::Master,
@@ -315,7 +317,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     }
 
     let style = dltdv::HeaderStyle::for_names(&recon.point_names);
-    let mut out = Outputs::reading(
+    out.also_reading(
         [
             Some(&a.dlt),
             Some(&a.xypts),
@@ -325,7 +327,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         .into_iter()
         .flatten()
         .map(|p| p.as_path()),
-    );
+    )?;
     out.add(format!("{}xyzpts.csv", a.out), |w| {
         dltdv::write_xyzpts(w, &recon, style)
     })?;
@@ -340,7 +342,8 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             dltdv::write_xyzci(w, &recon, style)
         })?;
     } else {
-        // An earlier run's intervals belong to other points.
+        // An earlier run's intervals belong to other points (the manifest names them too, but
+        // outputs from before manifests do not have one).
         out.stale(format!("{}xyzCI.csv", a.out));
     }
     if fill_summary.is_some() {

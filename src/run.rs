@@ -41,7 +41,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
-    let _claim = crate::output::OutputLock::take(&a.out)?;
+    let mut out = Outputs::folder(&a.out, "run", &a.session)?;
     let session = Session::load(&a.session)?;
     let rig_path = match (&a.rig, &session.rig) {
         (Some(r), _) => r.clone(),
@@ -144,7 +144,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     for c in &session.cameras {
         inputs.extend(c.profile.iter().chain(&c.calibration).cloned());
     }
-    let mut out = Outputs::reading(inputs.iter().map(|p| p.as_path()));
+    out.also_reading(inputs.iter().map(|p| p.as_path()))?;
     let fps = session.fps;
     out.add(a.out.join("joints.csv"), |w| {
         fit_dir::write_joints(w, fps, &result.frames)
@@ -185,10 +185,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             Ok(())
         })?;
     }
-    // The session's cameras, for the exporters' camera nodes and prims; an earlier run's go.
-    if session.cameras.is_empty() || cameras.is_empty() {
-        out.stale(a.out.join("cameras.json"));
-    }
+    // The session's cameras, for the exporters' camera nodes and prims.
     if !session.cameras.is_empty() {
         if cameras.is_empty() {
             eprintln!(
@@ -210,14 +207,14 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         w.push(b'\n');
         Ok(())
     })?;
-    out.commit()?;
     // wing.glb and wing.usda are made from the files just written, as `wingfit export` makes them.
-    let fit_dir =
-        wingfit_export::fitdir::FitDir::load(&a.out).context("reading back the fit directory")?;
+    let staging = out.staging().context("the fit directory is built aside")?;
+    let mut fit_dir = wingfit_export::fitdir::FitDir::read(staging)
+        .context("reading back the fit directory")?;
+    fit_dir.path = a.out.clone();
     let glb = render(&fit_dir, Format::Glb, &Default::default()).context("exporting wing.glb")?;
     let usda =
         render(&fit_dir, Format::Usda, &Default::default()).context("exporting wing.usda")?;
-    let mut out = Outputs::reading(inputs.iter().map(|p| p.as_path()));
     out.add(a.out.join("wing.glb"), |w| {
         w.extend_from_slice(&glb);
         Ok(())

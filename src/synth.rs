@@ -17,7 +17,7 @@ use wingfit_export::footage::{exposure, synthetic_frame};
 use wingfit_export::overlay;
 use wingfit_export::view::{View, WingShape};
 
-use crate::output::{Outputs, Staged, stage};
+use crate::output::{Outputs, Staged};
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum SideArg {
@@ -86,7 +86,13 @@ const EXPOSURE_SAMPLES: usize = 9;
 
 /// Footage of every camera: the true wing and markers, a marker drawn where that camera saw it.
 /// The wing and the markers' paths over each exposure are the same for every camera: made once.
-fn footage(rig: &Rig, bird: &Bird, fps: f64, dirs: &[std::path::PathBuf]) -> Result<Vec<Staged>> {
+fn footage(
+    out: &Outputs,
+    rig: &Rig,
+    bird: &Bird,
+    fps: f64,
+    dirs: &[std::path::PathBuf],
+) -> Result<Vec<Staged>> {
     use rayon::prelude::*;
     let t = &bird.truth;
     let shapes: Vec<Option<WingShape>> = (0..t.poses.len())
@@ -120,7 +126,7 @@ fn footage(rig: &Rig, bird: &Bird, fps: f64, dirs: &[std::path::PathBuf]) -> Res
                     .collect();
                 let grey = synthetic_frame(&view, shapes[f].as_ref(), &dots);
                 let png = overlay::png_grey(&grey, view.size[0], view.size[1])?;
-                stage(dir.join(format!("{f:05}.png")), &png)
+                out.write(dir.join(format!("{f:05}.png")), &png)
             })
             .collect::<Result<_>>()?;
         staged.extend(frames);
@@ -146,7 +152,6 @@ fn relative(to: &std::path::Path, from: &std::path::Path) -> PathBuf {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let _claim = crate::output::OutputLock::take(&a.out)?;
     if a.wind_tunnel && a.generator == Generator::Study {
         anyhow::bail!("--wind-tunnel needs --generator independent: the study bird always travels");
     }
@@ -222,7 +227,8 @@ pub fn run(a: Args) -> Result<()> {
         .collect();
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed ^ 0xC0BE);
     let noise = Normal::new(0.0, a.noise.max(0.0))?;
-    let mut out = Outputs::reading([a.rig.as_path()]);
+    let mut out = Outputs::folder(&a.out, "synth", &a.rig)?;
+    out.also_reading([a.rig.as_path()])?;
     out.add(a.out.join("calib_object.csv"), |w| {
         use std::io::Write;
         writeln!(w, "name,x,y,z")?;
@@ -315,12 +321,11 @@ pub fn run(a: Args) -> Result<()> {
         if !a.no_footage {
             session += &format!("footage = \"footage/{}/%05d.png\"\n", c.name);
             let dir = a.out.join("footage").join(&c.name);
-            out.make_dir(&dir)?;
             footage_dirs.push(dir);
         }
     }
-    for s in footage(&rig, &bird, fps, &footage_dirs)? {
-        out.push(s)?;
+    for s in footage(&out, &rig, &bird, fps, &footage_dirs)? {
+        out.push(s);
     }
     out.add(a.out.join("session.toml"), |w| {
         w.extend_from_slice(session.as_bytes());

@@ -49,12 +49,19 @@ fn the_overlay_draws_over_the_footage() {
     let (session, fit) = capture(dir.path(), 20);
     let out = dir.path().join("ov");
     ok(overlay(&session, &fit, &out, &["--frames", "5..9"]));
+    let frames: Vec<String> = (5..=9).map(|f| format!("side_{f:05}.png")).collect();
+    let mut listed = frames.clone();
+    listed.insert(0, "manifest.json".to_owned());
+    assert_eq!(files_in(&out), listed);
+    // The manifest lists every frame, and a rerun over fewer frames leaves none of the earlier.
+    let manifest = std::fs::read_to_string(out.join("manifest.json")).unwrap();
+    assert!(frames.iter().all(|f| manifest.contains(f)), "{manifest}");
+    ok(overlay(&session, &fit, &out, &["--frames", "6..7"]));
     assert_eq!(
         files_in(&out),
-        (5..=9)
-            .map(|f| format!("side_{f:05}.png"))
-            .collect::<Vec<_>>()
+        ["manifest.json", "side_00006.png", "side_00007.png"]
     );
+    ok(overlay(&session, &fit, &out, &["--frames", "5..9"]));
     let drawn = image::open(out.join("side_00007.png")).unwrap().to_rgb8();
     let footage = image::open(dir.path().join("cap/footage/side/00007.png"))
         .unwrap()

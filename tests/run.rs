@@ -33,6 +33,7 @@ fn run_on_the_sample_writes_a_documented_fit_directory() {
             "frozen.csv",
             "joints.csv",
             "kinematics.csv",
+            "manifest.json",
             "markers.csv",
             "mesh.csv",
             "report.json",
@@ -484,9 +485,23 @@ fn export_refuses_an_incomplete_fit_directory() {
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(
+        err.contains("manifest.json") && err.contains("feathers.csv") && err.contains("rerun"),
+        "{err}"
+    );
+    assert!(!glb.exists());
+    // Resealed without the file, the reader itself names what is missing.
+    common::reseal(&fit);
+    let o = run(&["export", fit.to_str().unwrap(), "--out", glb.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert!(
         err.contains("not a complete fit directory") && err.contains("feathers.csv"),
         "{err}"
     );
+    // Without a manifest, it is not taken for a whole fit.
+    std::fs::remove_file(fit.join("manifest.json")).unwrap();
+    let o = run(&["export", fit.to_str().unwrap(), "--out", glb.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert!(err.contains("no manifest.json"), "{err}");
     assert!(!glb.exists());
 }
 
@@ -557,6 +572,7 @@ fn rig_obj_meshes_reach_the_exports_and_bad_ones_are_refused() {
 
     // A malformed OBJ in the fit directory: a clear error naming it, and no file written.
     std::fs::write(fit.join("meshes/vane.obj"), "v 0 0 0\nf 1 2 3\nf x y z\n").unwrap();
+    common::reseal(&fit);
     let out = dir.path().join("again.glb");
     let o = run(&[
         "export",

@@ -28,6 +28,7 @@ fn independent_wind_tunnel_synth_writes_the_capture() {
             "calib_cam2.csv",
             "calib_object.csv",
             "capture.json",
+            "manifest.json",
             "session.toml",
             "trial_xypts.csv",
             "truth_feathers.csv",

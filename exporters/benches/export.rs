@@ -68,7 +68,7 @@ fn bench_export(c: &mut Criterion) {
         r#"{"fps": 500.0, "solver": "analytic", "side": "right", "wingbeats": {"cycles": []}}"#,
     )
     .expect("report");
-    let fitdir = FitDir::load(d).expect("fit dir");
+    let fitdir = FitDir::read(d).expect("fit dir");
     let mut g = c.benchmark_group("export");
     g.sample_size(20);
     g.bench_function("glb of 5,000 frames", |b| {

@@ -51,7 +51,16 @@ impl FitDir {
         v
     }
 
+    /// Reads a fit directory after checking it against its manifest: a directory that an
+    /// interrupted or concurrent run left mixed is refused, naming the file that differs.
     pub fn load(dir: &Path) -> Result<FitDir> {
+        wingfit_core::formats::manifest::verify_fit_dir(dir)?;
+        FitDir::read(dir)
+    }
+
+    /// Reads a fit directory without its manifest (`wingfit run` reads back what it has just
+    /// written, before the manifest exists).
+    pub fn read(dir: &Path) -> Result<FitDir> {
         let missing: Vec<&str> = FILES
             .iter()
             .copied()

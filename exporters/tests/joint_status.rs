@@ -95,7 +95,7 @@ fn runs(k: usize) -> Vec<serde_json::Value> {
 fn joint_status_reaches_the_glb_and_the_usda() {
     let dir = tempfile::tempdir().expect("temp dir");
     write_fit(dir.path(), "\"right\"");
-    let fit = FitDir::load(dir.path()).expect("fit dir");
+    let fit = FitDir::read(dir.path()).expect("fit dir");
     assert_eq!(fit.joint_status, (0..N).map(status).collect::<Vec<_>>());
     // Frames without a shoulder, elbow and wrist are not posed; a missing manus tip is held.
     for f in 0..N {
@@ -153,7 +153,7 @@ fn an_unknown_side_is_an_error_naming_report_json() {
     for side in ["\"up\"", "3", "null"] {
         let dir = tempfile::tempdir().expect("temp dir");
         write_fit(dir.path(), side);
-        let e = FitDir::load(dir.path())
+        let e = FitDir::read(dir.path())
             .err()
             .unwrap_or_else(|| panic!("side {side} was accepted"))
             .to_string();

@@ -84,3 +84,20 @@ pub fn synth(out: &Path, extra: &[&str]) {
     let o = run(&args);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// Rewrites a fit directory's manifest for its files as they are now: a test that edits a fit
+/// on purpose, to reach the reader behind the manifest check.
+pub fn reseal(dir: &Path) {
+    use wingfit_core::formats::manifest::{Entry, FIT_MANIFEST, Manifest};
+    let path = dir.join(FIT_MANIFEST);
+    let mut m = Manifest::read(&path).expect("a manifest");
+    m.files = m
+        .files
+        .iter()
+        .filter_map(|f| {
+            let bytes = std::fs::read(dir.join(&f.name)).ok()?;
+            Some(Entry::of(f.name.clone(), &bytes))
+        })
+        .collect();
+    std::fs::write(path, m.to_json()).expect("manifest written");
+}

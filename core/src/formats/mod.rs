@@ -8,6 +8,7 @@ pub mod argus;
 pub mod calib;
 pub mod dltdv;
 pub mod fit_dir;
+pub mod manifest;
 pub mod profile;
 pub mod provenance;
 mod table;
