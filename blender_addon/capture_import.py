@@ -341,6 +341,9 @@ class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
 
     def _finish(self, context):
         self._job.result()
+        # The fit is read only once its manifest vouches for it: one whole run, not a folder an
+        # interrupted or concurrent run left mixed.
+        runner.run(self._binary, "check", self._fit)
         # `wingfit run` writes cameras.json, what `wingfit cameras --json` prints for the session,
         # when the session has [[camera]] tables: the same cameras, without reading it all again.
         cams = pathlib.Path(self._fit) / "cameras.json"

@@ -63,7 +63,9 @@ pub fn on_signals() {
                 remove_any(p);
             }
             let name = if sig == SIGINT { "SIGINT" } else { "SIGTERM" };
-            eprintln!("interrupted by {name}: nothing of this run was kept; earlier outputs are as they were");
+            eprintln!(
+                "interrupted by {name}: nothing of this run was kept; earlier outputs are as they were"
+            );
             std::process::exit(128 + sig);
         }
     });

@@ -10,9 +10,9 @@ macro_rules! outln {
 }
 
 mod calibrate;
+mod cameras;
 mod check;
 mod claim;
-mod cameras;
 mod convention;
 mod export;
 mod info;

@@ -92,7 +92,10 @@ fn replaceable_file(path: &Path) -> Result<()> {
         } else {
             "not a regular file (a device, FIFO or socket)"
         };
-        bail!("{}: is {what}, which an output does not replace", path.display());
+        bail!(
+            "{}: is {what}, which an output does not replace",
+            path.display()
+        );
     }
     if meta.permissions().readonly() {
         bail!(
@@ -122,7 +125,10 @@ fn replaceable_folder(out: &Path) -> Result<()> {
         );
     }
     if meta.permissions().readonly() {
-        bail!("{}: is read-only; wingfit does not replace it", out.display());
+        bail!(
+            "{}: is read-only; wingfit does not replace it",
+            out.display()
+        );
     }
     let manifest_path = out.join(FIT_MANIFEST);
     let listed: Vec<String> = if manifest_path.is_file() {
@@ -136,7 +142,10 @@ fn replaceable_folder(out: &Path) -> Result<()> {
     // A listed file's folders are the run's too.
     let mut known: std::collections::BTreeSet<PathBuf> = [PathBuf::from(FIT_MANIFEST)].into();
     for n in &listed {
-        for a in Path::new(n).ancestors().filter(|a| !a.as_os_str().is_empty()) {
+        for a in Path::new(n)
+            .ancestors()
+            .filter(|a| !a.as_os_str().is_empty())
+        {
             known.insert(a.to_path_buf());
         }
     }
@@ -206,8 +215,11 @@ impl Outputs {
     }
 
     fn add_inputs<'a>(&mut self, inputs: impl IntoIterator<Item = &'a Path>) {
-        self.inputs
-            .extend(inputs.into_iter().filter_map(|p| std::fs::canonicalize(p).ok()));
+        self.inputs.extend(
+            inputs
+                .into_iter()
+                .filter_map(|p| std::fs::canonicalize(p).ok()),
+        );
     }
 
     /// Files sharing `prefix`, listed in `PREFIXmanifest.json`, claimed from now until commit.
@@ -333,7 +345,8 @@ impl Outputs {
                 let dir = folder_of(&at);
                 std::fs::create_dir_all(&dir)
                     .with_context(|| format!("creating the folder {}", dir.display()))?;
-                std::fs::write(&at, bytes).with_context(|| format!("writing {}", path.display()))?;
+                std::fs::write(&at, bytes)
+                    .with_context(|| format!("writing {}", path.display()))?;
                 (rel.to_string_lossy().replace('\\', "/"), None)
             }
             Mode::Files | Mode::Prefix { .. } => {
@@ -346,9 +359,7 @@ impl Outputs {
                     .prefix(&format!("{}-", temp_name(&name, "new")))
                     .permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644))
                     .tempfile_in(&dir)
-                    .with_context(|| {
-                        format!("creating a temporary file in {}", dir.display())
-                    })?;
+                    .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
                 claim::register(tmp.path());
                 std::io::Write::write_all(&mut tmp, bytes)
                     .with_context(|| format!("writing {}", path.display()))?;
@@ -433,7 +444,10 @@ impl Outputs {
                     }
                 }
             }
-            Mode::Prefix { folder, manifest: mname } => {
+            Mode::Prefix {
+                folder,
+                manifest: mname,
+            } => {
                 let mut renames = Vec::new();
                 let mut kept = Vec::new();
                 for s in files {
@@ -449,9 +463,7 @@ impl Outputs {
                 let remove: Vec<String> = self
                     .stale
                     .iter()
-                    .filter(|p| {
-                        !canonical_target(p).is_some_and(|t| self.inputs.contains(&t))
-                    })
+                    .filter(|p| !canonical_target(p).is_some_and(|t| self.inputs.contains(&t)))
                     .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
                     .filter(|n| !written.contains(&n))
                     .collect();
@@ -498,10 +510,14 @@ fn exchange(a: &Path, b: &Path) -> Result<()> {
 /// the two renames leaves it under `.NAME.wingfit-old-PID`.
 #[cfg(not(target_os = "linux"))]
 fn exchange(a: &Path, b: &Path) -> Result<()> {
-    let name = b.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = b
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let old = folder_of(b).join(temp_name(&name, "old"));
     std::fs::rename(b, &old).with_context(|| format!("moving {} aside", b.display()))?;
-    std::fs::rename(a, b).with_context(|| format!("moving the output folder into place at {}", b.display()))?;
+    std::fs::rename(a, b)
+        .with_context(|| format!("moving the output folder into place at {}", b.display()))?;
     std::fs::rename(&old, a).with_context(|| format!("removing the earlier {}", b.display()))
 }
 

@@ -140,18 +140,14 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                 ImageFormat::Png => overlay::png(&canvas, footage.is_some())?,
                 ImageFormat::Exr => overlay::exr(&canvas)?,
             };
-            let mut staged = vec![out.write(
-                a.out.join(format!("{}_{f:05}.{ext}", camera.name)),
-                &bytes,
-            )?];
+            let mut staged =
+                vec![out.write(a.out.join(format!("{}_{f:05}.{ext}", camera.name)), &bytes)?];
             if a.mask {
                 let m = overlay::wing_mask(&view, shape.as_ref())
                     .context("the camera's image size is too large to draw")?;
                 let png = overlay::png_grey(m.data(), view.size[0], view.size[1])?;
-                staged.push(out.write(
-                    a.out.join(format!("{}_mask_{f:05}.png", camera.name)),
-                    &png,
-                )?);
+                staged
+                    .push(out.write(a.out.join(format!("{}_mask_{f:05}.png", camera.name)), &png)?);
             }
             progress.advance(1);
             Ok(staged)

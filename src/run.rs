@@ -209,8 +209,8 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     })?;
     // wing.glb and wing.usda are made from the files just written, as `wingfit export` makes them.
     let staging = out.staging().context("the fit directory is built aside")?;
-    let mut fit_dir = wingfit_export::fitdir::FitDir::read(staging)
-        .context("reading back the fit directory")?;
+    let mut fit_dir =
+        wingfit_export::fitdir::FitDir::read(staging).context("reading back the fit directory")?;
     fit_dir.path = a.out.clone();
     let glb = render(&fit_dir, Format::Glb, &Default::default()).context("exporting wing.glb")?;
     let usda =

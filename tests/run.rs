@@ -491,7 +491,12 @@ fn export_refuses_an_incomplete_fit_directory() {
     assert!(!glb.exists());
     // Resealed without the file, the reader itself names what is missing.
     common::reseal(&fit);
-    let o = run(&["export", fit.to_str().unwrap(), "--out", glb.to_str().unwrap()]);
+    let o = run(&[
+        "export",
+        fit.to_str().unwrap(),
+        "--out",
+        glb.to_str().unwrap(),
+    ]);
     let err = stderr(&o);
     assert!(
         err.contains("not a complete fit directory") && err.contains("feathers.csv"),
@@ -499,7 +504,12 @@ fn export_refuses_an_incomplete_fit_directory() {
     );
     // Without a manifest, it is not taken for a whole fit.
     std::fs::remove_file(fit.join("manifest.json")).unwrap();
-    let o = run(&["export", fit.to_str().unwrap(), "--out", glb.to_str().unwrap()]);
+    let o = run(&[
+        "export",
+        fit.to_str().unwrap(),
+        "--out",
+        glb.to_str().unwrap(),
+    ]);
     let err = stderr(&o);
     assert!(err.contains("no manifest.json"), "{err}");
     assert!(!glb.exists());

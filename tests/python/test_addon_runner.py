@@ -63,3 +63,17 @@ def test_the_binary_is_found_or_the_setting_is_refused(runner, tmp_path, monkeyp
     spec.loader.exec_module(installed)
     with pytest.raises(installed.WingfitError, match="PATH"):
         installed.find_binary("")
+
+
+def test_the_import_checks_the_fit_against_its_manifest(runner, tmp_path):
+    # What the import's _finish runs before it reads the fit: a whole fit passes, a fit with a file
+    # from elsewhere is refused with the file's name.
+    fit = tmp_path / "fit"
+    runner.run(wingfit_bin(), "run", SAMPLE / "session.toml", "--out", fit)
+    assert "whole" in runner.run(wingfit_bin(), "check", fit)
+    (fit / "report.json").write_text((fit / "report.json").read_text().replace('"side": "right"', '"side": "left"'))
+    with pytest.raises(runner.WingfitError) as e:
+        runner.run(wingfit_bin(), "check", fit)
+    assert "report.json" in str(e.value) and "manifest" in str(e.value)
+    src = (ROOT / "blender_addon" / "capture_import.py").read_text()
+    assert 'runner.run(self._binary, "check", self._fit)' in src

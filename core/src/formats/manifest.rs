@@ -159,6 +159,8 @@ mod tests {
         let e = verify_fit_dir(&dir).unwrap_err().to_string();
         assert!(e.contains("a.csv") && e.contains("cannot be read"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
-        assert!(!is_plain_name("../x") && !is_plain_name("/etc/passwd") && is_plain_name("m/a.obj"));
+        assert!(
+            !is_plain_name("../x") && !is_plain_name("/etc/passwd") && is_plain_name("m/a.obj")
+        );
     }
 }
