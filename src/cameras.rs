@@ -1,6 +1,6 @@
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use wingfit_core::decompose::session_cameras;
 use wingfit_core::formats::dltdv;
 use wingfit_core::session::{Input, Session};
@@ -21,7 +21,8 @@ pub fn run(a: Args) -> Result<()> {
             a.session.display()
         );
     };
-    let out = session_cameras(&session, &dltdv::read_coefficients(dlt)?)?;
+    let out = session_cameras(&session, &dltdv::read_coefficients(dlt)?)
+        .with_context(|| format!("{} (DLT coefficients {})", a.session.display(), dlt.display()))?;
     if a.json {
         outln!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());

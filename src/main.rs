@@ -37,6 +37,9 @@ struct Cli {
     /// How to show progress on long work (JSON lines go to stderr).
     #[arg(long, value_enum, default_value_t = progress::Mode::Auto, global = true)]
     progress: progress::Mode,
+    /// The largest input file read, in MB: a guard against reading a device or a wrong file.
+    #[arg(long, default_value_t = 1024, global = true, value_parser = clap::value_parser!(u64).range(1..=1_048_576))]
+    max_input_mb: u64,
     #[command(subcommand)]
     command: Command,
 }
@@ -69,6 +72,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     claim::on_signals();
+    wingfit_core::formats::set_input_limit(cli.max_input_mb << 20);
     let reporter = progress::Reporter::new(cli.progress);
     let result = match cli.command {
         Command::Calibrate(a) => calibrate::run(a, &reporter),

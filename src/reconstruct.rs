@@ -99,6 +99,9 @@ pub struct Args {
     /// gap filling, the filled PREFIXxypts.csv and PREFIXxyprovenance.csv).
     #[arg(long)]
     out: String,
+    /// Refuse digitised points outside a camera's known image size (a warning otherwise).
+    #[arg(long)]
+    strict: bool,
     /// Print a JSON summary.
     #[arg(long)]
     json: bool,
@@ -232,12 +235,21 @@ pub struct Inputs<'a> {
     pub convention: wingfit_core::camera::ImageConvention,
     pub fill: Option<FillOptions>,
     pub fps: Option<f64>,
+    /// Digitised points outside a camera's image are an error, not a warning.
+    pub strict: bool,
 }
 
 pub fn prepare(i: &Inputs, progress: &dyn Progress) -> Result<Prepared> {
     let dlts = dltdv::read_coefficients(i.dlt)?;
     let mut tracks = wingfit_core::formats::read_2d(i.xypts)?;
     tracks.fps = i.fps;
+    if tracks.n_cameras < 2 {
+        bail!(
+            "{}: holds the tracks of {} camera; a 3D point needs two or more cameras that see it",
+            i.xypts.display(),
+            tracks.n_cameras
+        );
+    }
     if dlts.len() != tracks.n_cameras {
         bail!(
             "{} has {} cameras but {} has coefficients for {}",
@@ -264,6 +276,26 @@ pub fn prepare(i: &Inputs, progress: &dyn Progress) -> Result<Prepared> {
     if let Some(p) = i.profile.filter(|_| !from_session) {
         wingfit_core::lens::apply_profile(&mut cameras, p)?;
     }
+    for o in wingfit_core::reconstruct::outside_images(&tracks, &cameras) {
+        let msg = format!(
+            "{}: camera {} has {} of its {} digitised points outside its {}x{} image by more than {} px (the first: {} in frame {} at ({:.1}, {:.1})); are the cameras in the DLT file's order, and its image size right?",
+            i.xypts.display(),
+            o.camera,
+            o.outside,
+            o.of,
+            o.image_size[0],
+            o.image_size[1],
+            wingfit_core::reconstruct::IMAGE_TOLERANCE_PX,
+            o.first.0,
+            o.first.1,
+            o.first.2,
+            o.first.3
+        );
+        if i.strict {
+            bail!("{msg} (--strict)");
+        }
+        eprintln!("warning: {msg}");
+    }
     if let Some((o, rows)) = i.offsets {
         let offsets = dltdv::read_offsets(o)?;
         tracks = apply_offsets(&tracks, &offsets, rows)
@@ -274,6 +306,12 @@ pub fn prepare(i: &Inputs, progress: &dyn Progress) -> Result<Prepared> {
         None => None,
     };
     let recon = reconstruct(&cameras, &tracks, progress)?;
+    if (0..recon.n_points()).all(|p| recon.series(p).iter().all(|s| !s.is_present())) {
+        bail!(
+            "{}: no point is seen by two cameras in any frame, so nothing can be reconstructed in 3D",
+            i.xypts.display()
+        );
+    }
     Ok(Prepared {
         cameras,
         tracks,
@@ -304,6 +342,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             convention,
             fill: a.fill_gaps.map(|max| a.spline.options(max)),
             fps: a.fps,
+            strict: a.strict,
         },
         progress,
     )?;

@@ -38,6 +38,9 @@ pub struct Args {
     /// Print report.json to stdout as well.
     #[arg(long)]
     json: bool,
+    /// Refuse digitised points outside a camera's image size (a warning otherwise).
+    #[arg(long)]
+    strict: bool,
 }
 
 pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
@@ -82,6 +85,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                     convention: Default::default(),
                     fill: Some(fill),
                     fps: Some(session.fps),
+                    strict: a.strict,
                 },
                 progress,
             )?;
@@ -192,7 +196,8 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                 "warning: the session's [[camera]] tables are not used: its capture is 3D points, without DLT coefficients"
             );
         } else {
-            let reports = wingfit_core::decompose::session_reports(&session, &cameras)?;
+            let reports = wingfit_core::decompose::session_reports(&session, &cameras)
+                .with_context(|| format!("the cameras of {}", a.session.display()))?;
             let text = serde_json::to_string_pretty(&reports)?;
             out.add(a.out.join("cameras.json"), |w| {
                 w.extend_from_slice(text.as_bytes());

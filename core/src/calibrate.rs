@@ -139,6 +139,7 @@ fn solve(xs: &[[f64; 3]], us: &[[f64; 2]], start: Option<&Dlt>) -> Result<Dlt> {
             "{n} usable control points; a DLT needs at least {MIN_POINTS} non-coplanar points"
         )));
     }
+    check_image_spread(us)?;
     let (s3, c3) = normaliser(xs);
     let (s2, c2) = normaliser(us);
     let xn: Vec<[f64; 4]> = xs
@@ -208,6 +209,34 @@ fn solve(xs: &[[f64; 3]], us: &[[f64; 2]], start: Option<&Dlt>) -> Result<Dlt> {
         .ok_or_else(|| Error::invalid("the calibration is degenerate: the world origin lies on the camera's principal plane"))
 }
 
+/// Refuses image points that coincide or lie on one line: a camera sees a 3D object's points
+/// spread over its image, and points digitised at one place (a cursor left where it was, a column
+/// copied down) would fit with a zero residual and mean nothing.
+fn check_image_spread(us: &[[f64; 2]]) -> Result<()> {
+    let n = us.len() as f64;
+    let c = us
+        .iter()
+        .fold([0.0, 0.0], |a, u| [a[0] + u[0] / n, a[1] + u[1] / n]);
+    let m = DMatrix::from_fn(us.len(), 2, |i, j| us[i][j] - c[j]);
+    let sv = m.singular_values();
+    let (max, min) = (sv.max(), sv.min());
+    if !(max > 1e-9 * (1.0 + c[0].abs() + c[1].abs())) {
+        return Err(Error::invalid(format!(
+            "all {} image points coincide (at {:.2}, {:.2}); digitise each control point where it is",
+            us.len(),
+            c[0],
+            c[1]
+        )));
+    }
+    if min <= 1e-6 * max {
+        return Err(Error::invalid(format!(
+            "the {} image points lie on one line; a camera sees a calibration object's points spread over its image",
+            us.len()
+        )));
+    }
+    Ok(())
+}
+
 /// Refuses control points that lie on a plane (or a line): a DLT cannot be recovered from them.
 fn check_spread(xn: &[[f64; 4]]) -> Result<()> {
     let m = DMatrix::from_fn(xn.len(), 3, |i, j| xn[i][j]);
@@ -245,6 +274,14 @@ fn linear(xn: &[[f64; 4]], un: &[[f64; 2]]) -> Result<Matrix3x4<f64>> {
         .enumerate()
         .min_by(|a, b| a.1.total_cmp(b.1))
         .ok_or_else(|| Error::invalid("empty calibration"))?;
+    // A unique solution has one null direction; two near-null ones leave it undetermined.
+    let mut ev: Vec<f64> = eig.eigenvalues.iter().copied().collect();
+    ev.sort_by(f64::total_cmp);
+    if ev[1] <= 1e-12 * ev[11].max(f64::MIN_POSITIVE) {
+        return Err(Error::invalid(
+            "the calibration's equations are rank-deficient: the control and image points do not determine one camera",
+        ));
+    }
     let v = eig.eigenvectors.column(k);
     Ok(Matrix3x4::from_fn(|r, c| v[r * 4 + c]))
 }

@@ -82,7 +82,9 @@ pub fn decompose(dlt: &Dlt) -> Result<Decomposition> {
     let t = (k * scale)
         .try_inverse()
         .map(|ki| ki * p4)
-        .ok_or_else(|| Error::invalid("singular intrinsics"))?;
+        .ok_or_else(|| {
+            Error::invalid("its DLT coefficients give a singular camera matrix (no focal length)")
+        })?;
     let centre = -(r.transpose() * t);
     let to = |a: Matrix3<f64>| std::array::from_fn(|i| std::array::from_fn(|j| a[(i, j)]));
     Ok(Decomposition {
@@ -326,7 +328,7 @@ pub fn camera_report(cam: &crate::camera::Camera, metres_per_unit: f64) -> Resul
             cam.name
         ))
     })?;
-    let dec = decompose(&corner)?;
+    let dec = decompose(&corner).map_err(|e| Error::invalid(format!("camera {}: {e}", cam.name)))?;
     let (rms, max) = pinhole_error(&corner, &dec, &view_points(&dec, size));
     let mut blender = blender_camera(&dec, size);
     blender.location = blender.location.map(|x| x * metres_per_unit);

@@ -5,11 +5,11 @@ use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("{path}: {source}")]
+    /// The OS error is part of the message, and not also its source, so that it prints once.
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A problem at a known place in an input file.
     #[error("{path}{}: {message}", location(*line, field.as_deref()))]
@@ -43,14 +43,23 @@ impl Error {
         Error::Parse {
             path: path.into(),
             line,
-            field: field.map(str::to_owned),
-            message: message.into(),
+            field: field.map(|f| clip(f, 80)),
+            message: clip(&message.into(), 600),
         }
     }
 
     pub fn invalid(message: impl Into<String>) -> Self {
         Error::Invalid(message.into())
     }
+}
+
+/// A message quoting a 30 MB cell or a header of 50,000 names stays readable.
+fn clip(s: &str, max: usize) -> String {
+    if s.chars().count() <= max {
+        return s.to_owned();
+    }
+    let kept: String = s.chars().take(max).collect();
+    format!("{kept}… ({} more characters)", s.chars().count() - max)
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -96,7 +96,25 @@ fn detect(path: &Path) -> Result<Kind> {
     } else if first.split_whitespace().count() == 12 && !first.contains(',') {
         Kind::CameraProfile
     } else if c0.parse::<f64>().is_ok() {
+        let rows = text.lines().filter(|l| !l.trim().is_empty()).count();
+        if rows != 11 {
+            return Err(Error::parse(
+                path,
+                Some(1),
+                None,
+                format!(
+                    "starts with numbers and has {rows} rows: not a DLT coefficient file (11 rows), and a DLTdv or Argus track file needs its header row (pt1_cam1_X,...), which names the points and cameras"
+                ),
+            ));
+        }
         Kind::DltCoefficients
+    } else if first.contains(';') || first.contains('\t') {
+        return Err(Error::parse(
+            path,
+            Some(1),
+            None,
+            "its fields are separated by semicolons or tabs; wingfit reads comma-separated files as DLTdv writes them",
+        ));
     } else {
         return Err(Error::parse(
             path,
@@ -108,7 +126,13 @@ fn detect(path: &Path) -> Result<Kind> {
     Ok(kind)
 }
 
+/// Summarises a file, read once: a pipe or a FIFO is summarised as a file is.
 pub fn summarise(path: &Path) -> Result<Summary> {
+    let bytes = crate::formats::read_bytes(path)?;
+    crate::formats::with_bytes(path, bytes, || summarise_read(path))
+}
+
+fn summarise_read(path: &Path) -> Result<Summary> {
     let kind = detect(path)?;
     let summary = match kind {
         Kind::DltdvXypts | Kind::ArgusXypts => {

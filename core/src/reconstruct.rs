@@ -181,7 +181,7 @@ pub struct Offsets {
 
 impl Offsets {
     fn get(&self, frame: usize, camera: usize) -> f64 {
-        // DLTdv writes one row per frame; a shorter file keeps its last row's offsets.
+        // One row per frame, or one row for the whole take (`apply_offsets` refuses others).
         self.rows
             .get(frame)
             .or(self.rows.last())
@@ -199,6 +199,13 @@ pub fn apply_offsets(tracks: &Tracks2d, offsets: &Offsets, rows: OffsetRows) -> 
         return Err(Error::invalid(format!(
             "the offsets have {} cameras but the 2D tracks have {}",
             offsets.n_cameras, tracks.n_cameras
+        )));
+    }
+    if offsets.rows.len() != 1 && offsets.rows.len() < tracks.n_frames {
+        return Err(Error::invalid(format!(
+            "the offsets cover {} of the capture's {} frames: give one row for the whole take, or one per frame",
+            offsets.rows.len(),
+            tracks.n_frames
         )));
     }
     let mut out = Tracks2d::new(
@@ -396,4 +403,54 @@ fn length_per_pixel(c: &Camera, x: [f64; 3]) -> f64 {
         ss += ((q[0] - uv[0]).powi(2) + (q[1] - uv[1]).powi(2)) / (h * h);
     }
     (ss / 3.0).sqrt().recip()
+}
+
+/// Digitised points of one camera outside its image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutsideImage {
+    pub camera: String,
+    pub image_size: [u32; 2],
+    pub outside: usize,
+    pub of: usize,
+    /// The first: (point name, frame, u, v).
+    pub first: (String, usize, f64, f64),
+}
+
+/// How far outside the image a digitised point may lie (pixels) before it is counted: a
+/// digitiser's cursor can sit a little past the edge, and conventions differ by half a pixel.
+pub const IMAGE_TOLERANCE_PX: f64 = 2.0;
+
+/// For each camera with a known image size, the measured points outside it: a sign of cameras in
+/// the wrong order, a wrong image size, or a corrupt file.
+pub fn outside_images(tracks: &Tracks2d, cameras: &[Camera]) -> Vec<OutsideImage> {
+    let mut out = Vec::new();
+    for (c, cam) in cameras.iter().enumerate().take(tracks.n_cameras) {
+        let Some([w, h]) = cam.image_size else {
+            continue;
+        };
+        let (lo, hi) = (-IMAGE_TOLERANCE_PX, IMAGE_TOLERANCE_PX);
+        let (mut n, mut of, mut first) = (0, 0, None);
+        for p in 0..tracks.n_points() {
+            for f in 0..tracks.n_frames {
+                let Some([u, v]) = tracks.get(p, c, f) else {
+                    continue;
+                };
+                of += 1;
+                if u < lo || v < lo || u > w as f64 + hi || v > h as f64 + hi {
+                    n += 1;
+                    first.get_or_insert((tracks.point_names[p].clone(), f, u, v));
+                }
+            }
+        }
+        if let Some(first) = first {
+            out.push(OutsideImage {
+                camera: cam.name.clone(),
+                image_size: [w, h],
+                outside: n,
+                of,
+                first,
+            });
+        }
+    }
+    out
 }

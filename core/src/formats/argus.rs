@@ -18,7 +18,7 @@ pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
 }
 
 pub(crate) fn xypts_from_table(path: &Path, t: &table::Table) -> Result<Tracks2d> {
-    let mut names: Vec<String> = Vec::new();
+    let mut names = dltdv::Names::default();
     let mut cols = Vec::with_capacity(t.header.len());
     for h in &t.header {
         let (name, cam, axis) = dltdv::split_camera_column(h, "_cam_").ok_or_else(|| {
@@ -29,9 +29,9 @@ pub(crate) fn xypts_from_table(path: &Path, t: &table::Table) -> Result<Tracks2d
                 "expected an Argus column such as track1_cam_1_x",
             )
         })?;
-        cols.push((dltdv::intern(&mut names, name), cam, axis));
+        cols.push((names.id(name), cam, axis));
     }
-    dltdv::tracks_from_columns(path, t, names, &cols)
+    dltdv::tracks_from_columns(path, t, names.names, &cols)
 }
 
 #[cfg(test)]

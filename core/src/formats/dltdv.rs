@@ -35,13 +35,29 @@ impl HeaderStyle {
     }
 }
 
-/// Index of `name` in `names`, appending it when new.
-pub(crate) fn intern(names: &mut Vec<String>, name: &str) -> usize {
-    names.iter().position(|n| n == name).unwrap_or_else(|| {
-        names.push(name.to_owned());
-        names.len() - 1
-    })
+/// Point names in the order a header first names them, looked up by hash: a header of 50,000
+/// points parses in linear time.
+#[derive(Default)]
+pub(crate) struct Names {
+    pub names: Vec<String>,
+    index: std::collections::HashMap<String, usize>,
 }
+
+impl Names {
+    /// The index of `name`, appending it when new.
+    pub fn id(&mut self, name: &str) -> usize {
+        if let Some(&i) = self.index.get(name) {
+            return i;
+        }
+        self.names.push(name.to_owned());
+        self.index.insert(name.to_owned(), self.names.len() - 1);
+        self.names.len() - 1
+    }
+}
+
+/// More cameras than any capture rig has: a header naming camera 10,000,000 is refused before
+/// anything is sized by it.
+pub(crate) const MAX_CAMERAS: usize = 1024;
 
 /// Splits `<name><marker><k>_<axis>` (marker `_cam` for DLTdv, `_cam_` for Argus) into (name,
 /// camera 0-based, axis 0 for X/U or 1 for Y/V).
@@ -58,7 +74,7 @@ pub(crate) fn split_camera_column<'a>(
         "Y" | "V" => 1,
         _ => return None,
     };
-    (cam >= 1 && !name.is_empty()).then_some((name, cam - 1, axis))
+    (cam >= 1 && cam <= MAX_CAMERAS && !name.is_empty()).then_some((name, cam - 1, axis))
 }
 
 pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
@@ -66,7 +82,7 @@ pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
 }
 
 pub(crate) fn xypts_from_table(path: &Path, t: &table::Table) -> Result<Tracks2d> {
-    let mut names = Vec::new();
+    let mut names = Names::default();
     let mut cols = Vec::with_capacity(t.header.len());
     for h in &t.header {
         let (name, cam, axis) = split_camera_column(h, "_cam").ok_or_else(|| {
@@ -74,12 +90,12 @@ pub(crate) fn xypts_from_table(path: &Path, t: &table::Table) -> Result<Tracks2d
                 path,
                 Some(1),
                 Some(h),
-                "expected a DLTdv xypts column such as pt1_cam1_X or wrist_cam1_U",
+                format!("expected a DLTdv xypts column such as pt1_cam1_X or wrist_cam1_U (cameras 1 to {MAX_CAMERAS})"),
             )
         })?;
-        cols.push((intern(&mut names, name), cam, axis));
+        cols.push((names.id(name), cam, axis));
     }
-    tracks_from_columns(path, t, names, &cols)
+    tracks_from_columns(path, t, names.names, &cols)
 }
 
 /// Builds 2D tracks from parsed columns (point, camera, axis), checking that every point has both
@@ -99,10 +115,10 @@ pub(crate) fn tracks_from_columns(
             "the header names no columns",
         ));
     }
-    let mut slot = vec![None; names.len() * n_cams * 2];
-    for (k, &(p, c, a)) in cols.iter().enumerate() {
-        let s = &mut slot[(p * n_cams + c) * 2 + a];
-        if s.is_some() {
+    // Every (point, camera, axis) once: checked by hash before anything is sized by the header.
+    let mut at = std::collections::HashMap::with_capacity(cols.len());
+    for (k, &col) in cols.iter().enumerate() {
+        if at.insert(col, k).is_some() {
             return Err(Error::parse(
                 path,
                 Some(1),
@@ -110,23 +126,26 @@ pub(crate) fn tracks_from_columns(
                 "this column appears twice",
             ));
         }
-        *s = Some(k);
     }
-    if let Some(i) = slot.iter().position(Option::is_none) {
-        let (p, c, a) = (i / (2 * n_cams), (i / 2) % n_cams, i % 2);
-        return Err(Error::parse(
-            path,
-            Some(1),
-            None,
-            format!(
-                "point `{}` has no {} column for camera {} (the file has {n_cams} cameras)",
-                names[p],
-                ["X/U", "Y/V"][a],
-                c + 1
-            ),
-        ));
+    let wanted = (0..names.len())
+        .flat_map(|p| (0..n_cams).flat_map(move |c| [(p, c, 0), (p, c, 1)]));
+    let mut slot = Vec::with_capacity(cols.len());
+    for (p, c, a) in wanted {
+        let Some(&k) = at.get(&(p, c, a)) else {
+            return Err(Error::parse(
+                path,
+                Some(1),
+                None,
+                format!(
+                    "point `{}` has no {} column for camera {} (the file has {n_cams} cameras)",
+                    names[p],
+                    ["X/U", "Y/V"][a],
+                    c + 1
+                ),
+            ));
+        };
+        slot.push(k);
     }
-    let slot: Vec<usize> = slot.into_iter().flatten().collect();
     let mut tracks = Tracks2d::new(names, n_cams, t.rows.len());
     for (f, row) in t.rows.iter().enumerate() {
         for p in 0..tracks.n_points() {
@@ -183,7 +202,7 @@ fn split_suffix(col: &str) -> Option<(&str, &str)> {
 /// not say otherwise (wingfit's provenance file does, see `provenance::read_3d`).
 pub fn read_xyzpts(path: &Path, xyzres: Option<&Path>) -> Result<Tracks3d> {
     let t = table::read(path, true)?;
-    let mut names = Vec::new();
+    let mut interned = Names::default();
     let mut slot: Vec<[Option<usize>; 3]> = Vec::new();
     for (k, h) in t.header.iter().enumerate() {
         let bad = || {
@@ -201,8 +220,8 @@ pub fn read_xyzpts(path: &Path, xyzres: Option<&Path>) -> Result<Tracks3d> {
             "Z" => 2,
             _ => return Err(bad()),
         };
-        let p = intern(&mut names, name);
-        if slot.len() < names.len() {
+        let p = interned.id(name);
+        if slot.len() < interned.names.len() {
             slot.push([None; 3]);
         }
         if slot[p][a].replace(k).is_some() {
@@ -214,6 +233,7 @@ pub fn read_xyzpts(path: &Path, xyzres: Option<&Path>) -> Result<Tracks3d> {
             ));
         }
     }
+    let names = interned.names;
     let mut cols = Vec::with_capacity(names.len());
     for (p, s) in slot.iter().enumerate() {
         match s {
@@ -430,6 +450,9 @@ pub fn attach_xyzci(path: &Path, tracks: &mut Tracks3d) -> Result<()> {
     Ok(())
 }
 
+/// A camera started more than a million frames apart from the others is not one capture.
+pub const MAX_OFFSET_FRAMES: f64 = 1e6;
+
 pub fn read_offsets(path: &Path) -> Result<Offsets> {
     let t = table::read(path, true)?;
     for (k, h) in t.header.iter().enumerate() {
@@ -442,13 +465,31 @@ pub fn read_offsets(path: &Path) -> Result<Offsets> {
             ));
         }
     }
-    let mut rows = t.rows;
-    for r in &mut rows {
-        // DLTdv writes a missing offset as 0; accept NaN the same way.
-        for v in r.iter_mut().filter(|v| v.is_nan()) {
-            *v = 0.0;
+    if t.rows.is_empty() {
+        return Err(Error::parse(
+            path,
+            None,
+            None,
+            "has a header but no rows: give one row of offsets for the whole take, or one per frame",
+        ));
+    }
+    // DLTdv writes every offset, 0 where a camera is in step; a missing or absurd one is a
+    // corrupt file, not a zero.
+    for (r, row) in t.rows.iter().enumerate() {
+        for (c, v) in row.iter().enumerate() {
+            if !(v.is_finite() && v.abs() <= MAX_OFFSET_FRAMES) {
+                return Err(Error::parse(
+                    path,
+                    Some(t.lines[r]),
+                    Some(&t.header[c]),
+                    format!(
+                        "`{v}` is not an offset: a camera's offset is a finite number of frames within ±{MAX_OFFSET_FRAMES}"
+                    ),
+                ));
+            }
         }
     }
+    let rows = t.rows;
     Ok(Offsets {
         n_cameras: t.header.len(),
         rows,

@@ -13,7 +13,10 @@ pub mod profile;
 pub mod provenance;
 mod table;
 
-use std::path::Path;
+use std::cell::RefCell;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::error::{Error, Result};
 
@@ -28,13 +31,126 @@ pub fn read_2d(path: &Path) -> Result<crate::tracks::Tracks2d> {
     }
 }
 
-pub(crate) fn read_text(path: &Path) -> Result<String> {
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+/// The largest input file read, in bytes (1 GiB unless the binary sets it: `--max-input-mb`).
+static INPUT_LIMIT: AtomicU64 = AtomicU64::new(1 << 30);
+
+pub fn set_input_limit(bytes: u64) {
+    INPUT_LIMIT.store(bytes, Ordering::Relaxed);
+}
+
+thread_local! {
+    /// An input already in memory, read in place of its path (see `with_text`).
+    static IN_MEMORY: RefCell<Option<(PathBuf, Vec<u8>)>> = const { RefCell::new(None) };
+}
+
+/// Runs `f` with `path` read from `bytes` instead of the file system: for a reader of a stream
+/// that cannot be read twice (`wingfit info` on a pipe), and for the fuzz tests.
+pub fn with_bytes<T>(path: &Path, bytes: Vec<u8>, f: impl FnOnce() -> T) -> T {
+    let before = IN_MEMORY.with(|m| m.replace(Some((path.to_owned(), bytes))));
+    let out = f();
+    IN_MEMORY.with(|m| *m.borrow_mut() = before);
+    out
+}
+
+/// The bytes of an input file, read once, up to the input limit.
+pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
+    if let Some(b) = IN_MEMORY.with(|m| {
+        m.borrow()
+            .as_ref()
+            .filter(|(p, _)| p == path)
+            .map(|(_, b)| b.clone())
+    }) {
+        return Ok(b);
+    }
+    let io = |error| Error::Io {
         path: path.to_owned(),
-        source,
+        error,
+    };
+    let limit = INPUT_LIMIT.load(Ordering::Relaxed);
+    let file = std::fs::File::open(path).map_err(io)?;
+    if file.metadata().is_ok_and(|m| m.is_dir()) {
+        return Err(Error::parse(path, None, None, "is a folder, not a file"));
+    }
+    let mut bytes = Vec::new();
+    let mut file = file.take(limit + 1);
+    // The first block tells a binary file (or /dev/zero) from text before the rest is read.
+    (&mut file).take(64 << 10).read_to_end(&mut bytes).map_err(io)?;
+    if sniff(&bytes).is_some() {
+        return Ok(bytes);
+    }
+    file.read_to_end(&mut bytes).map_err(io)?;
+    if bytes.len() as u64 > limit {
+        return Err(Error::parse(
+            path,
+            None,
+            None,
+            format!(
+                "is larger than the input limit of {} MB (raise it with --max-input-mb)",
+                limit >> 20
+            ),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// What a file that is not one of the text tables wingfit reads appears to be, from its first
+/// bytes: so that a C3D or TRC file is named, not reported as a parse error on line 1.
+pub fn sniff(bytes: &[u8]) -> Option<&'static str> {
+    let head = &bytes[..bytes.len().min(512)];
+    // C3D: byte 2 of the header is 0x50 (the parameter block's key), byte 1 its block number.
+    if head.len() >= 512 && head[1] == 0x50 && (1..=127).contains(&head[0]) {
+        return Some(
+            "this is a C3D motion-capture file; wingfit does not read C3D yet: export its points as a TRC or DLTdv xyzpts CSV (ezc3d, Mokka or Vicon Nexus can)",
+        );
+    }
+    if head.starts_with(b"PathFileType") {
+        return Some(
+            "this is a TRC marker file (OpenSim/Motion Analysis); wingfit does not read TRC yet: convert it to a DLTdv xyzpts CSV (one pt_X,pt_Y,pt_Z column triple per marker)",
+        );
+    }
+    if head.starts_with(b"\xff\xfe") || head.starts_with(b"\xfe\xff") {
+        return Some("UTF-16 text (save it as UTF-8)");
+    }
+    for (magic, what) in [
+        (&b"\x89PNG"[..], "a PNG image"),
+        (b"\xff\xd8\xff", "a JPEG image"),
+        (b"glTF", "a binary glTF (glb) file"),
+        (b"PK\x03\x04", "a zip archive (an .xlsx workbook, say)"),
+        (b"\xd0\xcf\x11\xe0", "an old Excel/Office file"),
+        (b"%PDF", "a PDF"),
+        (b"MATLAB", "a MATLAB .mat file (save the table as CSV from MATLAB)"),
+        (b"\x1f\x8b", "a gzip file (decompress it first)"),
+    ] {
+        if head.starts_with(magic) {
+            return Some(what);
+        }
+    }
+    if head.contains(&0) {
+        return Some("a binary file, not text");
+    }
+    None
+}
+
+pub(crate) fn read_text(path: &Path) -> Result<String> {
+    let bytes = read_bytes(path)?;
+    if let Some(what) = sniff(&bytes) {
+        let what = if what.starts_with("this is") {
+            what.to_owned()
+        } else {
+            format!("this is {what}; wingfit reads text files (CSV, TOML)")
+        };
+        return Err(Error::parse(path, None, None, what));
+    }
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        Error::parse(
+            path,
+            Some(line),
+            None,
+            "the file is not UTF-8 text (save it as UTF-8; Latin-1 or UTF-16 files are not read)",
+        )
     })?;
-    let text = String::from_utf8(bytes)
-        .map_err(|_| Error::parse(path, None, None, "the file is not UTF-8 text"))?;
     Ok(text
         .strip_prefix('\u{feff}')
         .map(str::to_owned)

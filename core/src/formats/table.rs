@@ -11,6 +11,9 @@ pub(crate) struct Table {
     pub lines: Vec<usize>,
 }
 
+/// The largest magnitude a cell may hold.
+pub(crate) const MAX_MAGNITUDE: f64 = 1e12;
+
 /// Reads a comma-separated numeric table. `NaN` (any case) and empty cells are missing values;
 /// anything else that is not a number is an error naming the line and the column.
 pub(crate) fn read(path: &Path, has_header: bool) -> Result<Table> {
@@ -37,7 +40,29 @@ pub(crate) fn parse(path: &Path, text: &str, has_header: bool) -> Result<Table> 
         if rec.iter().all(str::is_empty) {
             continue;
         }
+        if header.is_none() && width.is_none() && rec.len() == 1 {
+            for (sep, name) in [(';', "semicolons"), ('\t', "tabs")] {
+                if rec[0].contains(sep) {
+                    return Err(Error::parse(
+                        path,
+                        Some(line),
+                        None,
+                        format!(
+                            "its fields are separated by {name}; wingfit reads comma-separated files as DLTdv writes them (save it as CSV with commas, and points as decimal points)"
+                        ),
+                    ));
+                }
+            }
+        }
         if has_header && header.is_none() {
+            if rec.iter().all(|c| c.parse::<f64>().is_ok()) {
+                return Err(Error::parse(
+                    path,
+                    Some(line),
+                    None,
+                    "the first row is numbers, not a header: this file needs its header row (DLTdv and Argus files begin with one, such as pt1_cam1_X,pt1_cam1_Y,...), which names the points and cameras",
+                ));
+            }
             header = Some(rec.iter().map(str::to_owned).collect());
             width = Some(rec.len());
             continue;
@@ -57,21 +82,35 @@ pub(crate) fn parse(path: &Path, text: &str, has_header: bool) -> Result<Table> 
         }
         let mut row = Vec::with_capacity(w);
         for (k, cell) in rec.iter().enumerate() {
+            let field = || {
+                header
+                    .as_ref()
+                    .map_or_else(|| format!("column {}", k + 1), |h| h[k].clone())
+            };
             let v = if cell.is_empty() || cell.eq_ignore_ascii_case("nan") {
                 f64::NAN
             } else {
                 cell.parse::<f64>().map_err(|_| {
-                    let field = header
-                        .as_ref()
-                        .map_or_else(|| format!("column {}", k + 1), |h| h[k].clone());
                     Error::parse(
                         path,
                         Some(line),
-                        Some(&field),
+                        Some(&field()),
                         format!("`{cell}` is not a number"),
                     )
                 })?
             };
+            // Infinities, and magnitudes no coordinate, residual, coefficient or offset has,
+            // are a corrupt cell: refused, not dropped as a missing value.
+            if v.is_infinite() || v.abs() > MAX_MAGNITUDE {
+                return Err(Error::parse(
+                    path,
+                    Some(line),
+                    Some(&field()),
+                    format!(
+                        "`{cell}` is not a plausible value (wingfit reads finite numbers within ±{MAX_MAGNITUDE:e}; NaN or an empty cell marks a missing one)"
+                    ),
+                ));
+            }
             row.push(v);
         }
         rows.push(row);
