@@ -21,8 +21,13 @@ pub fn run(a: Args) -> Result<()> {
             a.session.display()
         );
     };
-    let out = session_cameras(&session, &dltdv::read_coefficients(dlt)?)
-        .with_context(|| format!("{} (DLT coefficients {})", a.session.display(), dlt.display()))?;
+    let out = session_cameras(&session, &dltdv::read_coefficients(dlt)?).with_context(|| {
+        format!(
+            "{} (DLT coefficients {})",
+            a.session.display(),
+            dlt.display()
+        )
+    })?;
     if a.json {
         outln!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());

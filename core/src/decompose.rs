@@ -78,13 +78,23 @@ pub fn decompose(dlt: &Dlt) -> Result<Decomposition> {
     }
     let scale = k[(2, 2)];
     let k = k / scale;
+    // A real camera has two focal lengths of the same order; a rank-deficient 3x3 part of the DLT
+    // gives one of zero and a pixel aspect of 1e17.
+    let (fx, fy) = (k[(0, 0)], k[(1, 1)]);
+    if !(k.iter().all(|v| v.is_finite())
+        && fx > 0.0
+        && fy > 0.0
+        && fx / fy < 100.0
+        && fy / fx < 100.0)
+    {
+        return Err(Error::invalid(format!(
+            "its DLT coefficients are not a camera: focal lengths {fx:.3e} and {fy:.3e} px (a rank-deficient or corrupt coefficient column?)"
+        )));
+    }
     let p4 = p.column(3).into_owned();
-    let t = (k * scale)
-        .try_inverse()
-        .map(|ki| ki * p4)
-        .ok_or_else(|| {
-            Error::invalid("its DLT coefficients give a singular camera matrix (no focal length)")
-        })?;
+    let t = (k * scale).try_inverse().map(|ki| ki * p4).ok_or_else(|| {
+        Error::invalid("its DLT coefficients give a singular camera matrix (no focal length)")
+    })?;
     let centre = -(r.transpose() * t);
     let to = |a: Matrix3<f64>| std::array::from_fn(|i| std::array::from_fn(|j| a[(i, j)]));
     Ok(Decomposition {
@@ -328,7 +338,8 @@ pub fn camera_report(cam: &crate::camera::Camera, metres_per_unit: f64) -> Resul
             cam.name
         ))
     })?;
-    let dec = decompose(&corner).map_err(|e| Error::invalid(format!("camera {}: {e}", cam.name)))?;
+    let dec =
+        decompose(&corner).map_err(|e| Error::invalid(format!("camera {}: {e}", cam.name)))?;
     let (rms, max) = pinhole_error(&corner, &dec, &view_points(&dec, size));
     let mut blender = blender_camera(&dec, size);
     blender.location = blender.location.map(|x| x * metres_per_unit);

@@ -127,8 +127,8 @@ pub(crate) fn tracks_from_columns(
             ));
         }
     }
-    let wanted = (0..names.len())
-        .flat_map(|p| (0..n_cams).flat_map(move |c| [(p, c, 0), (p, c, 1)]));
+    let wanted =
+        (0..names.len()).flat_map(|p| (0..n_cams).flat_map(move |c| [(p, c, 0), (p, c, 1)]));
     let mut slot = Vec::with_capacity(cols.len());
     for (p, c, a) in wanted {
         let Some(&k) = at.get(&(p, c, a)) else {

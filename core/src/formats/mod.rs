@@ -74,7 +74,10 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
     let mut bytes = Vec::new();
     let mut file = file.take(limit + 1);
     // The first block tells a binary file (or /dev/zero) from text before the rest is read.
-    (&mut file).take(64 << 10).read_to_end(&mut bytes).map_err(io)?;
+    (&mut file)
+        .take(64 << 10)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
     if sniff(&bytes).is_some() {
         return Ok(bytes);
     }
@@ -118,7 +121,10 @@ pub fn sniff(bytes: &[u8]) -> Option<&'static str> {
         (b"PK\x03\x04", "a zip archive (an .xlsx workbook, say)"),
         (b"\xd0\xcf\x11\xe0", "an old Excel/Office file"),
         (b"%PDF", "a PDF"),
-        (b"MATLAB", "a MATLAB .mat file (save the table as CSV from MATLAB)"),
+        (
+            b"MATLAB",
+            "a MATLAB .mat file (save the table as CSV from MATLAB)",
+        ),
         (b"\x1f\x8b", "a gzip file (decompress it first)"),
     ] {
         if head.starts_with(magic) {
