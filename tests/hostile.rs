@@ -26,9 +26,8 @@ fn refused(args: &[&str], dir: &Path, expect: &[&str]) -> String {
 /// A copy of the sample capture's files in `dir`, with a session whose rig path is absolute;
 /// `cameras` keeps its [[camera]] tables (without footage), `xypts` edits the 2D tracks.
 fn sample_copy(dir: &Path, cameras: bool, xypts: impl FnOnce(String) -> String) -> PathBuf {
-    for f in ["cal_dltCoefs.csv"] {
-        std::fs::copy(Path::new(SAMPLE).join(f), dir.join(f)).unwrap();
-    }
+    let coefs = "cal_dltCoefs.csv";
+    std::fs::copy(Path::new(SAMPLE).join(coefs), dir.join(coefs)).unwrap();
     let xy = std::fs::read_to_string(Path::new(SAMPLE).join("trial_xypts.csv")).unwrap();
     std::fs::write(dir.join("trial_xypts.csv"), xypts(xy)).unwrap();
     let text = std::fs::read_to_string(Path::new(SAMPLE).join("session.toml")).unwrap();
@@ -442,4 +441,30 @@ fn a_camera_whose_coefficients_are_degenerate_is_named() {
         dir.path(),
         &["session.toml", "camera side", "not a camera"],
     );
+}
+
+#[test]
+fn real_c3d_and_trc_files_are_named_as_what_they_are() {
+    for (folder, ext, says) in [
+        ("c3d", "c3d", "this is a C3D motion-capture file"),
+        ("trc", "trc", "this is a TRC marker file"),
+    ] {
+        let Some(dir) = common::data(folder) else {
+            return;
+        };
+        let mut seen = 0;
+        for e in std::fs::read_dir(&dir).unwrap().flatten() {
+            let p = e.path();
+            let is = p.extension().is_some_and(|x| x.eq_ignore_ascii_case(ext));
+            if !is || std::fs::metadata(&p).unwrap().len() == 0 {
+                continue;
+            }
+            let o = run(&["info", p.to_str().unwrap()]);
+            let err = stderr(&o);
+            assert_eq!(o.status.code(), Some(1), "{err}");
+            assert!(err.contains(says), "{}: {err}", p.display());
+            seen += 1;
+        }
+        assert!(seen >= 4, "{seen} {ext} files in {}", dir.display());
+    }
 }

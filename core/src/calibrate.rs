@@ -220,7 +220,8 @@ fn check_image_spread(us: &[[f64; 2]]) -> Result<()> {
     let m = DMatrix::from_fn(us.len(), 2, |i, j| us[i][j] - c[j]);
     let sv = m.singular_values();
     let (max, min) = (sv.max(), sv.min());
-    if !(max > 1e-9 * (1.0 + c[0].abs() + c[1].abs())) {
+    // NaN spreads count as coinciding too.
+    if max.is_nan() || max <= 1e-9 * (1.0 + c[0].abs() + c[1].abs()) {
         return Err(Error::invalid(format!(
             "all {} image points coincide (at {:.2}, {:.2}); digitise each control point where it is",
             us.len(),

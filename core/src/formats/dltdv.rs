@@ -74,7 +74,7 @@ pub(crate) fn split_camera_column<'a>(
         "Y" | "V" => 1,
         _ => return None,
     };
-    (cam >= 1 && cam <= MAX_CAMERAS && !name.is_empty()).then_some((name, cam - 1, axis))
+    ((1..=MAX_CAMERAS).contains(&cam) && !name.is_empty()).then_some((name, cam - 1, axis))
 }
 
 pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
