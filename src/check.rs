@@ -20,41 +20,59 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<()> {
     let given = PathBuf::from(&a.output);
-    let (folder, manifest_path, _claim) = if given.is_dir() && !a.output.ends_with('/') {
+    // A folder's one manifest, or every command's manifest under a prefix.
+    let (folder, manifests, _claim) = if given.is_dir() && !a.output.ends_with('/') {
         let name = given
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         let claim = Claim::take(&folder_of(&given), &name, &a.output)?;
-        (given.clone(), given.join(FIT_MANIFEST), claim)
+        (given.clone(), vec![given.join(FIT_MANIFEST)], claim)
     } else {
         let (folder, name) = split_prefix(&a.output);
         // Taking the claim completes a commit its dead writer left unfinished.
         let claim = Claim::take(&folder, &name, &a.output)?;
-        let m = folder.join(format!("{name}manifest.json"));
-        (folder, m, claim)
+        let mut found: Vec<PathBuf> = std::fs::read_dir(&folder)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter_map(|e| e.file_name().into_string().ok())
+            .filter(|n| {
+                n.strip_prefix(&name)
+                    .and_then(|rest| rest.strip_suffix("-manifest.json"))
+                    .is_some_and(|cmd| ["reconstruct", "fill"].contains(&cmd))
+            })
+            .map(|n| folder.join(n))
+            .collect();
+        found.sort();
+        (folder, found, claim)
     };
-    if !manifest_path.is_file() {
+    if !manifests.iter().any(|m| m.is_file()) {
         anyhow::bail!(
             "{}: no manifest ({}), so it is not a whole wingfit output (an interrupted command, or one from before wingfit wrote manifests)",
             a.output,
-            manifest_path.display()
+            manifests.first().map_or_else(
+                || format!("{}COMMAND-manifest.json", a.output),
+                |m| m.display().to_string()
+            )
         );
     }
-    let m = Manifest::read(&manifest_path)?;
-    m.verify(&manifest_path, &folder)?;
-    if a.json {
-        outln!("{}", m.to_json().trim_end());
-    } else {
-        let bytes: u64 = m.files.iter().map(|f| f.bytes).sum();
-        outln!(
-            "{}: whole, {} files ({bytes} bytes) written by wingfit {} `{}` from {}",
-            a.output,
-            m.files.len(),
-            m.wingfit,
-            m.command,
-            m.source
-        );
+    for path in &manifests {
+        let m = Manifest::read(path)?;
+        m.verify(path, &folder)?;
+        if a.json {
+            outln!("{}", m.to_json().trim_end());
+        } else {
+            let bytes: u64 = m.files.iter().map(|f| f.bytes).sum();
+            outln!(
+                "{}: whole, {} files ({bytes} bytes) written by wingfit {} `{}` from {}",
+                a.output,
+                m.files.len(),
+                m.wingfit,
+                m.command,
+                m.source
+            );
+        }
     }
     Ok(())
 }

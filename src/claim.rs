@@ -179,6 +179,20 @@ pub fn recover(folder: &Path) -> Result<Vec<String>> {
             && pid != std::process::id()
             && !alive(pid)
         {
+            // An earlier output moved aside by a writer that died before the new one took its
+            // place goes back; anything else a dead writer left goes.
+            if let Some(i) = n.find(".wingfit-old-")
+                && n.starts_with('.')
+                && !folder.join(&n[1..i]).exists()
+            {
+                std::fs::rename(folder.join(n), folder.join(&n[1..i]))
+                    .with_context(|| format!("restoring {}", folder.join(&n[1..i]).display()))?;
+                done.push(format!(
+                    "restored {}, which process {pid} had moved aside",
+                    folder.join(&n[1..i]).display()
+                ));
+                continue;
+            }
             remove_any(&folder.join(n));
         }
     }
@@ -293,8 +307,12 @@ mod tests {
         .unwrap();
         std::fs::create_dir(d.join(format!(".fit.wingfit-new-{dead}"))).unwrap();
         std::fs::write(d.join(format!(".fit.wingfit-new-{dead}/x")), "x").unwrap();
+        // An earlier folder moved aside, its replacement never moved in: it comes back.
+        std::fs::create_dir(d.join(format!(".ov.wingfit-old-{dead}"))).unwrap();
         let done = recover(d).unwrap();
-        assert_eq!(done.len(), 1);
+        assert_eq!(done.len(), 2, "{done:?}");
+        assert!(d.join("ov").is_dir());
+        std::fs::remove_dir(d.join("ov")).unwrap();
         assert_eq!(std::fs::read_to_string(d.join("a.csv")).unwrap(), "new a");
         assert_eq!(std::fs::read_to_string(d.join("b.csv")).unwrap(), "new b");
         assert!(!d.join("stale.csv").exists());

@@ -9,7 +9,9 @@
 //!   entry in it is one its manifest lists: a folder of the user's own files is refused.
 //! - Files beside others under a prefix (`reconstruct`, `fill`) are staged as hidden temporary
 //!   files and renamed into place by a journal (`claim::Journal`) that the next writer completes
-//!   if this one dies between two renames; `PREFIXmanifest.json` goes last and lists them.
+//!   if this one dies between two renames; `PREFIXCOMMAND-manifest.json` goes last and lists
+//!   them (one per command, so that `fill` and `reconstruct` sharing a prefix keep each other's
+//!   files).
 //!
 //! Every output is claimed while written (`claim::Claim`). An output never replaces one of the
 //! command's inputs, nor a symbolic link, device, FIFO, folder or read-only file.
@@ -192,6 +194,11 @@ pub fn split_prefix(prefix: &str) -> (PathBuf, String) {
     }
 }
 
+/// The manifest of `command`'s files under a prefix's name part.
+pub fn prefix_manifest(name: &str, command: &str) -> String {
+    format!("{name}{command}-manifest.json")
+}
+
 impl Outputs {
     fn new(mode: Mode) -> Outputs {
         Outputs {
@@ -222,11 +229,12 @@ impl Outputs {
         );
     }
 
-    /// Files sharing `prefix`, listed in `PREFIXmanifest.json`, claimed from now until commit.
-    /// Files an earlier run's manifest lists that this run does not write are removed.
+    /// Files sharing `prefix`, listed in `PREFIXCOMMAND-manifest.json`, claimed from now until
+    /// commit. Files the same command's earlier manifest lists that this run does not write are
+    /// removed.
     pub fn prefix(prefix: &str, command: &str, source: &Path) -> Result<Outputs> {
         let (folder, name) = split_prefix(prefix);
-        let manifest = format!("{name}manifest.json");
+        let manifest = prefix_manifest(&name, command);
         let claim = Claim::take(&folder, &name, prefix)?;
         let mp = folder.join(&manifest);
         replaceable_file(&mp)?;
@@ -498,18 +506,28 @@ impl Outputs {
 }
 
 /// Swaps two folders in one step, so that a reader sees the one or the other, never neither.
+/// A file system without the exchange (an old NFS, say) gets the two renames of `swap_aside`.
 #[cfg(target_os = "linux")]
 fn exchange(a: &Path, b: &Path) -> Result<()> {
     use rustix::fs::{CWD, RenameFlags, renameat_with};
-    renameat_with(CWD, a, CWD, b, RenameFlags::EXCHANGE)
-        .map_err(std::io::Error::from)
-        .with_context(|| format!("swapping the new output folder in at {}", b.display()))
+    match renameat_with(CWD, a, CWD, b, RenameFlags::EXCHANGE) {
+        Ok(()) => Ok(()),
+        Err(e) if e == rustix::io::Errno::INVAL || e == rustix::io::Errno::NOSYS => {
+            swap_aside(a, b)
+        }
+        Err(e) => Err(std::io::Error::from(e))
+            .with_context(|| format!("swapping the new output folder in at {}", b.display())),
+    }
 }
 
-/// Without an atomic exchange, the earlier folder is moved aside first; a writer killed between
-/// the two renames leaves it under `.NAME.wingfit-old-PID`.
 #[cfg(not(target_os = "linux"))]
 fn exchange(a: &Path, b: &Path) -> Result<()> {
+    swap_aside(a, b)
+}
+
+/// The earlier folder is moved aside to `.NAME.wingfit-old-PID` first; a writer killed between
+/// the two renames leaves it there, and the next writer's `claim::recover` moves it back.
+fn swap_aside(a: &Path, b: &Path) -> Result<()> {
     let name = b
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())

@@ -468,3 +468,47 @@ fn real_c3d_and_trc_files_are_named_as_what_they_are() {
         assert!(seen >= 4, "{seen} {ext} files in {}", dir.display());
     }
 }
+
+#[test]
+fn fill_and_reconstruct_sharing_a_prefix_keep_each_others_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let prefix = format!("{}/r07_", d.display());
+    let xy = format!("{SAMPLE}/trial_xypts.csv");
+    let coefs = format!("{SAMPLE}/cal_dltCoefs.csv");
+    let o = run(&["fill", "--xypts", &xy, "--max-gap", "20", "--out", &prefix]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let filled = format!("{prefix}xypts.csv");
+    for ci in [true, false] {
+        let mut args = vec![
+            "reconstruct",
+            "--dlt",
+            &coefs,
+            "--xypts",
+            &filled,
+            "--out",
+            &prefix,
+        ];
+        if ci {
+            args.extend(["--ci", "--ci-draws", "20"]);
+        }
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let files = files_in(d);
+    for f in [
+        "r07_xypts.csv",
+        "r07_xyprovenance.csv",
+        "r07_fill-manifest.json",
+        "r07_xyzpts.csv",
+        "r07_reconstruct-manifest.json",
+    ] {
+        assert!(files.contains(&f.to_owned()), "{f} not in {files:?}");
+    }
+    // The second reconstruct, without intervals, removed the first one's.
+    assert!(!files.contains(&"r07_xyzCI.csv".to_owned()), "{files:?}");
+    let o = run(&["check", &prefix]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(out.matches(": whole,").count(), 2, "{out}");
+}

@@ -2,6 +2,9 @@
 //! - reconstruct 1,000,000 point-frames seen by 4 cameras in under 0.1 s;
 //! - fill gaps in 1,000,000 2D samples in under 0.1 s.
 //!
+//! and, for issue 11 (headers parse in linear time), an xypts file of 50,000 points x 2 cameras
+//! (200,000 columns, one row): 7.8 s before, when names were looked up one by one.
+//!
 //! Run with `cargo bench -p wingfit-core`.
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
@@ -90,5 +93,29 @@ fn bench_fill(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_reconstruct, bench_fill);
+fn bench_wide_header(c: &mut Criterion) {
+    let header: Vec<String> = (1..=50_000)
+        .flat_map(|p| {
+            (1..=2).flat_map(move |c| [format!("pt{p}_cam{c}_X"), format!("pt{p}_cam{c}_Y")])
+        })
+        .collect();
+    let text = format!(
+        "{}\n{}\n",
+        header.join(","),
+        vec!["1"; header.len()].join(",")
+    );
+    let path = std::path::Path::new("wide_xypts.csv");
+    let mut g = c.benchmark_group("capture");
+    g.sample_size(10);
+    g.bench_function("read an xypts of 50,000 points", |b| {
+        b.iter(|| {
+            wingfit_core::formats::with_bytes(path, text.clone().into_bytes(), || {
+                wingfit_core::formats::read_2d(path).expect("reads")
+            })
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_reconstruct, bench_fill, bench_wide_header);
 criterion_main!(benches);

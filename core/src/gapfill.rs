@@ -170,6 +170,32 @@ mod tests {
     }
 
     #[test]
+    fn a_spline_that_overflows_flags_nothing() {
+        // Values whose squares overflow (the readers refuse such cells; a Tracks2d built in code
+        // need not): the spline gives non-finite values, and no sample is flagged filled with one.
+        let mut vals: Vec<Option<f64>> = (0..30)
+            .map(|i| Some(if i % 2 == 0 { 1e300 } else { -1e300 }))
+            .collect();
+        for v in &mut vals[10..13] {
+            *v = None;
+        }
+        let mut t = track(&vals);
+        let opts = FillOptions {
+            max_gap: 5,
+            replace_measured: true,
+            ..Default::default()
+        };
+        let _ = fill_gaps(&mut t, &opts, &Silent);
+        for f in 0..30 {
+            let p = t.provenance(0, 0, f);
+            if matches!(p, Provenance::Filled | Provenance::Smoothed) {
+                let v = t.get(0, 0, f).unwrap();
+                assert!(v.iter().all(|x| x.is_finite()), "frame {f}: {p:?} {v:?}");
+            }
+        }
+    }
+
+    #[test]
     fn fills_short_interior_gaps_only() {
         let mut vals: Vec<Option<f64>> = (0..40).map(|i| Some((i as f64 * 0.2).sin())).collect();
         vals[0] = None; // leading: never extrapolated
