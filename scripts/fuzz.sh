@@ -6,4 +6,4 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export WINGFIT_FUZZ_CASES="${WINGFIT_FUZZ_CASES:-1000000}"
-cargo test --release --test fuzz_readers -- --nocapture --test-threads=1 2>&1 | grep -E '^fuzz |test result|panicked|FAILED'
+cargo test --release --test fuzz_readers -- --nocapture --test-threads=1 2>&1 | grep -oE 'fuzz .*|test result.*|panicked.*|FAILED.*'

@@ -20,7 +20,8 @@ pub struct BodyFrame {
     pub up: [f64; 3],
     pub forward: [f64; 3],
     pub left: [f64; 3],
-    /// Where `forward` comes from: `session` (`[body] forward`) or `travel` (the direction of travel).
+    /// Where `forward` comes from: `session` (`[body] forward`), `travel` (the direction of
+    /// travel) or `hip and shoulder markers` (a bird that does not travel).
     pub forward_source: &'static str,
     /// Whether the reference travels at least `travel_threshold_m_s`: flight speed and descent are
     /// reported only then (a bird in a wind tunnel or hovering does not travel).
@@ -46,11 +47,45 @@ pub struct BodyFrame {
     fps: f64,
 }
 
+/// The median horizontal hip-to-shoulder direction over the frames that see both, when there are
+/// enough of them, the two are at least `MIN_HIP_SHOULDER_M` apart horizontally, and the direction
+/// holds (its frames agree within `MAX_HIP_SHOULDER_SPREAD_DEG`).
+fn hip_to_shoulder(markers: &Markers, up: V3) -> Option<V3> {
+    let dirs: Vec<V3> = (0..markers.n_frames)
+        .filter_map(|f| {
+            let d = markers.get("shoulder", f)? - markers.get("hip", f)?;
+            let h = d - up * d.dot(&up);
+            (h.norm() >= MIN_HIP_SHOULDER_M).then(|| h.normalize())
+        })
+        .collect();
+    if dirs.len() < crate::wing::MIN_FRAMES {
+        return None;
+    }
+    let mean = dirs.iter().sum::<V3>();
+    if mean.norm() < 1e-9 {
+        return None;
+    }
+    let mean = mean.normalize();
+    let mut off: Vec<f64> = dirs
+        .iter()
+        .map(|d| d.dot(&mean).clamp(-1.0, 1.0).acos().to_degrees())
+        .collect();
+    off.sort_by(f64::total_cmp);
+    (off[off.len() / 2] <= MAX_HIP_SHOULDER_SPREAD_DEG).then_some(mean)
+}
+
+/// Closer than this horizontally, hip and shoulder markers do not give a direction.
+const MIN_HIP_SHOULDER_M: f64 = 0.01;
+/// The median angle of a frame's hip-to-shoulder direction from their mean, beyond which the
+/// direction is too unsteady to be the body's axis.
+const MAX_HIP_SHOULDER_SPREAD_DEG: f64 = 20.0;
+
 impl BodyFrame {
     /// Fits the line to the shoulder marker (the study's choice), or else the hip. `forward`, when
     /// given (the session's `[body] forward`), replaces the direction of travel. A reference slower
-    /// than `travel_threshold_m_s` does not travel: without `forward` its direction is noise, and the
-    /// returned warning names the session key that fixes it.
+    /// than `travel_threshold_m_s` does not travel: without `forward` its direction is noise, so the
+    /// hip-to-shoulder direction is used when both markers are there, and otherwise the returned
+    /// warning names the session key that fixes it.
     pub fn fit(
         markers: &Markers,
         up: V3,
@@ -86,9 +121,18 @@ impl BodyFrame {
         let travels = speed >= travel_threshold_m_s;
         let horizontal = v - up * v.dot(&up);
         let mut warning = None;
-        let (forward, source) = match forward {
-            Some(f) => (f - up * f.dot(&up), "session"),
-            None => {
+        let along_body = (!travels && forward.is_none())
+            .then(|| hip_to_shoulder(markers, up))
+            .flatten();
+        let (forward, source) = match (forward, along_body) {
+            (Some(f), _) => (f - up * f.dot(&up), "session"),
+            (None, Some(f)) => {
+                warning = Some(format!(
+                    "the {reference} marker travels {speed:.2} m/s, under {travel_threshold_m_s:.2} m/s: the body's forward axis comes from the hip-to-shoulder direction, which leans toward the fitted wing's side by the shoulder's offset from the midline (set [body] forward in the session for an exact axis)"
+                ));
+                (f, "hip and shoulder markers")
+            }
+            (None, None) => {
                 if !travels {
                     warning = Some(format!(
                         "the {reference} marker travels {speed:.2} m/s, under {travel_threshold_m_s:.2} m/s (about a body length a second): its direction of travel is noise, so the body axes are too. Set the bird's forward axis in the session: [body] forward = \"+x\" (or -x, +y, -y, +z, -z, or [x, y, z])"
@@ -253,5 +297,48 @@ impl BodyFrame {
     /// A position relative to the moving reference, in body axes: the frozen view.
     pub fn frozen(&self, p: &V3, frame: usize) -> V3 {
         self.to_body(&(p - self.reference_at(frame)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tracks::Provenance;
+
+    /// A bird holding station, its hip 6 cm behind and 1.5 cm medial of its shoulder, both
+    /// jittering by a few millimetres; forward is +y.
+    fn hovering(hip: bool) -> Markers {
+        let n = 200;
+        let mut m = Markers::new(n);
+        let jitter = |f: usize, k: f64| 0.003 * ((f as f64) * k).sin();
+        let shoulder: Vec<Option<V3>> = (0..n)
+            .map(|f| Some(V3::new(0.015 + jitter(f, 0.7), jitter(f, 1.3), 1.0 + jitter(f, 0.4))))
+            .collect();
+        m.insert("shoulder", shoulder, vec![Provenance::Measured; n]);
+        if hip {
+            let h: Vec<Option<V3>> = (0..n)
+                .map(|f| Some(V3::new(jitter(f, 1.1), -0.06 + jitter(f, 0.9), 0.99)))
+                .collect();
+            m.insert("hip", h, vec![Provenance::Measured; n]);
+        }
+        m
+    }
+
+    #[test]
+    fn a_bird_holding_station_faces_along_its_hip_and_shoulder() {
+        let up = V3::z();
+        let (b, w) = BodyFrame::fit(&hovering(true), up, 250.0, None, 0.5).unwrap();
+        assert!(!b.travels);
+        assert_eq!(b.forward_source, "hip and shoulder markers");
+        let angle = V3::from(b.forward).dot(&V3::y()).acos().to_degrees();
+        // atan(1.5 / 6) = 14 degrees toward the wing's side, as the warning says.
+        assert!(angle < 16.0, "{angle} degrees from +y");
+        assert!(w.is_some_and(|w| w.contains("[body] forward")));
+        // The session's axis wins; without a hip, the direction of travel is noise and said so.
+        let (b, _) = BodyFrame::fit(&hovering(true), up, 250.0, Some(V3::y()), 0.5).unwrap();
+        assert_eq!(b.forward_source, "session");
+        let (b, w) = BodyFrame::fit(&hovering(false), up, 250.0, None, 0.5).unwrap();
+        assert_eq!(b.forward_source, "travel");
+        assert!(w.is_some_and(|w| w.contains("its direction of travel is noise")));
     }
 }
