@@ -9,6 +9,7 @@ use wingfit_core::session::{Input, Session};
 pub struct Args {
     /// The session file, with one [[camera]] table per DLT column.
     session: PathBuf,
+    /// Print the cameras as JSON (what `wingfit run` writes to cameras.json).
     #[arg(long)]
     json: bool,
 }

@@ -25,6 +25,7 @@ pub struct Args {
     fit_dir: PathBuf,
     #[arg(long, value_enum, default_value = "glb")]
     format: Format,
+    /// The file to write (written aside and renamed into place).
     #[arg(long)]
     out: PathBuf,
     /// Resample the animation at this rate (frames per second); default: the capture's.

@@ -1,13 +1,13 @@
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::Result;
 use clap::ValueEnum;
 use serde::Serialize;
-use wingfit_core::camera::Camera;
 use wingfit_core::formats::{dltdv, provenance};
-use wingfit_core::gapfill::{FillOptions, SeriesReport, fill_gaps};
+use wingfit_core::gapfill::FillOptions;
+use wingfit_core::pipeline::{FillSummary, Prepared, Sources, fill, prepare};
 use wingfit_core::progress::Progress;
-use wingfit_core::reconstruct::{CiOptions, OffsetRows, apply_offsets, bootstrap_ci, reconstruct};
+use wingfit_core::reconstruct::{CiOptions, OffsetRows, bootstrap_ci};
 use wingfit_core::spline::Degree;
 use wingfit_core::tracks::{LengthUnit, ProvenanceCounts, Tracks2d};
 
@@ -120,37 +120,9 @@ pub struct FillArgs {
     /// Output prefix: writes PREFIXxypts.csv and PREFIXxyprovenance.csv.
     #[arg(long)]
     out: String,
+    /// Print a JSON summary (the files written and what was filled).
     #[arg(long)]
     json: bool,
-}
-
-#[derive(Serialize)]
-pub struct FillSummary {
-    options: FillOptionsJson,
-    counts: ProvenanceCounts,
-    series: Vec<SeriesReport>,
-}
-
-#[derive(Serialize)]
-struct FillOptionsJson {
-    max_gap: usize,
-    degree: Degree,
-    smooth: Option<f64>,
-    replace_measured: bool,
-}
-
-fn fill(tracks: &mut Tracks2d, opts: &FillOptions, progress: &dyn Progress) -> Result<FillSummary> {
-    let series = fill_gaps(tracks, opts, progress)?;
-    Ok(FillSummary {
-        options: FillOptionsJson {
-            max_gap: opts.max_gap,
-            degree: opts.degree,
-            smooth: opts.smooth,
-            replace_measured: opts.replace_measured,
-        },
-        counts: tracks.counts(),
-        series,
-    })
 }
 
 fn add_xypts(out: &mut Outputs, prefix: &str, t: &Tracks2d) -> Result<()> {
@@ -217,109 +189,6 @@ struct PointSummary {
     mean_residual_px: f64,
 }
 
-/// 2D tracks turned into 3D: the steps `reconstruct` and `run` share.
-pub struct Prepared {
-    pub cameras: Vec<Camera>,
-    pub tracks: Tracks2d,
-    pub recon: wingfit_core::tracks::Tracks3d,
-    pub fill: Option<FillSummary>,
-}
-
-pub struct Inputs<'a> {
-    pub dlt: &'a Path,
-    pub xypts: &'a Path,
-    pub offsets: Option<(&'a Path, OffsetRows)>,
-    pub profile: Option<&'a Path>,
-    /// The session, when its `[[camera]]` tables name the cameras, their conventions and lenses.
-    pub session: Option<&'a wingfit_core::session::Session>,
-    pub convention: wingfit_core::camera::ImageConvention,
-    pub fill: Option<FillOptions>,
-    pub fps: Option<f64>,
-    /// Digitised points outside a camera's image are an error, not a warning.
-    pub strict: bool,
-}
-
-pub fn prepare(i: &Inputs, progress: &dyn Progress) -> Result<Prepared> {
-    let dlts = dltdv::read_coefficients(i.dlt)?;
-    let mut tracks = wingfit_core::formats::read_2d(i.xypts)?;
-    tracks.fps = i.fps;
-    if tracks.n_cameras < 2 {
-        bail!(
-            "{}: holds the tracks of {} camera; a 3D point needs two or more cameras that see it",
-            i.xypts.display(),
-            tracks.n_cameras
-        );
-    }
-    if dlts.len() != tracks.n_cameras {
-        bail!(
-            "{} has {} cameras but {} has coefficients for {}",
-            i.xypts.display(),
-            tracks.n_cameras,
-            i.dlt.display(),
-            dlts.len()
-        );
-    }
-    // A session's cameras carry their lenses, the capture's profile included.
-    let from_session = i.session.is_some_and(|s| !s.cameras.is_empty());
-    let mut cameras: Vec<Camera> = match i.session {
-        Some(s) if from_session => wingfit_core::lens::session_cameras(s, &dlts)?,
-        _ => dlts
-            .iter()
-            .enumerate()
-            .map(|(k, d)| {
-                let mut c = Camera::new(format!("cam{}", k + 1), *d);
-                c.convention = i.convention;
-                c
-            })
-            .collect(),
-    };
-    if let Some(p) = i.profile.filter(|_| !from_session) {
-        wingfit_core::lens::apply_profile(&mut cameras, p)?;
-    }
-    for o in wingfit_core::reconstruct::outside_images(&tracks, &cameras) {
-        let msg = format!(
-            "{}: camera {} has {} of its {} digitised points outside its {}x{} image by more than {} px (the first: {} in frame {} at ({:.1}, {:.1})); are the cameras in the DLT file's order, and its image size right?",
-            i.xypts.display(),
-            o.camera,
-            o.outside,
-            o.of,
-            o.image_size[0],
-            o.image_size[1],
-            wingfit_core::reconstruct::IMAGE_TOLERANCE_PX,
-            o.first.0,
-            o.first.1,
-            o.first.2,
-            o.first.3
-        );
-        if i.strict {
-            bail!("{msg} (--strict)");
-        }
-        eprintln!("warning: {msg}");
-    }
-    if let Some((o, rows)) = i.offsets {
-        let offsets = dltdv::read_offsets(o)?;
-        tracks = apply_offsets(&tracks, &offsets, rows)
-            .with_context(|| format!("applying {}", o.display()))?;
-    }
-    let fill = match &i.fill {
-        Some(opts) => Some(fill(&mut tracks, opts, progress)?),
-        None => None,
-    };
-    let recon = reconstruct(&cameras, &tracks, progress)?;
-    if (0..recon.n_points()).all(|p| recon.series(p).iter().all(|s| !s.is_present())) {
-        bail!(
-            "{}: no point is seen by two cameras in any frame, so nothing can be reconstructed in 3D",
-            i.xypts.display()
-        );
-    }
-    Ok(Prepared {
-        cameras,
-        tracks,
-        recon,
-        fill,
-    })
-}
-
 pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     let mut out = Outputs::prefix(&a.out, "reconstruct", &a.xypts)?;
     let convention = a.convention.convention();
@@ -332,8 +201,9 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         tracks,
         mut recon,
         fill: fill_summary,
+        warnings,
     } = prepare(
-        &Inputs {
+        &Sources {
             dlt: &a.dlt,
             xypts: &a.xypts,
             offsets: a.offsets.as_deref().map(|o| (o, rows)),
@@ -346,6 +216,9 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         },
         progress,
     )?;
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
     recon.units = LengthUnit::parse(&a.units).unwrap_or_default();
     if a.ci {
         let opts = CiOptions {

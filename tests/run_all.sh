@@ -17,7 +17,17 @@ fi
 # Blender as a module, in its own venv, and the system libraries it links.
 blender_libs=(libx11-6 libxrender1 libxfixes3 libxi6 libxkbcommon0 libxext6 libsm6 libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri)
 if ! dpkg -s "${blender_libs[@]}" >/dev/null 2>&1; then
-  apt-get update -qq && apt-get install -y -qq "${blender_libs[@]}" >/dev/null
+  # Installed only where this script may (as root, or with password-less sudo); elsewhere it
+  # stops with the command to run once.
+  if [[ $EUID -eq 0 ]]; then
+    apt-get update -qq && apt-get install -y -qq "${blender_libs[@]}" >/dev/null
+  elif sudo -n true 2>/dev/null; then
+    sudo apt-get update -qq && sudo apt-get install -y -qq "${blender_libs[@]}" >/dev/null
+  else
+    echo "Blender's system libraries are missing; install them once with:" >&2
+    echo "  sudo apt-get install -y ${blender_libs[*]}" >&2
+    exit 1
+  fi
 fi
 if [[ ! -x .venv-blender/bin/python ]]; then
   python3 -m venv .venv-blender

@@ -224,8 +224,8 @@ fn info_summarises_every_kind_of_file() {
 }
 
 #[test]
-fn every_subcommand_has_help() {
-    for sub in [
+fn every_subcommand_and_option_is_documented() {
+    let known = [
         "calibrate",
         "reconstruct",
         "fill",
@@ -234,10 +234,46 @@ fn every_subcommand_has_help() {
         "export",
         "overlay",
         "info",
+        "check",
         "synth",
-    ] {
+    ];
+    // The binary's own list: a new subcommand must join this test.
+    let top = String::from_utf8(run(&["--help"]).stdout).unwrap();
+    let listed: Vec<&str> = top
+        .split("Commands:")
+        .nth(1)
+        .unwrap()
+        .split("Options:")
+        .next()
+        .unwrap()
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .collect();
+    let mut want = known.to_vec();
+    want.sort();
+    let mut got = listed.clone();
+    got.sort();
+    assert_eq!(got, want);
+    for sub in known {
         let o = run(&[sub, "--help"]);
         assert!(o.status.success());
-        assert!(String::from_utf8_lossy(&o.stdout).contains("Usage: wingfit"));
+        let help = String::from_utf8_lossy(&o.stdout);
+        assert!(help.contains("Usage: wingfit"));
+        // Every option has a description: the line after its name is not another option.
+        let lines: Vec<&str> = help.lines().collect();
+        for (i, l) in lines.iter().enumerate() {
+            let t = l.trim_start();
+            let is_option = t.starts_with("--")
+                || (t.starts_with('-')
+                    && t.chars().nth(1).is_some_and(|c| c.is_ascii_alphabetic()));
+            if !is_option || l.len() - t.len() < 2 {
+                continue;
+            }
+            let inline = t.split("  ").skip(1).any(|s| !s.trim().is_empty());
+            let next = lines.get(i + 1).map_or("", |n| n.trim());
+            let below = !next.is_empty() && !next.starts_with("--");
+            assert!(inline || below, "wingfit {sub}: `{t}` has no description");
+        }
     }
 }

@@ -18,6 +18,7 @@ pub mod formats;
 pub mod gapfill;
 pub mod info;
 pub mod lens;
+pub mod pipeline;
 pub mod progress;
 pub mod reconstruct;
 pub mod session;

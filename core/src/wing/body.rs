@@ -312,7 +312,13 @@ mod tests {
         let mut m = Markers::new(n);
         let jitter = |f: usize, k: f64| 0.003 * ((f as f64) * k).sin();
         let shoulder: Vec<Option<V3>> = (0..n)
-            .map(|f| Some(V3::new(0.015 + jitter(f, 0.7), jitter(f, 1.3), 1.0 + jitter(f, 0.4))))
+            .map(|f| {
+                Some(V3::new(
+                    0.015 + jitter(f, 0.7),
+                    jitter(f, 1.3),
+                    1.0 + jitter(f, 0.4),
+                ))
+            })
             .collect();
         m.insert("shoulder", shoulder, vec![Provenance::Measured; n]);
         if hip {

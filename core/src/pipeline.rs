@@ -1,0 +1,414 @@
+//! The pipeline as a library: 2D tracks and DLT coefficients to 3D markers (`prepare`, what
+//! `reconstruct` and `run` share), and a session to its fitted wing (`Session::run`), writing
+//! nothing. What a fit directory holds is rendered here (`Run::fit_dir_files`); writing it
+//! atomically, exporting glb/usda and printing are the binary's.
+//!
+//! ```no_run
+//! use wingfit_core::pipeline::RunOptions;
+//! use wingfit_core::progress::Silent;
+//! use wingfit_core::session::Session;
+//!
+//! let session = Session::load("examples/sample/session.toml".as_ref())?;
+//! let run = session.run(&RunOptions::default(), &Silent)?;
+//! for b in &run.report().bones.bones {
+//!     println!("{} {:.1} mm", b.bone.as_str(), b.length_m * 1e3);
+//! }
+//! # Ok::<(), wingfit_core::Error>(())
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::V3;
+use crate::camera::{Camera, ImageConvention};
+use crate::error::{Error, Result};
+use crate::formats::{dltdv, fit_dir};
+use crate::gapfill::{FillOptions, SeriesReport, fill_gaps};
+use crate::progress::Progress;
+use crate::reconstruct::{IMAGE_TOLERANCE_PX, OffsetRows, apply_offsets, outside_images};
+use crate::session::{Input, Session, Solver};
+use crate::spline::Degree;
+use crate::tracks::{ProvenanceCounts, Tracks2d, Tracks3d};
+use crate::wing::fit::{FitOptions, FitResult, Report, fit};
+use crate::wing::markers::Markers;
+use crate::wing::rig::Rig;
+
+/// Where 2D tracks come from and how they are turned into 3D.
+pub struct Sources<'a> {
+    pub dlt: &'a Path,
+    pub xypts: &'a Path,
+    pub offsets: Option<(&'a Path, OffsetRows)>,
+    pub profile: Option<&'a Path>,
+    /// The session, when its `[[camera]]` tables name the cameras, their conventions and lenses.
+    pub session: Option<&'a Session>,
+    /// The image convention of cameras that no session describes.
+    pub convention: ImageConvention,
+    pub fill: Option<FillOptions>,
+    pub fps: Option<f64>,
+    /// Digitised points outside a camera's image are an error, not a warning.
+    pub strict: bool,
+}
+
+/// What gap filling did, for the JSON summaries.
+#[derive(Debug, Clone, Serialize)]
+pub struct FillSummary {
+    pub options: FillOptionsJson,
+    pub counts: ProvenanceCounts,
+    pub series: Vec<SeriesReport>,
+}
+
+/// The fill options as the summaries state them.
+#[derive(Debug, Clone, Serialize)]
+pub struct FillOptionsJson {
+    pub max_gap: usize,
+    pub degree: Degree,
+    pub smooth: Option<f64>,
+    pub replace_measured: bool,
+}
+
+/// Fills the gaps of `tracks` and says what it did.
+pub fn fill(
+    tracks: &mut Tracks2d,
+    opts: &FillOptions,
+    progress: &dyn Progress,
+) -> Result<FillSummary> {
+    let series = fill_gaps(tracks, opts, progress)?;
+    Ok(FillSummary {
+        options: FillOptionsJson {
+            max_gap: opts.max_gap,
+            degree: opts.degree,
+            smooth: opts.smooth,
+            replace_measured: opts.replace_measured,
+        },
+        counts: tracks.counts(),
+        series,
+    })
+}
+
+/// 2D tracks turned into 3D.
+pub struct Prepared {
+    pub cameras: Vec<Camera>,
+    /// The 2D tracks as reconstructed: resampled by the offsets, filled.
+    pub tracks: Tracks2d,
+    pub recon: Tracks3d,
+    pub fill: Option<FillSummary>,
+    /// What the caller should show the user (points outside an image, say).
+    pub warnings: Vec<String>,
+}
+
+fn context(e: Error, what: impl std::fmt::Display) -> Error {
+    Error::invalid(format!("{what}: {e}"))
+}
+
+/// Reads the coefficients and 2D tracks, builds the cameras, checks the points against their
+/// images, applies offsets, fills gaps and reconstructs.
+pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
+    let dlts = dltdv::read_coefficients(i.dlt)?;
+    let mut tracks = crate::formats::read_2d(i.xypts)?;
+    tracks.fps = i.fps;
+    if tracks.n_cameras < 2 {
+        return Err(Error::invalid(format!(
+            "{}: holds the tracks of {} camera; a 3D point needs two or more cameras that see it",
+            i.xypts.display(),
+            tracks.n_cameras
+        )));
+    }
+    if dlts.len() != tracks.n_cameras {
+        return Err(Error::invalid(format!(
+            "{} has {} cameras but {} has coefficients for {}",
+            i.xypts.display(),
+            tracks.n_cameras,
+            i.dlt.display(),
+            dlts.len()
+        )));
+    }
+    // A session's cameras carry their lenses, the capture's profile included.
+    let from_session = i.session.is_some_and(|s| !s.cameras.is_empty());
+    let mut cameras: Vec<Camera> = match i.session {
+        Some(s) if from_session => crate::lens::session_cameras(s, &dlts)?,
+        _ => dlts
+            .iter()
+            .enumerate()
+            .map(|(k, d)| {
+                let mut c = Camera::new(format!("cam{}", k + 1), *d);
+                c.convention = i.convention;
+                c
+            })
+            .collect(),
+    };
+    if let Some(p) = i.profile.filter(|_| !from_session) {
+        crate::lens::apply_profile(&mut cameras, p)?;
+    }
+    let mut warnings = Vec::new();
+    for o in outside_images(&tracks, &cameras) {
+        let msg = format!(
+            "{}: camera {} has {} of its {} digitised points outside its {}x{} image by more than {} px (the first: {} in frame {} at ({:.1}, {:.1})); are the cameras in the DLT file's order, and its image size right?",
+            i.xypts.display(),
+            o.camera,
+            o.outside,
+            o.of,
+            o.image_size[0],
+            o.image_size[1],
+            IMAGE_TOLERANCE_PX,
+            o.first.0,
+            o.first.1,
+            o.first.2,
+            o.first.3
+        );
+        if i.strict {
+            return Err(Error::invalid(format!("{msg} (--strict)")));
+        }
+        warnings.push(msg);
+    }
+    if let Some((o, rows)) = i.offsets {
+        let offsets = dltdv::read_offsets(o)?;
+        tracks = apply_offsets(&tracks, &offsets, rows)
+            .map_err(|e| context(e, format!("applying {}", o.display())))?;
+    }
+    let fill = match &i.fill {
+        Some(opts) => Some(fill(&mut tracks, opts, progress)?),
+        None => None,
+    };
+    let recon = crate::reconstruct::reconstruct(&cameras, &tracks, progress)?;
+    if (0..recon.n_points()).all(|p| recon.series(p).iter().all(|s| !s.is_present())) {
+        return Err(Error::invalid(format!(
+            "{}: no point is seen by two cameras in any frame, so nothing can be reconstructed in 3D",
+            i.xypts.display()
+        )));
+    }
+    Ok(Prepared {
+        cameras,
+        tracks,
+        recon,
+        fill,
+        warnings,
+    })
+}
+
+/// What `Session::run` may change of what the session says.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// In place of the session's solver.
+    pub solver: Option<Solver>,
+    /// In place of the session's rig, or where it names none.
+    pub rig: Option<PathBuf>,
+    /// Digitised points outside a camera's image are an error, not a warning.
+    pub strict: bool,
+}
+
+/// A session fitted: everything a fit directory is made from.
+pub struct Run {
+    pub session: Session,
+    pub rig: Rig,
+    pub rig_path: PathBuf,
+    pub markers: Markers,
+    /// The cameras, when the capture was reconstructed here from DLT coefficients.
+    pub cameras: Vec<Camera>,
+    pub result: FitResult,
+    /// What the caller should show the user before the report's own warnings.
+    pub warnings: Vec<String>,
+}
+
+impl Session {
+    /// Reconstructs (when the capture is 2D), fits the rig and returns the fit, writing nothing.
+    pub fn run(&self, opts: &RunOptions, progress: &dyn Progress) -> Result<Run> {
+        let rig_path = opts
+            .rig
+            .clone()
+            .or_else(|| self.rig.clone())
+            .ok_or_else(|| {
+                Error::invalid(format!(
+                    "{}: the session names no `rig`; add one, or give --rig",
+                    self.path.display()
+                ))
+            })?;
+        let rig = Rig::load(&rig_path)
+            .map_err(|e| context(e, format!("the rig of {}", self.path.display())))?;
+        let side = if self.mirror {
+            rig.side.mirrored()
+        } else {
+            rig.side
+        };
+        let (mut recon, cameras, warnings) = match &self.input {
+            Input::TwoD {
+                dlt,
+                xypts,
+                offsets,
+                profile,
+            } => {
+                let fill = FillOptions {
+                    max_gap: self.max_gap,
+                    smooth: self.smooth,
+                    replace_measured: self.smooth.is_some(),
+                    ..Default::default()
+                };
+                let p = prepare(
+                    &Sources {
+                        dlt,
+                        xypts,
+                        offsets: offsets.as_deref().map(|o| (o, OffsetRows::Master)),
+                        profile: profile.as_deref(),
+                        session: Some(self),
+                        convention: Default::default(),
+                        fill: Some(fill),
+                        fps: Some(self.fps),
+                        strict: opts.strict,
+                    },
+                    progress,
+                )?;
+                (p.recon, p.cameras, p.warnings)
+            }
+            Input::ThreeD { xyzpts } => (dltdv::read_xyzpts(xyzpts, None)?, Vec::new(), Vec::new()),
+        };
+        recon.units = self.units;
+        let markers = Markers::from_tracks(&recon, &self.markers)
+            .map_err(|e| context(e, self.path.display()))?;
+        let fit_opts = FitOptions {
+            forward: self.forward.map(V3::from),
+            max_gap: self.max_gap,
+            noise_m: self.noise_m(&recon, &cameras),
+            ..FitOptions::new(opts.solver.unwrap_or(self.solver), side)
+        };
+        let result = fit(&rig, &markers, V3::from(self.up), self.fps, &fit_opts)
+            .map_err(|e| context(e, format!("fitting {}", self.path.display())))?;
+        Ok(Run {
+            session: self.clone(),
+            rig,
+            rig_path,
+            markers,
+            cameras,
+            result,
+            warnings,
+        })
+    }
+
+    /// Each landmark's reconstruction noise in metres, for the fit's residual warnings.
+    fn noise_m(&self, recon: &Tracks3d, cameras: &[Camera]) -> BTreeMap<&'static str, f64> {
+        let mut noise = BTreeMap::new();
+        if cameras.is_empty() {
+            return noise;
+        }
+        let scale = recon.units.metres_per_unit();
+        for (p, v) in crate::reconstruct::noise(recon, cameras)
+            .into_iter()
+            .enumerate()
+        {
+            let landmark = self
+                .markers
+                .get(&recon.point_names[p])
+                .and_then(|l| crate::wing::rig::base_landmark(l));
+            if let (Some(l), true) = (landmark, v.is_finite()) {
+                noise.entry(l).or_insert(v * scale);
+            }
+        }
+        noise
+    }
+}
+
+impl Run {
+    /// report.json's content.
+    pub fn report(&self) -> Report<'_> {
+        self.result.report(&self.markers)
+    }
+
+    /// The files the run read: no output of it may replace one.
+    pub fn inputs(&self) -> Vec<PathBuf> {
+        let s = &self.session;
+        let rig_dir = self.rig_path.parent().unwrap_or(Path::new("."));
+        let mut v = vec![s.path.clone(), self.rig_path.clone()];
+        v.extend(self.rig.meshes.files().map(|f| rig_dir.join(f)));
+        match &s.input {
+            Input::TwoD {
+                dlt,
+                xypts,
+                offsets,
+                profile,
+            } => v.extend(
+                [Some(dlt), Some(xypts), offsets.as_ref(), profile.as_ref()]
+                    .into_iter()
+                    .flatten()
+                    .cloned(),
+            ),
+            Input::ThreeD { xyzpts } => v.push(xyzpts.clone()),
+        }
+        for c in &s.cameras {
+            v.extend(c.profile.iter().chain(&c.calibration).cloned());
+        }
+        v
+    }
+
+    /// The fit directory's files (name, bytes), all but wing.glb and wing.usda (the exporters
+    /// make them from these) and the manifest (written with them): the CSVs, report.json, a copy
+    /// of the rig and its meshes, and cameras.json when the session's cameras were used.
+    pub fn fit_dir_files(&self) -> Result<Vec<(String, Vec<u8>)>> {
+        let fps = self.session.fps;
+        let r = &self.result;
+        let render = |f: &dyn Fn(&mut Vec<u8>) -> std::io::Result<()>| -> Result<Vec<u8>> {
+            let mut b = Vec::new();
+            f(&mut b).map_err(|e| Error::invalid(format!("rendering the fit: {e}")))?;
+            Ok(b)
+        };
+        let mut files = vec![
+            (
+                "joints.csv".to_owned(),
+                render(&|w| fit_dir::write_joints(w, fps, &r.frames))?,
+            ),
+            (
+                "kinematics.csv".into(),
+                render(&|w| fit_dir::write_kinematics(w, fps, &r.angles))?,
+            ),
+            (
+                "feathers.csv".into(),
+                render(&|w| fit_dir::write_feathers(w, fps, &self.rig, &r.feathers))?,
+            ),
+            (
+                "markers.csv".into(),
+                render(&|w| fit_dir::write_markers(w, fps, &self.markers))?,
+            ),
+            (
+                "frozen.csv".into(),
+                render(&|w| fit_dir::write_frozen(w, fps, &self.markers, &r.body))?,
+            ),
+            (
+                "mesh.csv".into(),
+                render(&|w| fit_dir::write_mesh(w, fps, &r.mesh))?,
+            ),
+        ];
+        // The rig goes with the fit, so that the fit directory can be exported on its own.
+        let read = |p: &Path| {
+            std::fs::read(p).map_err(|error| Error::Io {
+                path: p.to_owned(),
+                error,
+            })
+        };
+        files.push(("rig.toml".into(), read(&self.rig_path)?));
+        let rig_dir = self.rig_path.parent().unwrap_or(Path::new("."));
+        for f in self.rig.meshes.files() {
+            files.push((f.to_owned(), read(&rig_dir.join(f))?));
+        }
+        // The session's cameras, for the exporters' camera nodes and prims.
+        if !self.session.cameras.is_empty() && !self.cameras.is_empty() {
+            let reports =
+                crate::decompose::session_reports(&self.session, &self.cameras).map_err(|e| {
+                    context(e, format!("the cameras of {}", self.session.path.display()))
+                })?;
+            let mut text = serde_json::to_string_pretty(&reports)
+                .map_err(|e| Error::invalid(format!("cameras.json: {e}")))?;
+            text.push('\n');
+            files.push(("cameras.json".into(), text.into_bytes()));
+        }
+        let mut json = serde_json::to_string_pretty(&self.report())
+            .map_err(|e| Error::invalid(format!("report.json: {e}")))?;
+        json.push('\n');
+        files.push(("report.json".into(), json.into_bytes()));
+        Ok(files)
+    }
+
+    /// Whether the session has `[[camera]]` tables that this run could not use (its capture is
+    /// 3D points).
+    pub fn cameras_unused(&self) -> bool {
+        !self.session.cameras.is_empty() && self.cameras.is_empty()
+    }
+}
