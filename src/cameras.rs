@@ -1,7 +1,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use wingfit_core::decompose::session_cameras;
+use wingfit_core::capture::decompose::session_cameras;
 use wingfit_core::formats::dltdv;
 use wingfit_core::session::{Input, Session};
 

@@ -4,12 +4,12 @@ use anyhow::Result;
 use clap::ValueEnum;
 use serde::Serialize;
 use wingfit_core::formats::{dltdv, provenance};
-use wingfit_core::gapfill::FillOptions;
+use wingfit_core::capture::gapfill::FillOptions;
 use wingfit_core::pipeline::{FillSummary, Prepared, Sources, fill, prepare};
 use wingfit_core::progress::Progress;
-use wingfit_core::reconstruct::{CiOptions, OffsetRows, bootstrap_ci};
-use wingfit_core::spline::Degree;
-use wingfit_core::tracks::{LengthUnit, ProvenanceCounts, Tracks2d};
+use wingfit_core::capture::reconstruct::{CiOptions, OffsetRows, bootstrap_ci};
+use wingfit_core::capture::spline::Degree;
+use wingfit_core::capture::tracks::{LengthUnit, ProvenanceCounts, Tracks2d};
 
 use crate::convention::ConventionArgs;
 use crate::output::Outputs;
@@ -173,7 +173,7 @@ struct Summary {
     frames: usize,
     fps: Option<f64>,
     units: &'static str,
-    image_convention: wingfit_core::camera::ImageConvention,
+    image_convention: wingfit_core::capture::camera::ImageConvention,
     undistorted: bool,
     reconstructed: ProvenanceCounts,
     per_point: Vec<PointSummary>,
@@ -276,7 +276,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                 reconstructed: present.len(),
                 filled: present
                     .iter()
-                    .filter(|x| x.provenance == wingfit_core::tracks::Provenance::Filled)
+                    .filter(|x| x.provenance == wingfit_core::capture::tracks::Provenance::Filled)
                     .count(),
                 mean_residual_px: present.iter().map(|x| x.residual).sum::<f64>()
                     / present.len().max(1) as f64,

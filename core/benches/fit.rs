@@ -12,7 +12,7 @@ use wingfit_core::V3;
 use wingfit_core::session::Solver;
 use wingfit_core::synth::Filming;
 use wingfit_core::synth::bird::{BirdOptions, fly};
-use wingfit_core::tracks::Provenance;
+use wingfit_core::capture::tracks::Provenance;
 use wingfit_core::wing::fit::{FitOptions, fit};
 use wingfit_core::wing::markers::Markers;
 use wingfit_core::wing::rig::{Rig, Side};

@@ -145,7 +145,7 @@ fn summarise_read(path: &Path) -> Result<Summary> {
                         name,
                         Some(c + 1),
                         prov.iter()
-                            .map(|s| *s != crate::tracks::Provenance::Missing),
+                            .map(|s| *s != crate::capture::tracks::Provenance::Missing),
                     ));
                 }
             }

@@ -10,21 +10,14 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod band;
-pub mod calibrate;
-pub mod camera;
-pub mod decompose;
+pub mod capture;
 pub mod error;
 pub mod formats;
-pub mod gapfill;
 pub mod info;
-pub mod lens;
 pub mod pipeline;
 pub mod progress;
-pub mod reconstruct;
 pub mod session;
-pub mod spline;
 pub mod synth;
-pub mod tracks;
 pub mod wing;
 
 pub use error::{Error, Result};

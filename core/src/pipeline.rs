@@ -22,15 +22,15 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::V3;
-use crate::camera::{Camera, ImageConvention};
+use crate::capture::camera::{Camera, ImageConvention};
 use crate::error::{Error, Result};
 use crate::formats::{dltdv, fit_dir};
-use crate::gapfill::{FillOptions, SeriesReport, fill_gaps};
+use crate::capture::gapfill::{FillOptions, SeriesReport, fill_gaps};
 use crate::progress::Progress;
-use crate::reconstruct::{IMAGE_TOLERANCE_PX, OffsetRows, apply_offsets, outside_images};
+use crate::capture::reconstruct::{IMAGE_TOLERANCE_PX, OffsetRows, apply_offsets, outside_images};
 use crate::session::{Input, Session, Solver};
-use crate::spline::Degree;
-use crate::tracks::{ProvenanceCounts, Tracks2d, Tracks3d};
+use crate::capture::spline::Degree;
+use crate::capture::tracks::{ProvenanceCounts, Tracks2d, Tracks3d};
 use crate::wing::fit::{FitOptions, FitResult, Report, fit};
 use crate::wing::markers::Markers;
 use crate::wing::rig::Rig;
@@ -127,7 +127,7 @@ pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
     // A session's cameras carry their lenses, the capture's profile included.
     let from_session = i.session.is_some_and(|s| !s.cameras.is_empty());
     let mut cameras: Vec<Camera> = match i.session {
-        Some(s) if from_session => crate::lens::session_cameras(s, &dlts)?,
+        Some(s) if from_session => crate::capture::lens::session_cameras(s, &dlts)?,
         _ => dlts
             .iter()
             .enumerate()
@@ -139,7 +139,7 @@ pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
             .collect(),
     };
     if let Some(p) = i.profile.filter(|_| !from_session) {
-        crate::lens::apply_profile(&mut cameras, p)?;
+        crate::capture::lens::apply_profile(&mut cameras, p)?;
     }
     let mut warnings = Vec::new();
     for o in outside_images(&tracks, &cameras) {
@@ -171,7 +171,7 @@ pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
         Some(opts) => Some(fill(&mut tracks, opts, progress)?),
         None => None,
     };
-    let recon = crate::reconstruct::reconstruct(&cameras, &tracks, progress)?;
+    let recon = crate::capture::reconstruct::reconstruct(&cameras, &tracks, progress)?;
     if (0..recon.n_points()).all(|p| recon.series(p).iter().all(|s| !s.is_present())) {
         return Err(Error::invalid(format!(
             "{}: no point is seen by two cameras in any frame, so nothing can be reconstructed in 3D",
@@ -291,7 +291,7 @@ impl Session {
             return noise;
         }
         let scale = recon.units.metres_per_unit();
-        for (p, v) in crate::reconstruct::noise(recon, cameras)
+        for (p, v) in crate::capture::reconstruct::noise(recon, cameras)
             .into_iter()
             .enumerate()
         {
@@ -391,7 +391,7 @@ impl Run {
         // The session's cameras, for the exporters' camera nodes and prims.
         if !self.session.cameras.is_empty() && !self.cameras.is_empty() {
             let reports =
-                crate::decompose::session_reports(&self.session, &self.cameras).map_err(|e| {
+                crate::capture::decompose::session_reports(&self.session, &self.cameras).map_err(|e| {
                     context(e, format!("the cameras of {}", self.session.path.display()))
                 })?;
             let mut text = serde_json::to_string_pretty(&reports)

@@ -9,7 +9,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::error::{Error, Result};
-use crate::tracks::LengthUnit;
+use crate::capture::tracks::LengthUnit;
 use crate::wing::rig::{LANDMARKS, base_landmark, line_of, toml_error};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
@@ -54,7 +54,7 @@ struct RawCamera {
     name: String,
     image_size: [u32; 2],
     #[serde(default)]
-    origin: Option<crate::camera::Origin>,
+    origin: Option<crate::capture::camera::Origin>,
     #[serde(default)]
     pixel_center: Option<u8>,
     footage: Option<String>,
@@ -69,7 +69,7 @@ struct RawCamera {
 pub struct CameraSpec {
     pub name: String,
     pub image_size: [u32; 2],
-    pub convention: crate::camera::ImageConvention,
+    pub convention: crate::capture::camera::ImageConvention,
     /// An image sequence pattern (`footage/side/%05d.png`) or a folder, relative to the session.
     pub footage: Option<PathBuf>,
     /// The footage frame that shows capture frame `f` is `f + offset`: its number in a sequence
@@ -298,8 +298,8 @@ impl Session {
         for (i, c) in raw.camera.into_iter().enumerate() {
             let field = |f: &str| format!("camera[{i}].{f}");
             let pixel_center = match c.pixel_center.unwrap_or(0) {
-                0 => crate::camera::PixelCenter::Zero,
-                1 => crate::camera::PixelCenter::One,
+                0 => crate::capture::camera::PixelCenter::Zero,
+                1 => crate::capture::camera::PixelCenter::One,
                 v => {
                     return Err(Error::parse(
                         path,
@@ -336,7 +336,7 @@ impl Session {
             cameras.push(CameraSpec {
                 name: c.name,
                 image_size: c.image_size,
-                convention: crate::camera::ImageConvention {
+                convention: crate::capture::camera::ImageConvention {
                     origin: c.origin.unwrap_or_default(),
                     pixel_center,
                 },

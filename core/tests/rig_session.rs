@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use wingfit_core::tracks::{Provenance, Sample3, Tracks3d};
+use wingfit_core::capture::tracks::{Provenance, Sample3, Tracks3d};
 use wingfit_core::wing::markers::Markers;
 use wingfit_core::wing::rig::Rig;
 

@@ -30,7 +30,7 @@ pub struct FitDir {
     pub cycles: Vec<(usize, usize)>,
     pub meshes: crate::mesh::MeshSet,
     /// The session's calibrated cameras (cameras.json), when it had `[[camera]]` tables.
-    pub cameras: Vec<wingfit_core::decompose::CameraReport>,
+    pub cameras: Vec<wingfit_core::capture::decompose::CameraReport>,
 }
 
 const FILES: [&str; 5] = [

@@ -5,7 +5,7 @@
 
 use tiny_skia::{FillRule, LineCap, LineJoin, Mask, Paint, PathBuilder, Pixmap, Stroke, Transform};
 use wingfit_core::V3;
-use wingfit_core::tracks::Provenance;
+use wingfit_core::capture::tracks::Provenance;
 use wingfit_core::wing::marker_mesh;
 use wingfit_core::wing::pose::Pose;
 

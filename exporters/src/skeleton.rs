@@ -10,7 +10,7 @@
 
 use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion};
 use wingfit_core::V3;
-use wingfit_core::tracks::Provenance;
+use wingfit_core::capture::tracks::Provenance;
 use wingfit_core::wing::feathers::insertion;
 use wingfit_core::wing::pose::Pose;
 use wingfit_core::wing::rig::{BoneName, Side};

@@ -7,8 +7,8 @@
 
 use tiny_skia::{Path, PathBuilder};
 use wingfit_core::V3;
-use wingfit_core::camera::{Camera, ImageConvention};
-use wingfit_core::decompose;
+use wingfit_core::capture::camera::{Camera, ImageConvention};
+use wingfit_core::capture::decompose;
 use wingfit_core::wing::feathers::insertion;
 use wingfit_core::wing::pose::Pose;
 use wingfit_core::wing::rig::Rig;
@@ -179,7 +179,7 @@ impl WingShape {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use wingfit_core::camera::{Distortion, Origin, PixelCenter};
+    use wingfit_core::capture::camera::{Distortion, Origin, PixelCenter};
 
     #[test]
     fn points_land_where_the_lens_puts_them_and_not_from_behind() {
@@ -192,7 +192,7 @@ mod tests {
         };
         let flip = nalgebra::Matrix3::new(1.0, 0.0, 1.0, 0.0, -1.0, 1024.0, 0.0, 0.0, 1.0);
         cam.dlt =
-            wingfit_core::camera::Dlt::from_matrix(&(flip * cam.dlt.matrix())).expect("a DLT");
+            wingfit_core::capture::camera::Dlt::from_matrix(&(flip * cam.dlt.matrix())).expect("a DLT");
         cam.convention = bl;
         let d = Distortion {
             fx: 1700.0,
@@ -215,7 +215,7 @@ mod tests {
         assert!((y as f64 - (1024.0 - raw[1] + 0.5)).abs() < 1e-3);
         // A point as far behind the camera as the bird is in front.
         let c = V3::from(
-            wingfit_core::decompose::decompose(&cam.dlt)
+            wingfit_core::capture::decompose::decompose(&cam.dlt)
                 .expect("a camera")
                 .centre,
         );

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::camera::{Distortion, ImageConvention, Origin, PixelCenter};
+use crate::capture::camera::{Distortion, ImageConvention, Origin, PixelCenter};
 use crate::error::{Error, Result};
 
 #[derive(Debug, Clone, PartialEq)]

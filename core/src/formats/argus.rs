@@ -6,9 +6,9 @@
 use std::path::Path;
 
 use super::{dltdv, table};
-use crate::camera::Origin;
+use crate::capture::camera::Origin;
 use crate::error::{Error, Result};
-use crate::tracks::Tracks2d;
+use crate::capture::tracks::Tracks2d;
 
 /// The image origin of Argus Clicker's coordinates.
 pub const ORIGIN: Origin = Origin::BottomLeft;

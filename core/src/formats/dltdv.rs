@@ -6,10 +6,10 @@ use std::io::Write;
 use std::path::Path;
 
 use super::{num, table};
-use crate::camera::Dlt;
+use crate::capture::camera::Dlt;
 use crate::error::{Error, Result};
-use crate::reconstruct::Offsets;
-use crate::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
+use crate::capture::reconstruct::Offsets;
+use crate::capture::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
 
 /// Which header generation to write.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

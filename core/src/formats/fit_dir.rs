@@ -312,7 +312,7 @@ pub fn read_markers(path: &std::path::Path) -> crate::Result<Markers> {
                     .map_err(|_| bad(i + 2, &format!("`{s}` is not a number")))
             };
             let p = V3::new(num(c[0])?, num(c[1])?, num(c[2])?);
-            let pv = crate::tracks::Provenance::parse(c[3])
+            let pv = crate::capture::tracks::Provenance::parse(c[3])
                 .ok_or_else(|| bad(i + 2, &format!("`{}` is not a provenance", c[3])))?;
             pos[k].push(p.iter().all(|v| v.is_finite()).then_some(p));
             prov[k].push(pv);

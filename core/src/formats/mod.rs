@@ -22,7 +22,7 @@ use crate::error::{Error, Result};
 
 /// 2D tracks from a DLTdv (either header generation) or an Argus Clicker xypts file, told apart by
 /// the header, with the file read once.
-pub fn read_2d(path: &Path) -> Result<crate::tracks::Tracks2d> {
+pub fn read_2d(path: &Path) -> Result<crate::capture::tracks::Tracks2d> {
     let t = table::read(path, true)?;
     if t.header.first().is_some_and(|h| h.contains("_cam_")) {
         argus::xypts_from_table(path, &t)

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use crate::camera::Distortion;
+use crate::capture::camera::Distortion;
 use crate::error::{Error, Result};
 
 #[derive(Debug, Clone, PartialEq)]

@@ -7,7 +7,7 @@
 
 use std::io::Write;
 
-use crate::tracks::{Tracks2d, Tracks3d};
+use crate::capture::tracks::{Tracks2d, Tracks3d};
 
 pub fn write_3d(w: &mut impl Write, t: &Tracks3d) -> std::io::Result<()> {
     let h: Vec<String> = t

@@ -10,9 +10,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::V3;
-use crate::camera::Camera;
+use crate::capture::camera::Camera;
 use crate::synth::{Filming, film, study_cameras};
-use crate::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
+use crate::capture::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
 use crate::wing::body::BodyFrame;
 use crate::wing::feathers::{FeatherPlan, control_points, feather_tips, insertion};
 use crate::wing::kinematics::{Angles, angles};

@@ -9,7 +9,7 @@ use nalgebra::{Matrix3, Matrix3x4, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::camera::{Camera, Dlt, ImageConvention};
+use crate::capture::camera::{Camera, Dlt, ImageConvention};
 
 /// A pinhole camera at `eye` looking at `target`, with `up` pointing up in the image, focal length
 /// `f_px` and the principal point at the image centre. Top-left origin, pixel centres at 0.
@@ -145,17 +145,17 @@ impl Default for Filming {
 /// each frame is `phases` (the downstroke fills [0, pi)).
 pub fn film(
     cameras: &[Camera],
-    markers: &crate::tracks::Tracks3d,
+    markers: &crate::capture::tracks::Tracks3d,
     names: &[String],
     phases: &[f64],
     how: &Filming,
     rng: &mut ChaCha8Rng,
-) -> crate::tracks::Tracks2d {
-    use crate::tracks::Provenance;
+) -> crate::capture::tracks::Tracks2d {
+    use crate::capture::tracks::Provenance;
     use rand_distr::{Distribution, Normal};
     use std::f64::consts::PI;
     let n = markers.n_frames;
-    let mut xypts = crate::tracks::Tracks2d::new(names.to_vec(), cameras.len(), n);
+    let mut xypts = crate::capture::tracks::Tracks2d::new(names.to_vec(), cameras.len(), n);
     let noise = Normal::new(0.0, how.noise_px.max(0.0))
         .unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("zero sd"));
     let proximal = |l: &str| match l {

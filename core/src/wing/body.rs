@@ -303,7 +303,7 @@ impl BodyFrame {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tracks::Provenance;
+    use crate::capture::tracks::Provenance;
 
     /// A bird holding station, its hip 6 cm behind and 1.5 cm medial of its shoulder, both
     /// jittering by a few millimetres; forward is +y.

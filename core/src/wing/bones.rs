@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use crate::tracks::Provenance;
+use crate::capture::tracks::Provenance;
 use crate::wing::markers::Markers;
 use crate::wing::rig::{BoneName, Rig};
 

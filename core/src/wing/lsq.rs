@@ -24,7 +24,7 @@ use rayon::prelude::*;
 use crate::V3;
 use crate::band::Band;
 use crate::error::{Error, Result};
-use crate::tracks::Provenance;
+use crate::capture::tracks::Provenance;
 use crate::wing::body::BodyFrame;
 use crate::wing::chain::{Arm, mirror};
 use crate::wing::markers::Markers;

@@ -3,7 +3,7 @@
 
 use crate::V3;
 use crate::error::{Error, Result};
-use crate::spline::{basis_ders, find_span};
+use crate::capture::spline::{basis_ders, find_span};
 
 pub struct Nurbs {
     degree: usize,

@@ -221,11 +221,11 @@ fn smoothed_reach(
     // p = 0.05 at unit frame spacing keeps a wingbeat's first harmonics (tens of frames long at
     // 500 fps) and removes the frame-to-frame noise; tuned on the synthetic bird.
     let p = 0.05;
-    match crate::spline::SmoothingSpline::fit(
+    match crate::capture::spline::SmoothingSpline::fit(
         &x,
         &[&y],
         None,
-        crate::spline::Degree::Cubic,
+        crate::capture::spline::Degree::Cubic,
         Some(p),
     ) {
         Ok(sp) if x.len() >= 4 => (0..n)

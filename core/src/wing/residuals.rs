@@ -6,7 +6,7 @@
 use serde::Serialize;
 
 use crate::V3;
-use crate::tracks::Provenance;
+use crate::capture::tracks::Provenance;
 use crate::wing::body::BodyFrame;
 use crate::wing::markers::Markers;
 use crate::wing::pose::{FramePose, JointStatus, dorsal, marker_position};

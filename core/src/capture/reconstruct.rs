@@ -8,10 +8,10 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 
-use crate::camera::Camera;
+use crate::capture::camera::Camera;
 use crate::error::{Error, Result};
 use crate::progress::Progress;
-use crate::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
+use crate::capture::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
 
 /// Triangulates one point from (camera index, ideal image point) pairs. Returns the point and DLTdv's
 /// residual, or None with fewer than two cameras or a degenerate geometry.

@@ -11,7 +11,7 @@ use nalgebra::{DMatrix, Dyn, Matrix3, Matrix3x4, Matrix4, OMatrix, OVector, U11,
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::camera::Dlt;
+use crate::capture::camera::Dlt;
 use crate::error::{Error, Result};
 use crate::progress::Progress;
 

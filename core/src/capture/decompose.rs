@@ -5,7 +5,7 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::camera::Dlt;
+use crate::capture::camera::Dlt;
 use crate::error::{Error, Result};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -176,13 +176,13 @@ mod tests {
 /// pixel centre), v down, so that the first pixel's centre is at (0.5, 0.5).
 pub fn to_corner_top_left(
     dlt: &Dlt,
-    convention: crate::camera::ImageConvention,
+    convention: crate::capture::camera::ImageConvention,
     height: f64,
 ) -> Option<Dlt> {
     let c = 0.5 - convention.pixel_center.value();
     let a = match convention.origin {
-        crate::camera::Origin::TopLeft => Matrix3::new(1.0, 0.0, c, 0.0, 1.0, c, 0.0, 0.0, 1.0),
-        crate::camera::Origin::BottomLeft => {
+        crate::capture::camera::Origin::TopLeft => Matrix3::new(1.0, 0.0, c, 0.0, 1.0, c, 0.0, 0.0, 1.0),
+        crate::capture::camera::Origin::BottomLeft => {
             Matrix3::new(1.0, 0.0, c, 0.0, -1.0, height - c, 0.0, 0.0, 1.0)
         }
     };
@@ -305,11 +305,11 @@ pub struct CameraReport {
     pub metres_per_unit: f64,
     /// The convention of the session's pixel coordinates (and of `lens`).
     #[serde(default)]
-    pub convention: crate::camera::ImageConvention,
+    pub convention: crate::capture::camera::ImageConvention,
     /// The lens distortion, when the session gives a profile or calibration; the decomposition
     /// is of the DLT, which applies to undistorted points.
     #[serde(default)]
-    pub lens: Option<crate::camera::Distortion>,
+    pub lens: Option<crate::capture::camera::Distortion>,
     /// K, R, t in Blender's image coordinates (top-left corner origin, first pixel centre at 0.5).
     pub decomposition: Decomposition,
     /// The skew-free camera against the DLT over the view at the world origin's depth, pixels.
@@ -328,7 +328,7 @@ pub struct CameraReport {
 
 /// `metres_per_unit` is the calibration's length unit: the Blender and USD cameras are placed in
 /// metres, as the fit is; the decomposition stays in the calibration's units.
-pub fn camera_report(cam: &crate::camera::Camera, metres_per_unit: f64) -> Result<CameraReport> {
+pub fn camera_report(cam: &crate::capture::camera::Camera, metres_per_unit: f64) -> Result<CameraReport> {
     let size = cam.image_size.ok_or_else(|| {
         Error::invalid(format!("camera {}: its image size is not known", cam.name))
     })?;
@@ -364,13 +364,13 @@ pub fn session_cameras(
     session: &crate::session::Session,
     dlts: &[Dlt],
 ) -> Result<Vec<CameraReport>> {
-    session_reports(session, &crate::lens::session_cameras(session, dlts)?)
+    session_reports(session, &crate::capture::lens::session_cameras(session, dlts)?)
 }
 
 /// Reports for a session's cameras, as `lens::session_cameras` made them, with their footage.
 pub fn session_reports(
     session: &crate::session::Session,
-    cameras: &[crate::camera::Camera],
+    cameras: &[crate::capture::camera::Camera],
 ) -> Result<Vec<CameraReport>> {
     cameras
         .iter()

@@ -4,7 +4,7 @@
 //! (`[capture] profile`), checked against the camera's image size; and the session's cameras
 //! assembled from the DLT, the `[[camera]]` tables and the lenses.
 
-use crate::camera::{Camera, Distortion, Dlt};
+use crate::capture::camera::{Camera, Distortion, Dlt};
 use crate::error::{Error, Result};
 use crate::formats::{anipose, profile};
 use crate::session::{CameraSpec, Input, Session};

@@ -9,8 +9,8 @@ use serde::Serialize;
 
 use crate::error::Result;
 use crate::progress::Progress;
-use crate::spline::{Degree, SmoothingSpline};
-use crate::tracks::{Provenance, Tracks2d};
+use crate::capture::spline::{Degree, SmoothingSpline};
+use crate::capture::tracks::{Provenance, Tracks2d};
 
 #[derive(Debug, Clone, Copy)]
 pub struct FillOptions {
