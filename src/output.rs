@@ -488,17 +488,19 @@ impl Outputs {
             Mode::Folder { out, staging } => {
                 drop(files);
                 let mut guard = claim::pending();
-                self.made.clear();
-                if std::fs::symlink_metadata(&out).is_ok() {
-                    exchange(&staging, &out)?;
-                    // What is at the staging name now is the earlier folder.
-                    let _ = std::fs::remove_dir_all(&staging);
+                let moved = if std::fs::symlink_metadata(&out).is_ok() {
+                    exchange(&staging, &out)
                 } else {
                     std::fs::rename(&staging, &out).with_context(|| {
                         format!("moving the output folder into place at {}", out.display())
-                    })?;
-                }
+                    })
+                };
+                // After an exchange the staging name holds the earlier folder; after a failed
+                // move, the new one. Either goes.
+                let _ = std::fs::remove_dir_all(&staging);
                 guard.retain(|p| p != &staging);
+                moved?;
+                self.made.clear();
             }
         }
         Ok(())

@@ -79,7 +79,8 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             a.session.display()
         );
     };
-    let cameras = wingfit_core::capture::lens::session_cameras(&session, &dltdv::read_coefficients(dlt)?)?;
+    let cameras =
+        wingfit_core::capture::lens::session_cameras(&session, &dltdv::read_coefficients(dlt)?)?;
     let Some(k) = cameras.iter().position(|c| c.name == a.camera) else {
         bail!(
             "{}: no camera named `{}` (its cameras: {})",

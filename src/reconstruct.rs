@@ -3,13 +3,13 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::ValueEnum;
 use serde::Serialize;
-use wingfit_core::formats::{dltdv, provenance};
 use wingfit_core::capture::gapfill::FillOptions;
-use wingfit_core::pipeline::{FillSummary, Prepared, Sources, fill, prepare};
-use wingfit_core::progress::Progress;
 use wingfit_core::capture::reconstruct::{CiOptions, OffsetRows, bootstrap_ci};
 use wingfit_core::capture::spline::Degree;
 use wingfit_core::capture::tracks::{LengthUnit, ProvenanceCounts, Tracks2d};
+use wingfit_core::formats::{dltdv, provenance};
+use wingfit_core::pipeline::{FillSummary, Prepared, Sources, fill, prepare};
+use wingfit_core::progress::Progress;
 
 use crate::convention::ConventionArgs;
 use crate::output::Outputs;

@@ -23,14 +23,14 @@ use serde::Serialize;
 
 use crate::V3;
 use crate::capture::camera::{Camera, ImageConvention};
-use crate::error::{Error, Result};
-use crate::formats::{dltdv, fit_dir};
 use crate::capture::gapfill::{FillOptions, SeriesReport, fill_gaps};
-use crate::progress::Progress;
 use crate::capture::reconstruct::{IMAGE_TOLERANCE_PX, OffsetRows, apply_offsets, outside_images};
-use crate::session::{Input, Session, Solver};
 use crate::capture::spline::Degree;
 use crate::capture::tracks::{ProvenanceCounts, Tracks2d, Tracks3d};
+use crate::error::{Error, Result};
+use crate::formats::{dltdv, fit_dir};
+use crate::progress::Progress;
+use crate::session::{Input, Session, Solver};
 use crate::wing::fit::{FitOptions, FitResult, Report, fit};
 use crate::wing::markers::Markers;
 use crate::wing::rig::Rig;
@@ -390,8 +390,8 @@ impl Run {
         }
         // The session's cameras, for the exporters' camera nodes and prims.
         if !self.session.cameras.is_empty() && !self.cameras.is_empty() {
-            let reports =
-                crate::capture::decompose::session_reports(&self.session, &self.cameras).map_err(|e| {
+            let reports = crate::capture::decompose::session_reports(&self.session, &self.cameras)
+                .map_err(|e| {
                     context(e, format!("the cameras of {}", self.session.path.display()))
                 })?;
             let mut text = serde_json::to_string_pretty(&reports)

@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::error::{Error, Result};
 use crate::capture::tracks::LengthUnit;
+use crate::error::{Error, Result};
 use crate::wing::rig::{LANDMARKS, base_landmark, line_of, toml_error};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]

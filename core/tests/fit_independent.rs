@@ -9,11 +9,11 @@ use std::path::Path;
 
 use wingfit_core::V3;
 use wingfit_core::capture::gapfill::{FillOptions, fill_gaps};
-use wingfit_core::progress::Silent;
 use wingfit_core::capture::reconstruct::reconstruct;
+use wingfit_core::capture::tracks::Provenance;
+use wingfit_core::progress::Silent;
 use wingfit_core::session::Solver;
 use wingfit_core::synth::independent::{IndependentBird, IndependentOptions, fly};
-use wingfit_core::capture::tracks::Provenance;
 use wingfit_core::wing::fit::{FitOptions, FitResult, fit};
 use wingfit_core::wing::markers::Markers;
 use wingfit_core::wing::pose::{JointStatus, Pose, dorsal};

@@ -8,8 +8,8 @@ use std::path::Path;
 
 use wingfit_core::V3;
 use wingfit_core::capture::gapfill::{FillOptions, fill_gaps};
-use wingfit_core::progress::Silent;
 use wingfit_core::capture::reconstruct::reconstruct;
+use wingfit_core::progress::Silent;
 use wingfit_core::session::Solver;
 use wingfit_core::synth::Filming;
 use wingfit_core::synth::bird::{BirdOptions, fly};

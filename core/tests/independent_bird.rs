@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use wingfit_core::V3;
-use wingfit_core::progress::Silent;
 use wingfit_core::capture::reconstruct::reconstruct;
+use wingfit_core::progress::Silent;
 use wingfit_core::synth::independent::{
     IndependentBird, IndependentOptions, JOINT_OFFSET_M, MANUS_ALONG, fly,
 };

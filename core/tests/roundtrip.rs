@@ -4,19 +4,23 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use wingfit_core::capture::calibrate::calibrate_camera;
-use wingfit_core::progress::Silent;
 use wingfit_core::capture::reconstruct::{
     CiOptions, OffsetRows, Offsets, apply_offsets, bootstrap_ci, reconstruct,
 };
-use wingfit_core::synth::{random_cameras, random_points};
 use wingfit_core::capture::tracks::{Provenance, Tracks2d};
+use wingfit_core::progress::Silent;
+use wingfit_core::synth::{random_cameras, random_points};
 
 fn project_all(
     seed: u64,
     n_cams: usize,
     n_pts: usize,
     noise: f64,
-) -> (Vec<wingfit_core::capture::camera::Camera>, Vec<[f64; 3]>, Tracks2d) {
+) -> (
+    Vec<wingfit_core::capture::camera::Camera>,
+    Vec<[f64; 3]>,
+    Tracks2d,
+) {
     let cams = random_cameras(n_cams, seed);
     let pts = random_points(n_pts, seed + 100);
     let mut rng = ChaCha8Rng::seed_from_u64(seed + 200);

@@ -191,8 +191,8 @@ mod tests {
             pixel_center: PixelCenter::One,
         };
         let flip = nalgebra::Matrix3::new(1.0, 0.0, 1.0, 0.0, -1.0, 1024.0, 0.0, 0.0, 1.0);
-        cam.dlt =
-            wingfit_core::capture::camera::Dlt::from_matrix(&(flip * cam.dlt.matrix())).expect("a DLT");
+        cam.dlt = wingfit_core::capture::camera::Dlt::from_matrix(&(flip * cam.dlt.matrix()))
+            .expect("a DLT");
         cam.convention = bl;
         let d = Distortion {
             fx: 1700.0,

@@ -4,8 +4,8 @@
 use std::path::Path;
 
 use wingfit_core::V3;
-use wingfit_core::formats::fit_dir;
 use wingfit_core::capture::tracks::Provenance;
+use wingfit_core::formats::fit_dir;
 use wingfit_core::wing::markers::Markers;
 use wingfit_core::wing::pose::{FramePose, JointStatus};
 use wingfit_export::clip::{self, ClipOptions};

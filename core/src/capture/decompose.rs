@@ -181,7 +181,9 @@ pub fn to_corner_top_left(
 ) -> Option<Dlt> {
     let c = 0.5 - convention.pixel_center.value();
     let a = match convention.origin {
-        crate::capture::camera::Origin::TopLeft => Matrix3::new(1.0, 0.0, c, 0.0, 1.0, c, 0.0, 0.0, 1.0),
+        crate::capture::camera::Origin::TopLeft => {
+            Matrix3::new(1.0, 0.0, c, 0.0, 1.0, c, 0.0, 0.0, 1.0)
+        }
         crate::capture::camera::Origin::BottomLeft => {
             Matrix3::new(1.0, 0.0, c, 0.0, -1.0, height - c, 0.0, 0.0, 1.0)
         }
@@ -328,7 +330,10 @@ pub struct CameraReport {
 
 /// `metres_per_unit` is the calibration's length unit: the Blender and USD cameras are placed in
 /// metres, as the fit is; the decomposition stays in the calibration's units.
-pub fn camera_report(cam: &crate::capture::camera::Camera, metres_per_unit: f64) -> Result<CameraReport> {
+pub fn camera_report(
+    cam: &crate::capture::camera::Camera,
+    metres_per_unit: f64,
+) -> Result<CameraReport> {
     let size = cam.image_size.ok_or_else(|| {
         Error::invalid(format!("camera {}: its image size is not known", cam.name))
     })?;
@@ -364,7 +369,10 @@ pub fn session_cameras(
     session: &crate::session::Session,
     dlts: &[Dlt],
 ) -> Result<Vec<CameraReport>> {
-    session_reports(session, &crate::capture::lens::session_cameras(session, dlts)?)
+    session_reports(
+        session,
+        &crate::capture::lens::session_cameras(session, dlts)?,
+    )
 }
 
 /// Reports for a session's cameras, as `lens::session_cameras` made them, with their footage.

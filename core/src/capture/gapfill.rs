@@ -7,10 +7,10 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::error::Result;
-use crate::progress::Progress;
 use crate::capture::spline::{Degree, SmoothingSpline};
 use crate::capture::tracks::{Provenance, Tracks2d};
+use crate::error::Result;
+use crate::progress::Progress;
 
 #[derive(Debug, Clone, Copy)]
 pub struct FillOptions {

@@ -9,9 +9,9 @@ use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 
 use crate::capture::camera::Camera;
+use crate::capture::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
 use crate::error::{Error, Result};
 use crate::progress::Progress;
-use crate::capture::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
 
 /// Triangulates one point from (camera index, ideal image point) pairs. Returns the point and DLTdv's
 /// residual, or None with fewer than two cameras or a degenerate geometry.

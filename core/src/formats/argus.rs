@@ -7,8 +7,8 @@ use std::path::Path;
 
 use super::{dltdv, table};
 use crate::capture::camera::Origin;
-use crate::error::{Error, Result};
 use crate::capture::tracks::Tracks2d;
+use crate::error::{Error, Result};
 
 /// The image origin of Argus Clicker's coordinates.
 pub const ORIGIN: Origin = Origin::BottomLeft;

@@ -7,9 +7,9 @@ use std::path::Path;
 
 use super::{num, table};
 use crate::capture::camera::Dlt;
-use crate::error::{Error, Result};
 use crate::capture::reconstruct::Offsets;
 use crate::capture::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
+use crate::error::{Error, Result};
 
 /// Which header generation to write.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -11,8 +11,8 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::V3;
 use crate::capture::camera::Camera;
-use crate::synth::{Filming, film, study_cameras};
 use crate::capture::tracks::{Provenance, Sample3, Tracks2d, Tracks3d};
+use crate::synth::{Filming, film, study_cameras};
 use crate::wing::body::BodyFrame;
 use crate::wing::feathers::{FeatherPlan, control_points, feather_tips, insertion};
 use crate::wing::kinematics::{Angles, angles};

@@ -16,9 +16,9 @@ use rand_distr::{Distribution, UnitSphere};
 use serde::Serialize;
 
 use crate::V3;
+use crate::capture::tracks::{Provenance, Sample3, Tracks3d};
 use crate::synth::bird::{Bird, Truth};
 use crate::synth::{Filming, film, study_cameras};
-use crate::capture::tracks::{Provenance, Sample3, Tracks3d};
 use crate::wing::body::BodyFrame;
 use crate::wing::kinematics::Angles;
 use crate::wing::pose::Pose;

@@ -7,9 +7,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::V3;
+use crate::capture::tracks::Provenance;
 use crate::error::{Error, Result};
 use crate::session::Solver;
-use crate::capture::tracks::Provenance;
 use crate::wing::MIN_FRAMES;
 use crate::wing::body::BodyFrame;
 use crate::wing::bones::{BoneReport, bone_lengths};

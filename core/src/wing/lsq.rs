@@ -23,8 +23,8 @@ use rayon::prelude::*;
 
 use crate::V3;
 use crate::band::Band;
-use crate::error::{Error, Result};
 use crate::capture::tracks::Provenance;
+use crate::error::{Error, Result};
 use crate::wing::body::BodyFrame;
 use crate::wing::chain::{Arm, mirror};
 use crate::wing::markers::Markers;

@@ -4,8 +4,8 @@
 use std::collections::BTreeMap;
 
 use crate::V3;
-use crate::error::{Error, Result};
 use crate::capture::tracks::{Provenance, Tracks3d};
+use crate::error::{Error, Result};
 use crate::wing::rig::base_landmark;
 
 /// 3D markers by rig landmark, in metres. Dorsal duplicates are merged with their ventral twin.

@@ -2,8 +2,8 @@
 //! curve), evaluated by its B-spline basis, with points spread evenly by arc length.
 
 use crate::V3;
-use crate::error::{Error, Result};
 use crate::capture::spline::{basis_ders, find_span};
+use crate::error::{Error, Result};
 
 pub struct Nurbs {
     degree: usize,

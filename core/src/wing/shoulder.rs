@@ -6,8 +6,8 @@
 use serde::Serialize;
 
 use crate::V3;
-use crate::error::{Error, Result};
 use crate::capture::tracks::Provenance;
+use crate::error::{Error, Result};
 use crate::wing::MIN_FRAMES;
 use crate::wing::body::BodyFrame;
 use crate::wing::bones::BoneReport;
