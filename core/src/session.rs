@@ -303,7 +303,7 @@ impl Session {
                 v => {
                     return Err(Error::parse(
                         path,
-                        key_line("pixel_center"),
+                        crate::wing::rig::array_table_key_line(&text, "camera", i, "pixel_center"),
                         Some(&field("pixel_center")),
                         format!("{v}: the first pixel's centre is at 0 or at 1"),
                     ));
@@ -312,7 +312,7 @@ impl Session {
             if c.image_size.contains(&0) {
                 return Err(Error::parse(
                     path,
-                    key_line("image_size"),
+                    crate::wing::rig::array_table_key_line(&text, "camera", i, "image_size"),
                     Some(&field("image_size")),
                     "an image is at least 1 x 1 pixels",
                 ));
@@ -320,7 +320,7 @@ impl Session {
             if c.profile.is_some() && c.calibration.is_some() {
                 return Err(Error::parse(
                     path,
-                    key_line("calibration"),
+                    crate::wing::rig::array_table_key_line(&text, "camera", i, "calibration"),
                     Some(&field("calibration")),
                     "give a lens `profile` or a `calibration`, not both",
                 ));

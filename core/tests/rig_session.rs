@@ -80,3 +80,24 @@ fn a_dorsal_duplicate_merges_with_its_ventral_twin() {
     assert_eq!(m.get("wrist", 1).unwrap().x, 5.0);
     assert_eq!(m.get("wrist", 2).unwrap().x, 7.0);
 }
+
+#[test]
+fn an_error_in_the_second_camera_points_at_the_second_camera() {
+    let dir = tempfile_dir();
+    let p = dir.join("two_cameras.toml");
+    std::fs::write(
+        &p,
+        "fps = 500\nunits = \"m\"\nup = \"+z\"\n[capture]\ndlt = \"c.csv\"\nxypts = \"x.csv\"\n[markers]\nwrist = \"wrist\"\n\
+         [[camera]]\nname = \"side\"\nimage_size = [1280, 1024]\npixel_center = 0\n\
+         [[camera]]\nname = \"rear\"\nimage_size = [1280, 1024]\npixel_center = 2\n",
+    )
+    .unwrap();
+    let e = wingfit_core::session::Session::load(&p)
+        .unwrap_err()
+        .to_string();
+    // Line 16 is the second camera's pixel_center; the first camera's is line 12.
+    assert!(
+        e.contains("line 16") && e.contains("camera[1].pixel_center"),
+        "{e}"
+    );
+}

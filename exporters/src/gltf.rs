@@ -14,8 +14,8 @@ use wingfit_core::V3;
 
 use crate::clip::{self, ClipOptions};
 use crate::fitdir::FitDir;
-use crate::skeleton::{self, Skeleton, y_up};
-use crate::surface;
+use crate::rigid::RigidMesh;
+use crate::skeleton::{Skeleton, y_up};
 use crate::{Error, Result};
 use wingfit_core::wing::marker_mesh;
 
@@ -143,16 +143,14 @@ fn f3(v: V3) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
-/// A mesh whose every vertex follows one joint with weight 1, as the rods and feathers do.
-fn skinned_mesh(
-    b: &mut Builder,
-    name: &str,
-    pos: &[f32],
-    jnt: &[u16],
-    idx: &[u32],
-) -> Index<json::Mesh> {
+/// A rigid mesh: every vertex follows one joint with weight 1.
+fn skinned_mesh(b: &mut Builder, name: &str, m: &RigidMesh) -> Index<json::Mesh> {
     use json::accessor::{ComponentType as C, Type as T};
     use json::buffer::Target;
+    let pos: Vec<f32> = m.points.iter().flat_map(|p| f3(*p)).collect();
+    let jnt: Vec<u16> = m.joints.iter().flat_map(|&j| [j as u16, 0, 0, 0]).collect();
+    let idx: Vec<u32> = m.triangles.iter().flatten().map(|&i| i as u32).collect();
+    let (pos, jnt, idx) = (&pos[..], &jnt[..], &idx[..]);
     let a_pos = b.floats(
         pos,
         T::Vec3,
@@ -259,61 +257,18 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
     let rods: Vec<(&str, Index<json::Mesh>)> = [("wing bones", false), ("wing feathers", true)]
         .into_iter()
         .map(|(name, feathers)| {
-            let (mut pos, mut jnt, mut idx) = (Vec::new(), Vec::new(), Vec::<u32>::new());
-            for (j, joint) in sk.joints.iter().enumerate() {
-                if joint.feather != feathers {
-                    continue;
-                }
-                let Some(m) = fit.meshes.for_joint(joint, joint.feather) else {
-                    continue;
-                };
-                let base = (pos.len() / 3) as u32;
-                for p in &m.positions {
-                    pos.extend(f3((sk.bind[j] * nalgebra::Point3::from(*p)).coords));
-                    jnt.extend([j as u16, 0, 0, 0]);
-                }
-                for tri in &m.triangles {
-                    idx.extend(tri.map(|i| base + i));
-                }
-            }
-            (name, skinned_mesh(&mut b, name, &pos, &jnt, &idx))
+            let m = RigidMesh::rods(fit, sk, |j| j.feather == feathers);
+            (name, skinned_mesh(&mut b, name, &m))
         })
         .collect();
-
     // The study's marker mesh on the fitted markers, rigid on their joints like the rods: it
     // deforms with the one armature, and shows where the fit puts the markers the mesh joins.
-    let fitted = skeleton::fitted_markers(fit, sk);
-    let vertex: Vec<Option<&skeleton::FittedMarker>> = marker_mesh::VERTICES
-        .iter()
-        .map(|v| fitted.iter().find(|m| m.landmark == *v))
-        .collect();
-    let (mut mpos, mut mjnt, mut midx) = (Vec::new(), Vec::new(), Vec::<u32>::new());
-    for tri in marker_mesh::TRIANGLES {
-        if tri.iter().any(|&k| vertex[k].is_none()) {
-            continue;
-        }
-        for k in tri {
-            let m = vertex[k].expect("checked above");
-            midx.push((mpos.len() / 3) as u32);
-            mpos.extend(f3(sk.bind[m.joint].transform_point(&m.local.into()).coords));
-            mjnt.extend([m.joint as u16, 0, 0, 0]);
-        }
-    }
-    let marker_mesh =
-        (!midx.is_empty()).then(|| skinned_mesh(&mut b, "marker mesh", &mpos, &mjnt, &midx));
-
-    // The wing's surface (vanes, propatagium, inner wing), each vertex rigid on its joint: the
-    // surface the overlays draw as the wing's silhouette.
-    let (mut spos, mut sjnt, mut sidx) = (Vec::new(), Vec::new(), Vec::<u32>::new());
-    for tri in surface::triangles(fit.rig.feathers.len()) {
-        for v in tri {
-            let (j, local) = skeleton::surface_vertex(sk, v);
-            sidx.push((spos.len() / 3) as u32);
-            spos.extend(f3(sk.bind[j].transform_point(&local.into()).coords));
-            sjnt.extend([j as u16, 0, 0, 0]);
-        }
-    }
-    let surface_mesh = skinned_mesh(&mut b, "wing surface", &spos, &sjnt, &sidx);
+    let markers = RigidMesh::markers(fit, sk);
+    let marker_mesh = (!markers.is_empty()).then(|| skinned_mesh(&mut b, "marker mesh", &markers));
+    // The wing's surface, each vertex rigid on its joint: the surface the overlays draw as the
+    // wing's silhouette, flat-shaded.
+    let surface = RigidMesh::surface(fit, sk).unshared();
+    let surface_mesh = skinned_mesh(&mut b, "wing surface", &surface);
     let ibm: Vec<f32> = sk
         .bind
         .iter()

@@ -9,6 +9,7 @@ pub mod footage;
 pub mod gltf;
 pub mod mesh;
 pub mod overlay;
+pub mod rigid;
 pub mod skeleton;
 pub mod surface;
 pub mod usd;

@@ -9,11 +9,9 @@
 
 use std::fmt::Write;
 
-use nalgebra::Point3;
-
 use crate::fitdir::FitDir;
-use crate::skeleton::{self, Iso, Skeleton};
-use crate::surface::{self, Vertex};
+use crate::rigid::RigidMesh;
+use crate::skeleton::{Iso, Skeleton};
 use crate::{Error, Result};
 use wingfit_core::V3;
 
@@ -51,13 +49,8 @@ fn joint_paths(sk: &Skeleton) -> Vec<String> {
 
 /// The face attributes of a triangle mesh.
 /// A mesh bound rigidly to the skeleton: vertex k follows joint `joints[k]` with weight 1.
-fn bound_mesh(
-    w: &mut String,
-    name: &str,
-    pts: &[V3],
-    tris: &[[usize; 3]],
-    joints: &[usize],
-) -> Result<()> {
+fn bound_mesh(w: &mut String, name: &str, m: &RigidMesh) -> Result<()> {
+    let (pts, tris, joints) = (&m.points, &m.triangles, &m.joints);
     let e = |r: std::fmt::Result| r.map_err(|_| Error::Invalid("formatting USDA".into()));
     let points: Vec<String> = pts.iter().map(|p| v3(*p)).collect();
     let ji: Vec<String> = joints.iter().map(|j| j.to_string()).collect();
@@ -242,47 +235,10 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         ones.join(", ")
     ))?;
 
-    // Rods, bound rigidly: one joint per vertex with weight 1.
-    let (mut pts, mut tris, mut ji) = (Vec::new(), Vec::new(), Vec::new());
-    for (j, joint) in sk.joints.iter().enumerate() {
-        let Some(m) = fit.meshes.for_joint(joint, joint.feather) else {
-            continue;
-        };
-        let base = pts.len();
-        for p in &m.positions {
-            pts.push((sk.bind[j] * Point3::from(*p)).coords);
-            ji.push(j);
-        }
-        tris.extend(m.triangles.iter().map(|t| t.map(|i| base + i as usize)));
-    }
-    bound_mesh(w, "Rods", &pts, &tris, &ji)?;
-
-    // The wing's surface (as the glTF and the overlays have it), its vertices rigid on their joints.
-    let verts: Vec<Vertex> = {
-        let mut v = Vec::new();
-        for t in surface::triangles(fit.rig.feathers.len()) {
-            for x in t {
-                if !v.contains(&x) {
-                    v.push(x);
-                }
-            }
-        }
-        v
-    };
-    let placed: Vec<(usize, V3)> = verts
-        .iter()
-        .map(|&v| skeleton::surface_vertex(sk, v))
-        .collect();
-    let pts: Vec<V3> = placed
-        .iter()
-        .map(|(j, local)| sk.bind[*j].transform_point(&Point3::from(*local)).coords)
-        .collect();
-    let tris: Vec<[usize; 3]> = surface::triangles(fit.rig.feathers.len())
-        .into_iter()
-        .map(|t| t.map(|x| verts.iter().position(|v| *v == x).unwrap_or(0)))
-        .collect();
-    let ji: Vec<usize> = placed.iter().map(|(j, _)| *j).collect();
-    bound_mesh(w, "WingSurface", &pts, &tris, &ji)?;
+    // Rods, bound rigidly: one joint per vertex with weight 1; the wing's surface (as the glTF and
+    // the overlays have it), its vertices rigid on their joints.
+    bound_mesh(w, "Rods", &RigidMesh::rods(fit, sk, |_| true))?;
+    bound_mesh(w, "WingSurface", &RigidMesh::surface(fit, sk))?;
 
     // The study's marker mesh, glued to its eight markers, in the frames where all eight exist.
     let verts = wingfit_core::wing::marker_mesh::VERTICES;

@@ -51,3 +51,18 @@ def data_dir(folder):
     if os.environ.get("CI") == "true":
         pytest.fail(f"real data {d} is missing (set WINGFIT_DATA)")
     pytest.skip(f"NOTICE: real data {d} is missing (set WINGFIT_DATA)")
+
+
+def reseal(fit):
+    """Rewrites a fit directory's manifest.json for its files as they are now: for a test that
+    edits a fit on purpose (the exporters refuse a fit whose files differ from their manifest)."""
+    import hashlib
+    import json
+
+    path = pathlib.Path(fit) / "manifest.json"
+    m = json.loads(path.read_text())
+    for f in m["files"]:
+        data = (pathlib.Path(fit) / f["name"]).read_bytes()
+        f["bytes"] = len(data)
+        f["sha256"] = hashlib.sha256(data).hexdigest()
+    path.write_text(json.dumps(m, indent=2) + "\n")

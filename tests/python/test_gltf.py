@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import BONE_HEADS, JOINTS, ROOT, posed_frames, read_joints
+from conftest import BONE_HEADS, JOINTS, ROOT, posed_frames, read_joints, reseal
 
 NODE_TOOLS = ROOT / "tests" / "node"
 RIG = ROOT / "rigs" / "red_winged_blackbird.toml"
@@ -136,6 +136,8 @@ def with_gaps(fit):
     mark(range(60, 63), "manus_tip", "unfitted")
     with open(path, "w", newline="") as f:
         csv.writer(f, lineterminator="\n").writerows(table)
+    # An edited fit on purpose: its manifest follows.
+    reseal(fit)
     return fit
 
 

@@ -448,6 +448,24 @@ pub(crate) fn array_table_line(text: &str, name: &str, i: usize) -> Option<usize
         .map(|(k, _)| k + 1)
 }
 
+/// The line of `key` inside the `i`th `[[name]]` table (or the table's own line when the key is
+/// not written there), so that an error in the second camera points at the second camera.
+pub(crate) fn array_table_key_line(text: &str, name: &str, i: usize, key: &str) -> Option<usize> {
+    let start = array_table_line(text, name, i)?;
+    let found = text
+        .lines()
+        .enumerate()
+        .skip(start)
+        .take_while(|(_, l)| !l.trim_start().starts_with('['))
+        .find(|(_, l)| {
+            l.trim_start()
+                .strip_prefix(key)
+                .is_some_and(|r| r.trim_start().starts_with('='))
+        })
+        .map(|(k, _)| k + 1);
+    Some(found.unwrap_or(start))
+}
+
 pub(crate) fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
 }
