@@ -6,6 +6,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use wingfit_core::formats::dltdv::{self, HeaderStyle};
 use wingfit_core::formats::fit_dir;
+use wingfit_core::session::{BodyTable, CameraTable, CaptureTable, SessionFile};
 use wingfit_core::synth::Filming;
 use wingfit_core::synth::bird::{Bird, BirdOptions, fly};
 use wingfit_core::synth::independent::{self, IndependentOptions};
@@ -295,35 +296,57 @@ pub fn run(a: Args) -> Result<()> {
         Generator::Study => "wingfit synth",
         Generator::Independent => "wingfit synth --generator independent",
     };
-    let mut session = format!(
-        "# A synthetic capture made by `{generator}` (seed {seed}); ground truth in truth_*.csv.\n\
-         fps = {fps}\nunits = \"m\"\nup = \"+z\"\nrig = \"{rig_path}\"\nmirror = {mirror}\n\n\
-         [capture]\ndlt = \"cal_dltCoefs.csv\"\nxypts = \"trial_xypts.csv\"\nmax_gap = 30\nsmooth = 0.5\n\n",
-        seed = a.seed,
-        fps = fps,
-        mirror = side != rig.side,
-    );
-    if a.wind_tunnel {
-        // Nothing travels, so the body's forward axis cannot come from the flight path.
-        session += "[body]\nforward = \"+x\"\n\n";
-    }
-    session += "[markers]\n";
-    for n in &bird.xypts.point_names {
-        session += &format!("{n} = \"{n}\"\n");
-    }
     let mut footage_dirs = Vec::new();
+    let mut cameras = Vec::new();
     for c in &bird.cameras {
-        let [w, h] = c.image_size.unwrap_or([0, 0]);
-        session += &format!(
-            "\n[[camera]]\nname = \"{}\"\nimage_size = [{w}, {h}]\norigin = \"top-left\"\npixel_center = 0\n",
-            c.name
-        );
-        if !a.no_footage {
-            session += &format!("footage = \"footage/{}/%05d.png\"\n", c.name);
-            let dir = a.out.join("footage").join(&c.name);
-            footage_dirs.push(dir);
-        }
+        let footage = (!a.no_footage).then(|| {
+            footage_dirs.push(a.out.join("footage").join(&c.name));
+            format!("footage/{}/%05d.png", c.name)
+        });
+        cameras.push(CameraTable {
+            name: c.name.clone(),
+            image_size: c.image_size.unwrap_or([0, 0]),
+            origin: Some(wingfit_core::capture::camera::Origin::TopLeft),
+            pixel_center: Some(0),
+            footage,
+            offset: 0,
+            profile: None,
+            calibration: None,
+        });
     }
+    let session = SessionFile {
+        fps,
+        units: "m".into(),
+        up: "+z".into(),
+        rig: Some(rig_path),
+        mirror: side != rig.side,
+        solver: Default::default(),
+        capture: CaptureTable {
+            dlt: Some("cal_dltCoefs.csv".into()),
+            xypts: Some("trial_xypts.csv".into()),
+            xyzpts: None,
+            offsets: None,
+            profile: None,
+            max_gap: 30,
+            smooth: Some(0.5),
+        },
+        camera: cameras,
+        // Nothing travels in a wind tunnel, so the body's forward axis cannot come from the
+        // flight path.
+        body: a.wind_tunnel.then(|| BodyTable {
+            forward: toml::Value::String("+x".into()),
+        }),
+        markers: bird
+            .xypts
+            .point_names
+            .iter()
+            .map(|n| (n.clone(), n.clone()))
+            .collect(),
+    }
+    .to_toml(&format!(
+        "# A synthetic capture made by `{generator}` (seed {}); ground truth in truth_*.csv.\n",
+        a.seed
+    ))?;
     for s in footage(&out, &rig, &bird, fps, &footage_dirs)? {
         out.push(s);
     }

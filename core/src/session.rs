@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use toml::Spanned;
 
 use crate::capture::tracks::LengthUnit;
@@ -23,45 +23,80 @@ pub enum Solver {
     Lsq,
 }
 
-#[derive(Debug, Deserialize)]
+impl Solver {
+    /// The name the session and report.json use.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Solver::Analytic => "analytic",
+            Solver::Lsq => "lsq",
+        }
+    }
+}
+
+/// The session file's schema, read by `Session::load` and written by `wingfit synth`: one
+/// definition for both. Read, its marker landmarks and `[body] forward` keep their place in the
+/// file (`Spanned`) for errors that give the line; written, they are plain values
+/// (`SessionFile<String, toml::Value>`).
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
-struct Raw {
-    fps: f64,
-    units: String,
-    up: String,
-    rig: Option<String>,
+pub struct SessionFile<S = Spanned<String>, V = Spanned<toml::Value>> {
+    /// Frames per second of the capture.
+    pub fps: f64,
+    /// The calibration frame's length unit: m, cm or mm.
+    pub units: String,
+    /// The calibration frame's up axis: +x, -x, +y, -y, +z or -z.
+    pub up: String,
+    /// The rig file, relative to the session.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rig: Option<String>,
+    /// Fit the other wing than the rig describes.
     #[serde(default)]
-    mirror: bool,
+    pub mirror: bool,
     #[serde(default)]
-    solver: Solver,
-    capture: RawCapture,
-    markers: BTreeMap<String, Spanned<String>>,
+    pub solver: Solver,
+    pub capture: CaptureTable,
     /// One table per DLT column, in camera order.
-    #[serde(default)]
-    camera: Vec<RawCamera>,
-    body: Option<RawBody>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub camera: Vec<CameraTable>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub body: Option<BodyTable<V>>,
+    /// Capture point name -> rig landmark. Last, so that the written file's tables stay valid
+    /// TOML after the plain keys (toml writes tables after values anyway).
+    pub markers: BTreeMap<String, S>,
 }
 
-#[derive(Debug, Deserialize)]
+/// `[body]`: the bird's forward axis for a wind tunnel or hovering.
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
-struct RawBody {
-    forward: Spanned<toml::Value>,
+pub struct BodyTable<V = Spanned<toml::Value>> {
+    /// An axis (`"+x"`) or a vector `[x, y, z]` of the calibration frame.
+    pub forward: V,
 }
 
-#[derive(Debug, Deserialize)]
+/// One `[[camera]]` table.
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
-struct RawCamera {
-    name: String,
-    image_size: [u32; 2],
-    #[serde(default)]
-    origin: Option<crate::capture::camera::Origin>,
-    #[serde(default)]
-    pixel_center: Option<u8>,
-    footage: Option<String>,
-    #[serde(default)]
-    offset: i64,
-    profile: Option<String>,
-    calibration: Option<String>,
+pub struct CameraTable {
+    pub name: String,
+    pub image_size: [u32; 2],
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<crate::capture::camera::Origin>,
+    /// The coordinate of the first pixel's centre, 0 or 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pixel_center: Option<u8>,
+    /// An image sequence pattern or a folder, relative to the session.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub footage: Option<String>,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub offset: i64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub profile: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<String>,
+}
+
+fn is_zero(v: &i64) -> bool {
+    *v == 0
 }
 
 /// One camera of the session: what the DLT coefficients do not say.
@@ -79,18 +114,26 @@ pub struct CameraSpec {
     pub calibration: Option<PathBuf>,
 }
 
-#[derive(Debug, Deserialize)]
+/// `[capture]`: the capture's files (relative to the session) and gap filling.
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
-struct RawCapture {
-    dlt: Option<String>,
-    xypts: Option<String>,
-    xyzpts: Option<String>,
-    offsets: Option<String>,
-    profile: Option<String>,
+pub struct CaptureTable {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dlt: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub xypts: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub xyzpts: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub offsets: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub profile: Option<String>,
+    /// The longest 2D gap filled, frames.
     #[serde(default = "default_max_gap")]
-    max_gap: usize,
+    pub max_gap: usize,
     /// csaps p for the 2D tracks; with it, measured samples are replaced (flagged smoothed).
-    smooth: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub smooth: Option<f64>,
 }
 
 fn default_max_gap() -> usize {
@@ -154,7 +197,7 @@ pub fn parse_up(s: &str) -> Option<[f64; 3]> {
 impl Session {
     pub fn load(path: &Path) -> Result<Session> {
         let text = crate::formats::read_text(path)?;
-        let raw: Raw = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
+        let raw: SessionFile = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
         let key_line = |key: &str| {
             text.lines()
                 .position(|l| l.trim_start().starts_with(key))
@@ -361,5 +404,14 @@ impl Session {
             markers,
             forward,
         })
+    }
+}
+
+impl SessionFile<String, toml::Value> {
+    /// The session as TOML, after `header` (comment lines, each starting with `#`).
+    pub fn to_toml(&self, header: &str) -> Result<String> {
+        let body = toml::to_string(self)
+            .map_err(|e| Error::invalid(format!("writing a session file: {e}")))?;
+        Ok(format!("{header}{body}"))
     }
 }

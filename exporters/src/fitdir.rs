@@ -75,55 +75,15 @@ impl FitDir {
                 ),
             });
         }
-        let rp = dir.join("report.json");
-        let text = std::fs::read_to_string(&rp).map_err(|e| Error::Input {
-            path: rp.clone(),
-            message: e.to_string(),
-        })?;
-        let report: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Input {
-            path: rp.clone(),
-            message: format!("not JSON: {e}"),
-        })?;
-        let field = |k: &str| {
-            report.get(k).ok_or_else(|| Error::Input {
-                path: rp.clone(),
-                message: format!("no `{k}`"),
-            })
-        };
-        let fps = field("fps")?
-            .as_f64()
-            .filter(|f| *f > 0.0)
-            .ok_or_else(|| Error::Input {
-                path: rp.clone(),
-                message: "`fps` is not a positive number".into(),
-            })?;
-        let solver = field("solver")?.as_str().unwrap_or("?").to_owned();
-        let side = match field("side")?.as_str() {
-            Some("right") => Side::Right,
-            Some("left") => Side::Left,
-            other => {
-                return Err(Error::Input {
-                    path: rp.clone(),
-                    message: format!(
-                        "`side` is {}, where it must be \"right\" or \"left\"",
-                        other.map_or_else(|| report["side"].to_string(), |s| format!("\"{s}\""))
-                    ),
-                });
-            }
-        };
-        let cycles = report["wingbeats"]["cycles"]
-            .as_array()
-            .map(|a| {
-                a.iter()
-                    .filter_map(|c| {
-                        Some((
-                            c["start_frame"].as_u64()? as usize,
-                            c["end_frame"].as_u64()? as usize,
-                        ))
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
+        let (head, side) = fit_dir::read_report_head(&dir.join("report.json"))?;
+        let fps = head.fps;
+        let solver = head.solver.as_str().to_owned();
+        let cycles = head
+            .wingbeats
+            .cycles
+            .iter()
+            .map(|c| (c.start_frame, c.end_frame))
+            .collect();
         let rig = Rig::load(&dir.join("rig.toml"))?;
         let meshes = crate::mesh::MeshSet::load(dir, &rig.meshes)?;
         let cp = dir.join("cameras.json");

@@ -324,3 +324,84 @@ pub fn read_markers(path: &std::path::Path) -> crate::Result<Markers> {
     }
     Ok(m)
 }
+
+/// The version of report.json's layout that `wing::fit::Report` writes (`report_version`).
+pub const REPORT_VERSION: u32 = 1;
+
+/// What readers of a fit directory take from report.json, typed: the fields `wing::fit::Report`
+/// writes under these names. A report without `report_version` is from before it was written.
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct ReportHead {
+    #[serde(default)]
+    pub report_version: u32,
+    pub fps: f64,
+    pub solver: crate::session::Solver,
+    pub side: serde_json::Value,
+    #[serde(default)]
+    pub wingbeats: WingbeatHead,
+}
+
+/// report.json's `wingbeats`, as far as readers need it.
+#[derive(Debug, Clone, Default, serde::Deserialize)]
+pub struct WingbeatHead {
+    #[serde(default)]
+    pub cycles: Vec<CycleHead>,
+}
+
+/// One full wingbeat cycle: its first and last frames.
+#[derive(Debug, Clone, Copy, serde::Deserialize)]
+pub struct CycleHead {
+    pub start_frame: usize,
+    pub end_frame: usize,
+}
+
+/// Reads report.json's head: its version, rate, solver, side and wingbeat cycles.
+pub fn read_report_head(
+    path: &std::path::Path,
+) -> crate::Result<(ReportHead, crate::wing::rig::Side)> {
+    use crate::error::Error;
+    let text = super::read_text(path)?;
+    let head: ReportHead = serde_json::from_str(&text).map_err(|e| {
+        Error::parse(
+            path,
+            Some(e.line()),
+            None,
+            format!("not a wingfit report: {e}"),
+        )
+    })?;
+    if head.report_version > REPORT_VERSION {
+        return Err(Error::parse(
+            path,
+            None,
+            Some("report_version"),
+            format!(
+                "version {} is newer than this wingfit reads ({REPORT_VERSION}); update wingfit",
+                head.report_version
+            ),
+        ));
+    }
+    if !(head.fps > 0.0 && head.fps.is_finite()) {
+        return Err(Error::parse(
+            path,
+            None,
+            Some("fps"),
+            "`fps` is not a positive number",
+        ));
+    }
+    let side = match head.side.as_str() {
+        Some("right") => crate::wing::rig::Side::Right,
+        Some("left") => crate::wing::rig::Side::Left,
+        _ => {
+            return Err(Error::parse(
+                path,
+                None,
+                Some("side"),
+                format!(
+                    "`side` is {}, where it must be \"right\" or \"left\"",
+                    head.side
+                ),
+            ));
+        }
+    };
+    Ok((head, side))
+}

@@ -435,6 +435,8 @@ pub struct MarkerCoverage {
 /// report.json of a fit directory.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report<'a> {
+    /// `formats::fit_dir::REPORT_VERSION`: the layout's version, for readers.
+    pub report_version: u32,
     pub solver: Solver,
     pub side: Side,
     pub units: &'static str,
@@ -520,6 +522,7 @@ impl FitResult {
             })
             .collect();
         Report {
+            report_version: crate::formats::fit_dir::REPORT_VERSION,
             solver: self.solver,
             side: self.side,
             units: "m",
