@@ -1,3 +1,6 @@
+//! `wingfit calibrate`: DLT calibration of each camera from a calibration object and its image
+//! points (wingfit-core's `calibrate`), written as one coefficient file.
+
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};

@@ -1,3 +1,5 @@
+//! `wingfit cameras`: prints each session camera's decomposition (wingfit-core's `decompose`).
+
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};

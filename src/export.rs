@@ -1,9 +1,13 @@
+//! `wingfit export`: a fit directory to one glb, glTF, USDA or BVH file (wingfit-export writes
+//! them; this module picks the format and writes the file).
+
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use wingfit_export::clip::ClipOptions;
-use wingfit_export::fitdir::FitDir;
-use wingfit_export::{bvh, gltf, skeleton, usd};
+use wingfit_export::interchange::clip::ClipOptions;
+use wingfit_export::interchange::{bvh, gltf, usd};
+use wingfit_export::scene::fitdir::FitDir;
+use wingfit_export::scene::skeleton;
 
 use crate::output::Outputs;
 

@@ -1,3 +1,5 @@
+//! `wingfit info`: prints what wingfit-core's `info` finds in a capture file.
+
 use std::path::PathBuf;
 
 use anyhow::Result;

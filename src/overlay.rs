@@ -1,3 +1,6 @@
+//! `wingfit overlay`: arguments, the checks of the footage before anything is drawn, and the
+//! frames written as one folder. The drawing is wingfit-export's (`overlay`, `footage`, `view`).
+
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
@@ -5,11 +8,11 @@ use rayon::prelude::*;
 use wingfit_core::formats::dltdv;
 use wingfit_core::progress::Progress;
 use wingfit_core::session::{Input, Session};
-use wingfit_export::fitdir::FitDir;
-use wingfit_export::footage::Footage;
-use wingfit_export::overlay;
-use wingfit_export::skeleton::{self, Axes};
-use wingfit_export::view::View;
+use wingfit_export::raster::footage::Footage;
+use wingfit_export::raster::overlay;
+use wingfit_export::raster::view::View;
+use wingfit_export::scene::fitdir::FitDir;
+use wingfit_export::scene::skeleton::{self, Axes};
 
 use crate::output::Outputs;
 

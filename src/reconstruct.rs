@@ -1,3 +1,6 @@
+//! `wingfit reconstruct` and `wingfit fill`: arguments, wingfit-core's `pipeline::prepare` and
+//! bootstrap intervals, the DLTdv-compatible files written under a prefix, and the summaries.
+
 use std::path::PathBuf;
 
 use anyhow::Result;

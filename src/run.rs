@@ -1,3 +1,6 @@
+//! `wingfit run`: a session fitted by wingfit-core's `Session::run`, its fit directory (with
+//! wing.glb and wing.usda from wingfit-export) committed as one folder, and the summary printed.
+
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
@@ -66,8 +69,8 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     }
     // wing.glb and wing.usda are made from the files just written, as `wingfit export` makes them.
     let staging = out.staging().context("the fit directory is built aside")?;
-    let mut fit_dir =
-        wingfit_export::fitdir::FitDir::read(staging).context("reading back the fit directory")?;
+    let mut fit_dir = wingfit_export::scene::fitdir::FitDir::read(staging)
+        .context("reading back the fit directory")?;
     fit_dir.path = a.out.clone();
     let glb = render(&fit_dir, Format::Glb, &Default::default()).context("exporting wing.glb")?;
     let usda =

@@ -1,3 +1,7 @@
+//! `wingfit synth`: arguments, and a synthetic capture written as one folder (cameras,
+//! calibration object, 2D tracks, ground truth, session, footage). The birds are wingfit-core's
+//! (`synth`); the footage is rendered with wingfit-export's drawing.
+
 use std::path::PathBuf;
 
 use anyhow::Result;
@@ -14,9 +18,9 @@ use wingfit_core::wing::pose::{FramePose, JointStatus};
 use wingfit_core::wing::rig::Rig;
 
 use wingfit_core::V3;
-use wingfit_export::footage::{exposure, synthetic_frame};
-use wingfit_export::overlay;
-use wingfit_export::view::{View, WingShape};
+use wingfit_export::raster::footage::{exposure, synthetic_frame};
+use wingfit_export::raster::overlay;
+use wingfit_export::raster::view::{View, WingShape};
 
 use crate::output::{Outputs, Staged};
 

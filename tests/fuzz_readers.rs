@@ -244,7 +244,7 @@ fn report_json_of_a_fit_directory() {
         &fit.join("report.json"),
         &[short, seed],
         |_| {
-            wingfit_export::fitdir::FitDir::read(&fit)
+            wingfit_export::scene::fitdir::FitDir::read(&fit)
                 .map(drop)
                 .map_err(err)
         },
@@ -261,7 +261,7 @@ fn obj_meshes() {
         b"v 0 0 0\nv 0 0 1\nv 0 1 0\nf -3 -2 -1\n".to_vec(),
     ];
     on_disk("obj", &p, &seeds, |p| {
-        wingfit_export::mesh::ElementMesh::load_obj(p)
+        wingfit_export::scene::mesh::ElementMesh::load_obj(p)
             .map(drop)
             .map_err(err)
     });
@@ -281,7 +281,7 @@ fn footage_frames() {
         [[camera]]\nname = \"rear\"\nimage_size = [16, 12]\norigin = \"top-left\"\npixel_center = 0\n";
     std::fs::write(d.join("session.toml"), session).unwrap();
     let s = wingfit_core::session::Session::load(&d.join("session.toml")).unwrap();
-    let footage = wingfit_export::footage::Footage::open(&s.cameras[0])
+    let footage = wingfit_export::raster::footage::Footage::open(&s.cameras[0])
         .unwrap()
         .unwrap();
     let mut png = Vec::new();

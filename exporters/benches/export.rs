@@ -13,8 +13,9 @@ use wingfit_core::synth::bird::{BirdOptions, fly};
 use wingfit_core::wing::fit::{FitOptions, fit};
 use wingfit_core::wing::markers::Markers;
 use wingfit_core::wing::rig::{Rig, Side};
-use wingfit_export::fitdir::FitDir;
-use wingfit_export::{gltf, skeleton};
+use wingfit_export::interchange::gltf;
+use wingfit_export::scene::fitdir::FitDir;
+use wingfit_export::scene::skeleton;
 
 fn bench_export(c: &mut Criterion) {
     let rig_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../rigs/red_winged_blackbird.toml");

@@ -1,19 +1,12 @@
 //! wingfit-export: outputs for graphics tools. It reads a fit directory (`wingfit run --out DIR`),
 //! turns the fitted joints and feathers into an animated skeleton, and writes it as glTF, USD or
 //! BVH; it also draws the fit over a camera's footage. It depends on wingfit-core, never the reverse.
+//! Three module trees: `scene` (the animated wing), `interchange` (3D formats) and `raster` (2D
+//! drawing); interchange and raster each read the scene and never each other.
 
-pub mod bvh;
-pub mod clip;
-pub mod fitdir;
-pub mod footage;
-pub mod gltf;
-pub mod mesh;
-pub mod overlay;
-pub mod rigid;
-pub mod skeleton;
-pub mod surface;
-pub mod usd;
-pub mod view;
+pub mod interchange;
+pub mod raster;
+pub mod scene;
 
 #[derive(Debug, thiserror::Error)]
 pub enum Error {

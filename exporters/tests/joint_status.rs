@@ -8,10 +8,10 @@ use wingfit_core::capture::tracks::Provenance;
 use wingfit_core::formats::fit_dir;
 use wingfit_core::wing::markers::Markers;
 use wingfit_core::wing::pose::{FramePose, JointStatus};
-use wingfit_export::clip::{self, ClipOptions};
-use wingfit_export::fitdir::FitDir;
-use wingfit_export::skeleton::{self, Axes};
-use wingfit_export::{gltf, usd};
+use wingfit_export::interchange::clip::{self, ClipOptions};
+use wingfit_export::interchange::{gltf, usd};
+use wingfit_export::scene::fitdir::FitDir;
+use wingfit_export::scene::skeleton::{self, Axes};
 
 mod common;
 

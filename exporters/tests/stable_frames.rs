@@ -7,9 +7,9 @@ use wingfit_core::V3;
 use wingfit_core::wing::markers::Markers;
 use wingfit_core::wing::pose::{JointStatus, Pose};
 use wingfit_core::wing::rig::Side;
-use wingfit_export::fitdir::FitDir;
-use wingfit_export::mesh::MeshSet;
-use wingfit_export::skeleton::{self, Axes, Skeleton};
+use wingfit_export::scene::fitdir::FitDir;
+use wingfit_export::scene::mesh::MeshSet;
+use wingfit_export::scene::skeleton::{self, Axes, Skeleton};
 
 mod common;
 

@@ -13,7 +13,7 @@ use wingfit_core::wing::feathers::insertion;
 use wingfit_core::wing::pose::Pose;
 use wingfit_core::wing::rig::Rig;
 
-use crate::surface::{self, Vertex};
+use crate::scene::surface::{self, Vertex};
 use crate::{Error, Result};
 
 pub struct View<'a> {

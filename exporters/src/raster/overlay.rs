@@ -9,9 +9,9 @@ use wingfit_core::capture::tracks::Provenance;
 use wingfit_core::wing::marker_mesh;
 use wingfit_core::wing::pose::Pose;
 
-use crate::fitdir::FitDir;
-use crate::skeleton::{FittedMarker, Skeleton};
-use crate::view::{View, WingShape};
+use crate::raster::view::{View, WingShape};
+use crate::scene::fitdir::FitDir;
+use crate::scene::skeleton::{FittedMarker, Skeleton};
 use crate::{Error, Result};
 
 /// Colours (straight RGBA) of the overlay's layers; the README shows them.

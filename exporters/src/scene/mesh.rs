@@ -5,7 +5,7 @@ use std::path::Path;
 
 use wingfit_core::V3;
 
-use crate::skeleton::Joint;
+use crate::scene::skeleton::Joint;
 use crate::{Error, Result};
 
 #[derive(Debug, Clone)]

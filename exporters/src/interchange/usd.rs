@@ -9,9 +9,9 @@
 
 use std::fmt::Write;
 
-use crate::fitdir::FitDir;
-use crate::rigid::RigidMesh;
-use crate::skeleton::{Iso, Skeleton};
+use crate::scene::fitdir::FitDir;
+use crate::scene::rigid::RigidMesh;
+use crate::scene::skeleton::{Iso, Skeleton};
 use crate::{Error, Result};
 use wingfit_core::V3;
 
@@ -114,7 +114,7 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
     e(writeln!(
         w,
         "#usda 1.0\n(\n    defaultPrim = \"Wing\"\n    doc = \"wingfit: {} wing fitted with the {} solver, from {}\"",
-        crate::fitdir::side_name(fit.side),
+        crate::scene::fitdir::side_name(fit.side),
         fit.solver,
         fit.path.display().to_string().replace('"', "'")
     ))?;

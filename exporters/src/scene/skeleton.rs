@@ -15,7 +15,7 @@ use wingfit_core::wing::feathers::insertion;
 use wingfit_core::wing::pose::Pose;
 use wingfit_core::wing::rig::{BoneName, Side};
 
-use crate::fitdir::FitDir;
+use crate::scene::fitdir::FitDir;
 use crate::{Error, Result};
 
 pub type Iso = Isometry3<f64>;
@@ -253,8 +253,8 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
 }
 
 /// Where a point of the wing's surface rides: its joint, and its place in that joint's frame.
-pub fn surface_vertex(sk: &Skeleton, v: crate::surface::Vertex) -> (usize, V3) {
-    use crate::surface::Vertex::*;
+pub fn surface_vertex(sk: &Skeleton, v: crate::scene::surface::Vertex) -> (usize, V3) {
+    use crate::scene::surface::Vertex::*;
     let along = |j: usize| V3::new(0.0, sk.joints[j].length, 0.0);
     match v {
         Shoulder => (1, V3::zeros()),

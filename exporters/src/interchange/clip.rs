@@ -13,7 +13,7 @@
 use nalgebra::{Quaternion, UnitQuaternion};
 use wingfit_core::V3;
 
-use crate::skeleton::Skeleton;
+use crate::scene::skeleton::Skeleton;
 
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ClipOptions {

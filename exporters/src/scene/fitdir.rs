@@ -28,7 +28,7 @@ pub struct FitDir {
     pub markers: Markers,
     /// Wingbeat cycles from report.json: (start frame, end frame).
     pub cycles: Vec<(usize, usize)>,
-    pub meshes: crate::mesh::MeshSet,
+    pub meshes: crate::scene::mesh::MeshSet,
     /// The session's calibrated cameras (cameras.json), when it had `[[camera]]` tables.
     pub cameras: Vec<wingfit_core::capture::decompose::CameraReport>,
 }
@@ -85,7 +85,7 @@ impl FitDir {
             .map(|c| (c.start_frame, c.end_frame))
             .collect();
         let rig = Rig::load(&dir.join("rig.toml"))?;
-        let meshes = crate::mesh::MeshSet::load(dir, &rig.meshes)?;
+        let meshes = crate::scene::mesh::MeshSet::load(dir, &rig.meshes)?;
         let cp = dir.join("cameras.json");
         let cameras = if cp.is_file() {
             let text = std::fs::read_to_string(&cp).map_err(|e| Error::Input {

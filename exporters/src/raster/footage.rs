@@ -9,7 +9,7 @@ use tiny_skia::{BlendMode, Color, FillRule, Paint, PathBuilder, Pixmap, Transfor
 use wingfit_core::V3;
 use wingfit_core::session::CameraSpec;
 
-use crate::view::{View, WingShape};
+use crate::raster::view::{View, WingShape};
 use crate::{Error, Result};
 
 enum Frames {

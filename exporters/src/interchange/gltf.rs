@@ -12,10 +12,10 @@ use nalgebra::Matrix4;
 use serde_json::json;
 use wingfit_core::V3;
 
-use crate::clip::{self, ClipOptions};
-use crate::fitdir::FitDir;
-use crate::rigid::RigidMesh;
-use crate::skeleton::{Skeleton, y_up};
+use crate::interchange::clip::{self, ClipOptions};
+use crate::scene::fitdir::FitDir;
+use crate::scene::rigid::RigidMesh;
+use crate::scene::skeleton::{Skeleton, y_up};
 use crate::{Error, Result};
 use wingfit_core::wing::marker_mesh;
 
@@ -489,7 +489,7 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
             "up": "+y (the capture's +z)",
             "source": fit.path.display().to_string(),
             "rig": fit.rig.name,
-            "side": crate::fitdir::side_name(fit.side),
+            "side": crate::scene::fitdir::side_name(fit.side),
             "solver": fit.solver,
             "fps": fit.fps,
             "clip": { "fps": opts.fps, "max_error_mm_deg": opts.max_error, "loop_frames": opts.looping },

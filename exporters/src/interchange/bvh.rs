@@ -10,8 +10,8 @@ use std::fmt::Write;
 
 use nalgebra::UnitQuaternion;
 
-use crate::fitdir::FitDir;
-use crate::skeleton::{Iso, Skeleton};
+use crate::scene::fitdir::FitDir;
+use crate::scene::skeleton::{Iso, Skeleton};
 use crate::{Error, Result};
 use wingfit_core::V3;
 

@@ -6,9 +6,9 @@ use nalgebra::Point3;
 use wingfit_core::V3;
 use wingfit_core::wing::marker_mesh;
 
-use crate::fitdir::FitDir;
-use crate::skeleton::{self, Skeleton};
-use crate::surface::{self, Vertex};
+use crate::scene::fitdir::FitDir;
+use crate::scene::skeleton::{self, Skeleton};
+use crate::scene::surface::{self, Vertex};
 
 #[derive(Debug, Clone, Default)]
 pub struct RigidMesh {

@@ -1,0 +1,8 @@
+//! 3D interchange: the animated skeleton and its meshes as glTF (`gltf`, with `clip` for
+//! resampling, keyframe reduction and loops), USD (`usd`) and BVH (`bvh`), each with the camera
+//! and axis conventions of its format. It reads the `scene`; it draws no images.
+
+pub mod bvh;
+pub mod clip;
+pub mod gltf;
+pub mod usd;

@@ -1,0 +1,10 @@
+//! The animated wing both kinds of output draw from: a fit directory read back (`fitdir`), the
+//! skeleton posed per frame (`skeleton`), the rig's meshes (`mesh`), the meshes bound rigidly to
+//! the skeleton (`rigid`) and the wing's surface (`surface`). It writes no file format and draws
+//! nothing.
+
+pub mod fitdir;
+pub mod mesh;
+pub mod rigid;
+pub mod skeleton;
+pub mod surface;
