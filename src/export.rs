@@ -42,6 +42,20 @@ pub struct Args {
     /// Export one seamless, looping wingbeat (the Nth full cycle of report.json, from 1).
     #[arg(long, value_name = "CYCLE", num_args = 0..=1, default_missing_value = "1")]
     r#loop: Option<usize>,
+    /// Slow motion: the clip lasts N times the capture (with --fps, keys at that rate of the
+    /// slowed clip: `--time-scale 20 --fps 25` plays a 500 fps wingbeat 20 times slower at 25 fps).
+    #[arg(long, value_name = "N")]
+    time_scale: Option<f64>,
+    /// Allow a key rate under twice the (slowed) wingbeat rate, which aliases the wingbeat.
+    #[arg(long)]
+    allow_alias: bool,
+}
+
+/// The wingbeat frequency from report.json's cycles: the capture's rate over the mean cycle.
+fn wingbeat_hz(fit: &FitDir) -> Option<f64> {
+    let n = fit.cycles.len();
+    let frames: usize = fit.cycles.iter().map(|(a, b)| b - a).sum();
+    (n > 0 && frames > 0).then(|| fit.fps * n as f64 / frames as f64)
 }
 
 /// One export of a loaded fit directory.
@@ -86,8 +100,29 @@ fn clip_options(a: &Args, fit: &FitDir) -> Result<ClipOptions> {
             })?)
         }
     };
+    if let Some(k) = a.time_scale
+        && !(k > 0.0 && k <= 1000.0)
+    {
+        bail!("--time-scale {k}: slow motion is over 0 and at most 1000 times");
+    }
+    // Keys under twice the wingbeat's rate cannot show it: 24 keys a second of a 12.8 Hz
+    // wingbeat give two poses a beat, not a wingbeat.
+    if let (Some(rate), Some(beat)) = (a.fps, wingbeat_hz(fit)) {
+        let seen = beat / a.time_scale.unwrap_or(1.0);
+        if rate < 2.0 * seen {
+            let msg = format!(
+                "--fps {rate} is under twice the clip's wingbeat rate ({seen:.2} Hz): the keys would alias the wingbeat; give --fps {:.0} or more, or slow it with --time-scale",
+                (2.0 * seen).ceil()
+            );
+            if !a.allow_alias {
+                bail!("{msg} (--allow-alias exports it anyway)");
+            }
+            eprintln!("warning: {msg}");
+        }
+    }
     Ok(ClipOptions {
         fps: a.fps,
+        time_scale: a.time_scale,
         max_error: a.max_error,
         looping,
     })
@@ -97,9 +132,12 @@ pub fn run(a: Args) -> Result<()> {
     let fit = FitDir::load(&a.fit_dir)?;
     let opts = clip_options(&a, &fit)?;
     if !matches!(a.format, Format::Glb | Format::Gltf)
-        && (opts.fps.is_some() || opts.max_error.is_some() || opts.looping.is_some())
+        && (opts.fps.is_some()
+            || opts.max_error.is_some()
+            || opts.looping.is_some()
+            || opts.time_scale.is_some())
     {
-        bail!("--fps, --max-error and --loop apply to glb and gltf exports");
+        bail!("--fps, --max-error, --loop and --time-scale apply to glb and gltf exports");
     }
     let bytes = render(&fit, a.format, &opts)?;
     let mut out = Outputs::reading(fit.inputs().iter().map(|p| p.as_path()));

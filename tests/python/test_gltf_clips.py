@@ -84,3 +84,39 @@ def test_resampling_and_a_seamless_loop(wingfit, tmp_path):
             if path == "rotation" and len(t) > 1:
                 v = np.asarray(v)
                 assert ((v[1:] * v[:-1]).sum(axis=1) >= 0).all(), (f.name, name)
+
+
+def test_a_loop_at_any_rate_and_time_scale_closes_on_its_period(wingfit, tmp_path):
+    fit = tmp_path / "fit"
+    wingfit("run", SESSION, "--out", fit)
+    # 24 keys a second cannot show a 12.8 Hz wingbeat: refused, or exported with a warning.
+    p = wingfit("export", fit, "--out", tmp_path / "a.glb", "--loop", "--fps", 24, check=False)
+    assert p.returncode == 1 and "alias" in p.stderr and "--allow-alias" in p.stderr
+    cases = [("aliased.glb", ["--fps", 24, "--allow-alias"], 1.0), ("slow.glb", ["--fps", 30, "--time-scale", 20], 20.0)]
+    for name, args, scale in cases:
+        out = tmp_path / name
+        wingfit("export", fit, "--out", out, "--loop", *args)
+        issues = validate(out)["issues"]
+        assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
+        doc, ch = channels(out)
+        start, end = doc["scenes"][0]["extras"]["clip"]["loop_frames"]
+        period = (end - start) / 500 * scale
+        t, v = ch[("humerus", "rotation")]
+        # The last key is the period's end and repeats the first pose; the keys are evenly spaced
+        # at the nearest rate that fits a whole number of them in the period.
+        assert abs(t[0]) < 1e-6 and abs(t[-1] - period) < 1e-5, (name, t[-1], period)
+        assert np.allclose(v[0], v[-1], atol=1e-5), name
+        assert np.allclose(np.diff(t), period / (len(t) - 1), atol=1e-5)
+        rate = int(args[1])
+        assert abs((len(t) - 1) / period - rate) <= rate / (len(t) - 1) + 1e-9, (len(t), period)
+
+
+def test_a_resampled_take_keeps_its_tail(wingfit, tmp_path):
+    fit = tmp_path / "fit"
+    wingfit("run", SESSION, "--out", fit)
+    out = tmp_path / "take.glb"
+    wingfit("export", fit, "--out", out, "--fps", 30)
+    _, ch = channels(out)
+    t, _ = ch[("humerus", "rotation")]
+    # 100 frames at 500 fps end at 0.198 s; keys every 1/30 s reach it.
+    assert np.allclose(np.diff(t), 1 / 30, atol=1e-6) and t[-1] >= 0.198 - 1e-6, t

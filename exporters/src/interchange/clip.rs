@@ -17,7 +17,10 @@ use crate::scene::skeleton::Skeleton;
 
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ClipOptions {
+    /// Keys per second of the clip's own time (after `time_scale`).
     pub fps: Option<f64>,
+    /// Slow motion: the clip lasts this many times the capture (1 when `None`).
+    pub time_scale: Option<f64>,
     /// Millimetres and degrees.
     pub max_error: Option<f64>,
     /// (first frame, last frame) of the wingbeat to loop.
@@ -179,9 +182,14 @@ pub fn channels(
             close_loop(c);
         }
     }
+    if let Some(k) = opts.time_scale {
+        for c in &mut out {
+            c.times.iter_mut().for_each(|t| *t *= k);
+        }
+    }
     if let Some(rate) = opts.fps {
         for c in &mut out {
-            resample(c, rate);
+            resample(c, rate, opts.looping.is_some());
         }
     }
     // A joint channel that never changes (a child's offset along its parent bone) needs one key:
@@ -248,17 +256,27 @@ fn close_loop(c: &mut Channel) {
     }
 }
 
-fn resample(c: &mut Channel, rate: f64) {
+/// Keys at `rate` per second over the channel's span. A loop gets a whole number of intervals
+/// (the rate nearest `rate` that fits), so that its last key is its period's end and the clip
+/// closes exactly; a take keeps the rate, and its last key, at or just past the last sample,
+/// holds the last pose, so that no tail is dropped.
+fn resample(c: &mut Channel, rate: f64, looping: bool) {
     let (Some(&a), Some(&b)) = (c.times.first(), c.times.last()) else {
         return;
     };
-    let n = ((b - a) * rate).floor() as usize + 1;
-    let times: Vec<f64> = (0..n).map(|k| a + k as f64 / rate).collect();
+    let times: Vec<f64> = if looping {
+        let n = (((b - a) * rate).round() as usize).max(1);
+        (0..=n).map(|k| a + (b - a) * k as f64 / n as f64).collect()
+    } else {
+        let n = ((b - a) * rate - 1e-9).ceil().max(0.0) as usize + 1;
+        (0..n).map(|k| a + k as f64 / rate).collect()
+    };
+    let at = |t: f64| t.min(b);
     let values = match &c.values {
         Values::Translation(_) => Values::Translation(
             times
                 .iter()
-                .map(|&t| match sample(&c.times, &c.values, t) {
+                .map(|&t| match sample(&c.times, &c.values, at(t)) {
                     Values::Translation(v) => v[0],
                     _ => V3::zeros(),
                 })
@@ -267,7 +285,7 @@ fn resample(c: &mut Channel, rate: f64) {
         Values::Rotation(_) => Values::Rotation(
             times
                 .iter()
-                .map(|&t| match sample(&c.times, &c.values, t) {
+                .map(|&t| match sample(&c.times, &c.values, at(t)) {
                     Values::Rotation(v) => v[0],
                     _ => UnitQuaternion::from_quaternion(Quaternion::identity()),
                 })

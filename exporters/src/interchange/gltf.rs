@@ -492,7 +492,7 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
             "side": crate::scene::fitdir::side_name(fit.side),
             "solver": fit.solver,
             "fps": fit.fps,
-            "clip": { "fps": opts.fps, "max_error_mm_deg": opts.max_error, "loop_frames": opts.looping },
+            "clip": { "fps": opts.fps, "time_scale": opts.time_scale.unwrap_or(1.0), "max_error_mm_deg": opts.max_error, "loop_frames": opts.looping },
             "fitted": fitted_flags,
             "joint_status": joint_status,
         })),
