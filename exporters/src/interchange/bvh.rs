@@ -11,7 +11,7 @@ use std::fmt::Write;
 use nalgebra::UnitQuaternion;
 
 use crate::scene::fitdir::FitDir;
-use crate::scene::skeleton::{Iso, Skeleton};
+use crate::scene::skeleton::{Iso, MANUS, Skeleton};
 use crate::{Error, Result};
 use wingfit_core::V3;
 
@@ -75,7 +75,7 @@ pub fn to_bvh(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         indent.push('\t');
     }
     // The end site: the manus tip at rest, in world-aligned axes.
-    let end = bind[3].rotation * V3::new(0.0, sk.joints[3].length, 0.0);
+    let end = bind[MANUS].rotation * V3::new(0.0, sk.joints[MANUS].length, 0.0);
     e(writeln!(
         s,
         "{indent}End Site\n{indent}{{\n{indent}\tOFFSET {} {} {}\n{indent}}}",

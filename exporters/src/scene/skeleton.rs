@@ -20,6 +20,15 @@ use crate::{Error, Result};
 
 pub type Iso = Isometry3<f64>;
 
+/// The skeleton's joints in order: the root (the body), the arm's three bones, then one joint per
+/// feather in the rig's order.
+pub const ROOT: usize = 0;
+pub const HUMERUS: usize = 1;
+pub const FOREARM: usize = 2;
+pub const MANUS: usize = 3;
+/// The joint of feather `i` is `FIRST_FEATHER + i`.
+pub const FIRST_FEATHER: usize = 4;
+
 pub fn y_up(p: V3) -> V3 {
     V3::new(p.x, p.z, -p.y)
 }
@@ -126,28 +135,32 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
         },
         Joint {
             name: "humerus".into(),
-            parent: Some(0),
+            parent: Some(ROOT),
             feather: false,
             length: 0.0,
             radius: 0.0015,
         },
         Joint {
             name: "forearm".into(),
-            parent: Some(1),
+            parent: Some(HUMERUS),
             feather: false,
             length: 0.0,
             radius: 0.0012,
         },
         Joint {
             name: "manus".into(),
-            parent: Some(2),
+            parent: Some(FOREARM),
             feather: false,
             length: 0.0,
             radius: 0.001,
         },
     ];
     for f in &rig.feathers {
-        let parent = if f.bone == BoneName::Manus { 3 } else { 2 };
+        let parent = if f.bone == BoneName::Manus {
+            MANUS
+        } else {
+            FOREARM
+        };
         joints.push(Joint {
             name: f.name.clone(),
             parent: Some(parent),
@@ -190,14 +203,14 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
             frame(q.wrist, q.manus_tip, normal),
         ];
         for (i, fe) in rig.feathers.iter().enumerate() {
-            let parent = joints[4 + i].parent.unwrap_or(0);
+            let parent = joints[FIRST_FEATHER + i].parent.unwrap_or(0);
             let ins = insertion(&q, fe.bone, fe.at);
             let iso = match &fit.feathers[k] {
                 Some(tips) => frame(ins, y_up(tips[i]), normal),
                 // Feathers not fitted in this frame (no curve markers): they ride on their bone
                 // as in the rest pose.
                 None => match &bind {
-                    Some(b) => g[parent] * (b[parent].inverse() * b[4 + i]),
+                    Some(b) => g[parent] * (b[parent].inverse() * b[FIRST_FEATHER + i]),
                     None => frame(
                         ins,
                         ins + (g[parent].rotation * V3::new(0.0, 0.0, -1.0)),
@@ -241,7 +254,7 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
         .find_map(|(p, t)| Some(((*p)?, t.as_ref()?)))
     {
         for (i, fe) in rig.feathers.iter().enumerate() {
-            joints[4 + i].length = (tips[i] - insertion(&pose, fe.bone, fe.at)).norm();
+            joints[FIRST_FEATHER + i].length = (tips[i] - insertion(&pose, fe.bone, fe.at)).norm();
         }
     }
     Ok(Skeleton {
@@ -257,12 +270,12 @@ pub fn surface_vertex(sk: &Skeleton, v: crate::scene::surface::Vertex) -> (usize
     use crate::scene::surface::Vertex::*;
     let along = |j: usize| V3::new(0.0, sk.joints[j].length, 0.0);
     match v {
-        Shoulder => (1, V3::zeros()),
-        Elbow => (2, V3::zeros()),
-        Wrist => (3, V3::zeros()),
-        ManusTip => (3, along(3)),
-        Insertion(i) => (4 + i, V3::zeros()),
-        Tip(i) => (4 + i, along(4 + i)),
+        Shoulder => (HUMERUS, V3::zeros()),
+        Elbow => (FOREARM, V3::zeros()),
+        Wrist => (MANUS, V3::zeros()),
+        ManusTip => (MANUS, along(MANUS)),
+        Insertion(i) => (FIRST_FEATHER + i, V3::zeros()),
+        Tip(i) => (FIRST_FEATHER + i, along(FIRST_FEATHER + i)),
     }
 }
 
