@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
 # The long fuzz run of every reader (tests/fuzz_readers.rs): WINGFIT_FUZZ_CASES cases per
-# in-memory reader (default one million; a quarter of that for readers that write a file per
-# case), one test at a time, with a line of figures per reader. A panicking input is kept under
+# reader (default one million), one test at a time, with a line of figures per reader. A panicking input is kept under
 # target/fuzz-crashes/READER/; copy it to tests/fuzz/crashes/READER/ to keep it as a regression.
 set -euo pipefail
 cd "$(dirname "$0")/.."

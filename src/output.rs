@@ -235,13 +235,16 @@ impl Outputs {
     pub fn prefix(prefix: &str, command: &str, source: &Path) -> Result<Outputs> {
         let (folder, name) = split_prefix(prefix);
         let manifest = prefix_manifest(&name, command);
-        let claim = Claim::take(&folder, &name, prefix)?;
         let mp = folder.join(&manifest);
         replaceable_file(&mp)?;
         let mut o = Outputs::new(Mode::Prefix {
             folder: folder.clone(),
             manifest,
         });
+        // The folder is made now (and removed again if nothing lands in it), so that even the
+        // first writer into a new folder holds a claim.
+        o.make_dir(&folder)?;
+        let claim = Claim::take(&folder, &name, prefix)?;
         if mp.is_file()
             && let Ok(m) = Manifest::read(&mp)
         {

@@ -219,10 +219,9 @@ fn on_disk(
     read: impl Fn(&Path) -> Result<(), String>,
 ) {
     let name = path.file_name().unwrap().to_string_lossy().into_owned();
-    // A case writes a file: a quarter as many cases as the in-memory readers get.
     fuzz::run(
         reader,
-        (fuzz::cases() / 4).max(50),
+        fuzz::cases_on_disk(),
         seeds,
         |b| {
             std::fs::write(path, b).map_err(err)?;

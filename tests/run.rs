@@ -474,16 +474,20 @@ fn export_refuses_an_incomplete_fit_directory() {
     assert!(fit.join("wing.glb").is_file());
     std::fs::remove_file(fit.join("feathers.csv")).unwrap();
     let glb = out.path().join("again.glb");
-    let o = run(&[
-        "export",
-        fit.to_str().unwrap(),
-        "--format",
-        "glb",
-        "--out",
-        glb.to_str().unwrap(),
-    ]);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
+    // The export's exit code and message.
+    let export = || {
+        let o = run(&[
+            "export",
+            fit.to_str().unwrap(),
+            "--format",
+            "glb",
+            "--out",
+            glb.to_str().unwrap(),
+        ]);
+        (o.status.code(), stderr(&o))
+    };
+    let (code, err) = export();
+    assert_eq!(code, Some(1), "{err}");
     assert!(
         err.contains("manifest.json") && err.contains("feathers.csv") && err.contains("rerun"),
         "{err}"
@@ -491,26 +495,16 @@ fn export_refuses_an_incomplete_fit_directory() {
     assert!(!glb.exists());
     // Resealed without the file, the reader itself names what is missing.
     common::reseal(&fit);
-    let o = run(&[
-        "export",
-        fit.to_str().unwrap(),
-        "--out",
-        glb.to_str().unwrap(),
-    ]);
-    let err = stderr(&o);
+    let (code, err) = export();
+    assert_eq!(code, Some(1), "{err}");
     assert!(
         err.contains("not a complete fit directory") && err.contains("feathers.csv"),
         "{err}"
     );
     // Without a manifest, it is not taken for a whole fit.
     std::fs::remove_file(fit.join("manifest.json")).unwrap();
-    let o = run(&[
-        "export",
-        fit.to_str().unwrap(),
-        "--out",
-        glb.to_str().unwrap(),
-    ]);
-    let err = stderr(&o);
+    let (code, err) = export();
+    assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("no manifest.json"), "{err}");
     assert!(!glb.exists());
 }

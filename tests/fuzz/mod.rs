@@ -79,11 +79,21 @@ pub struct Stats {
     pub time: Duration,
 }
 
-pub fn cases() -> u64 {
+fn cases_asked() -> Option<u64> {
     std::env::var("WINGFIT_FUZZ_CASES")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(20_000)
+}
+
+/// Cases per in-memory reader: WINGFIT_FUZZ_CASES, or 20,000 in the suite.
+pub fn cases() -> u64 {
+    cases_asked().unwrap_or(20_000)
+}
+
+/// Cases per reader that writes a file per case: WINGFIT_FUZZ_CASES, or 5,000 in the suite
+/// (they are slower per case).
+pub fn cases_on_disk() -> u64 {
+    cases_asked().unwrap_or(5_000)
 }
 
 pub fn mutate(rng: &mut ChaCha8Rng, seeds: &[Vec<u8>]) -> Vec<u8> {
