@@ -49,6 +49,10 @@ pub struct Args {
     /// Allow a key rate under twice the (slowed) wingbeat rate, which aliases the wingbeat.
     #[arg(long)]
     allow_alias: bool,
+    /// Only the wing, for game engines: the skeleton and its meshes, without the markers, the
+    /// marker mesh and the cameras.
+    #[arg(long)]
+    clip_only: bool,
 }
 
 /// The wingbeat frequency from report.json's cycles: the capture's rate over the mean cycle.
@@ -125,6 +129,7 @@ fn clip_options(a: &Args, fit: &FitDir) -> Result<ClipOptions> {
         time_scale: a.time_scale,
         max_error: a.max_error,
         looping,
+        clip_only: a.clip_only,
     })
 }
 
@@ -135,9 +140,12 @@ pub fn run(a: Args) -> Result<()> {
         && (opts.fps.is_some()
             || opts.max_error.is_some()
             || opts.looping.is_some()
-            || opts.time_scale.is_some())
+            || opts.time_scale.is_some()
+            || opts.clip_only)
     {
-        bail!("--fps, --max-error, --loop and --time-scale apply to glb and gltf exports");
+        bail!(
+            "--fps, --max-error, --loop, --time-scale and --clip-only apply to glb and gltf exports"
+        );
     }
     let bytes = render(&fit, a.format, &opts)?;
     let mut out = Outputs::reading(fit.inputs().iter().map(|p| p.as_path()));

@@ -120,3 +120,26 @@ def test_a_resampled_take_keeps_its_tail(wingfit, tmp_path):
     t, _ = ch[("humerus", "rotation")]
     # 100 frames at 500 fps end at 0.198 s; keys every 1/30 s reach it.
     assert np.allclose(np.diff(t), 1 / 30, atol=1e-6) and t[-1] >= 0.198 - 1e-6, t
+
+
+def test_a_clip_only_export_holds_the_wing_and_nothing_else(wingfit, tmp_path):
+    fit = tmp_path / "fit"
+    wingfit("run", SESSION, "--out", fit)
+    out = tmp_path / "clip.glb"
+    wingfit("export", fit, "--out", out, "--loop", "--clip-only")
+    issues = validate(out)["issues"]
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
+    doc, ch = channels(out)
+    names = {n.get("name") for n in doc["nodes"]}
+    assert "markers" not in names and "marker mesh" not in names, names
+    assert not doc.get("cameras"), doc.get("cameras")
+    assert {"wing bones", "wing feathers", "wing surface"} <= names
+    # Every channel drives a joint of the skin.
+    skin = set(doc["skins"][0]["joints"])
+    for c in doc["animations"][0]["channels"]:
+        assert c["target"]["node"] in skin, doc["nodes"][c["target"]["node"]]["name"]
+    # The full export of the same fit has them, so the option is what took them out.
+    full = tmp_path / "full.glb"
+    wingfit("export", fit, "--out", full, "--loop")
+    full_names = {n.get("name") for n in read_glb(full)[0]["nodes"]}
+    assert "markers" in full_names and "marker mesh" in full_names

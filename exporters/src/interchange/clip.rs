@@ -25,6 +25,8 @@ pub struct ClipOptions {
     pub max_error: Option<f64>,
     /// (first frame, last frame) of the wingbeat to loop.
     pub looping: Option<(usize, usize)>,
+    /// Only the wing (skeleton and its meshes): no markers, marker mesh or cameras.
+    pub clip_only: bool,
 }
 
 #[derive(Debug, Clone)]

@@ -264,7 +264,8 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
     // The study's marker mesh on the fitted markers, rigid on their joints like the rods: it
     // deforms with the one armature, and shows where the fit puts the markers the mesh joins.
     let markers = RigidMesh::markers(fit, sk);
-    let marker_mesh = (!markers.is_empty()).then(|| skinned_mesh(&mut b, "marker mesh", &markers));
+    let marker_mesh = (!markers.is_empty() && !opts.clip_only)
+        .then(|| skinned_mesh(&mut b, "marker mesh", &markers));
     // The wing's surface, each vertex rigid on its joint: the surface the overlays draw as the
     // wing's silhouette, flat-shaded.
     let surface = RigidMesh::surface(fit, sk).unshared();
@@ -314,7 +315,12 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
     }
 
     // Marker empties, keyed where the marker is present, and the animation of joints and markers.
-    let names: Vec<&str> = fit.markers.landmarks().collect();
+    // A clip for an engine has neither markers nor cameras: only the wing.
+    let names: Vec<&str> = if opts.clip_only {
+        Vec::new()
+    } else {
+        fit.markers.landmarks().collect()
+    };
     let tracks: Vec<Vec<Option<V3>>> = names
         .iter()
         .map(|l| {
@@ -420,10 +426,12 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
             extras: Default::default(),
         });
     }
-    let markers_node = b.root.push(Node {
-        name: Some("markers".into()),
-        children: Some(marker_nodes),
-        ..Default::default()
+    let markers_node = (!opts.clip_only).then(|| {
+        b.root.push(Node {
+            name: Some("markers".into()),
+            children: Some(marker_nodes),
+            ..Default::default()
+        })
     });
     let clip_name = if opts.looping.is_some() {
         "wingbeat loop"
@@ -441,7 +449,7 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
     // The session's calibrated cameras. glTF's perspective camera has no principal point, so that
     // goes into extras, with the image size; the fov and aspect ratio carry fx and fy.
     let mut camera_nodes = Vec::new();
-    for c in &fit.cameras {
+    for c in fit.cameras.iter().filter(|_| !opts.clip_only) {
         let (w, h) = (c.image_size[0] as f64, c.image_size[1] as f64);
         let d = &c.decomposition;
         let cam = b.root.push(json::Camera {
@@ -492,12 +500,18 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
             "side": crate::scene::fitdir::side_name(fit.side),
             "solver": fit.solver,
             "fps": fit.fps,
-            "clip": { "fps": opts.fps, "time_scale": opts.time_scale.unwrap_or(1.0), "max_error_mm_deg": opts.max_error, "loop_frames": opts.looping },
+            "clip": { "fps": opts.fps, "time_scale": opts.time_scale.unwrap_or(1.0), "clip_only": opts.clip_only, "max_error_mm_deg": opts.max_error, "loop_frames": opts.looping },
             "fitted": fitted_flags,
             "joint_status": joint_status,
         })),
         name: Some("wingfit".into()),
-        nodes: [vec![Index::new(0)], mesh_nodes, vec![markers_node], camera_nodes].concat(),
+        nodes: [
+            vec![Index::new(0)],
+            mesh_nodes,
+            markers_node.into_iter().collect(),
+            camera_nodes,
+        ]
+        .concat(),
     });
     b.root.scene = Some(scene);
     b.bin.align(4);
