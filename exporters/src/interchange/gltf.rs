@@ -139,8 +139,17 @@ fn extras(v: serde_json::Value) -> json::Extras {
     serde_json::value::to_raw_value(&v).ok()
 }
 
+/// glTF stores f32: conversions go through glam, the graphics side's types, in one place.
 fn f3(v: V3) -> [f32; 3] {
-    [v.x as f32, v.y as f32, v.z as f32]
+    glam::DVec3::new(v.x, v.y, v.z).as_vec3().to_array()
+}
+
+/// A rotation as glTF stores it: x, y, z, w in f32.
+fn quat(q: &nalgebra::UnitQuaternion<f64>) -> [f32; 4] {
+    let c = q.coords;
+    glam::DQuat::from_xyzw(c.x, c.y, c.z, c.w)
+        .as_quat()
+        .to_array()
 }
 
 /// A rigid mesh: every vertex follows one joint with weight 1.
@@ -229,13 +238,10 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
     let mut nodes: Vec<Node> = (0..nj)
         .map(|j| {
             let l = sk.local(&sk.bind, j);
-            let q = l.rotation.coords;
             Node {
                 name: Some(sk.joints[j].name.clone()),
                 translation: Some(f3(l.translation.vector)),
-                rotation: Some(json::scene::UnitQuaternion([
-                    q.x as f32, q.y as f32, q.z as f32, q.w as f32,
-                ])),
+                rotation: Some(json::scene::UnitQuaternion(quat(&l.rotation))),
                 ..Default::default()
             }
         })
@@ -394,13 +400,7 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
                 )
             }
             clip::Values::Rotation(q) => {
-                let data: Vec<f32> = q
-                    .iter()
-                    .flat_map(|q| {
-                        let c = q.coords;
-                        [c.x as f32, c.y as f32, c.z as f32, c.w as f32]
-                    })
-                    .collect();
+                let data: Vec<f32> = q.iter().flat_map(quat).collect();
                 (
                     json::animation::Property::Rotation,
                     b.floats(&data, T::Vec4, None, false, ""),
@@ -471,14 +471,12 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         let r = nalgebra::Matrix3::from_fn(|i, j| c.blender.rotation[i][j]);
         let cols: Vec<V3> = (0..3).map(|k| y_up(r.column(k).into_owned())).collect();
         let ry = nalgebra::Rotation3::from_basis_unchecked(&[cols[0], cols[1], cols[2]]);
-        let q = nalgebra::UnitQuaternion::from_rotation_matrix(&ry).coords;
+        let q = nalgebra::UnitQuaternion::from_rotation_matrix(&ry);
         camera_nodes.push(b.root.push(Node {
             name: Some(format!("camera {}", c.name)),
             camera: Some(cam),
             translation: Some(f3(y_up(V3::from(c.blender.location)))),
-            rotation: Some(json::scene::UnitQuaternion([
-                q.x as f32, q.y as f32, q.z as f32, q.w as f32,
-            ])),
+            rotation: Some(json::scene::UnitQuaternion(quat(&q))),
             ..Default::default()
         }));
     }
