@@ -85,11 +85,18 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     })?;
     out.commit()?;
     let report = fitted.report();
-    let solver = report.solver;
     if a.json {
         outln!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
+    print_summary(report);
+    outln!("wrote {}", a.out.display());
+    Ok(())
+}
+
+/// What a user reads after a run: frames fitted, warnings, bones, body, markers and wingbeats.
+fn print_summary(report: wingfit_core::wing::fit::Report<'_>) {
+    let solver = report.solver;
     outln!(
         "{} frames, {} fitted with the {:?} solver",
         report.frames,
@@ -161,9 +168,14 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     }
     match report.wingbeats.frequency_hz {
         Some(f) => outln!(
-            "  wingbeat {:.2} Hz over {} full cycles, downstroke {}",
+            "  wingbeat {:.2} Hz over {} full cycle{}, downstroke {}",
             f,
             report.wingbeats.cycles.len(),
+            if report.wingbeats.cycles.len() == 1 {
+                ""
+            } else {
+                "s"
+            },
             report
                 .wingbeats
                 .downstroke_fraction
@@ -171,6 +183,4 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         ),
         None => outln!("  no wingbeat found"),
     }
-    outln!("wrote {}", a.out.display());
-    Ok(())
 }
