@@ -6,7 +6,7 @@ use anyhow::Result;
 use wingfit_core::formats::manifest::{FIT_MANIFEST, Manifest};
 
 use crate::claim::{Claim, folder_of};
-use crate::output::split_prefix;
+use crate::output::{prefix_manifest, split_prefix};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -32,19 +32,11 @@ pub fn run(a: Args) -> Result<()> {
         let (folder, name) = split_prefix(&a.output);
         // Taking the claim completes a commit its dead writer left unfinished.
         let claim = Claim::take(&folder, &name, &a.output)?;
-        let mut found: Vec<PathBuf> = std::fs::read_dir(&folder)
-            .into_iter()
-            .flatten()
-            .flatten()
-            .filter_map(|e| e.file_name().into_string().ok())
-            .filter(|n| {
-                n.strip_prefix(&name)
-                    .and_then(|rest| rest.strip_suffix("-manifest.json"))
-                    .is_some_and(|cmd| ["reconstruct", "fill"].contains(&cmd))
-            })
-            .map(|n| folder.join(n))
+        let found: Vec<PathBuf> = ["fill", "reconstruct"]
+            .iter()
+            .map(|c| folder.join(prefix_manifest(&name, c)))
+            .filter(|m| m.is_file())
             .collect();
-        found.sort();
         (folder, found, claim)
     };
     if !manifests.iter().any(|m| m.is_file()) {
