@@ -98,8 +98,9 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
 fn print_summary(report: wingfit_core::wing::fit::Report<'_>) {
     let solver = report.solver;
     outln!(
-        "{} frames, {} fitted with the {:?} solver",
+        "{} frames, {} with markers, {} fitted with the {:?} solver",
         report.frames,
+        report.marked_frames,
         report.fitted_frames,
         solver
     );

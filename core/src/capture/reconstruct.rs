@@ -86,6 +86,10 @@ fn solve_sym3(a: [f64; 6], b: [f64; 3]) -> Option<[f64; 3]> {
 }
 
 /// Gathers the present, undistorted samples of one point in one frame.
+/// The 2D observations a point is reconstructed from in one frame, and their provenance: the
+/// cameras with the most trustworthy samples, as many classes (measured, then smoothed, then
+/// filled) as it takes to have two. A point that two cameras measured stays measured when a third
+/// camera's sample was filled across its gap: the spline's guess neither moves it nor relabels it.
 fn observations(
     cameras: &[Camera],
     tracks: &Tracks2d,
@@ -94,11 +98,22 @@ fn observations(
     obs: &mut Vec<(usize, [f64; 2])>,
 ) -> Provenance {
     obs.clear();
-    let mut prov = Provenance::Measured;
-    for (c, cam) in cameras.iter().enumerate() {
-        if let (Some(uv), p) = tracks.sample(point, c, frame) {
-            obs.push((c, cam.undistort(uv)));
-            prov = prov.combine(p);
+    let mut prov = Provenance::Missing;
+    for class in [
+        Provenance::Measured,
+        Provenance::Smoothed,
+        Provenance::Filled,
+    ] {
+        if obs.len() >= 2 {
+            break;
+        }
+        for (c, cam) in cameras.iter().enumerate() {
+            if let (Some(uv), p) = tracks.sample(point, c, frame)
+                && p == class
+            {
+                obs.push((c, cam.undistort(uv)));
+                prov = prov.combine(p);
+            }
         }
     }
     prov
@@ -310,8 +325,9 @@ pub fn bootstrap_ci(
                 if !s.is_present() {
                     continue;
                 }
+                // The cameras the point was reconstructed from (`observations`), no others.
                 raw.clear();
-                for c in 0..cameras.len() {
+                for c in (0..cameras.len()).filter(|c| s.cameras & (1 << c) != 0) {
                     if let Some(uv) = tracks.get(p, c, f) {
                         raw.push((c, uv));
                     }
@@ -453,4 +469,47 @@ pub fn outside_images(tracks: &Tracks2d, cameras: &[Camera]) -> Vec<OutsideImage
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::progress::Silent;
+    use crate::synth::{random_cameras, random_points};
+
+    #[test]
+    fn a_filled_camera_neither_moves_nor_relabels_a_point_two_cameras_measured() {
+        let cams = random_cameras(3, 7);
+        let x = random_points(1, 3)[0];
+        let mut t = Tracks2d::new(vec!["p".into()], 3, 3);
+        for f in 0..3 {
+            for (c, cam) in cams.iter().enumerate() {
+                let uv = cam.project_raw(x);
+                // Camera 2's sample is a spline's guess, 5 px off, in every frame; in frame 1
+                // camera 1 is filled too, and in frame 2 only camera 2 is left with camera 0.
+                let (uv, p) = match (f, c) {
+                    (_, 2) => ([uv[0] + 5.0, uv[1]], Provenance::Filled),
+                    (1, 1) => ([uv[0], uv[1] - 5.0], Provenance::Filled),
+                    (2, 1) => continue,
+                    _ => (uv, Provenance::Measured),
+                };
+                t.set(0, c, f, uv, p);
+            }
+        }
+        let r = reconstruct(&cams, &t, &Silent).unwrap();
+        let s0 = r.get(0, 0);
+        assert_eq!(s0.provenance, Provenance::Measured);
+        assert_eq!(s0.cameras, 0b011, "the filled camera is left out");
+        let err = (0..3)
+            .map(|k| (s0.xyz[k] - x[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(err < 1e-9, "{err}");
+        // With one measured camera, the filled ones are needed, and the point says so.
+        for f in [1, 2] {
+            let s = r.get(0, f);
+            assert_eq!(s.provenance, Provenance::Filled, "frame {f}");
+            assert!(s.is_present());
+        }
+    }
 }

@@ -442,6 +442,8 @@ pub struct Report<'a> {
     pub units: &'static str,
     pub fps: f64,
     pub frames: usize,
+    /// Frames with at least one marker: the digitised part of the take.
+    pub marked_frames: usize,
     pub fitted_frames: usize,
     pub unfitted: Vec<Unfitted>,
     /// Fitted frames the solver had to adjust (a wrist moved into reach, a solver fallback).
@@ -528,6 +530,9 @@ impl FitResult {
             units: "m",
             fps: self.fps,
             frames: self.frames.len(),
+            marked_frames: (0..markers.n_frames)
+                .filter(|&f| markers.landmarks().any(|l| markers.get(l, f).is_some()))
+                .count(),
             fitted_frames: self.frames.iter().filter(|f| f.pose.is_some()).count(),
             unfitted,
             adjusted,

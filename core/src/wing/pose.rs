@@ -236,6 +236,9 @@ fn smoothed_reach(
 }
 
 /// Solves every frame with fixed bone lengths [humerus, forearm, manus].
+/// The reason given for a frame without any marker.
+pub const NOT_DIGITISED: &str = "not digitised: no marker in the frame";
+
 pub fn solve_analytic(
     markers: &Markers,
     body: &BodyFrame,
@@ -249,6 +252,12 @@ pub fn solve_analytic(
         .into_par_iter()
         .map(|f| {
             let mut out = FramePose::default();
+            // Outside the digitised part of a take (DLTdv files run the whole video), say so
+            // rather than list every joint as missing.
+            if markers.landmarks().all(|l| markers.get(l, f).is_none()) {
+                out.note = Some(NOT_DIGITISED.into());
+                return out;
+            }
             let missing: Vec<&str> = [
                 (
                     "shoulder",
