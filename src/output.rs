@@ -377,11 +377,16 @@ impl Outputs {
                 (name, Some(tmp.into_temp_path()))
             }
         };
-        Ok(Staged {
-            entry: Entry::of(name, bytes),
-            path,
-            tmp,
-        })
+        // Only a folder or a prefix output has a manifest to list the file in.
+        let entry = match self.mode {
+            Mode::Files => Entry {
+                name,
+                bytes: bytes.len() as u64,
+                sha256: String::new(),
+            },
+            _ => Entry::of(name, bytes),
+        };
+        Ok(Staged { entry, path, tmp })
     }
 
     /// Renders one file with `f` and writes it.

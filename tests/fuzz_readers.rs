@@ -15,7 +15,12 @@ const SAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/sample");
 
 /// The first `n` lines of a sample file.
 fn head(file: &str, n: usize) -> Vec<u8> {
-    let text = std::fs::read_to_string(Path::new(SAMPLE).join(file)).unwrap();
+    lines(&Path::new(SAMPLE).join(file), n)
+}
+
+/// The first `n` lines of a file.
+fn lines(path: &Path, n: usize) -> Vec<u8> {
+    let text = std::fs::read_to_string(path).unwrap();
     let mut s: String = text.lines().take(n).collect::<Vec<_>>().join("\n");
     s.push('\n');
     s.into_bytes()
@@ -173,14 +178,6 @@ fn sample_fit(dir: &Path) -> PathBuf {
     out
 }
 
-/// The first lines of a fit directory's file.
-fn fit_head(fit: &Path, file: &str, n: usize) -> Vec<u8> {
-    let text = std::fs::read_to_string(fit.join(file)).unwrap();
-    let mut s = text.lines().take(n).collect::<Vec<_>>().join("\n");
-    s.push('\n');
-    s.into_bytes()
-}
-
 #[test]
 fn fit_directory_csvs_and_manifest() {
     let dir = tempfile::tempdir().unwrap();
@@ -188,19 +185,19 @@ fn fit_directory_csvs_and_manifest() {
     in_memory(
         "joints.csv",
         "joints.csv",
-        &[fit_head(&fit, "joints.csv", 8)],
+        &[lines(&fit.join("joints.csv"), 8)],
         |p| fit_dir::read_joints(p).map(drop).map_err(err),
     );
     in_memory(
         "feathers.csv",
         "feathers.csv",
-        &[fit_head(&fit, "feathers.csv", 8)],
+        &[lines(&fit.join("feathers.csv"), 8)],
         |p| fit_dir::read_feathers(p).map(drop).map_err(err),
     );
     in_memory(
         "markers.csv",
         "markers.csv",
-        &[fit_head(&fit, "markers.csv", 8)],
+        &[lines(&fit.join("markers.csv"), 8)],
         |p| fit_dir::read_markers(p).map(drop).map_err(err),
     );
     in_memory(

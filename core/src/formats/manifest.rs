@@ -80,6 +80,17 @@ impl Manifest {
     /// Every listed file in `dir`, checked against its size and hash; the first that differs is
     /// an error naming it.
     pub fn verify(&self, path: &Path, dir: &Path) -> Result<()> {
+        self.verify_hashing(path, dir, |_| true)
+    }
+
+    /// Every listed file checked for its size, and those `hash` picks for their hash too: a
+    /// reader hashes what it reads, not the other files of the output (a fit's 12 MB usda).
+    pub fn verify_hashing(
+        &self,
+        path: &Path,
+        dir: &Path,
+        hash: impl Fn(&str) -> bool,
+    ) -> Result<()> {
         for f in &self.files {
             let p = dir.join(&f.name);
             let broken = |what: String| {
@@ -89,6 +100,18 @@ impl Manifest {
                     path.display()
                 ))
             };
+            if !hash(&f.name) {
+                let len = std::fs::metadata(&p)
+                    .map_err(|e| broken(format!("cannot be read ({e})")))?
+                    .len();
+                if len != f.bytes {
+                    return Err(broken(format!(
+                        "holds {len} bytes where the manifest lists {}",
+                        f.bytes
+                    )));
+                }
+                continue;
+            }
             let bytes = std::fs::read(&p).map_err(|e| broken(format!("cannot be read ({e})")))?;
             if bytes.len() as u64 != f.bytes {
                 return Err(broken(format!(
@@ -120,8 +143,9 @@ fn is_plain_name(name: &str) -> bool {
 /// The manifest of a fit directory.
 pub const FIT_MANIFEST: &str = "manifest.json";
 
-/// Checks a fit directory against its manifest before anything reads it.
-pub fn verify_fit_dir(dir: &Path) -> Result<Manifest> {
+/// Checks a fit directory against its manifest before anything reads it: every file's size, and
+/// the hash of those `hash` picks.
+pub fn verify_fit_dir(dir: &Path, hash: impl Fn(&str) -> bool) -> Result<Manifest> {
     let path: PathBuf = dir.join(FIT_MANIFEST);
     if !path.is_file() {
         return Err(Error::invalid(format!(
@@ -131,7 +155,7 @@ pub fn verify_fit_dir(dir: &Path) -> Result<Manifest> {
         )));
     }
     let m = Manifest::read(&path)?;
-    m.verify(&path, dir)?;
+    m.verify_hashing(&path, dir, hash)?;
     Ok(m)
 }
 
@@ -151,12 +175,12 @@ mod tests {
             files: vec![Entry::of("a.csv", b"1,2\n")],
         };
         std::fs::write(dir.join(FIT_MANIFEST), m.to_json()).unwrap();
-        assert_eq!(verify_fit_dir(&dir).unwrap(), m);
+        assert_eq!(verify_fit_dir(&dir, |_| true).unwrap(), m);
         std::fs::write(dir.join("a.csv"), b"1,3\n").unwrap();
-        let e = verify_fit_dir(&dir).unwrap_err().to_string();
+        let e = verify_fit_dir(&dir, |_| true).unwrap_err().to_string();
         assert!(e.contains("a.csv") && e.contains("hash"), "{e}");
         std::fs::remove_file(dir.join("a.csv")).unwrap();
-        let e = verify_fit_dir(&dir).unwrap_err().to_string();
+        let e = verify_fit_dir(&dir, |_| true).unwrap_err().to_string();
         assert!(e.contains("a.csv") && e.contains("cannot be read"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
         assert!(
