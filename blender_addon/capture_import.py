@@ -45,16 +45,22 @@ def set_frame_rate(scene, fps):
     scene.render.fps_base = scene.render.fps / fps
 
 
-def apply_camera_resolution(scene):
-    """Each wingfit camera keeps its own image size: applied whenever it is the scene's camera."""
+def apply_camera_resolution(scene, force=False):
+    """Each wingfit camera keeps its own image size, applied when it becomes the scene's camera
+    (or when `force`). Only then: a size or a resolution percentage the user sets afterwards is
+    theirs to keep (a preview at 25% stays at 25%)."""
     cam = scene.camera
     if cam is None or cam.type != "CAMERA" or "wingfit_resolution" not in cam.data:
         return
     w, h = cam.data["wingfit_resolution"]
     ax, ay = cam.data["wingfit_pixel_aspect"]
+    applied = json.dumps([cam.name, w, h])
+    if not force and scene.get("wingfit_applied_camera") == applied:
+        return
+    scene["wingfit_applied_camera"] = applied
     r = scene.render
-    if (r.resolution_x, r.resolution_y, r.resolution_percentage) != (w, h, 100) or (r.pixel_aspect_x, r.pixel_aspect_y) != (ax, ay):
-        r.resolution_x, r.resolution_y, r.resolution_percentage = w, h, 100
+    if (r.resolution_x, r.resolution_y) != (w, h) or (r.pixel_aspect_x, r.pixel_aspect_y) != (ax, ay):
+        r.resolution_x, r.resolution_y = w, h
         r.pixel_aspect_x, r.pixel_aspect_y = ax, ay
 
 
@@ -187,6 +193,60 @@ def mark_bone_status(arm, runs):
     arm.update_tag()
 
 
+def true_lengths(context, arm):
+    """Each bone as long as its limb or feather: glTF has no bone tails, so the importer guesses
+    them; the exporter writes each joint's length in its node's extras (`length_m`, metres), which
+    the importer keeps on the bone. A bone's head and axes stay, so the animation is unchanged."""
+    lengths = {b.name: b["length_m"] for b in arm.data.bones if "length_m" in b}
+    if not lengths:
+        return
+    active = context.view_layer.objects.active
+    context.view_layer.objects.active = arm
+    bpy.ops.object.mode_set(mode="EDIT")
+    for name, length in lengths.items():
+        if length > 0:
+            arm.data.edit_bones[name].length = length
+    bpy.ops.object.mode_set(mode="OBJECT")
+    context.view_layer.objects.active = active
+
+
+def take_name(session):
+    """A take's name: its session file's stem, or its folder's name for a file called session.toml."""
+    p = pathlib.Path(session)
+    return p.parent.name if p.stem == "session" and p.parent.name else p.stem
+
+
+def wingbeat_nla(scene, arm, name, cycles):
+    """The take as an NLA strip named after the session (the armature's own action slot is left
+    empty for the animator's layers), one strip per wingbeat cycle on a muted track below it (to
+    solo, loop or copy), and timeline markers at each cycle's start, downstroke end and end."""
+    ad = arm.animation_data
+    if ad is None or ad.action is None:
+        return
+    action = ad.action
+    action.name = name
+    # The glTF importer leaves a muted track of its own, holding the same action.
+    for track in list(ad.nla_tracks):
+        ad.nla_tracks.remove(track)
+    first, last = (int(round(v)) for v in action.frame_range)
+    cycle_track = ad.nla_tracks.new()
+    cycle_track.name = "wingfit cycles"
+    for c in cycles:
+        strip = cycle_track.strips.new(f"{name} cycle {c['cycle']}", c["start_frame"], action)
+        strip.action_frame_start, strip.action_frame_end = c["start_frame"], c["end_frame"]
+    cycle_track.mute = True
+    take = ad.nla_tracks.new(prev=cycle_track)
+    take.name = "wingfit take"
+    take.strips.new(name, first, action)
+    ad.action = None
+    for m in [m for m in scene.timeline_markers if m.name.startswith("wingfit ")]:
+        scene.timeline_markers.remove(m)
+    for c in cycles:
+        k = c["cycle"]
+        for label, frame in (("start", c["start_frame"]), ("downstroke end", c["bottom_frame"]), ("end", c["end_frame"])):
+            scene.timeline_markers.new(f"wingfit cycle {k} {label}", frame=frame)
+
+
 def fcurves_of(obj):
     """The object's F-curves: slotted actions (Blender 4.4 and later) keep them in a channel bag."""
     ad = obj.animation_data
@@ -254,7 +314,9 @@ def build_scene(context, session, fit_dir, cameras):
     layer = context.view_layer.layer_collection.children[root.name]
     context.view_layer.active_layer_collection = layer
     before = set(bpy.data.objects)
-    bpy.ops.import_scene.gltf(filepath=str(fit_dir / "wing.glb"))
+    # No icosphere bone shapes (and no `glTF_not_exported` collection for them): the bones are
+    # drawn as bones, at the lengths the exporter wrote.
+    bpy.ops.import_scene.gltf(filepath=str(fit_dir / "wing.glb"), disable_bone_shape=True)
     imported = [o for o in bpy.data.objects if o not in before]
     # The glTF cameras have no principal point; the exact ones come from `wingfit cameras`.
     for o in [o for o in imported if o.type == "CAMERA"]:
@@ -276,7 +338,9 @@ def build_scene(context, session, fit_dir, cameras):
     status = bone_status_runs(fit_dir / "joints.csv")
     for o in imported:
         if o.type == "ARMATURE":
+            true_lengths(context, o)
             mark_bone_status(o, status)
+            wingbeat_nla(scene, o, take_name(session), report.get("wingbeats", {}).get("cycles", []))
     runs = provenance_runs(fit_dir / "markers.csv")
     markers = []
     for o in imported:

@@ -1,7 +1,9 @@
 """Compositing the rendered wing over a camera's footage (a Blender 5.0 compositor node group:
-film transparent, the render alpha-over the footage sequence), and "Render overlay", which renders
-a frame range from one camera to files, in the UI or headless."""
+film transparent, the render alpha-over the footage sequence, scaled to the render's size), and
+"Render overlay", which renders a frame range from one camera to files, in the UI or headless,
+and leaves every scene setting it touched as it found it."""
 
+import contextlib
 import pathlib
 
 import bpy
@@ -33,58 +35,109 @@ def composite_group(camera):
     src.frame_start = 0
     src.frame_offset = footage["wingfit_frame_offset"]
     src.frame_duration = footage["wingfit_frames"]
+    # The footage follows the render's size, so a preview at any resolution percentage (or a
+    # camera resized by hand) composites the whole frame rather than a crop of its centre.
+    scale = tree.nodes.new("CompositorNodeScale")
+    scale.inputs["Type"].default_value = "Render Size"
+    scale.inputs["Frame Type"].default_value = "Stretch"
+    tree.links.new(src.outputs["Image"], scale.inputs["Image"])
     over = tree.nodes.new("CompositorNodeAlphaOver")
-    tree.links.new(src.outputs["Image"], over.inputs["Background"])
+    tree.links.new(scale.outputs["Image"], over.inputs["Background"])
     tree.links.new(layers.outputs["Image"], over.inputs["Foreground"])
     tree.links.new(over.outputs["Image"], out.inputs[0])
     return tree
 
 
-def legacy_composite(scene, camera):
-    """Blender 4.x has no compositor node groups: the same nodes in the scene's own tree, ending
-    at a Composite node. (The tests run Blender 5.0; this path is not exercised there.)"""
-    scene.use_nodes = True
-    tree = scene.node_tree
-    tree.nodes.clear()
-    group = composite_group(camera)
-    node = tree.nodes.new("CompositorNodeGroup")
-    node.node_tree = group
-    tree.links.new(node.outputs[0], tree.nodes.new("CompositorNodeComposite").inputs["Image"])
+# Every scene setting `prepare` and `render_frames` change, as attribute paths from the scene.
+TOUCHED = (
+    "camera",
+    "frame_current",
+    "render.resolution_x",
+    "render.resolution_y",
+    "render.pixel_aspect_x",
+    "render.pixel_aspect_y",
+    "render.engine",
+    "render.film_transparent",
+    "render.filepath",
+    "render.use_compositing",
+    "render.image_settings.file_format",
+    "render.image_settings.color_mode",
+    "view_settings.view_transform",
+    "view_settings.look",
+    "display.shading.light",
+    "display.shading.color_type",
+    "compositing_node_group",
+)
+
+
+def _resolve(scene, path):
+    *parents, name = path.split(".")
+    owner = scene
+    for p in parents:
+        owner = getattr(owner, p)
+    return owner, name
+
+
+def snapshot(scene):
+    """The scene's values of `TOUCHED`, by path."""
+    return {path: getattr(*_resolve(scene, path)) for path in TOUCHED}
+
+
+@contextlib.contextmanager
+def scene_kept(scene):
+    """Restores every setting of `TOUCHED` on leaving, however the block ends."""
+    before = snapshot(scene)
+    applied = scene.get("wingfit_applied_camera")
+    try:
+        yield
+    finally:
+        for path, value in before.items():
+            owner, name = _resolve(scene, path)
+            if getattr(owner, name) != value:
+                setattr(owner, name, value)
+        if applied is None:
+            scene.pop("wingfit_applied_camera", None)
+        else:
+            scene["wingfit_applied_camera"] = applied
+        # The frame is put back with frame_set so that the depsgraph shows that frame again.
+        scene.frame_set(before["frame_current"])
 
 
 def prepare(scene, camera, engine="BLENDER_WORKBENCH", footage=True):
-    """Makes `camera` the scene's, at its own resolution, with a transparent film composited over
-    its footage; the view transform is Standard so the footage keeps its colours."""
+    """Makes `camera` the scene's, at its own resolution (at the scene's resolution percentage),
+    with a transparent film composited over its footage; the view transform is Standard so the
+    footage keeps its colours. It changes only settings listed in `TOUCHED`."""
     scene.camera = camera
-    apply_camera_resolution(scene)
+    apply_camera_resolution(scene, force=True)
     scene.render.engine = engine
     scene.render.film_transparent = True
     scene.view_settings.view_transform = "Standard"
+    scene.view_settings.look = "None"
     scene.render.image_settings.file_format = "PNG"
     scene.render.image_settings.color_mode = "RGBA"
     if engine == "BLENDER_WORKBENCH":
         shading = scene.display.shading
         shading.light = "FLAT"
         shading.color_type = "OBJECT"
-    if hasattr(scene, "compositing_node_group"):
-        scene.compositing_node_group = composite_group(camera) if footage else None
-    elif footage:
-        legacy_composite(scene, camera)
+    # Blender 5.0's compositor: a node group on the scene (the manifest requires 5.0).
+    scene.compositing_node_group = composite_group(camera) if footage else None
     scene.render.use_compositing = footage
 
 
 def render_frames(scene, camera, directory, frames, engine="BLENDER_WORKBENCH", footage=True):
-    """Renders `frames` from `camera` into DIRECTORY/CAMERA_00000.png; returns the paths."""
-    prepare(scene, camera, engine, footage)
+    """Renders `frames` from `camera` into DIRECTORY/CAMERA_00000.png at the scene's resolution
+    percentage; returns the paths. The scene's settings are as before afterwards."""
     directory = pathlib.Path(bpy.path.abspath(str(directory)))
     directory.mkdir(parents=True, exist_ok=True)
     paths = []
-    for f in frames:
-        scene.frame_set(f)
-        path = directory / f"{camera.data['wingfit_camera']}_{f:05d}.png"
-        scene.render.filepath = str(path)
-        bpy.ops.render.render(write_still=True)
-        paths.append(str(path))
+    with scene_kept(scene):
+        prepare(scene, camera, engine, footage)
+        for f in frames:
+            scene.frame_set(f)
+            path = directory / f"{camera.data['wingfit_camera']}_{f:05d}.png"
+            scene.render.filepath = str(path)
+            bpy.ops.render.render(write_still=True)
+            paths.append(str(path))
     return paths
 
 

@@ -43,6 +43,15 @@ out["filled"] = filled
 out["bone_status"] = status
 out["bone_status_runs"] = {b: json.loads(arm.pose.bones[b]["wingfit_status_runs"]) for b in ("humerus", "forearm", "manus")}
 out["status_codes"] = json.loads(arm["wingfit_status_codes"])
+ad = arm.animation_data
+out["nla"] = {
+    "active_action": ad.action.name if ad.action else None,
+    "tracks": [
+        {"name": t.name, "mute": t.mute, "strips": [{"name": s.name, "action": s.action.name, "frame": [s.frame_start, s.frame_end], "action_frames": [s.action_frame_start, s.action_frame_end]} for s in t.strips]}
+        for t in ad.nla_tracks
+    ],
+}
+out["timeline_markers"] = sorted([m.name, m.frame] for m in scene.timeline_markers)
 # The sample's joints are all fitted: a joints.csv with estimated ones, for the bones' runs.
 gapped = work / "gapped_joints.csv"
 cols = [f"{j}_{a}" for j in ("shoulder", "elbow", "wrist", "manus_tip") for a in "xyz"]
@@ -64,8 +73,46 @@ layers = {
     "surface": lambda o: o.name == "wing surface",
 }
 renders = {}
-# The composite first, as the import left the scene.
-renders["composite"] = addon.compositing.render_frames(scene, side, work / "composite", frames, footage=True)
+# The overlay leaves the scene as it was: an animator's own settings, each unlike what the
+# overlay sets, are all still there after it renders.
+comp = addon.compositing
+imported = comp.snapshot(scene)
+rear = next(c for c in cams if c.data["wingfit_camera"] == "rear")
+scene.camera = rear
+bpy.context.view_layer.update()
+mine = {
+    "frame_current": 7,
+    "render.resolution_x": 1000,
+    "render.resolution_y": 800,
+    "render.engine": "BLENDER_EEVEE",
+    "render.film_transparent": False,
+    "render.filepath": "//mine_",
+    "render.use_compositing": False,
+    "render.image_settings.file_format": "JPEG",
+    "render.image_settings.color_mode": "RGB",
+    "view_settings.view_transform": "AgX",
+    "display.shading.light": "STUDIO",
+    "display.shading.color_type": "MATERIAL",
+    "compositing_node_group": None,
+}
+for path, value in mine.items():
+    setattr(*comp._resolve(scene, path), value)
+scene.frame_set(7)
+before = {k: str(v) for k, v in comp.snapshot(scene).items()}
+# The composite, as the import left the scene but for those settings.
+renders["composite"] = comp.render_frames(scene, side, work / "composite", frames, footage=True)
+after = {k: str(v) for k, v in comp.snapshot(scene).items()}
+out["scene_kept"] = {"before": before, "after": after, "touched": list(comp.TOUCHED)}
+bpy.context.view_layer.update()
+out["resolution_kept_after_update"] = [scene.render.resolution_x, scene.render.resolution_y]
+for path, value in imported.items():
+    setattr(*comp._resolve(scene, path), value)
+scene.frame_set(imported["frame_current"])
+# A preview at 25%: the footage is scaled to the render, not cropped.
+scene.render.resolution_percentage = 25
+out["preview"] = comp.render_frames(scene, side, work / "preview", frames[2:3], footage=True)
+out["percentage_kept"] = scene.render.resolution_percentage
+scene.render.resolution_percentage = 100
 for layer, keep in layers.items():
     for o in scene.objects:
         if o.type == "MESH":

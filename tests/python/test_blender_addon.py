@@ -177,6 +177,66 @@ def test_the_composite_shows_the_footage_of_the_same_frame(addon):
         assert moving.sum() > 50 and same[1] > 0.99 and max(same[0], same[2]) < 0.7, (fr, moving.sum(), same)
 
 
+def test_the_take_and_each_wingbeat_are_nla_strips_with_markers(addon):
+    """One strip for the take, named after the session, with the armature's action slot left
+    free for the animator's layers; one strip per report.json cycle on a muted track; timeline
+    markers at each cycle's start, downstroke end and end."""
+    work, out = addon
+    cycles = json.loads((work / "fit" / "report.json").read_text())["wingbeats"]["cycles"]
+    assert cycles, "the sample has a full wingbeat"
+    nla = out["nla"]
+    assert nla["active_action"] is None
+    tracks = {t["name"]: t for t in nla["tracks"]}
+    assert set(tracks) == {"wingfit take", "wingfit cycles"}
+    (take,) = tracks["wingfit take"]["strips"]
+    assert take["name"] == "sample" and take["action"] == "sample" and not tracks["wingfit take"]["mute"]
+    assert take["frame"][0] == 0 and take["frame"][1] >= 99
+    strips = tracks["wingfit cycles"]["strips"]
+    assert tracks["wingfit cycles"]["mute"] and len(strips) == len(cycles)
+    for s, c in zip(strips, cycles):
+        assert s["name"] == f"sample cycle {c['cycle']}"
+        assert s["frame"] == [c["start_frame"], c["end_frame"]] and s["action_frames"] == [c["start_frame"], c["end_frame"]]
+    expected = sorted(
+        [f"wingfit cycle {c['cycle']} {label}", c[key]]
+        for c in cycles
+        for label, key in (("start", "start_frame"), ("downstroke end", "bottom_frame"), ("end", "end_frame"))
+    )
+    assert out["timeline_markers"] == expected
+
+
+def test_the_overlay_render_leaves_the_scene_as_it_was(addon):
+    """The animator's engine, view transform, film, camera, output path, frame, compositing and
+    image size are all theirs again after the overlay render, and the next scene update keeps
+    their image size (the camera's own size is applied only when the camera changes)."""
+    _, out = addon
+    kept = out["scene_kept"]
+    changed = {k: (kept["before"][k], kept["after"][k]) for k in kept["before"] if kept["before"][k] != kept["after"][k]}
+    assert not changed, changed
+    assert set(kept["before"]) == set(kept["touched"])
+    assert kept["before"]["render.engine"] == "BLENDER_EEVEE" and 'Object("camera rear")' in kept["before"]["camera"]
+    assert out["resolution_kept_after_update"] == [1000, 800]
+
+
+def test_a_preview_at_a_quarter_size_scales_the_footage(addon):
+    """At 25% the composite is a quarter of the camera's size and shows the whole footage frame
+    (scaled), not its centre: it matches the full-size composite shrunk to the same size."""
+    work, out = addon
+    assert out["percentage_kept"] == 25
+    fr = FRAMES[2]
+    small = Image.open(out["preview"][0]).convert("L")
+    assert small.size == (320, 256), small.size
+    full = Image.open(work / "composite" / f"side_{fr:05d}.png").convert("L").resize(small.size, Image.BILINEAR)
+    a, b = (np.asarray(i, dtype=np.float64) for i in (small, full))
+    # Compared where either image shows more than the footage's flat background: a centre crop
+    # (the footage unscaled) differs there by 75 grey levels on average; the scaled footage by 20
+    # (the wing's thin lines, drawn at a quarter size, are not the full-size ones shrunk).
+    background = np.median(b)
+    shown = (a > background + 8) | (b > background + 8)
+    diff = np.abs(a - b)[shown]
+    print(f"25% preview against the full composite shrunk: {shown.sum()} pixels show the bird or the wing, mean difference {diff.mean():.2f} grey levels")
+    assert shown.sum() > 100 and diff.mean() < 40, (shown.sum(), diff.mean())
+
+
 def test_export_writes_a_valid_looping_clip(addon):
     work, out = addon
     assert out["export"] == ["FINISHED"]
