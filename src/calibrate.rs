@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
-use wingfit_core::capture::calibrate::{CameraCalibration, calibrate_camera};
-use wingfit_core::capture::camera::ImageConvention;
+use wingfit_core::capture::ImageConvention;
+use wingfit_core::capture::{CameraCalibration, calibrate_camera};
 use wingfit_core::formats::{calib, dltdv};
 use wingfit_core::progress::Progress;
 

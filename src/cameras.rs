@@ -3,13 +3,13 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use wingfit_core::capture::decompose::session_cameras;
+use wingfit_core::capture::session_camera_reports;
 use wingfit_core::formats::dltdv;
 use wingfit_core::session::{Input, Session};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The session file, with one [[camera]] table per DLT column.
+    /// The session file, with one `[[camera]]` table per DLT column.
     session: PathBuf,
     /// Print the cameras as JSON (what `wingfit run` writes to cameras.json).
     #[arg(long)]
@@ -24,13 +24,14 @@ pub fn run(a: Args) -> Result<()> {
             a.session.display()
         );
     };
-    let out = session_cameras(&session, &dltdv::read_coefficients(dlt)?).with_context(|| {
-        format!(
-            "{} (DLT coefficients {})",
-            a.session.display(),
-            dlt.display()
-        )
-    })?;
+    let out =
+        session_camera_reports(&session, &dltdv::read_coefficients(dlt)?).with_context(|| {
+            format!(
+                "{} (DLT coefficients {})",
+                a.session.display(),
+                dlt.display()
+            )
+        })?;
     if a.json {
         outln!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());

@@ -1,7 +1,7 @@
 //! The image-convention flags shared by the commands that read 2D points.
 
 use clap::ValueEnum;
-use wingfit_core::capture::camera::{ImageConvention, Origin, PixelCenter};
+use wingfit_core::capture::{ImageConvention, Origin, PixelCenter};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum OriginArg {

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
+use wingfit_core::capture::Camera;
 use wingfit_core::formats::dltdv;
 use wingfit_core::progress::Progress;
 use wingfit_core::session::{Input, Session};
@@ -12,9 +13,9 @@ use wingfit_export::raster::footage::Footage;
 use wingfit_export::raster::overlay;
 use wingfit_export::raster::view::View;
 use wingfit_export::scene::fitdir::FitDir;
-use wingfit_export::scene::skeleton::{self, Axes};
+use wingfit_export::scene::skeleton::{self, Axes, FittedMarker, Skeleton};
 
-use crate::output::Outputs;
+use crate::output::{Outputs, Staged};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ImageFormat {
@@ -26,7 +27,7 @@ pub enum ImageFormat {
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The session file: its DLT coefficients and [[camera]] tables give the camera.
+    /// The session file: its DLT coefficients and `[[camera]]` tables give the camera.
     session: PathBuf,
     /// The fit directory (`wingfit run SESSION --out DIR`).
     #[arg(long)]
@@ -75,27 +76,7 @@ fn frame_range(s: &str, n: usize) -> Result<Vec<usize>> {
 
 pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     let mut out = Outputs::folder(&a.out, "overlay", &a.fit)?;
-    let session = Session::load(&a.session)?;
-    let Input::TwoD { dlt, .. } = &session.input else {
-        bail!(
-            "{}: overlays need the cameras' DLT coefficients, and this session reads 3D points",
-            a.session.display()
-        );
-    };
-    let cameras =
-        wingfit_core::capture::lens::session_cameras(&session, &dltdv::read_coefficients(dlt)?)?;
-    let Some(k) = cameras.iter().position(|c| c.name == a.camera) else {
-        bail!(
-            "{}: no camera named `{}` (its cameras: {})",
-            a.session.display(),
-            a.camera,
-            cameras
-                .iter()
-                .map(|c| c.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    };
+    let (session, cameras, k) = session_camera(&a)?;
     let camera = &cameras[k];
     let view = View::new(camera, session.units.metres_per_unit())?;
     let fit = FitDir::load(&a.fit)?;
@@ -133,26 +114,20 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     let staged: Vec<_> = frames
         .par_iter()
         .map(|&f| -> Result<_> {
-            let mut canvas = match &footage {
-                Some(ft) => ft.read(f)?,
-                None => tiny_skia::Pixmap::new(view.size[0], view.size[1])
-                    .context("the camera's image size is too large to draw")?,
-            };
-            let shape = overlay::wing_shape(&fit, &sk, f);
-            overlay::draw(&mut canvas, &view, &fit, &sk, &fitted, f, shape.as_ref());
-            let bytes = match a.format {
-                ImageFormat::Png => overlay::png(&canvas, footage.is_some())?,
-                ImageFormat::Exr => overlay::exr(&canvas)?,
-            };
-            let mut staged =
-                vec![out.write(a.out.join(format!("{}_{f:05}.{ext}", camera.name)), &bytes)?];
-            if a.mask {
-                let m = overlay::wing_mask(&view, shape.as_ref())
-                    .context("the camera's image size is too large to draw")?;
-                let png = overlay::png_grey(m.data(), view.size[0], view.size[1])?;
-                staged
-                    .push(out.write(a.out.join(format!("{}_mask_{f:05}.png", camera.name)), &png)?);
-            }
+            let staged = draw_frame(
+                &a,
+                &out,
+                &Drawing {
+                    view: &view,
+                    fit: &fit,
+                    sk: &sk,
+                    fitted: &fitted,
+                    footage: footage.as_ref(),
+                    camera: &camera.name,
+                    ext,
+                },
+                f,
+            )?;
             progress.advance(1);
             Ok(staged)
         })
@@ -181,4 +156,72 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         }
     );
     Ok(())
+}
+
+/// The session and its cameras, and the index of the camera the overlay is drawn for.
+fn session_camera(a: &Args) -> Result<(Session, Vec<Camera>, usize)> {
+    let session = Session::load(&a.session)?;
+    let Input::TwoD { dlt, .. } = &session.input else {
+        bail!(
+            "{}: overlays need the cameras' DLT coefficients, and this session reads 3D points",
+            a.session.display()
+        );
+    };
+    let cameras =
+        wingfit_core::capture::session_cameras(&session, &dltdv::read_coefficients(dlt)?)?;
+    let Some(k) = cameras.iter().position(|c| c.name == a.camera) else {
+        bail!(
+            "{}: no camera named `{}` (its cameras: {})",
+            a.session.display(),
+            a.camera,
+            cameras
+                .iter()
+                .map(|c| c.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    };
+    Ok((session, cameras, k))
+}
+
+/// What every frame of the overlay is drawn with.
+struct Drawing<'a> {
+    view: &'a View<'a>,
+    fit: &'a FitDir,
+    sk: &'a Skeleton,
+    fitted: &'a [FittedMarker],
+    footage: Option<&'a Footage>,
+    camera: &'a str,
+    ext: &'static str,
+}
+
+/// Frame `f` drawn over its footage (or on a transparent canvas), and its mask when asked for.
+fn draw_frame(a: &Args, out: &Outputs, d: &Drawing, f: usize) -> Result<Vec<Staged>> {
+    let mut canvas = match d.footage {
+        Some(ft) => ft.read(f)?,
+        None => tiny_skia::Pixmap::new(d.view.size[0], d.view.size[1])
+            .context("the camera's image size is too large to draw")?,
+    };
+    let shape = overlay::wing_shape(d.fit, d.sk, f);
+    overlay::draw(
+        &mut canvas,
+        d.view,
+        d.fit,
+        d.sk,
+        d.fitted,
+        f,
+        shape.as_ref(),
+    );
+    let bytes = match a.format {
+        ImageFormat::Png => overlay::png(&canvas, d.footage.is_some())?,
+        ImageFormat::Exr => overlay::exr(&canvas)?,
+    };
+    let mut staged = vec![out.write(a.out.join(format!("{}_{f:05}.{}", d.camera, d.ext)), &bytes)?];
+    if a.mask {
+        let m = overlay::wing_mask(d.view, shape.as_ref())
+            .context("the camera's image size is too large to draw")?;
+        let png = overlay::png_grey(m.data(), d.view.size[0], d.view.size[1])?;
+        staged.push(out.write(a.out.join(format!("{}_mask_{f:05}.png", d.camera)), &png)?);
+    }
+    Ok(staged)
 }

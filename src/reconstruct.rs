@@ -6,10 +6,10 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::ValueEnum;
 use serde::Serialize;
-use wingfit_core::capture::gapfill::FillOptions;
-use wingfit_core::capture::reconstruct::{CiOptions, OffsetRows, bootstrap_ci};
-use wingfit_core::capture::spline::Degree;
-use wingfit_core::capture::tracks::{LengthUnit, ProvenanceCounts, Tracks2d};
+use wingfit_core::capture::Degree;
+use wingfit_core::capture::FillOptions;
+use wingfit_core::capture::{CiOptions, OffsetRows, bootstrap_ci};
+use wingfit_core::capture::{LengthUnit, ProvenanceCounts, Tracks2d, Tracks3d};
 use wingfit_core::formats::{dltdv, provenance};
 use wingfit_core::pipeline::{FillSummary, Prepared, Sources, fill, prepare};
 use wingfit_core::progress::Progress;
@@ -176,7 +176,7 @@ struct Summary {
     frames: usize,
     fps: Option<f64>,
     units: &'static str,
-    image_convention: wingfit_core::capture::camera::ImageConvention,
+    image_convention: wingfit_core::capture::ImageConvention,
     undistorted: bool,
     reconstructed: ProvenanceCounts,
     per_point: Vec<PointSummary>,
@@ -231,6 +231,40 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         bootstrap_ci(&cameras, &tracks, &mut recon, opts, progress)?;
     }
 
+    add_outputs(&mut out, &a, &recon, &tracks, fill_summary.is_some())?;
+    let written: Vec<String> = out.paths().map(|p| p.display().to_string()).collect();
+    out.commit()?;
+
+    let summary = Summary {
+        written,
+        points: recon.point_names.clone(),
+        cameras: cameras.len(),
+        frames: recon.n_frames,
+        fps: a.fps,
+        units: recon.units.as_str(),
+        image_convention: convention,
+        undistorted: a.profile.is_some(),
+        reconstructed: recon.counts(),
+        per_point: per_point(&recon),
+        fill: fill_summary,
+    };
+    if a.json {
+        outln!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print_summary(&summary);
+    }
+    Ok(())
+}
+
+/// The reconstruction's files under the output prefix, and the filled 2D tracks when gaps were
+/// filled.
+fn add_outputs(
+    out: &mut Outputs,
+    a: &Args,
+    recon: &Tracks3d,
+    tracks: &Tracks2d,
+    filled: bool,
+) -> Result<()> {
     let style = dltdv::HeaderStyle::for_names(&recon.point_names);
     out.also_reading(
         [
@@ -244,30 +278,32 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         .map(|p| p.as_path()),
     )?;
     out.add(format!("{}xyzpts.csv", a.out), |w| {
-        dltdv::write_xyzpts(w, &recon, style)
+        dltdv::write_xyzpts(w, recon, style)
     })?;
     out.add(format!("{}xyzres.csv", a.out), |w| {
-        dltdv::write_xyzres(w, &recon, style)
+        dltdv::write_xyzres(w, recon, style)
     })?;
     out.add(format!("{}provenance.csv", a.out), |w| {
-        provenance::write_3d(w, &recon)
+        provenance::write_3d(w, recon)
     })?;
     if a.ci {
         out.add(format!("{}xyzCI.csv", a.out), |w| {
-            dltdv::write_xyzci(w, &recon, style)
+            dltdv::write_xyzci(w, recon, style)
         })?;
     } else {
         // An earlier run's intervals belong to other points (the manifest names them too, but
         // outputs from before manifests do not have one).
         out.stale(format!("{}xyzCI.csv", a.out));
     }
-    if fill_summary.is_some() {
-        add_xypts(&mut out, &a.out, &tracks)?;
+    if filled {
+        add_xypts(out, &a.out, tracks)?;
     }
-    let written: Vec<String> = out.paths().map(|p| p.display().to_string()).collect();
-    out.commit()?;
+    Ok(())
+}
 
-    let per_point: Vec<PointSummary> = recon
+/// Per point: frames reconstructed, how many from filled 2D samples, and the mean residual.
+fn per_point(recon: &Tracks3d) -> Vec<PointSummary> {
+    recon
         .point_names
         .iter()
         .enumerate()
@@ -279,51 +315,36 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                 reconstructed: present.len(),
                 filled: present
                     .iter()
-                    .filter(|x| x.provenance == wingfit_core::capture::tracks::Provenance::Filled)
+                    .filter(|x| x.provenance == wingfit_core::capture::Provenance::Filled)
                     .count(),
                 mean_residual_px: present.iter().map(|x| x.residual).sum::<f64>()
                     / present.len().max(1) as f64,
             }
         })
-        .collect();
-    let summary = Summary {
-        written,
-        points: recon.point_names.clone(),
-        cameras: cameras.len(),
-        frames: recon.n_frames,
-        fps: a.fps,
-        units: recon.units.as_str(),
-        image_convention: convention,
-        undistorted: a.profile.is_some(),
-        reconstructed: recon.counts(),
-        per_point,
-        fill: fill_summary,
-    };
-    if a.json {
-        outln!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
+        .collect()
+}
+
+fn print_summary(summary: &Summary) {
+    outln!(
+        "{} points x {} frames from {} cameras: {} reconstructed ({} from filled 2D samples)",
+        summary.points.len(),
+        summary.frames,
+        summary.cameras,
+        summary.reconstructed.measured
+            + summary.reconstructed.filled
+            + summary.reconstructed.smoothed,
+        summary.reconstructed.filled
+    );
+    for p in &summary.per_point {
         outln!(
-            "{} points x {} frames from {} cameras: {} reconstructed ({} from filled 2D samples)",
-            summary.points.len(),
-            summary.frames,
-            summary.cameras,
-            summary.reconstructed.measured
-                + summary.reconstructed.filled
-                + summary.reconstructed.smoothed,
-            summary.reconstructed.filled
+            "  {:<16} {:>6} frames, {:>5} filled, mean residual {:.3} px",
+            p.point,
+            p.reconstructed,
+            p.filled,
+            p.mean_residual_px
         );
-        for p in &summary.per_point {
-            outln!(
-                "  {:<16} {:>6} frames, {:>5} filled, mean residual {:.3} px",
-                p.point,
-                p.reconstructed,
-                p.filled,
-                p.mean_residual_px
-            );
-        }
-        for w in &summary.written {
-            outln!("wrote {w}");
-        }
     }
-    Ok(())
+    for w in &summary.written {
+        outln!("wrote {w}");
+    }
 }

@@ -95,7 +95,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
 }
 
 /// What a user reads after a run: frames fitted, warnings, bones, body, markers and wingbeats.
-fn print_summary(report: wingfit_core::wing::fit::Report<'_>) {
+fn print_summary(report: wingfit_core::wing::Report<'_>) {
     let solver = report.solver;
     outln!(
         "{} frames, {} with markers, {} fitted with the {:?} solver",
@@ -133,39 +133,7 @@ fn print_summary(report: wingfit_core::wing::fit::Report<'_>) {
         ),
     }
     for r in report.marker_residuals {
-        let which = |d: Option<wingfit_core::wing::residuals::Distances>, what: &str| {
-            d.map(|d| {
-                format!(
-                    "{:.2} mm RMS, max {:.2} mm over {} {what} frames",
-                    d.rms_m * 1e3,
-                    d.max_m * 1e3,
-                    d.frames
-                )
-            })
-        };
-        let parts: Vec<String> = [
-            which(r.measured, "measured"),
-            which(r.smoothed, "smoothed"),
-            which(r.filled, "filled"),
-        ]
-        .into_iter()
-        .flatten()
-        .collect();
-        let joint = r.joint_to_marker.map_or(String::new(), |d| {
-            format!("; its joint {:.2} mm RMS from it", d.rms_m * 1e3)
-        });
-        if !parts.is_empty() {
-            outln!(
-                "  {:<9} fitted {} to marker: {}{joint}",
-                r.landmark,
-                if r.kind == "joint" {
-                    "marker"
-                } else {
-                    "feather"
-                },
-                parts.join("; ")
-            );
-        }
+        print_residual(r);
     }
     match report.wingbeats.frequency_hz {
         Some(f) => outln!(
@@ -183,5 +151,42 @@ fn print_summary(report: wingfit_core::wing::fit::Report<'_>) {
                 .map_or("-".to_owned(), |d| format!("{:.0}%", d * 100.0))
         ),
         None => outln!("  no wingbeat found"),
+    }
+}
+
+/// One marker's fitted-to-measured distances, measured, smoothed and filled samples apart.
+fn print_residual(r: &wingfit_core::wing::MarkerResidual) {
+    let which = |d: Option<wingfit_core::wing::Distances>, what: &str| {
+        d.map(|d| {
+            format!(
+                "{:.2} mm RMS, max {:.2} mm over {} {what} frames",
+                d.rms_m * 1e3,
+                d.max_m * 1e3,
+                d.frames
+            )
+        })
+    };
+    let parts: Vec<String> = [
+        which(r.measured, "measured"),
+        which(r.smoothed, "smoothed"),
+        which(r.filled, "filled"),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    let joint = r.joint_to_marker.map_or(String::new(), |d| {
+        format!("; its joint {:.2} mm RMS from it", d.rms_m * 1e3)
+    });
+    if !parts.is_empty() {
+        outln!(
+            "  {:<9} fitted {} to marker: {}{joint}",
+            r.landmark,
+            if r.kind == "joint" {
+                "marker"
+            } else {
+                "feather"
+            },
+            parts.join("; ")
+        );
     }
 }

@@ -13,9 +13,9 @@ use wingfit_core::formats::fit_dir;
 use wingfit_core::session::{BodyTable, CameraTable, CaptureTable, SessionFile};
 use wingfit_core::synth::Filming;
 use wingfit_core::synth::bird::{Bird, BirdOptions, fly};
-use wingfit_core::synth::independent::{self, IndependentOptions};
-use wingfit_core::wing::pose::{FramePose, JointStatus};
-use wingfit_core::wing::rig::Rig;
+use wingfit_core::synth::independent::{self, Drawn, IndependentOptions};
+use wingfit_core::wing::{FramePose, JointStatus};
+use wingfit_core::wing::{Rig, Side};
 
 use wingfit_core::V3;
 use wingfit_export::raster::footage::{exposure, synthetic_frame};
@@ -157,10 +157,62 @@ fn relative(to: &std::path::Path, from: &std::path::Path) -> PathBuf {
 }
 
 pub fn run(a: Args) -> Result<()> {
+    check(&a)?;
+    let rig = Rig::load(&a.rig)?;
+    let side = match a.side {
+        SideArg::Rig => rig.side,
+        SideArg::Mirrored => rig.side.mirrored(),
+    };
+    let (bird, fps, drawn) = make_bird(&a, &rig, side);
+    let mut out = Outputs::folder(&a.out, "synth", &a.rig)?;
+    out.also_reading([a.rig.as_path()])?;
+    add_calibration(&mut out, &a, &bird)?;
+    add_truth(&mut out, &a, &rig, &bird, fps)?;
+    let footage_dirs: Vec<PathBuf> = if a.no_footage {
+        Vec::new()
+    } else {
+        bird.cameras
+            .iter()
+            .map(|c| a.out.join("footage").join(&c.name))
+            .collect()
+    };
+    let session = session_toml(&a, &rig, &bird, side, fps)?;
+    for s in footage(&out, &rig, &bird, fps, &footage_dirs)? {
+        out.push(s);
+    }
+    out.add(a.out.join("session.toml"), |w| {
+        w.extend_from_slice(session.as_bytes());
+        Ok(())
+    })?;
+    let meta = capture_json(&a, &rig, &bird, side, fps, drawn.as_ref())?;
+    out.add(a.out.join("capture.json"), |w| {
+        serde_json::to_writer_pretty(&mut *w, &meta)?;
+        w.push(b'\n');
+        Ok(())
+    })?;
+    let footage_dir = a.out.join("footage");
+    let (frames, files): (Vec<&std::path::Path>, Vec<_>) =
+        out.paths().partition(|p| p.starts_with(&footage_dir));
+    let written: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
+    let n_frames = frames.len();
+    out.commit()?;
+    for w in written {
+        outln!("wrote {w}");
+    }
+    if n_frames > 0 {
+        outln!(
+            "wrote {n_frames} footage frames under {}",
+            footage_dir.display()
+        );
+    }
+    Ok(())
+}
+
+/// Bounds checked before anything is allocated: a take is at most a million frames.
+fn check(a: &Args) -> Result<()> {
     if a.wind_tunnel && a.generator == Generator::Study {
         anyhow::bail!("--wind-tunnel needs --generator independent: the study bird always travels");
     }
-    // Bounds checked before anything is allocated: a take is at most a million frames.
     if !(a.noise >= 0.0 && a.noise.is_finite()) {
         anyhow::bail!(
             "--noise {}: a pixel noise SD is a finite number, 0 or more",
@@ -180,13 +232,13 @@ pub fn run(a: Args) -> Result<()> {
     {
         anyhow::bail!("--frames {n}: a synthetic take has 2 to {MAX_FRAMES} frames");
     }
-    let rig = Rig::load(&a.rig)?;
-    let side = match a.side {
-        SideArg::Rig => rig.side,
-        SideArg::Mirrored => rig.side.mirrored(),
-    };
-    // The independent bird's drawn glue and feathers go into capture.json.
-    let (bird, fps, drawn) = match a.generator {
+    Ok(())
+}
+
+/// The bird, its frame rate, and (for the independent bird) the drawn glue and feathers that go
+/// into capture.json.
+fn make_bird(a: &Args, rig: &Rig, side: Side) -> (Bird, f64, Option<Drawn>) {
+    match a.generator {
         Generator::Study => {
             let d = BirdOptions::default();
             let opts = BirdOptions {
@@ -202,7 +254,7 @@ pub fn run(a: Args) -> Result<()> {
                 side,
                 ..d
             };
-            (fly(&rig, &opts), opts.fps, None)
+            (fly(rig, &opts), opts.fps, None)
         }
         Generator::Independent => {
             let d = IndependentOptions::default();
@@ -220,20 +272,20 @@ pub fn run(a: Args) -> Result<()> {
                 wind_tunnel: a.wind_tunnel,
                 ..d
             };
-            let b = independent::fly(&rig, &opts);
+            let b = independent::fly(rig, &opts);
             (b.bird, opts.fps, Some(b.drawn))
         }
-    };
-    let dlts: Vec<_> = bird.cameras.iter().map(|c| c.dlt).collect();
+    }
+}
 
-    // A calibration cube: a 3 x 3 x 3 lattice, 0.3 m on a side, digitised with the same noise.
+/// A calibration cube (a 3 x 3 x 3 lattice, 0.3 m on a side) digitised by every camera with the
+/// take's pixel noise, and the DLT coefficients it calibrates to.
+fn add_calibration(out: &mut Outputs, a: &Args, bird: &Bird) -> Result<()> {
     let cube: Vec<[f64; 3]> = (0..27)
         .map(|i| [(i % 3) as f64, ((i / 3) % 3) as f64, (i / 9) as f64].map(|v| 0.15 * v - 0.15))
         .collect();
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed ^ 0xC0BE);
     let noise = Normal::new(0.0, a.noise.max(0.0))?;
-    let mut out = Outputs::folder(&a.out, "synth", &a.rig)?;
-    out.also_reading([a.rig.as_path()])?;
     out.add(a.out.join("calib_object.csv"), |w| {
         use std::io::Write;
         writeln!(w, "name,x,y,z")?;
@@ -262,9 +314,16 @@ pub fn run(a: Args) -> Result<()> {
             Ok(())
         })?;
     }
+    let dlts: Vec<_> = bird.cameras.iter().map(|c| c.dlt).collect();
     out.add(a.out.join("cal_dltCoefs.csv"), |w| {
         dltdv::write_coefficients(w, &dlts)
     })?;
+    Ok(())
+}
+
+/// The 2D tracks the cameras saw, and the truth they were made from (markers, joints, angles,
+/// feathers) in the fit directory's own formats, so a fit can be compared file to file.
+fn add_truth(out: &mut Outputs, a: &Args, rig: &Rig, bird: &Bird, fps: f64) -> Result<()> {
     out.add(a.out.join("trial_xypts.csv"), |w| {
         dltdv::write_xypts(w, &bird.xypts, HeaderStyle::Named)
     })?;
@@ -290,34 +349,38 @@ pub fn run(a: Args) -> Result<()> {
         fit_dir::write_kinematics(w, fps, &angles)
     })?;
     out.add(a.out.join("truth_feathers.csv"), |w| {
-        fit_dir::write_feathers(w, fps, &rig, &feathers)
+        fit_dir::write_feathers(w, fps, rig, &feathers)
     })?;
+    Ok(())
+}
+
+fn generator_name(g: Generator) -> &'static str {
+    match g {
+        Generator::Study => "wingfit synth",
+        Generator::Independent => "wingfit synth --generator independent",
+    }
+}
+
+/// session.toml, through the session schema that `wingfit run` reads.
+fn session_toml(a: &Args, rig: &Rig, bird: &Bird, side: Side, fps: f64) -> Result<String> {
     let rig_path = relative(&a.rig, &a.out)
         .display()
         .to_string()
         .replace('\\', "/");
-    let generator = match a.generator {
-        Generator::Study => "wingfit synth",
-        Generator::Independent => "wingfit synth --generator independent",
-    };
-    let mut footage_dirs = Vec::new();
-    let mut cameras = Vec::new();
-    for c in &bird.cameras {
-        let footage = (!a.no_footage).then(|| {
-            footage_dirs.push(a.out.join("footage").join(&c.name));
-            format!("footage/{}/%05d.png", c.name)
-        });
-        cameras.push(CameraTable {
+    let cameras = bird
+        .cameras
+        .iter()
+        .map(|c| CameraTable {
             name: c.name.clone(),
             image_size: c.image_size.unwrap_or([0, 0]),
-            origin: Some(wingfit_core::capture::camera::Origin::TopLeft),
+            origin: Some(wingfit_core::capture::Origin::TopLeft),
             pixel_center: Some(0),
-            footage,
+            footage: (!a.no_footage).then(|| format!("footage/{}/%05d.png", c.name)),
             offset: 0,
             profile: None,
             calibration: None,
-        });
-    }
+        })
+        .collect();
     let session = SessionFile {
         fps,
         units: "m".into(),
@@ -346,53 +409,38 @@ pub fn run(a: Args) -> Result<()> {
             .iter()
             .map(|n| (n.clone(), n.clone()))
             .collect(),
-    }
-    .to_toml(&format!(
-        "# A synthetic capture made by `{generator}` (seed {}); ground truth in truth_*.csv.\n",
+    };
+    Ok(session.to_toml(&format!(
+        "# A synthetic capture made by `{}` (seed {}); ground truth in truth_*.csv.\n",
+        generator_name(a.generator),
         a.seed
-    ))?;
-    for s in footage(&out, &rig, &bird, fps, &footage_dirs)? {
-        out.push(s);
+    ))?)
+}
+
+/// capture.json: how the capture was made, and for the independent bird what was drawn.
+fn capture_json(
+    a: &Args,
+    rig: &Rig,
+    bird: &Bird,
+    side: Side,
+    fps: f64,
+    drawn: Option<&Drawn>,
+) -> Result<serde_json::Value> {
+    let mut meta = serde_json::json!({
+        "generator": generator_name(a.generator),
+        "seed": a.seed,
+        "noise_px": a.noise,
+        "rig": rig.name,
+        "side": side,
+        "fps": fps,
+        "units": "m",
+        "up": "+z",
+        "image_convention": bird.cameras[0].convention,
+        "cameras": bird.cameras.iter().map(|c| serde_json::json!({"name": c.name, "image_size": c.image_size})).collect::<Vec<_>>(),
+    });
+    if let Some(d) = drawn {
+        meta["wind_tunnel"] = a.wind_tunnel.into();
+        meta["drawn"] = serde_json::to_value(d)?;
     }
-    out.add(a.out.join("session.toml"), |w| {
-        w.extend_from_slice(session.as_bytes());
-        Ok(())
-    })?;
-    out.add(a.out.join("capture.json"), |w| {
-        let mut meta = serde_json::json!({
-            "generator": generator,
-            "seed": a.seed,
-            "noise_px": a.noise,
-            "rig": rig.name,
-            "side": side,
-            "fps": fps,
-            "units": "m",
-            "up": "+z",
-            "image_convention": bird.cameras[0].convention,
-            "cameras": bird.cameras.iter().map(|c| serde_json::json!({"name": c.name, "image_size": c.image_size})).collect::<Vec<_>>(),
-        });
-        if let Some(d) = &drawn {
-            meta["wind_tunnel"] = a.wind_tunnel.into();
-            meta["drawn"] = serde_json::to_value(d)?;
-        }
-        serde_json::to_writer_pretty(&mut *w, &meta)?;
-        w.push(b'\n');
-        Ok(())
-    })?;
-    let footage_dir = a.out.join("footage");
-    let (frames, files): (Vec<&std::path::Path>, Vec<_>) =
-        out.paths().partition(|p| p.starts_with(&footage_dir));
-    let written: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
-    let n_frames = frames.len();
-    out.commit()?;
-    for w in written {
-        outln!("wrote {w}");
-    }
-    if n_frames > 0 {
-        outln!(
-            "wrote {n_frames} footage frames under {}",
-            footage_dir.display()
-        );
-    }
-    Ok(())
+    Ok(meta)
 }

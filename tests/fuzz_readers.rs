@@ -161,7 +161,7 @@ fn rig_toml() {
         std::fs::read(Path::new(rigs).join("pigeon.toml")).unwrap(),
     ];
     in_memory("rig", "rig.toml", &seeds, |p| {
-        wingfit_core::wing::rig::Rig::load(p).map(drop).map_err(err)
+        wingfit_core::wing::Rig::load(p).map(drop).map_err(err)
     });
 }
 

@@ -6,7 +6,7 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use common::{files_in, run, stderr};
-use wingfit_core::capture::camera::Distortion;
+use wingfit_core::capture::Distortion;
 use wingfit_core::formats::dltdv::{self, HeaderStyle};
 
 fn ok(o: std::process::Output) {
@@ -204,7 +204,7 @@ fn a_lens_profile_per_camera_undistorts_before_reconstruction() {
     );
 }
 
-use wingfit_core::capture::tracks::Provenance;
+use wingfit_core::capture::Provenance;
 
 /// A session whose `side` camera table gains a lens (`profile` or `calibration`).
 fn side_lens(session: &str, key: &str, file: &str) -> String {

@@ -10,9 +10,9 @@
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use wingfit_core::capture::gapfill::{FillOptions, fill_gaps};
-use wingfit_core::capture::reconstruct::reconstruct;
-use wingfit_core::capture::tracks::{Provenance, Tracks2d};
+use wingfit_core::capture::reconstruct;
+use wingfit_core::capture::{FillOptions, fill_gaps};
+use wingfit_core::capture::{Provenance, Tracks2d};
 use wingfit_core::progress::Silent;
 use wingfit_core::synth::{random_cameras, random_points};
 

@@ -9,13 +9,13 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use wingfit_core::V3;
-use wingfit_core::capture::tracks::Provenance;
+use wingfit_core::capture::Provenance;
 use wingfit_core::session::Solver;
 use wingfit_core::synth::Filming;
 use wingfit_core::synth::bird::{BirdOptions, fly};
-use wingfit_core::wing::fit::{FitOptions, fit};
-use wingfit_core::wing::markers::Markers;
-use wingfit_core::wing::rig::{Rig, Side};
+use wingfit_core::wing::Markers;
+use wingfit_core::wing::{FitOptions, fit};
+use wingfit_core::wing::{Rig, Side};
 
 fn markers(rig: &Rig, n_frames: usize) -> Markers {
     // 5,000 frames carry the bird 44 m, far out of the cameras' view, so the bench perturbs the

@@ -13,6 +13,7 @@ pub struct Band {
 }
 
 impl Band {
+    /// An n x n zero matrix with `bw` diagonals above the main one (A[i][j] = 0 for j - i > bw).
     pub fn new(n: usize, bw: usize) -> Self {
         Band {
             n,
@@ -21,14 +22,18 @@ impl Band {
         }
     }
 
+    /// Sets A[i][j] (and so A[j][i]). Needs i <= j <= i + bw, inside the stored upper band.
     pub fn set(&mut self, i: usize, j: usize, v: f64) {
         self.a[i * (self.bw + 1) + (j - i)] = v;
     }
 
+    /// Adds v to A[i][j] (and so A[j][i]), with the same index rule as `set`.
     pub fn add(&mut self, i: usize, j: usize, v: f64) {
         self.a[i * (self.bw + 1) + (j - i)] += v;
     }
 
+    /// Factors the matrix in place as L D L^T, for `solve`. Err when a pivot is not positive and
+    /// finite: the matrix is singular or not positive definite.
     pub fn factor(mut self) -> Result<Self> {
         let (n, bw) = (self.n, self.bw);
         let s = bw + 1;
@@ -58,6 +63,7 @@ impl Band {
         Ok(self)
     }
 
+    /// Solves A x = b in place, overwriting b (length n) with x. Only valid after `factor`.
     pub fn solve(&self, b: &mut [f64]) {
         let (n, bw, s) = (self.n, self.bw, self.bw + 1);
         for i in 0..n {

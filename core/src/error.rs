@@ -3,20 +3,29 @@
 
 use std::path::PathBuf;
 
+/// Every failure of wingfit-core. Its `Display` is the message for the user, and names the file
+/// where there is one.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// The OS error is part of the message, and not also its source, so that it prints once.
+    /// Reading or writing a file failed. The OS error is part of the message, and not also its
+    /// source, so that it prints once.
     #[error("{path}: {error}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// What the OS said.
         error: std::io::Error,
     },
     /// A problem at a known place in an input file.
     #[error("{path}{}: {message}", location(*line, field.as_deref()))]
     Parse {
+        /// The file.
         path: PathBuf,
+        /// The line, 1-based, when known.
         line: Option<usize>,
+        /// The column or field name, when known (clipped to 80 characters).
         field: Option<String>,
+        /// What is wrong (clipped to 600 characters).
         message: String,
     },
     /// Inputs that parse but cannot be used together or for the computation asked for.
@@ -34,6 +43,8 @@ fn location(line: Option<usize>, field: Option<&str>) -> String {
 }
 
 impl Error {
+    /// A `Parse` error; a field name longer than 80 characters or a message longer than 600 is
+    /// clipped, saying how much was left out.
     pub fn parse(
         path: impl Into<PathBuf>,
         line: Option<usize>,
@@ -48,6 +59,7 @@ impl Error {
         }
     }
 
+    /// An `Invalid` error with this message.
     pub fn invalid(message: impl Into<String>) -> Self {
         Error::Invalid(message.into())
     }
@@ -62,4 +74,5 @@ fn clip(s: &str, max: usize) -> String {
     format!("{kept}… ({} more characters)", s.chars().count() - max)
 }
 
+/// A result whose error is wingfit-core's `Error` unless said otherwise.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -8,30 +8,44 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::formats::{dltdv, profile, read_text};
 
+/// What a capture file is, recognised from its first non-empty line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Kind {
+    /// DLTdv 2D tracks (`pt1_cam1_X` or `name_cam1_U` headers).
     DltdvXypts,
+    /// Argus Clicker 2D tracks (`track_cam_1_x` headers).
     ArgusXypts,
+    /// 3D points (`pt1_X` or `name_X` headers).
     Xyzpts,
+    /// DLTdv residuals, pixels (`pt1_dltres`).
     Xyzres,
+    /// DLTdv 95% interval half-widths (`pt1_X+-CI`).
     XyzCi,
+    /// Per-camera frame offsets (`cam1_offset`).
     Offsets,
+    /// DLT coefficients: 11 rows, one column per camera, no header.
     DltCoefficients,
+    /// An easyWand/Argus camera profile: 12 space-separated columns per line.
     CameraProfile,
 }
 
 /// Coverage of one track: a point (3D) or a point in one camera (2D).
 #[derive(Debug, Clone, Serialize)]
 pub struct TrackSummary {
+    /// The point's name from the header.
     pub point: String,
     /// 1-based camera, for 2D tracks.
     pub camera: Option<usize>,
+    /// Frames with a value.
     pub present: usize,
+    /// The first frame with a value (0-based); None when there is none.
     pub first_frame: Option<usize>,
+    /// The last frame with a value (0-based); None when there is none.
     pub last_frame: Option<usize>,
     /// Runs of missing frames between the first and the last present one.
     pub gaps: usize,
+    /// The longest of those runs, frames; 0 when there is none.
     pub longest_gap: usize,
 }
 
@@ -64,12 +78,20 @@ impl TrackSummary {
     }
 }
 
+/// What `wingfit info` says of a file.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
+    /// What the file is.
     pub kind: Kind,
+    /// Point names, in file order; empty for files without points (offsets, coefficients,
+    /// profiles).
     pub points: Vec<String>,
+    /// Number of cameras; 0 for 3D files.
     pub cameras: usize,
+    /// Number of frames (data rows); 0 for coefficients and profiles.
     pub frames: usize,
+    /// One per track: point-major, then camera, for 2D files; one per point for 3D files; empty
+    /// for the others.
     pub tracks: Vec<TrackSummary>,
 }
 

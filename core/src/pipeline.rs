@@ -3,12 +3,16 @@
 //! nothing. What a fit directory holds is rendered here (`Run::fit_dir_files`); writing it
 //! atomically, exporting glb/usda and printing are the binary's.
 //!
-//! ```no_run
+//! Fitting the bundled sample session (`examples/sample/session.toml`, a synthetic two-camera
+//! capture of 100 frames):
+//!
+//! ```
 //! use wingfit_core::pipeline::RunOptions;
 //! use wingfit_core::progress::Silent;
 //! use wingfit_core::session::Session;
 //!
-//! let session = Session::load("examples/sample/session.toml".as_ref())?;
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/sample/session.toml");
+//! let session = Session::load(path.as_ref())?;
 //! let run = session.run(&RunOptions::default(), &Silent)?;
 //! for b in &run.report().bones.bones {
 //!     println!("{} {:.1} mm", b.bone.as_str(), b.length_m * 1e3);
@@ -37,15 +41,22 @@ use crate::wing::rig::Rig;
 
 /// Where 2D tracks come from and how they are turned into 3D.
 pub struct Sources<'a> {
+    /// The DLT coefficient file (11 rows, one column per camera).
     pub dlt: &'a Path,
+    /// The 2D tracks: DLTdv or Argus xypts, in the cameras' image convention.
     pub xypts: &'a Path,
+    /// A DLTdv offsets file and how its rows relate to the tracks' rows.
     pub offsets: Option<(&'a Path, OffsetRows)>,
+    /// An easyWand/Argus profile giving the cameras their lenses; ignored when `session` has
+    /// `[[camera]]` tables (the session's own capture profile then applies).
     pub profile: Option<&'a Path>,
     /// The session, when its `[[camera]]` tables name the cameras, their conventions and lenses.
     pub session: Option<&'a Session>,
     /// The image convention of cameras that no session describes.
     pub convention: ImageConvention,
+    /// Gap filling before reconstruction; None fills nothing.
     pub fill: Option<FillOptions>,
+    /// The capture's frame rate, stored on the tracks (DLTdv files do not carry it).
     pub fps: Option<f64>,
     /// Digitised points outside a camera's image are an error, not a warning.
     pub strict: bool,
@@ -54,21 +65,28 @@ pub struct Sources<'a> {
 /// What gap filling did, for the JSON summaries.
 #[derive(Debug, Clone, Serialize)]
 pub struct FillSummary {
+    /// The options used.
     pub options: FillOptionsJson,
+    /// The 2D samples by provenance after filling.
     pub counts: ProvenanceCounts,
+    /// Per (point, camera) series, in point then camera order.
     pub series: Vec<SeriesReport>,
 }
 
 /// The fill options as the summaries state them.
 #[derive(Debug, Clone, Serialize)]
 pub struct FillOptionsJson {
+    /// `FillOptions::max_gap`, frames.
     pub max_gap: usize,
+    /// `FillOptions::degree`.
     pub degree: Degree,
+    /// `FillOptions::smooth`: csaps' p, or None for its automatic value per series.
     pub smooth: Option<f64>,
+    /// `FillOptions::replace_measured`.
     pub replace_measured: bool,
 }
 
-/// Fills the gaps of `tracks` and says what it did.
+/// Fills the gaps of `tracks` (`gapfill::fill_gaps`) and says what it did.
 pub fn fill(
     tracks: &mut Tracks2d,
     opts: &FillOptions,
@@ -89,10 +107,14 @@ pub fn fill(
 
 /// 2D tracks turned into 3D.
 pub struct Prepared {
+    /// One per DLT column, with its name, image convention, size and lens when known.
     pub cameras: Vec<Camera>,
     /// The 2D tracks as reconstructed: resampled by the offsets, filled.
     pub tracks: Tracks2d,
+    /// The 3D reconstruction, in the calibration frame's units (its `units` field left at
+    /// metres for the caller to set).
     pub recon: Tracks3d,
+    /// What gap filling did, when it was asked for.
     pub fill: Option<FillSummary>,
     /// What the caller should show the user (points outside an image, say).
     pub warnings: Vec<String>,
@@ -103,7 +125,9 @@ fn context(e: Error, what: impl std::fmt::Display) -> Error {
 }
 
 /// Reads the coefficients and 2D tracks, builds the cameras, checks the points against their
-/// images, applies offsets, fills gaps and reconstructs.
+/// images, applies offsets, fills gaps and reconstructs. Err when a file cannot be read, the tracks
+/// have fewer than two cameras or another number than the coefficients, a point lies outside its
+/// image with `strict` set, or no point is seen by two cameras in any frame.
 pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
     let dlts = dltdv::read_coefficients(i.dlt)?;
     let mut tracks = crate::formats::read_2d(i.xypts)?;
@@ -200,19 +224,43 @@ pub struct RunOptions {
 
 /// A session fitted: everything a fit directory is made from.
 pub struct Run {
+    /// The session that was run.
     pub session: Session,
+    /// The rig that was fitted (`RunOptions::rig`, else the session's).
     pub rig: Rig,
+    /// Where the rig was read from.
     pub rig_path: PathBuf,
+    /// The capture's 3D markers by rig landmark, in metres, as the fit read them.
     pub markers: Markers,
     /// The cameras, when the capture was reconstructed here from DLT coefficients.
     pub cameras: Vec<Camera>,
+    /// The fit: body frame, bone lengths, per-frame poses, kinematics, feathers and residuals
+    /// (metres, calibration frame).
     pub result: FitResult,
     /// What the caller should show the user before the report's own warnings.
     pub warnings: Vec<String>,
 }
 
 impl Session {
-    /// Reconstructs (when the capture is 2D), fits the rig and returns the fit, writing nothing.
+    /// Reconstructs (when the capture is 2D: gaps of up to `max_gap` frames filled first), fits
+    /// the rig and returns the fit, writing nothing. Err when the session names no rig (and `opts`
+    /// gives none), a file cannot be read, or the capture cannot be reconstructed or fitted; the
+    /// message names the session.
+    ///
+    /// ```
+    /// use wingfit_core::pipeline::RunOptions;
+    /// use wingfit_core::progress::Silent;
+    /// use wingfit_core::session::Session;
+    ///
+    /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/sample/session.toml");
+    /// let run = Session::load(path.as_ref())?.run(&RunOptions::default(), &Silent)?;
+    /// let report = run.report();
+    /// assert_eq!(report.frames, 100);
+    /// assert!(report.fitted_frames > 0);
+    /// // The sample's two cameras were used to reconstruct it.
+    /// assert_eq!(run.cameras.len(), 2);
+    /// # Ok::<(), wingfit_core::Error>(())
+    /// ```
     pub fn run(&self, opts: &RunOptions, progress: &dyn Progress) -> Result<Run> {
         let rig_path = opts
             .rig
@@ -298,7 +346,7 @@ impl Session {
             let landmark = self
                 .markers
                 .get(&recon.point_names[p])
-                .and_then(|l| crate::wing::rig::base_landmark(l));
+                .and_then(|l| crate::wing::landmark::base_landmark(l));
             if let (Some(l), true) = (landmark, v.is_finite()) {
                 noise.entry(l).or_insert(v * scale);
             }

@@ -10,8 +10,11 @@ use toml::Spanned;
 
 use crate::capture::tracks::LengthUnit;
 use crate::error::{Error, Result};
-use crate::wing::rig::{LANDMARKS, base_landmark, line_of, toml_error};
+use crate::wing::landmark::{LANDMARKS, base_landmark};
+use crate::wing::rig::{line_of, toml_error};
 
+/// How the pose is fitted to the markers (`solver = ...` in the session, `--solver` on the command
+/// line).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Solver {
@@ -52,12 +55,15 @@ pub struct SessionFile<S = Spanned<String>, V = Spanned<toml::Value>> {
     /// Fit the other wing than the rig describes.
     #[serde(default)]
     pub mirror: bool,
+    /// The solver; `lsq` when the file does not say.
     #[serde(default)]
     pub solver: Solver,
+    /// `[capture]`: where the markers come from.
     pub capture: CaptureTable,
     /// One table per DLT column, in camera order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub camera: Vec<CameraTable>,
+    /// `[body]`, if given: the bird's forward axis.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub body: Option<BodyTable<V>>,
     /// Capture point name -> rig landmark. Last, so that the written file's tables stay valid
@@ -77,8 +83,11 @@ pub struct BodyTable<V = Spanned<toml::Value>> {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraTable {
+    /// The camera's name, unique in the session.
     pub name: String,
+    /// Width and height of its images, pixels; neither may be 0.
     pub image_size: [u32; 2],
+    /// Where its image coordinates start (`top-left` or `bottom-left`); top-left when not given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub origin: Option<crate::capture::camera::Origin>,
     /// The coordinate of the first pixel's centre, 0 or 1.
@@ -87,10 +96,15 @@ pub struct CameraTable {
     /// An image sequence pattern or a folder, relative to the session.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub footage: Option<String>,
+    /// Footage frame `f + offset` shows capture frame `f`; 0 when not given.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub offset: i64,
+    /// An easyWand/Argus lens profile, relative to the session: this camera's line, or the file's
+    /// only line. Not together with `calibration`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub profile: Option<String>,
+    /// An anipose calibration.toml, relative to the session: its table with this camera's name,
+    /// else the table in this camera's place. Not together with `profile`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub calibration: Option<String>,
 }
@@ -102,15 +116,21 @@ fn is_zero(v: &i64) -> bool {
 /// One camera of the session: what the DLT coefficients do not say.
 #[derive(Debug, Clone)]
 pub struct CameraSpec {
+    /// The camera's name, unique in the session.
     pub name: String,
+    /// Width and height of its images, pixels (both at least 1).
     pub image_size: [u32; 2],
+    /// The image convention its 2D points and DLT coefficients are in.
     pub convention: crate::capture::camera::ImageConvention,
     /// An image sequence pattern (`footage/side/%05d.png`) or a folder, relative to the session.
     pub footage: Option<PathBuf>,
     /// The footage frame that shows capture frame `f` is `f + offset`: its number in a sequence
     /// pattern, its place (from 0) among a folder's images in name order.
     pub offset: i64,
+    /// Its easyWand/Argus lens profile, resolved against the session's folder.
     pub profile: Option<PathBuf>,
+    /// Its anipose calibration.toml, resolved against the session's folder. Never set together
+    /// with `profile`.
     pub calibration: Option<PathBuf>,
 }
 
@@ -118,14 +138,21 @@ pub struct CameraSpec {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CaptureTable {
+    /// DLT coefficient file (11 rows, one column per camera); needed with `xypts`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dlt: Option<String>,
+    /// 2D tracks (DLTdv or Argus xypts), pixels: reconstructed with `dlt`. Exactly one of `xypts`
+    /// and `xyzpts` is given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub xypts: Option<String>,
+    /// 3D points (DLTdv xyzpts) in the calibration frame, in `units`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub xyzpts: Option<String>,
+    /// DLTdv offsets file (rows are master frames); used with `xypts` only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub offsets: Option<String>,
+    /// One easyWand/Argus profile file for all the cameras: each line gives the camera its `cam`
+    /// column numbers (from 1) a lens.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub profile: Option<String>,
     /// The longest 2D gap filled, frames.
@@ -145,38 +172,56 @@ fn default_max_gap() -> usize {
 pub enum Input {
     /// Reconstruct from 2D tracks first.
     TwoD {
+        /// DLT coefficient file, one column per camera.
         dlt: PathBuf,
+        /// 2D tracks, pixels, one camera per DLT column.
         xypts: PathBuf,
+        /// DLTdv offsets file, if any.
         offsets: Option<PathBuf>,
+        /// `[capture] profile`: one lens profile for all cameras, if any.
         profile: Option<PathBuf>,
     },
+    /// Read reconstructed 3D points.
     ThreeD {
+        /// DLTdv xyzpts file, in the calibration frame and the session's `units`.
         xyzpts: PathBuf,
     },
 }
 
+/// A session file read and checked (`Session::load`), every path resolved against its folder.
 #[derive(Debug, Clone)]
 pub struct Session {
+    /// The session file itself.
     pub path: PathBuf,
+    /// Frames per second, over 0 and at most 1,000,000.
     pub fps: f64,
+    /// The calibration frame's length unit.
     pub units: LengthUnit,
     /// The calibration frame's up axis as a unit vector.
     pub up: [f64; 3],
     /// The rig the session names, if it names one (`wingfit run --rig` can give or replace it).
     pub rig: Option<PathBuf>,
+    /// Fit the other wing than the rig describes.
     pub mirror: bool,
+    /// The session's solver (`wingfit run --solver` can replace it).
     pub solver: Solver,
+    /// Where the 3D markers come from.
     pub input: Input,
+    /// The longest gap filled, frames: 2D gaps before reconstruction and short gaps in the fit.
     pub max_gap: usize,
+    /// csaps p for the 2D tracks; Some replaces measured samples (flagged smoothed).
     pub smooth: Option<f64>,
     /// Capture point name -> rig landmark.
     pub markers: BTreeMap<String, String>,
+    /// One per DLT column, in order; empty when the session has no `[[camera]]` tables.
     pub cameras: Vec<CameraSpec>,
     /// The bird's forward axis in the calibration frame (`[body] forward`), a unit vector: for a
     /// wind tunnel or hovering, where the direction of travel is noise.
     pub forward: Option<[f64; 3]>,
 }
 
+/// An axis of the calibration frame (`+x`, `-x`, `+y`, `-y`, `+z`, `-z`; spaces around it
+/// allowed) as a unit vector; None for anything else.
 pub fn parse_up(s: &str) -> Option<[f64; 3]> {
     let (sign, axis) = match s.trim().as_bytes() {
         [b'+', a] => (1.0, *a),
@@ -195,20 +240,74 @@ pub fn parse_up(s: &str) -> Option<[f64; 3]> {
 }
 
 impl Session {
+    /// Reads and checks the session file at `path`. Every relative path in it is resolved against
+    /// the file's folder. Err when the file cannot be read, or a parse error naming the file, the
+    /// line and the key: bad TOML, an unknown key, an out-of-range value, an unknown or repeated
+    /// landmark, a bad `[body] forward` or a bad `[[camera]]` table.
     pub fn load(path: &Path) -> Result<Session> {
         let text = crate::formats::read_text(path)?;
         let raw: SessionFile = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
-        let key_line = |key: &str| {
-            text.lines()
-                .position(|l| l.trim_start().starts_with(key))
-                .map(|i| i + 1)
+        let src = Source {
+            path,
+            text: &text,
+            dir: path.parent().unwrap_or(Path::new(".")),
         };
-        let dir = path.parent().unwrap_or(Path::new("."));
-        let rel = |p: &str| dir.join(p);
+        let (units, up) = src.frame(&raw)?;
+        let c = &raw.capture;
+        let input = src.input(c)?;
+        let markers = src.markers(raw.markers)?;
+        let forward = match &raw.body {
+            None => None,
+            Some(b) => Some(src.forward(b, up, &raw.up)?),
+        };
+        let cameras = src.cameras(raw.camera)?;
+        Ok(Session {
+            cameras,
+            path: path.to_owned(),
+            fps: raw.fps,
+            units,
+            up,
+            rig: raw.rig.as_deref().map(|p| src.rel(p)),
+            mirror: raw.mirror,
+            solver: raw.solver,
+            input,
+            max_gap: c.max_gap,
+            smooth: c.smooth,
+            markers,
+            forward,
+        })
+    }
+}
+
+/// A session file being read: its path (for errors and relative paths) and its text (for lines).
+struct Source<'a> {
+    path: &'a Path,
+    text: &'a str,
+    /// The session's folder, that its paths are relative to.
+    dir: &'a Path,
+}
+
+impl Source<'_> {
+    /// The first line (1-based) that starts with `key`.
+    fn key_line(&self, key: &str) -> Option<usize> {
+        self.text
+            .lines()
+            .position(|l| l.trim_start().starts_with(key))
+            .map(|i| i + 1)
+    }
+
+    /// A path of the session, resolved against its folder.
+    fn rel(&self, p: &str) -> PathBuf {
+        self.dir.join(p)
+    }
+
+    /// Checks `fps` and reads `units` and `up`.
+    fn frame(&self, raw: &SessionFile) -> Result<(LengthUnit, [f64; 3])> {
+        let path = self.path;
         if !(raw.fps > 0.0 && raw.fps <= 1e6) {
             return Err(Error::parse(
                 path,
-                key_line("fps"),
+                self.key_line("fps"),
                 Some("fps"),
                 format!(
                     "{}: the capture's rate is over 0 and at most 1,000,000 frames per second",
@@ -219,7 +318,7 @@ impl Session {
         let units = LengthUnit::parse(&raw.units).ok_or_else(|| {
             Error::parse(
                 path,
-                key_line("units"),
+                self.key_line("units"),
                 Some("units"),
                 format!("`{}`: use m, cm or mm", raw.units),
             )
@@ -227,42 +326,52 @@ impl Session {
         let up = parse_up(&raw.up).ok_or_else(|| {
             Error::parse(
                 path,
-                key_line("up"),
+                self.key_line("up"),
                 Some("up"),
                 format!("`{}`: use +x, -x, +y, -y, +z or -z", raw.up),
             )
         })?;
-        let c = &raw.capture;
-        let input = match (&c.xypts, &c.xyzpts) {
+        Ok((units, up))
+    }
+
+    /// `[capture]`: 2D tracks with their coefficients, or 3D points, never both.
+    fn input(&self, c: &CaptureTable) -> Result<Input> {
+        let path = self.path;
+        match (&c.xypts, &c.xyzpts) {
             (Some(xy), None) => {
                 let dlt = c.dlt.as_ref().ok_or_else(|| {
                     Error::parse(
                         path,
-                        key_line("xypts"),
+                        self.key_line("xypts"),
                         Some("capture.dlt"),
                         "2D tracks need DLT coefficients (`dlt = ...`) to reconstruct",
                     )
                 })?;
-                Input::TwoD {
-                    dlt: rel(dlt),
-                    xypts: rel(xy),
-                    offsets: c.offsets.as_deref().map(rel),
-                    profile: c.profile.as_deref().map(rel),
-                }
+                Ok(Input::TwoD {
+                    dlt: self.rel(dlt),
+                    xypts: self.rel(xy),
+                    offsets: c.offsets.as_deref().map(|p| self.rel(p)),
+                    profile: c.profile.as_deref().map(|p| self.rel(p)),
+                })
             }
-            (None, Some(xyz)) => Input::ThreeD { xyzpts: rel(xyz) },
-            _ => {
-                return Err(Error::parse(
-                    path,
-                    key_line("[capture]"),
-                    Some("capture"),
-                    "give exactly one of `xypts` (with `dlt`) or `xyzpts`",
-                ));
-            }
-        };
+            (None, Some(xyz)) => Ok(Input::ThreeD {
+                xyzpts: self.rel(xyz),
+            }),
+            _ => Err(Error::parse(
+                path,
+                self.key_line("[capture]"),
+                Some("capture"),
+                "give exactly one of `xypts` (with `dlt`) or `xyzpts`",
+            )),
+        }
+    }
+
+    /// `[markers]`: every landmark known, and none given to two capture points.
+    fn markers(&self, raw: BTreeMap<String, Spanned<String>>) -> Result<BTreeMap<String, String>> {
+        let path = self.path;
         let mut markers = BTreeMap::new();
-        for (point, landmark) in raw.markers {
-            let line = line_of(&text, landmark.span().start);
+        for (point, landmark) in raw {
+            let line = line_of(self.text, landmark.span().start);
             let name = landmark.into_inner();
             if base_landmark(&name).is_none() {
                 return Err(Error::parse(
@@ -289,120 +398,117 @@ impl Session {
             }
             markers.insert(point, name);
         }
-        let forward = match &raw.body {
-            None => None,
-            Some(b) => {
-                let line = line_of(&text, b.forward.span().start);
-                let bad = |msg: String| Error::parse(path, Some(line), Some("body.forward"), msg);
-                let v = match b.forward.get_ref() {
-                    toml::Value::String(s) => parse_up(s).ok_or_else(|| {
-                        bad(format!(
-                            "`{s}`: use +x, -x, +y, -y, +z, -z or a vector [x, y, z]"
-                        ))
-                    })?,
-                    toml::Value::Array(a) if a.len() == 3 => {
-                        let mut v = [0.0; 3];
-                        for (k, x) in a.iter().enumerate() {
-                            v[k] = match x {
-                                toml::Value::Float(f) => *f,
-                                toml::Value::Integer(i) => *i as f64,
-                                _ => return Err(bad(format!("`{x}` is not a number"))),
-                            };
-                        }
-                        v
-                    }
-                    other => {
-                        return Err(bad(format!(
-                            "`{other}`: use +x, -x, +y, -y, +z, -z or a vector [x, y, z]"
-                        )));
-                    }
-                };
-                let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-                let horizontal = {
-                    let d = v[0] * up[0] + v[1] * up[1] + v[2] * up[2];
-                    let h = [v[0] - d * up[0], v[1] - d * up[1], v[2] - d * up[2]];
-                    (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt()
-                };
-                if !(n.is_finite() && n > 0.0) {
-                    return Err(bad(
-                        "a forward vector needs a finite, non-zero length".into()
-                    ));
+        Ok(markers)
+    }
+
+    /// `[body] forward` as a unit vector: an axis or a vector, horizontal for the `up` axis
+    /// (`up_name` as the file wrote it, for the error).
+    fn forward(&self, b: &BodyTable, up: [f64; 3], up_name: &str) -> Result<[f64; 3]> {
+        let line = line_of(self.text, b.forward.span().start);
+        let bad = |msg: String| Error::parse(self.path, Some(line), Some("body.forward"), msg);
+        let v = match b.forward.get_ref() {
+            toml::Value::String(s) => parse_up(s).ok_or_else(|| {
+                bad(format!(
+                    "`{s}`: use +x, -x, +y, -y, +z, -z or a vector [x, y, z]"
+                ))
+            })?,
+            toml::Value::Array(a) if a.len() == 3 => {
+                let mut v = [0.0; 3];
+                for (k, x) in a.iter().enumerate() {
+                    v[k] = match x {
+                        toml::Value::Float(f) => *f,
+                        toml::Value::Integer(i) => *i as f64,
+                        _ => return Err(bad(format!("`{x}` is not a number"))),
+                    };
                 }
-                if horizontal < 1e-3 * n {
-                    return Err(bad(format!(
-                        "forward cannot be the up axis ({}): the bird's forward is horizontal",
-                        raw.up
-                    )));
-                }
-                Some(v.map(|x| x / n))
+                v
+            }
+            other => {
+                return Err(bad(format!(
+                    "`{other}`: use +x, -x, +y, -y, +z, -z or a vector [x, y, z]"
+                )));
             }
         };
-        let mut cameras = Vec::with_capacity(raw.camera.len());
-        for (i, c) in raw.camera.into_iter().enumerate() {
-            let field = |f: &str| format!("camera[{i}].{f}");
-            let pixel_center = match c.pixel_center.unwrap_or(0) {
-                0 => crate::capture::camera::PixelCenter::Zero,
-                1 => crate::capture::camera::PixelCenter::One,
-                v => {
-                    return Err(Error::parse(
-                        path,
-                        crate::wing::rig::array_table_key_line(&text, "camera", i, "pixel_center"),
-                        Some(&field("pixel_center")),
-                        format!("{v}: the first pixel's centre is at 0 or at 1"),
-                    ));
-                }
-            };
-            if c.image_size.contains(&0) {
-                return Err(Error::parse(
-                    path,
-                    crate::wing::rig::array_table_key_line(&text, "camera", i, "image_size"),
-                    Some(&field("image_size")),
-                    "an image is at least 1 x 1 pixels",
-                ));
-            }
-            if c.profile.is_some() && c.calibration.is_some() {
-                return Err(Error::parse(
-                    path,
-                    crate::wing::rig::array_table_key_line(&text, "camera", i, "calibration"),
-                    Some(&field("calibration")),
-                    "give a lens `profile` or a `calibration`, not both",
-                ));
-            }
-            if cameras.iter().any(|x: &CameraSpec| x.name == c.name) {
-                return Err(Error::parse(
-                    path,
-                    crate::wing::rig::array_table_line(&text, "camera", i),
-                    Some(&field("name")),
-                    format!("`{}`: another camera has this name", c.name),
-                ));
-            }
-            cameras.push(CameraSpec {
-                name: c.name,
-                image_size: c.image_size,
-                convention: crate::capture::camera::ImageConvention {
-                    origin: c.origin.unwrap_or_default(),
-                    pixel_center,
-                },
-                footage: c.footage.as_deref().map(rel),
-                offset: c.offset,
-                profile: c.profile.as_deref().map(rel),
-                calibration: c.calibration.as_deref().map(rel),
-            });
+        let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        let horizontal = {
+            let d = v[0] * up[0] + v[1] * up[1] + v[2] * up[2];
+            let h = [v[0] - d * up[0], v[1] - d * up[1], v[2] - d * up[2]];
+            (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt()
+        };
+        if !(n.is_finite() && n > 0.0) {
+            return Err(bad(
+                "a forward vector needs a finite, non-zero length".into()
+            ));
         }
-        Ok(Session {
-            cameras,
-            path: path.to_owned(),
-            fps: raw.fps,
-            units,
-            up,
-            rig: raw.rig.as_deref().map(rel),
-            mirror: raw.mirror,
-            solver: raw.solver,
-            input,
-            max_gap: c.max_gap,
-            smooth: c.smooth,
-            markers,
-            forward,
+        if horizontal < 1e-3 * n {
+            return Err(bad(format!(
+                "forward cannot be the up axis ({up_name}): the bird's forward is horizontal"
+            )));
+        }
+        Ok(v.map(|x| x / n))
+    }
+
+    /// The `[[camera]]` tables, in order.
+    fn cameras(&self, raw: Vec<CameraTable>) -> Result<Vec<CameraSpec>> {
+        let mut cameras = Vec::with_capacity(raw.len());
+        for (i, c) in raw.into_iter().enumerate() {
+            let spec = self.camera(i, c, &cameras)?;
+            cameras.push(spec);
+        }
+        Ok(cameras)
+    }
+
+    /// The `i`th `[[camera]]` table, checked on its own and against the cameras `before` it.
+    fn camera(&self, i: usize, c: CameraTable, before: &[CameraSpec]) -> Result<CameraSpec> {
+        let (path, text) = (self.path, self.text);
+        let field = |f: &str| format!("camera[{i}].{f}");
+        let pixel_center = match c.pixel_center.unwrap_or(0) {
+            0 => crate::capture::camera::PixelCenter::Zero,
+            1 => crate::capture::camera::PixelCenter::One,
+            v => {
+                return Err(Error::parse(
+                    path,
+                    crate::wing::rig::array_table_key_line(text, "camera", i, "pixel_center"),
+                    Some(&field("pixel_center")),
+                    format!("{v}: the first pixel's centre is at 0 or at 1"),
+                ));
+            }
+        };
+        if c.image_size.contains(&0) {
+            return Err(Error::parse(
+                path,
+                crate::wing::rig::array_table_key_line(text, "camera", i, "image_size"),
+                Some(&field("image_size")),
+                "an image is at least 1 x 1 pixels",
+            ));
+        }
+        if c.profile.is_some() && c.calibration.is_some() {
+            return Err(Error::parse(
+                path,
+                crate::wing::rig::array_table_key_line(text, "camera", i, "calibration"),
+                Some(&field("calibration")),
+                "give a lens `profile` or a `calibration`, not both",
+            ));
+        }
+        if before.iter().any(|x: &CameraSpec| x.name == c.name) {
+            return Err(Error::parse(
+                path,
+                crate::wing::rig::array_table_line(text, "camera", i),
+                Some(&field("name")),
+                format!("`{}`: another camera has this name", c.name),
+            ));
+        }
+        Ok(CameraSpec {
+            name: c.name,
+            image_size: c.image_size,
+            convention: crate::capture::camera::ImageConvention {
+                origin: c.origin.unwrap_or_default(),
+                pixel_center,
+            },
+            footage: c.footage.as_deref().map(|p| self.rel(p)),
+            offset: c.offset,
+            profile: c.profile.as_deref().map(|p| self.rel(p)),
+            calibration: c.calibration.as_deref().map(|p| self.rel(p)),
         })
     }
 }

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use wingfit_core::capture::decompose::{decompose, pinhole_error};
+use wingfit_core::capture::{decompose, pinhole_error};
 use wingfit_core::formats::dltdv;
 
 fn data() -> Option<PathBuf> {

@@ -8,16 +8,16 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use wingfit_core::V3;
-use wingfit_core::capture::gapfill::{FillOptions, fill_gaps};
-use wingfit_core::capture::reconstruct::reconstruct;
-use wingfit_core::capture::tracks::Provenance;
+use wingfit_core::capture::Provenance;
+use wingfit_core::capture::reconstruct;
+use wingfit_core::capture::{FillOptions, fill_gaps};
 use wingfit_core::progress::Silent;
 use wingfit_core::session::Solver;
 use wingfit_core::synth::independent::{IndependentBird, IndependentOptions, fly};
-use wingfit_core::wing::fit::{FitOptions, FitResult, fit};
-use wingfit_core::wing::markers::Markers;
-use wingfit_core::wing::pose::{JointStatus, Pose, dorsal};
-use wingfit_core::wing::rig::{Rig, Side};
+use wingfit_core::wing::Markers;
+use wingfit_core::wing::{FitOptions, FitResult, fit};
+use wingfit_core::wing::{JointStatus, Pose, dorsal};
+use wingfit_core::wing::{Rig, Side};
 
 fn rig() -> Rig {
     Rig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../rigs/red_winged_blackbird.toml"))

@@ -7,15 +7,15 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use wingfit_core::V3;
-use wingfit_core::capture::gapfill::{FillOptions, fill_gaps};
-use wingfit_core::capture::reconstruct::reconstruct;
+use wingfit_core::capture::reconstruct;
+use wingfit_core::capture::{FillOptions, fill_gaps};
 use wingfit_core::progress::Silent;
 use wingfit_core::session::Solver;
 use wingfit_core::synth::Filming;
 use wingfit_core::synth::bird::{BirdOptions, fly};
-use wingfit_core::wing::fit::{FitOptions, fit};
-use wingfit_core::wing::markers::Markers;
-use wingfit_core::wing::rig::{Rig, Side};
+use wingfit_core::wing::Markers;
+use wingfit_core::wing::{FitOptions, fit};
+use wingfit_core::wing::{Rig, Side};
 
 fn rig_named(name: &str) -> Rig {
     Rig::load(

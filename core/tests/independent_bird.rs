@@ -5,14 +5,14 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use wingfit_core::V3;
-use wingfit_core::capture::reconstruct::reconstruct;
+use wingfit_core::capture::reconstruct;
 use wingfit_core::progress::Silent;
 use wingfit_core::synth::independent::{
     IndependentBird, IndependentOptions, JOINT_OFFSET_M, MANUS_ALONG, fly,
 };
-use wingfit_core::wing::kinematics::angles;
-use wingfit_core::wing::pose::Pose;
-use wingfit_core::wing::rig::{BoneName, Rig, Side};
+use wingfit_core::wing::Pose;
+use wingfit_core::wing::angles;
+use wingfit_core::wing::{BoneName, Rig, Side};
 
 fn rig() -> Rig {
     Rig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../rigs/red_winged_blackbird.toml"))
@@ -80,7 +80,7 @@ fn bone_lengths_are_constant() {
 fn elbow_never_straightens_and_the_stroke_has_its_ranges() {
     for (what, b) in birds() {
         let a = &b.bird.truth.angles;
-        let range = |g: fn(&wingfit_core::wing::kinematics::Angles) -> f64| {
+        let range = |g: fn(&wingfit_core::wing::Angles) -> f64| {
             let v: Vec<f64> = a.iter().map(g).collect();
             (
                 v.iter().cloned().fold(f64::MAX, f64::min),

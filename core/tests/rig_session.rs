@@ -3,9 +3,9 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use wingfit_core::capture::tracks::{Provenance, Sample3, Tracks3d};
-use wingfit_core::wing::markers::Markers;
-use wingfit_core::wing::rig::Rig;
+use wingfit_core::capture::{Provenance, Sample3, Tracks3d};
+use wingfit_core::wing::Markers;
+use wingfit_core::wing::Rig;
 
 fn rigs() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../rigs")

@@ -3,11 +3,11 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use wingfit_core::capture::calibrate::calibrate_camera;
-use wingfit_core::capture::reconstruct::{
+use wingfit_core::capture::calibrate_camera;
+use wingfit_core::capture::{
     CiOptions, OffsetRows, Offsets, apply_offsets, bootstrap_ci, reconstruct,
 };
-use wingfit_core::capture::tracks::{Provenance, Tracks2d};
+use wingfit_core::capture::{Provenance, Tracks2d};
 use wingfit_core::progress::Silent;
 use wingfit_core::synth::{random_cameras, random_points};
 
@@ -16,11 +16,7 @@ fn project_all(
     n_cams: usize,
     n_pts: usize,
     noise: f64,
-) -> (
-    Vec<wingfit_core::capture::camera::Camera>,
-    Vec<[f64; 3]>,
-    Tracks2d,
-) {
+) -> (Vec<wingfit_core::capture::Camera>, Vec<[f64; 3]>, Tracks2d) {
     let cams = random_cameras(n_cams, seed);
     let pts = random_points(n_pts, seed + 100);
     let mut rng = ChaCha8Rng::seed_from_u64(seed + 200);
@@ -199,7 +195,7 @@ fn fractional_offsets_interpolate_linearly_and_camera_rows_shift() {
 
 #[test]
 fn distorted_points_are_undistorted_before_reconstruction() {
-    use wingfit_core::capture::camera::Distortion;
+    use wingfit_core::capture::Distortion;
     let mut cams = random_cameras(3, 41);
     for (k, c) in cams.iter_mut().enumerate() {
         c.distortion = Some(Distortion {

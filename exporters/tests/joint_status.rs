@@ -4,10 +4,10 @@
 use std::path::Path;
 
 use wingfit_core::V3;
-use wingfit_core::capture::tracks::Provenance;
+use wingfit_core::capture::Provenance;
 use wingfit_core::formats::fit_dir;
-use wingfit_core::wing::markers::Markers;
-use wingfit_core::wing::pose::{FramePose, JointStatus};
+use wingfit_core::wing::Markers;
+use wingfit_core::wing::{FramePose, JointStatus};
 use wingfit_export::interchange::clip::{self, ClipOptions};
 use wingfit_export::interchange::{gltf, usd};
 use wingfit_export::scene::fitdir::FitDir;
@@ -38,7 +38,7 @@ fn write_fit(dir: &Path, side: &str) {
             let st = status(f);
             let shift = V3::new(0.001 * f as f64, 0.0, 0.0);
             FramePose {
-                pose: (st[0] != JointStatus::Unfitted).then(|| wingfit_core::wing::pose::Pose {
+                pose: (st[0] != JointStatus::Unfitted).then(|| wingfit_core::wing::Pose {
                     shoulder: pose.shoulder + shift,
                     elbow: pose.elbow + shift,
                     wrist: pose.wrist + shift,
@@ -111,7 +111,7 @@ fn joint_status_reaches_the_glb_and_the_usda() {
     let len = u32::from_le_bytes(glb[12..16].try_into().expect("chunk length")) as usize;
     let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + len]).expect("glb JSON");
     let extras = &doc["scenes"][0]["extras"];
-    for (k, name) in wingfit_core::wing::pose::JOINTS.iter().enumerate() {
+    for (k, name) in wingfit_core::wing::JOINTS.iter().enumerate() {
         assert_eq!(
             extras["joint_status"][name].as_array().expect("runs"),
             &runs(k),

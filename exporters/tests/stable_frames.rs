@@ -4,9 +4,9 @@
 
 use nalgebra::{Rotation3, Unit, UnitQuaternion};
 use wingfit_core::V3;
-use wingfit_core::wing::markers::Markers;
-use wingfit_core::wing::pose::{JointStatus, Pose};
-use wingfit_core::wing::rig::Side;
+use wingfit_core::wing::Markers;
+use wingfit_core::wing::Side;
+use wingfit_core::wing::{JointStatus, Pose};
 use wingfit_export::scene::fitdir::FitDir;
 use wingfit_export::scene::mesh::MeshSet;
 use wingfit_export::scene::skeleton::{self, Axes, Skeleton};

@@ -31,17 +31,28 @@ pub struct PointDiagnostic {
     pub predicted_px: Option<f64>,
 }
 
+/// One camera's calibration and how well it fits its control points.
 #[derive(Debug, Clone, Serialize)]
 pub struct CameraCalibration {
+    /// The refined coefficients, from the object's frame and units to pixels in the convention
+    /// the image points were digitised in.
     pub dlt: Dlt,
+    /// The control points used: those this camera sees, with finite coordinates.
     pub n_points: usize,
+    /// Euclidean RMS reprojection error over the points, pixels.
     pub rmse_px: f64,
+    /// easyWand's dltRMSE: the RMS over the u and v components, `rmse_px / sqrt(2)`, pixels.
     pub rmse_component_px: f64,
     /// One entry per control point this camera sees, in object order.
     pub points: Vec<PointDiagnostic>,
 }
 
-/// Calibrates one camera. `image[i]` is the camera's view of `object[i]` (None when not visible).
+/// Calibrates one camera. `object[i]` is a control point: its coordinates define the calibration
+/// frame, axes (the up axis included) and length unit alike; `image[i]` is the camera's view of it
+/// in pixels (None when not visible). With `leave_one_out` and more than `MIN_POINTS` usable
+/// points, each point is also left out in turn (in parallel, reported to `progress`). Err when the
+/// lists differ in length, or when fewer than `MIN_POINTS` usable points, coplanar control points,
+/// or coinciding or collinear image points leave the camera undetermined.
 pub fn calibrate_camera(
     object: &[[f64; 3]],
     image: &[Option<[f64; 2]>],

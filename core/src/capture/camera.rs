@@ -1,5 +1,16 @@
 //! Cameras: the 11 DLT coefficients, the image convention they were made in, the image size, and the
 //! optional lens distortion that is kept outside the DLT (as DLTdv, easyWand and Argus do).
+//!
+//! Conventions of every type here:
+//! - World points are in the calibration frame, in its length unit (`tracks::LengthUnit`, the
+//!   session's `units`, metres by default). The DLT implies no up axis: which axis of the
+//!   calibration frame is up is the session's `up` (`+z` in the bundled sample).
+//! - Image points are pixels in the camera's `ImageConvention`: an origin corner (`Origin`) and the
+//!   coordinate of the first pixel's centre (`PixelCenter`). OpenCV, anipose and DeepLabCut use a
+//!   top-left origin with the first centre at 0; DLTdv 8 a top-left origin, 1-based; DLTdv 5-7 and
+//!   Argus a bottom-left origin. Coefficients are valid only in the convention they were made in.
+//! - The DLT maps world points to ideal (undistorted) image points; a `Distortion` turns those into
+//!   the raw points a digitiser clicks, and back.
 
 use nalgebra::Matrix3x4;
 use serde::{Deserialize, Serialize};
@@ -18,12 +29,15 @@ pub enum Origin {
 /// The coordinate of the centre of the first pixel: 0 (C, Python) or 1 (MATLAB).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub enum PixelCenter {
+    /// The first pixel's centre is at 0 (OpenCV, anipose, DeepLabCut).
     #[default]
     Zero,
+    /// The first pixel's centre is at 1 (MATLAB tools such as DLTdv 8).
     One,
 }
 
 impl PixelCenter {
+    /// The coordinate of the first pixel's centre, in pixels: 0.0 or 1.0.
     pub fn value(self) -> f64 {
         match self {
             PixelCenter::Zero => 0.0,
@@ -32,15 +46,20 @@ impl PixelCenter {
     }
 }
 
+/// How a camera's pixel coordinates are laid out. The default (top-left origin, first pixel centre
+/// at 0) is OpenCV's and wingfit's canonical frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub struct ImageConvention {
+    /// The image corner that coordinates start from, and so which way v grows.
     pub origin: Origin,
+    /// The coordinate (in both u and v) of the first pixel's centre.
     pub pixel_center: PixelCenter,
 }
 
 impl ImageConvention {
-    /// Converts a point from this convention to `to`. `height` (pixels) is needed only when the
-    /// origins differ; converting between origins without it is an error the caller must prevent.
+    /// Converts a point (pixels) from this convention to `to`. `height` is the image height in
+    /// pixels, needed only when the origins differ: v is then mirrored about the image's middle
+    /// row. None when the origins differ and `height` is None.
     pub fn convert(
         self,
         uv: [f64; 2],
@@ -62,13 +81,16 @@ impl ImageConvention {
     }
 }
 
-/// The 11 DLT coefficients L1..L11:
+/// The 11 DLT coefficients L1..L11 (index 0 is L1):
 /// u = (L1 x + L2 y + L3 z + L4) / (L9 x + L10 y + L11 z + 1), v likewise with L5..L8.
+/// (x, y, z) is a point of the calibration frame in its units; (u, v) is the ideal (undistorted)
+/// image point in pixels, in the image convention the coefficients were made in. The order is that
+/// of one column of a DLTdv/easyWand/Argus `*_dltCoefs.csv`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Dlt(pub [f64; 11]);
 
 impl Dlt {
-    /// The same numbers as a 3x4 projection matrix with P[2][3] = 1.
+    /// The same numbers as a 3x4 projection matrix with `P[2][3]` = 1.
     pub fn matrix(&self) -> Matrix3x4<f64> {
         let l = &self.0;
         Matrix3x4::new(
@@ -76,7 +98,7 @@ impl Dlt {
         )
     }
 
-    /// From any projection matrix (scaled so that P[2][3] = 1). None when P[2][3] is zero, which
+    /// From any projection matrix (scaled so that `P[2][3]` = 1). None when `P[2][3]` is zero, which
     /// happens only when the world origin lies on the camera's principal plane.
     pub fn from_matrix(p: &Matrix3x4<f64>) -> Option<Dlt> {
         let s = p[(2, 3)];
@@ -99,7 +121,9 @@ impl Dlt {
         ]))
     }
 
-    /// Projects a world point to image coordinates (in the coefficients' convention).
+    /// Projects a calibration-frame point to ideal image coordinates in pixels (in the
+    /// coefficients' convention, no lens distortion). A point on the camera's principal plane
+    /// gives non-finite values.
     pub fn project(&self, x: [f64; 3]) -> [f64; 2] {
         let l = &self.0;
         let inv = 1.0 / (l[8] * x[0] + l[9] * x[1] + l[10] * x[2] + 1.0);
@@ -114,18 +138,29 @@ impl Dlt {
 /// intrinsics that define those coordinates. Pixel values are in the camera's image convention.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Distortion {
+    /// Horizontal focal length, pixels.
     pub fx: f64,
+    /// Vertical focal length, pixels.
     pub fy: f64,
+    /// Principal point u, pixels, in the camera's image convention.
     pub cx: f64,
+    /// Principal point v, pixels, in the camera's image convention.
     pub cy: f64,
+    /// Radial coefficient of r^2 (r in focal-normalised units).
     pub k1: f64,
+    /// Radial coefficient of r^4.
     pub k2: f64,
+    /// First tangential coefficient (OpenCV's p1, easyWand's t1). Its sign depends on which way v
+    /// grows, so it flips with the image origin.
     pub p1: f64,
+    /// Second tangential coefficient (OpenCV's p2, easyWand's t2).
     pub p2: f64,
+    /// Radial coefficient of r^6.
     pub k3: f64,
 }
 
 impl Distortion {
+    /// True when every distortion coefficient is zero: the lens maps each pixel to itself.
     pub fn is_identity(&self) -> bool {
         [self.k1, self.k2, self.p1, self.p2, self.k3]
             .iter()
@@ -179,15 +214,21 @@ impl Distortion {
 /// One calibrated camera.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Camera {
+    /// The session's `[[camera]]` name, or `camN` (N from 1) when no session names it.
     pub name: String,
+    /// The DLT from the calibration frame to ideal image points in `convention`.
     pub dlt: Dlt,
     /// Width and height in pixels, when known.
     pub image_size: Option<[u32; 2]>,
+    /// The image convention of the DLT, the digitised points and the lens.
     pub convention: ImageConvention,
+    /// The lens, kept outside the DLT; None means the digitised points are taken as ideal.
     pub distortion: Option<Distortion>,
 }
 
 impl Camera {
+    /// A camera with the default convention (top-left origin, first pixel centre at 0), no known
+    /// image size and no lens distortion.
     pub fn new(name: impl Into<String>, dlt: Dlt) -> Self {
         Camera {
             name: name.into(),
@@ -198,7 +239,8 @@ impl Camera {
         }
     }
 
-    /// A raw (as digitised) point -> the ideal point the DLT applies to.
+    /// A raw (as digitised) point -> the ideal point the DLT applies to, both in pixels in the
+    /// camera's convention. Unchanged when the camera has no lens.
     pub fn undistort(&self, uv: [f64; 2]) -> [f64; 2] {
         match &self.distortion {
             Some(d) => d.undistort(uv),

@@ -8,9 +8,12 @@ use serde::{Deserialize, Serialize};
 use crate::capture::camera::Dlt;
 use crate::error::{Error, Result};
 
+/// A DLT as a camera: P ~ K [R | t]. World coordinates are the calibration frame's (its axes and
+/// units); image coordinates are pixels in the convention of the decomposed coefficients, so with
+/// a top-left origin the camera's x axis points along u (right), y along v (down) and z forward.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Decomposition {
-    /// Intrinsics, pixels, K[2][2] = 1 (in the coefficients' image convention).
+    /// Intrinsics, pixels, `K[2][2]` = 1 (in the coefficients' image convention).
     pub k: [[f64; 3]; 3],
     /// World -> camera rotation (rows are the camera's x, y, z axes in world coordinates).
     pub r: [[f64; 3]; 3],
@@ -18,21 +21,27 @@ pub struct Decomposition {
     pub t: [f64; 3],
     /// Camera centre in world coordinates.
     pub centre: [f64; 3],
+    /// Horizontal focal length, pixels (`K[0][0]`).
     pub fx: f64,
+    /// Vertical focal length, pixels (`K[1][1]`).
     pub fy: f64,
+    /// Principal point u, pixels (`K[0][2]`).
     pub cx: f64,
+    /// Principal point v, pixels (`K[1][2]`).
     pub cy: f64,
-    /// K[0][1], pixels: a pinhole camera has none.
+    /// `K[0][1]`, pixels: a pinhole camera has none.
     pub skew: f64,
     /// fy / fx: 1 for square pixels.
     pub pixel_aspect: f64,
 }
 
 impl Decomposition {
+    /// `k` as a matrix.
     pub fn k(&self) -> Matrix3<f64> {
         Matrix3::from_fn(|i, j| self.k[i][j])
     }
 
+    /// `r` (world -> camera rotation) as a matrix.
     pub fn r(&self) -> Matrix3<f64> {
         Matrix3::from_fn(|i, j| self.r[i][j])
     }
@@ -45,7 +54,9 @@ impl Decomposition {
 }
 
 /// RQ decomposition of the DLT's 3x4 matrix, with signs fixed so that K has a positive diagonal
-/// and R is a rotation (det +1) with points in front of the camera at positive depth.
+/// and R is a rotation (det +1) with points in front of the camera at positive depth. Err when the
+/// coefficients are not a perspective camera (a singular 3x3 part, or focal lengths that are not
+/// positive, finite and within a factor 100 of each other).
 pub fn decompose(dlt: &Dlt) -> Result<Decomposition> {
     let mut p = dlt.matrix();
     let mut m: Matrix3<f64> = p.fixed_view::<3, 3>(0, 0).into_owned();
@@ -195,19 +206,34 @@ pub fn to_corner_top_left(
 /// `to_corner_top_left` gives them). Blender cannot represent skew: that is the leftover error.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct BlenderCamera {
+    /// Render resolution x, y in pixels: the camera's image size.
     pub resolution: [u32; 2],
+    /// Always `HORIZONTAL`: the sensor width spans the image width.
     pub sensor_fit: String,
+    /// Sensor width, mm; 36, Blender's default. Only its ratio to `lens_mm` matters.
     pub sensor_width_mm: f64,
+    /// Focal length, mm: fx * sensor_width_mm / width.
     pub lens_mm: f64,
+    /// Lens shift: the image frame's offset from the optical axis, right positive, as a fraction
+    /// of the image width.
     pub shift_x: f64,
+    /// Lens shift: the image frame's offset from the optical axis, up positive, as a fraction of
+    /// the image width (Blender's fit dimension).
     pub shift_y: f64,
-    /// Render pixel aspect x:y, both at least 1.
+    /// Render pixel aspect x:y, both at least 1: [fy / fx, 1] when fy >= fx, else [1, fx / fy].
     pub pixel_aspect: [f64; 2],
-    /// Camera object location, and its world rotation matrix (rows), which looks down its -Z.
+    /// Camera object location: the camera centre on the calibration frame's axes, in its units as
+    /// `blender_camera` returns it and in metres in a `CameraReport`.
     pub location: [f64; 3],
+    /// Camera object world rotation matrix, written as rows, in the calibration frame's axes
+    /// (taken as Blender's world, no up-axis change): R^T diag(1, -1, -1), which looks down its
+    /// -Z with +Y up in the image.
     pub rotation: [[f64; 3]; 3],
 }
 
+/// The Blender camera of a decomposition made in Blender's image coordinates (see
+/// `to_corner_top_left`) for an image of `size` = [width, height] pixels. The location is the
+/// decomposition's centre, in the calibration's units.
 pub fn blender_camera(d: &Decomposition, size: [u32; 2]) -> BlenderCamera {
     let (w, h) = (size[0] as f64, size[1] as f64);
     let sensor = 36.0;
@@ -237,18 +263,27 @@ pub fn blender_camera(d: &Decomposition, size: [u32; 2]) -> BlenderCamera {
 /// the principal point into the aperture offsets.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct UsdCamera {
+    /// `focalLength`: fx * horizontal_aperture / width.
     #[serde(rename = "focalLength")]
     pub focal_length: f64,
+    /// `horizontalAperture`: 36, spanning the image width.
     #[serde(rename = "horizontalAperture")]
     pub horizontal_aperture: f64,
+    /// `verticalAperture`: focal_length * height / fy, which keeps non-square pixels.
     #[serde(rename = "verticalAperture")]
     pub vertical_aperture: f64,
+    /// `horizontalApertureOffset`: the film window's offset from the optical axis, right
+    /// positive, in aperture units.
     #[serde(rename = "horizontalApertureOffset")]
     pub horizontal_aperture_offset: f64,
+    /// `verticalApertureOffset`: the film window's offset from the optical axis, up positive, in
+    /// aperture units.
     #[serde(rename = "verticalApertureOffset")]
     pub vertical_aperture_offset: f64,
 }
 
+/// The UsdGeomCamera attributes of a decomposition made in Blender's image coordinates (see
+/// `to_corner_top_left`) for an image of `size` = [width, height] pixels.
 pub fn usd_camera(d: &Decomposition, size: [u32; 2]) -> UsdCamera {
     let (w, h) = (size[0] as f64, size[1] as f64);
     let ha = 36.0;
@@ -299,7 +334,9 @@ fn one() -> f64 {
 /// directory for the exporters.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CameraReport {
+    /// The camera's name (`Camera::name`).
     pub name: String,
+    /// Width and height, pixels.
     pub image_size: [u32; 2],
     /// The calibration's length unit, in metres: `decomposition` is in that unit, `blender` (and
     /// so the USD camera's transform) in metres.
@@ -316,7 +353,9 @@ pub struct CameraReport {
     pub decomposition: Decomposition,
     /// The skew-free camera against the DLT over the view at the world origin's depth, pixels.
     pub pinhole_rms_px: f64,
+    /// The worst of the same distances, pixels.
     pub pinhole_max_px: f64,
+    /// The Blender camera, placed in metres.
     pub blender: BlenderCamera,
     /// UsdGeomCamera attributes; its transform is the Blender camera's location and rotation.
     pub usd: UsdCamera,
@@ -328,8 +367,10 @@ pub struct CameraReport {
     pub footage_offset: i64,
 }
 
-/// `metres_per_unit` is the calibration's length unit: the Blender and USD cameras are placed in
-/// metres, as the fit is; the decomposition stays in the calibration's units.
+/// Everything `wingfit cameras` reports of one camera. `metres_per_unit` is the calibration's
+/// length unit: the Blender and USD cameras are placed in metres, as the fit is; the decomposition
+/// stays in the calibration's units. The footage fields are left empty. Err when the camera's
+/// image size is unknown or its coefficients are not a camera.
 pub fn camera_report(
     cam: &crate::capture::camera::Camera,
     metres_per_unit: f64,
@@ -364,8 +405,9 @@ pub fn camera_report(
     })
 }
 
-/// Reports for every camera of a session (see `lens::session_cameras`).
-pub fn session_cameras(
+/// Reports for every camera of a session, made from its DLT coefficients as
+/// `lens::session_cameras` makes the cameras.
+pub fn session_camera_reports(
     session: &crate::session::Session,
     dlts: &[Dlt],
 ) -> Result<Vec<CameraReport>> {

@@ -12,10 +12,14 @@ use crate::capture::tracks::{Provenance, Tracks2d};
 use crate::error::Result;
 use crate::progress::Progress;
 
+/// How `fill_gaps` fits and fills. The default fills gaps of up to 30 frames with a cubic spline
+/// at csaps' automatic p, keeping measured samples.
 #[derive(Debug, Clone, Copy)]
 pub struct FillOptions {
-    /// The longest gap to fill, in frames.
+    /// The longest gap to fill, in frames (a gap's length is its number of missing frames).
     pub max_gap: usize,
+    /// The spline: cubic (csaps, the study's choice) or quintic. A series with fewer than 3
+    /// measured samples is always fitted with the cubic.
     pub degree: Degree,
     /// csaps' p; None for csaps' automatic value, computed per series from its data sites.
     pub smooth: Option<f64>,
@@ -37,18 +41,49 @@ impl Default for FillOptions {
 /// What happened to one (point, camera) series.
 #[derive(Debug, Clone, Serialize)]
 pub struct SeriesReport {
+    /// The point's name (`Tracks2d::point_names`).
     pub point: String,
+    /// The camera, 0-based.
     pub camera: usize,
+    /// Samples that were `Measured` before filling (those the spline is fitted to).
     pub measured: usize,
+    /// Samples this call filled.
     pub filled: usize,
     /// Gaps inside the measured range left open because they are longer than `max_gap`.
     pub gaps_left: usize,
+    /// The longest of those gaps, frames; 0 when none was left.
     pub longest_gap_left: usize,
     /// The smoothing parameter used (None when the series had too few samples to fit).
     pub p: Option<f64>,
 }
 
-/// Fills gaps in place and reports per series.
+/// Fills the gaps of every (point, camera) series in place (series in parallel) and reports per
+/// series, in point then camera order. Only `Measured` samples are fitted; a series with fewer
+/// than two of them is left as it is. Err when a spline cannot be fitted (for example a `smooth`
+/// outside [0, 1], or a quintic with p = 1).
+///
+/// ```
+/// use wingfit_core::capture::{FillOptions, fill_gaps};
+/// use wingfit_core::capture::{Provenance, Tracks2d};
+/// use wingfit_core::progress::Silent;
+///
+/// // One point seen by one camera over 10 frames, moving 2 px a frame; frames 4-6 are missing.
+/// let mut tracks = Tracks2d::new(vec!["pt1".into()], 1, 10);
+/// for f in (0..10).filter(|f| !(4..7).contains(f)) {
+///     let t = f as f64;
+///     tracks.set(0, 0, f, [100.0 + 2.0 * t, 50.0], Provenance::Measured);
+/// }
+/// let opts = FillOptions { max_gap: 5, smooth: Some(1.0), ..Default::default() };
+/// let reports = fill_gaps(&mut tracks, &opts, &Silent)?;
+///
+/// assert_eq!((reports[0].filled, reports[0].gaps_left), (3, 0));
+/// assert_eq!(tracks.provenance(0, 0, 5), Provenance::Filled);
+/// let [u, v] = tracks.get(0, 0, 5).unwrap();
+/// assert!((u - 110.0).abs() < 1e-9 && (v - 50.0).abs() < 1e-9);
+/// // Measured samples keep their values and flags.
+/// assert_eq!(tracks.sample(0, 0, 3), (Some([106.0, 50.0]), Provenance::Measured));
+/// # Ok::<(), wingfit_core::Error>(())
+/// ```
 pub fn fill_gaps(
     tracks: &mut Tracks2d,
     opts: &FillOptions,

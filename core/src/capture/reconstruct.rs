@@ -133,7 +133,43 @@ fn check_cameras(cameras: &[Camera], tracks: &Tracks2d) -> Result<()> {
     Ok(())
 }
 
-/// Reconstructs every point in every frame seen by at least two cameras.
+/// Reconstructs every point in every frame seen by at least two cameras (`cameras[c]` is camera c
+/// of `tracks`; their 2D points are undistorted by each camera's lens first). The result is in the
+/// calibration frame's units, with the tracks' point names and fps; its `units` field is left at
+/// metres for the caller to set. Each sample records the cameras used (the most trustworthy
+/// samples: measured, then smoothed, then filled, as many classes as it takes to have two), its
+/// provenance and DLTdv's residual in pixels; with fewer than two cameras, or a degenerate
+/// geometry, the sample is missing. Err when the numbers of cameras differ, or there are more
+/// than 64.
+///
+/// ```
+/// use wingfit_core::capture::{Camera, Dlt};
+/// use wingfit_core::capture::reconstruct;
+/// use wingfit_core::capture::{Provenance, Tracks2d};
+/// use wingfit_core::progress::Silent;
+///
+/// // Two 1280x1024 cameras with a 1000 px focal length, 5 units from the origin: one on the -z
+/// // axis looking along +z, one on the -x axis looking along +x.
+/// let front = [200.0, 0.0, 128.0, 640.0, 0.0, 200.0, 102.4, 512.0, 0.0, 0.0, 0.2];
+/// let side = [128.0, 0.0, -200.0, 640.0, 102.4, 200.0, 0.0, 512.0, 0.2, 0.0, 0.0];
+/// let cameras = [Camera::new("front", Dlt(front)), Camera::new("side", Dlt(side))];
+/// let x = [0.1, -0.2, 0.3];
+///
+/// // Frame 0: both cameras see the point; frame 1: only the first does.
+/// let mut tracks = Tracks2d::new(vec!["pt1".into()], 2, 2);
+/// for (c, cam) in cameras.iter().enumerate() {
+///     tracks.set(0, c, 0, cam.dlt.project(x), Provenance::Measured);
+/// }
+/// tracks.set(0, 0, 1, cameras[0].dlt.project(x), Provenance::Measured);
+///
+/// let recon = reconstruct(&cameras, &tracks, &Silent)?;
+/// let s = recon.get(0, 0);
+/// assert!((0..3).all(|k| (s.xyz[k] - x[k]).abs() < 1e-9));
+/// assert_eq!((s.provenance, s.cameras), (Provenance::Measured, 0b11));
+/// assert!(s.residual < 1e-6, "pixels");
+/// assert!(!recon.get(0, 1).is_present());
+/// # Ok::<(), wingfit_core::Error>(())
+/// ```
 pub fn reconstruct(
     cameras: &[Camera],
     tracks: &Tracks2d,
@@ -189,8 +225,10 @@ pub enum OffsetRows {
 /// Per-camera frame offsets, one row per frame (DLTdv's offsets file).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Offsets {
+    /// Number of cameras: the length of every row.
     pub n_cameras: usize,
-    /// [frame][camera]
+    /// `[frame][camera]`: camera c's offset at master frame f, in frames (applied as `OffsetRows`
+    /// says). One row per frame, or a single row for the whole take.
     pub rows: Vec<Vec<f64>>,
 }
 
@@ -273,8 +311,9 @@ pub fn apply_offsets(tracks: &Tracks2d, offsets: &Offsets, rows: OffsetRows) -> 
 /// Options of DLTdv's bootstrap 95% intervals.
 #[derive(Debug, Clone, Copy)]
 pub struct CiOptions {
-    /// DLTdv uses 250.
+    /// Bootstrap draws per sample; DLTdv uses 250.
     pub draws: usize,
+    /// Seed of the random streams: the same seed gives the same intervals on any thread count.
     pub seed: u64,
 }
 
@@ -424,9 +463,14 @@ fn length_per_pixel(c: &Camera, x: [f64; 3]) -> f64 {
 /// Digitised points of one camera outside its image.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OutsideImage {
+    /// The camera's name.
     pub camera: String,
+    /// The camera's image size, pixels.
     pub image_size: [u32; 2],
+    /// How many of its present 2D samples lie outside the image by more than
+    /// `IMAGE_TOLERANCE_PX`.
     pub outside: usize,
+    /// How many present 2D samples the camera has.
     pub of: usize,
     /// The first: (point name, frame, u, v).
     pub first: (String, usize, f64, f64),

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Provenance {
+    /// No value: not digitised, not reconstructed, or a gap left open. Its value reads as NaN.
     Missing,
     /// As digitised (or reconstructed from digitised 2D points only).
     Measured,
@@ -18,6 +19,7 @@ pub enum Provenance {
 }
 
 impl Provenance {
+    /// The lowercase name written in provenance CSVs and JSON (`missing`, `measured`, ...).
     pub fn as_str(self) -> &'static str {
         match self {
             Provenance::Missing => "missing",
@@ -27,6 +29,7 @@ impl Provenance {
         }
     }
 
+    /// The inverse of `as_str`, ignoring surrounding whitespace; None for any other text.
     pub fn parse(s: &str) -> Option<Self> {
         match s.trim() {
             "missing" => Some(Provenance::Missing),
@@ -37,7 +40,8 @@ impl Provenance {
         }
     }
 
-    /// The provenance of a value computed from several inputs: the least trustworthy input wins.
+    /// The provenance of a value computed from several inputs: the least trustworthy input wins
+    /// (in the order measured, smoothed, filled, missing).
     pub fn combine(self, other: Provenance) -> Provenance {
         self.max(other)
     }
@@ -47,13 +51,17 @@ impl Provenance {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum LengthUnit {
+    /// Metres.
     #[default]
     M,
+    /// Centimetres.
     Cm,
+    /// Millimetres.
     Mm,
 }
 
 impl LengthUnit {
+    /// How many metres one unit is: multiply a length in this unit by it to get metres.
     pub fn metres_per_unit(self) -> f64 {
         match self {
             LengthUnit::M => 1.0,
@@ -62,6 +70,7 @@ impl LengthUnit {
         }
     }
 
+    /// Reads `m`, `cm` or `mm` (surrounding whitespace ignored); None for anything else.
     pub fn parse(s: &str) -> Option<Self> {
         match s.trim() {
             "m" => Some(LengthUnit::M),
@@ -71,6 +80,7 @@ impl LengthUnit {
         }
     }
 
+    /// The unit's symbol, as `parse` reads it.
     pub fn as_str(self) -> &'static str {
         match self {
             LengthUnit::M => "m",
@@ -80,11 +90,17 @@ impl LengthUnit {
     }
 }
 
-/// 2D tracks: point x camera x frame, in each camera's image convention (pixels).
+/// 2D tracks: point x camera x frame, in each camera's image convention (pixels). Indices are
+/// 0-based: camera c is column c of the DLT coefficients, frame f is row f of a DLTdv file.
+/// Indexing out of range panics.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tracks2d {
+    /// The capture's point names (from the file header), in file order; point index p names
+    /// `point_names[p]`.
     pub point_names: Vec<String>,
+    /// Number of cameras.
     pub n_cameras: usize,
+    /// Number of frames.
     pub n_frames: usize,
     /// Frames per second, when known. DLTdv files do not carry it.
     pub fps: Option<f64>,
@@ -106,6 +122,7 @@ impl Tracks2d {
         }
     }
 
+    /// Number of points (`point_names.len()`).
     pub fn n_points(&self) -> usize {
         self.point_names.len()
     }
@@ -132,6 +149,7 @@ impl Tracks2d {
         ((p != Provenance::Missing).then_some(self.uv[i]), p)
     }
 
+    /// Where the sample's value came from.
     pub fn provenance(&self, point: usize, camera: usize, frame: usize) -> Provenance {
         self.provenance[self.index(point, camera, frame)]
     }
@@ -148,14 +166,17 @@ impl Tracks2d {
         }
     }
 
-    /// One camera's view of one point over all frames.
+    /// One camera's view of one point over all frames: values (NaN where missing) and
+    /// provenance, both indexed by frame.
     pub fn series(&self, point: usize, camera: usize) -> (&[[f64; 2]], &[Provenance]) {
         let a = self.index(point, camera, 0);
         let b = a + self.n_frames;
         (&self.uv[a..b], &self.provenance[a..b])
     }
 
-    /// Every (point, camera) series, mutable, for work that treats series independently.
+    /// Every (point, camera) series, mutable, for work that treats series independently. Series
+    /// come point-major: the k-th is point k / n_cameras seen by camera k % n_cameras. A caller
+    /// must keep value and provenance consistent (NaN exactly where `Missing`), as `set` does.
     pub fn series_mut(&mut self) -> impl Iterator<Item = (&mut [[f64; 2]], &mut [Provenance])> {
         let n = self.n_frames.max(1);
         self.uv.chunks_mut(n).zip(self.provenance.chunks_mut(n))
@@ -167,15 +188,21 @@ impl Tracks2d {
     }
 }
 
+/// Numbers of samples by provenance, over a whole set of tracks (for the JSON summaries).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct ProvenanceCounts {
+    /// Samples as digitised or reconstructed from digitised points only.
     pub measured: usize,
+    /// Measured samples replaced by a smoothing spline's value.
     pub smoothed: usize,
+    /// Samples a spline estimated across a gap.
     pub filled: usize,
+    /// Samples with no value.
     pub missing: usize,
 }
 
 impl ProvenanceCounts {
+    /// Counts the provenances an iterator yields.
     pub fn of(it: impl Iterator<Item = Provenance>) -> Self {
         let mut c = ProvenanceCounts::default();
         for p in it {
@@ -195,6 +222,8 @@ impl ProvenanceCounts {
 pub struct Sample3 {
     /// In the calibration frame's units; NaN when missing.
     pub xyz: [f64; 3],
+    /// The least trustworthy provenance of the 2D samples it was reconstructed from (or of the
+    /// 3D file's value); `Missing` when there is no value.
     pub provenance: Provenance,
     /// Bit k set when camera k contributed.
     pub cameras: u64,
@@ -203,6 +232,7 @@ pub struct Sample3 {
 }
 
 impl Sample3 {
+    /// No value: NaN position and residual, no cameras.
     pub const MISSING: Sample3 = Sample3 {
         xyz: [f64::NAN; 3],
         provenance: Provenance::Missing,
@@ -210,28 +240,37 @@ impl Sample3 {
         residual: f64::NAN,
     };
 
+    /// How many cameras contributed (0 when not reconstructed from 2D here).
     pub fn n_cameras(&self) -> u32 {
         self.cameras.count_ones()
     }
 
+    /// True unless the sample is `Missing`.
     pub fn is_present(&self) -> bool {
         self.provenance != Provenance::Missing
     }
 }
 
-/// 3D tracks: point x frame.
+/// 3D tracks: point x frame, in the calibration frame. Indices are 0-based; indexing out of range
+/// panics.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tracks3d {
+    /// The capture's point names, in file order; point index p names `point_names[p]`.
     pub point_names: Vec<String>,
+    /// Number of frames.
     pub n_frames: usize,
+    /// Frames per second, when known (DLTdv files do not carry it).
     pub fps: Option<f64>,
+    /// The unit of every position (and interval); metres unless the caller sets it.
     pub units: LengthUnit,
     samples: Vec<Sample3>,
-    /// Half-widths of the 95% intervals per axis, when computed.
+    /// Half-widths of the 95% intervals per axis, in `units`, when computed; laid out point-major
+    /// like the samples (read them with `ci`).
     pub ci: Option<Vec<[f64; 3]>>,
 }
 
 impl Tracks3d {
+    /// Every sample missing, units metres, no fps and no intervals.
     pub fn new(point_names: Vec<String>, n_frames: usize) -> Self {
         let n = point_names.len() * n_frames;
         Tracks3d {
@@ -244,7 +283,8 @@ impl Tracks3d {
         }
     }
 
-    /// From samples laid out point-major ([point][frame]).
+    /// From samples laid out point-major (`[point][frame]`), units metres, no fps and no intervals.
+    /// Err when there are not `point_names.len() * n_frames` samples.
     pub fn from_samples(
         point_names: Vec<String>,
         n_frames: usize,
@@ -267,14 +307,17 @@ impl Tracks3d {
         })
     }
 
+    /// Number of points (`point_names.len()`).
     pub fn n_points(&self) -> usize {
         self.point_names.len()
     }
 
+    /// The sample of a point in a frame (present or not: see `Sample3::is_present`).
     pub fn get(&self, point: usize, frame: usize) -> &Sample3 {
         &self.samples[point * self.n_frames + frame]
     }
 
+    /// Replaces the sample of a point in a frame, as given: nothing is checked.
     pub fn set(&mut self, point: usize, frame: usize, s: Sample3) {
         self.samples[point * self.n_frames + frame] = s;
     }
@@ -284,14 +327,18 @@ impl Tracks3d {
         &self.samples[point * self.n_frames..(point + 1) * self.n_frames]
     }
 
+    /// Every point's samples over all frames, mutable, in point order.
     pub fn series_mut(&mut self) -> impl Iterator<Item = &mut [Sample3]> {
         self.samples.chunks_mut(self.n_frames.max(1))
     }
 
+    /// The 95% interval half-widths (x, y, z, in `units`) of a point in a frame; None when no
+    /// intervals were computed, NaN components where the sample has none.
     pub fn ci(&self, point: usize, frame: usize) -> Option<[f64; 3]> {
         self.ci.as_ref().map(|c| c[point * self.n_frames + frame])
     }
 
+    /// Counts of samples by provenance.
     pub fn counts(&self) -> ProvenanceCounts {
         ProvenanceCounts::of(self.samples.iter().map(|s| s.provenance))
     }

@@ -11,11 +11,14 @@ use serde::Deserialize;
 use crate::capture::camera::{Distortion, ImageConvention, Origin, PixelCenter};
 use crate::error::{Error, Result};
 
+/// One camera table's lens.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Lens {
     /// The table's key (`cam_0`, ...).
     pub key: String,
+    /// The table's `name`, or its key when it has none.
     pub name: String,
+    /// Width and height of the images the lens was calibrated on, pixels.
     pub size: [u32; 2],
     /// In OpenCV's convention.
     pub distortion: Distortion,
@@ -29,6 +32,8 @@ struct RawCamera {
     distortions: Vec<f64>,
 }
 
+/// The lens of every camera table (a table with a `matrix`), in key order. Err when a camera
+/// table is malformed (its line given) or there is none.
 pub fn read(path: &Path) -> Result<Vec<Lens>> {
     let text = super::read_text(path)?;
     let tables: BTreeMap<String, toml::Value> =

@@ -13,10 +13,13 @@ use crate::error::{Error, Result};
 /// The image origin of Argus Clicker's coordinates.
 pub const ORIGIN: Origin = Origin::BottomLeft;
 
+/// Reads an Argus Clicker xypts file: 2D tracks in pixels, as written (bottom-left origin, see
+/// `ORIGIN`), cameras in number order, row k as frame k.
 pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
     xypts_from_table(path, &table::read(path, true)?)
 }
 
+/// 2D tracks from an already-read Argus xypts table.
 pub(crate) fn xypts_from_table(path: &Path, t: &table::Table) -> Result<Tracks2d> {
     let mut names = dltdv::Names::default();
     let mut cols = Vec::with_capacity(t.header.len());

@@ -7,11 +7,16 @@ use std::path::Path;
 use super::table;
 use crate::error::{Error, Result};
 
+/// A calibration object: its control points, in file order.
 pub struct Object {
+    /// Each point's name: the `name` column, or its 1-based row number as text.
     pub names: Vec<String>,
+    /// Each point's position, in the object's (the calibration frame's) units.
     pub points: Vec<[f64; 3]>,
 }
 
+/// Reads a calibration-object CSV: a header `x,y,z` or `name,x,y,z`, then one point per row, every
+/// coordinate a finite number.
 pub fn read_object(path: &Path) -> Result<Object> {
     let text = super::read_text(path)?;
     let mut rdr = csv::ReaderBuilder::new()

@@ -39,6 +39,7 @@ impl HeaderStyle {
 /// points parses in linear time.
 #[derive(Default)]
 pub(crate) struct Names {
+    /// The names, in first-seen order (an id indexes this).
     pub names: Vec<String>,
     index: std::collections::HashMap<String, usize>,
 }
@@ -77,10 +78,13 @@ pub(crate) fn split_camera_column<'a>(
     ((1..=MAX_CAMERAS).contains(&cam) && !name.is_empty()).then_some((name, cam - 1, axis))
 }
 
+/// Reads a DLTdv xypts file (either header generation): 2D tracks in pixels, in the file's image
+/// convention, row k as frame k.
 pub fn read_xypts(path: &Path) -> Result<Tracks2d> {
     xypts_from_table(path, &table::read(path, true)?)
 }
 
+/// 2D tracks from an already-read DLTdv xypts table.
 pub(crate) fn xypts_from_table(path: &Path, t: &table::Table) -> Result<Tracks2d> {
     let mut names = Names::default();
     let mut cols = Vec::with_capacity(t.header.len());
@@ -161,6 +165,7 @@ pub(crate) fn tracks_from_columns(
     Ok(tracks)
 }
 
+/// Writes 2D tracks as a DLTdv xypts file, NaN where a sample is missing.
 pub fn write_xypts(w: &mut impl Write, t: &Tracks2d, style: HeaderStyle) -> std::io::Result<()> {
     let mut header = Vec::new();
     for (p, name) in t.point_names.iter().enumerate() {
@@ -275,8 +280,9 @@ pub fn read_xyzpts(path: &Path, xyzres: Option<&Path>) -> Result<Tracks3d> {
 
 /// One value per point per frame, as in xyzres and xyzCI files.
 pub struct PointTable<T> {
+    /// The point names, in column order.
     pub names: Vec<String>,
-    /// [frame][point]
+    /// `[frame][point]`
     pub rows: Vec<Vec<T>>,
 }
 
@@ -345,6 +351,7 @@ fn xyz_header(t: &Tracks3d, style: HeaderStyle, suffixes: &[&str]) -> String {
     h.join(",")
 }
 
+/// Writes 3D tracks as a DLTdv xyzpts file (in the tracks' units), NaN where a sample is missing.
 pub fn write_xyzpts(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std::io::Result<()> {
     writeln!(w, "{}", xyz_header(t, style, &["X", "Y", "Z"]))?;
     for f in 0..t.n_frames {
@@ -356,6 +363,7 @@ pub fn write_xyzpts(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std
     Ok(())
 }
 
+/// Writes each sample's reconstruction residual (pixels) as a DLTdv xyzres file.
 pub fn write_xyzres(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std::io::Result<()> {
     writeln!(w, "{}", xyz_header(t, style, &["dltres"]))?;
     for f in 0..t.n_frames {
@@ -453,6 +461,8 @@ pub fn attach_xyzci(path: &Path, tracks: &mut Tracks3d) -> Result<()> {
 /// A camera started more than a million frames apart from the others is not one capture.
 pub const MAX_OFFSET_FRAMES: f64 = 1e6;
 
+/// Reads a DLTdv offsets file (`cam1_offset,cam2_offset,...`, in frames): one row for the whole
+/// take or one per frame. Every offset must be finite and within `MAX_OFFSET_FRAMES`.
 pub fn read_offsets(path: &Path) -> Result<Offsets> {
     let t = table::read(path, true)?;
     for (k, h) in t.header.iter().enumerate() {
@@ -496,6 +506,8 @@ pub fn read_offsets(path: &Path) -> Result<Offsets> {
     })
 }
 
+/// Writes a DLTdv offsets file of `n_frames` rows; past the rows `o` has, its last row repeats
+/// (0 when it has none).
 pub fn write_offsets(w: &mut impl Write, o: &Offsets, n_frames: usize) -> std::io::Result<()> {
     let h: Vec<String> = (1..=o.n_cameras)
         .map(|c| format!("cam{c}_offset"))
@@ -543,6 +555,7 @@ pub fn read_coefficients(path: &Path) -> Result<Vec<Dlt>> {
     Ok(out)
 }
 
+/// Writes the 11 x ncam coefficient file, one column per camera in order.
 pub fn write_coefficients(w: &mut impl Write, dlts: &[Dlt]) -> std::io::Result<()> {
     for i in 0..11 {
         let row: Vec<String> = dlts.iter().map(|d| num(d.0[i])).collect();

@@ -42,6 +42,8 @@ pub fn write_joints(w: &mut impl Write, fps: f64, frames: &[FramePose]) -> std::
     Ok(())
 }
 
+/// kinematics.csv: per frame the humerus elevation and protraction and the elbow and wrist
+/// angles, degrees; NaN where the frame has no angles.
 pub fn write_kinematics(
     w: &mut impl Write,
     fps: f64,
@@ -60,6 +62,8 @@ pub fn write_kinematics(
     Ok(())
 }
 
+/// feathers.csv: per rig feather (rig order) its tip `x,y,z`, NaN where the frame has no
+/// feathers.
 pub fn write_feathers(
     w: &mut impl Write,
     fps: f64,
@@ -149,6 +153,7 @@ pub struct Joints {
     /// One pose per frame, None where the frame was not fitted. A manus tip that joints.csv leaves
     /// unfitted is held as `pose::hold_manus` holds it (its status says so).
     pub poses: Vec<Option<Pose>>,
+    /// Per frame, the status of the shoulder, elbow, wrist and manus tip.
     pub status: Vec<[JointStatus; 4]>,
 }
 
@@ -222,10 +227,11 @@ pub fn read_joints(path: &std::path::Path) -> crate::Result<Joints> {
     Ok(Joints { poses, status })
 }
 
-/// Reads feathers.csv back: the feather names and their tips per frame.
 /// Feather tips per frame (None where not fitted).
 pub type FeatherTips = Vec<Option<Vec<V3>>>;
 
+/// Reads feathers.csv back: the feather names and their tips per frame. A frame with any tip not
+/// finite is None.
 pub fn read_feathers(path: &std::path::Path) -> crate::Result<(Vec<String>, FeatherTips)> {
     let t = super::table::read(path, true)?;
     let bad = || {
@@ -287,7 +293,7 @@ pub fn read_markers(path: &std::path::Path) -> crate::Result<Markers> {
         .chunks(4)
         .map(|c| {
             c[0].strip_suffix("_x")
-                .and_then(crate::wing::rig::base_landmark)
+                .and_then(crate::wing::landmark::base_landmark)
                 .ok_or_else(|| bad(1, &format!("`{}` is not a landmark column", c[0])))
         })
         .collect::<crate::Result<_>>()?;
@@ -332,11 +338,16 @@ pub const REPORT_VERSION: u32 = 1;
 /// writes under these names. A report without `report_version` is from before it was written.
 #[derive(Debug, Clone, serde::Deserialize)]
 pub struct ReportHead {
+    /// The layout's version; 0 for a report from before versions were written.
     #[serde(default)]
     pub report_version: u32,
+    /// Frames per second of the fit.
     pub fps: f64,
+    /// The solver the fit used.
     pub solver: crate::session::Solver,
+    /// The fitted wing, as written (`read_report_head` checks it is "right" or "left").
     pub side: serde_json::Value,
+    /// The wingbeats found; none when the report has no `wingbeats`.
     #[serde(default)]
     pub wingbeats: WingbeatHead,
 }
@@ -344,6 +355,7 @@ pub struct ReportHead {
 /// report.json's `wingbeats`, as far as readers need it.
 #[derive(Debug, Clone, Default, serde::Deserialize)]
 pub struct WingbeatHead {
+    /// The full cycles, in time order.
     #[serde(default)]
     pub cycles: Vec<CycleHead>,
 }
@@ -351,7 +363,9 @@ pub struct WingbeatHead {
 /// One full wingbeat cycle: its first and last frames.
 #[derive(Debug, Clone, Copy, serde::Deserialize)]
 pub struct CycleHead {
+    /// Its first frame (0-based).
     pub start_frame: usize,
+    /// Its last frame (0-based).
     pub end_frame: usize,
 }
 

@@ -11,15 +11,18 @@ use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
 
+/// One file of the output.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Entry {
     /// The file's name, relative to the manifest's folder.
     pub name: String,
+    /// Its size in bytes.
     pub bytes: u64,
-    /// Lower-case hex.
+    /// Its SHA-256, lower-case hex.
     pub sha256: String,
 }
 
+/// `manifest.json`: one run's output files and where they came from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
     /// The version of wingfit that wrote the output.
@@ -28,9 +31,11 @@ pub struct Manifest {
     pub command: String,
     /// The main input, as given on the command line (a session file, a capture).
     pub source: String,
+    /// Every file the run wrote, except the manifest itself.
     pub files: Vec<Entry>,
 }
 
+/// The SHA-256 of `bytes`, lower-case hex.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     Sha256::digest(bytes)
         .iter()
@@ -39,6 +44,7 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 }
 
 impl Entry {
+    /// The entry of the file `name` whose contents are `bytes`.
     pub fn of(name: impl Into<String>, bytes: &[u8]) -> Entry {
         Entry {
             name: name.into(),
@@ -49,6 +55,7 @@ impl Entry {
 }
 
 impl Manifest {
+    /// The manifest as pretty-printed JSON, ending in a newline.
     pub fn to_json(&self) -> String {
         // A manifest is plain strings and integers: it always serialises.
         let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
@@ -56,6 +63,8 @@ impl Manifest {
         s
     }
 
+    /// Reads a manifest. Err when it is not one, or lists a name outside its folder (more than
+    /// one folder deep, absolute, or with `..`).
     pub fn read(path: &Path) -> Result<Manifest> {
         let text = super::read_text(path)?;
         let m: Manifest = serde_json::from_str(&text).map_err(|e| {
@@ -127,6 +136,7 @@ impl Manifest {
         Ok(())
     }
 
+    /// The listed files' names, in the manifest's order.
     pub fn names(&self) -> impl Iterator<Item = &str> {
         self.files.iter().map(|f| f.name.as_str())
     }

@@ -34,6 +34,7 @@ pub fn read_2d(path: &Path) -> Result<crate::capture::tracks::Tracks2d> {
 /// The largest input file read, in bytes (1 GiB unless the binary sets it: `--max-input-mb`).
 static INPUT_LIMIT: AtomicU64 = AtomicU64::new(1 << 30);
 
+/// Sets the largest input file read, in bytes, for every thread; a larger file is an error.
 pub fn set_input_limit(bytes: u64) {
     INPUT_LIMIT.store(bytes, Ordering::Relaxed);
 }
@@ -137,6 +138,8 @@ pub fn sniff(bytes: &[u8]) -> Option<&'static str> {
     None
 }
 
+/// An input file as UTF-8 text, a leading byte-order mark dropped. Err names what a binary file
+/// appears to be (see `sniff`), or the line where the text stops being UTF-8.
 pub(crate) fn read_text(path: &Path) -> Result<String> {
     let bytes = read_bytes(path)?;
     if let Some(what) = sniff(&bytes) {

@@ -7,24 +7,37 @@ use std::path::Path;
 use crate::capture::camera::Distortion;
 use crate::error::{Error, Result};
 
+/// One line of a profile: a camera's intrinsics and lens, in that camera's image convention.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Profile {
     /// The camera number as written (1-based).
     pub camera: usize,
+    /// Focal length, pixels.
     pub f: f64,
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
+    /// Principal point, horizontal, pixels.
     pub cx: f64,
+    /// Principal point, vertical, pixels (in the profile's own image convention).
     pub cy: f64,
+    /// Pixel aspect ratio, taken as fy / fx.
     pub aspect: f64,
+    /// Second-order radial distortion coefficient (OpenCV's k1).
     pub k1: f64,
+    /// Fourth-order radial distortion coefficient (OpenCV's k2).
     pub k2: f64,
+    /// First tangential distortion coefficient (OpenCV's p1).
     pub t1: f64,
+    /// Second tangential distortion coefficient (OpenCV's p2).
     pub t2: f64,
+    /// Sixth-order radial distortion coefficient (OpenCV's k3).
     pub k3: f64,
 }
 
 impl Profile {
+    /// The lens as a `Distortion`: fx = f, fy = f x AR, t1 and t2 as p1 and p2.
     pub fn distortion(&self) -> Distortion {
         Distortion {
             fx: self.f,
@@ -44,6 +57,8 @@ const COLUMNS: [&str; 12] = [
     "cam", "f", "W", "H", "cx", "cy", "AR", "k1", "k2", "t1", "t2", "k3",
 ];
 
+/// Every line of a profile file, in file order (blank lines skipped). Err names the line and the
+/// column of a bad value; an empty file is an error.
 pub fn read(path: &Path) -> Result<Vec<Profile>> {
     let text = super::read_text(path)?;
     let mut out = Vec::new();

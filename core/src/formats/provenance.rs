@@ -9,6 +9,7 @@ use std::io::Write;
 
 use crate::capture::tracks::{Tracks2d, Tracks3d};
 
+/// Writes the 3D provenance file of `t`: per point its provenance and the cameras used.
 pub fn write_3d(w: &mut impl Write, t: &Tracks3d) -> std::io::Result<()> {
     let h: Vec<String> = t
         .point_names
@@ -32,6 +33,7 @@ pub fn write_3d(w: &mut impl Write, t: &Tracks3d) -> std::io::Result<()> {
     Ok(())
 }
 
+/// Writes the 2D provenance file of `t`: per point and camera its provenance.
 pub fn write_2d(w: &mut impl Write, t: &Tracks2d) -> std::io::Result<()> {
     let h: Vec<String> = t
         .point_names

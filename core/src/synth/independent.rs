@@ -21,23 +21,31 @@ use crate::synth::bird::{Bird, Truth};
 use crate::synth::{Filming, film, study_cameras};
 use crate::wing::body::BodyFrame;
 use crate::wing::kinematics::Angles;
+use crate::wing::landmark::{ANKLE, ELBOW, HIP, MANUS, SHOULDER, WRIST, base_landmark};
 use crate::wing::pose::Pose;
-use crate::wing::rig::{BoneName, Rig, Side, base_landmark};
+use crate::wing::rig::{BoneName, Rig, Side};
 
+/// What the independent bird does and how it is filmed.
 #[derive(Debug, Clone, Copy)]
 pub struct IndependentOptions {
+    /// Seeds every random draw: the same options give the same bird.
     pub seed: u64,
+    /// Frames per second.
     pub fps: f64,
+    /// Frames to make.
     pub n_frames: usize,
     /// Wingbeat frequency, Hz (small birds: 13-18).
     pub frequency_hz: f64,
     /// Fraction of a beat spent in the downstroke; held to 0.35-0.65, where the phase warp that
     /// makes it stays monotonic.
     pub downstroke_fraction: f64,
+    /// Flight speed along the path, m/s (not used in a wind tunnel).
     pub speed_m_s: f64,
+    /// Descent angle of the path below the horizontal, degrees (not used in a wind tunnel).
     pub descent_deg: f64,
     /// How the cameras digitise it: pixel noise and occlusion gaps.
     pub filming: Filming,
+    /// The wing that is flown and filmed (a left wing mirrors the right one).
     pub side: Side,
     /// The bird holds station (a wind tunnel): forward is +x, the body drifts a few millimetres,
     /// and there are no hip or ankle markers.
@@ -47,6 +55,8 @@ pub struct IndependentOptions {
 }
 
 impl Default for IndependentOptions {
+    /// 15 Hz, 52% downstroke, 4.5 m/s descending at 8 degrees, 150 frames at 500 fps, a right
+    /// wing, 0.5 mm of skin slide, the study's filming with points outside the picture dropped.
     fn default() -> Self {
         IndependentOptions {
             seed: 1,
@@ -77,11 +87,13 @@ pub const MANUS_ALONG: [f64; 2] = [0.6, 1.0];
 /// y towards the leading edge and z dorsal; the body's is (forward, left, up).
 #[derive(Debug, Clone, Serialize)]
 pub struct DrawnMarker {
+    /// The rig landmark it marks.
     pub landmark: String,
     /// `body` or a bone.
     pub on: String,
     /// From the joint (the manus marker: from its spot on the manus's axis), metres.
     pub offset_m: [f64; 3],
+    /// The length of `offset_m`, metres.
     pub distance_m: f64,
     /// The manus marker's spot on the axis, as a fraction of the manus from the wrist.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -93,12 +105,13 @@ pub struct DrawnMarker {
 /// A feather as drawn for this seed.
 #[derive(Debug, Clone, Serialize)]
 pub struct DrawnFeather {
+    /// The rig's name for the feather.
     pub name: String,
     /// The quill's offset from the rig's insertion point, in its bone's frame, metres.
     pub insertion_offset_m: [f64; 3],
-    /// Deviation from the fan rule in the wing plane (towards distal) and out of it (dorsal),
-    /// degrees.
+    /// Deviation from the fan rule in the wing plane, towards distal, degrees.
     pub yaw_deg: f64,
+    /// Deviation from the fan rule out of the wing plane, dorsal, degrees.
     pub pitch_deg: f64,
     /// Rest bend of the shaft from insertion to tip, degrees; load changes it by +-40% over a beat.
     pub bend_deg: f64,
@@ -109,7 +122,9 @@ pub struct DrawnFeather {
 /// What was drawn for this seed, beyond the truth a `Bird` carries.
 #[derive(Debug, Clone, Serialize)]
 pub struct Drawn {
+    /// The skin markers, in the rig's order (feather markers are not listed).
     pub markers: Vec<DrawnMarker>,
+    /// Every rig feather, in rig order.
     pub feathers: Vec<DrawnFeather>,
     /// Fraction of a beat at frame 0.
     pub phase0: f64,
@@ -121,6 +136,7 @@ pub struct Drawn {
 /// One feather's shaft in one frame, in world coordinates: a circular arc from its insertion.
 #[derive(Debug, Clone, Copy)]
 pub struct Shaft {
+    /// Where the quill leaves the bone, world, metres.
     pub insertion: V3,
     /// Unit direction of the shaft at the insertion.
     pub tangent: V3,
@@ -145,13 +161,17 @@ impl Shaft {
         self.insertion + self.tangent * (r * a.sin()) + self.curl * (r * (1.0 - a.cos()))
     }
 
+    /// The feather's tip: the end of the arc.
     pub fn tip(&self) -> V3 {
         self.point(self.length)
     }
 }
 
+/// The independent generator's output: a `Bird` like the study generator's, plus what it drew.
 pub struct IndependentBird {
+    /// Cameras, 2D tracks and truth.
     pub bird: Bird,
+    /// What was drawn for the seed.
     pub drawn: Drawn,
     /// Per frame, per rig feather (rig order).
     pub shafts: Vec<Vec<Shaft>>,
@@ -357,7 +377,7 @@ fn glue_markers(
         if l != m.landmark || out.iter().any(|(n, _, _)| n == l) {
             continue;
         }
-        if o.wind_tunnel && matches!(l, "hip" | "ankle") {
+        if o.wind_tunnel && matches!(l, HIP | ANKLE) {
             continue;
         }
         let frame = match m.on.as_str() {
@@ -369,10 +389,10 @@ fn glue_markers(
         };
         let slide = Slide::draw(rng, o.skin_slide_m);
         let glue = match l {
-            "shoulder" | "elbow" | "wrist" => {
+            SHOULDER | ELBOW | WRIST => {
                 let joint = match l {
-                    "shoulder" => Joint::Shoulder,
-                    "elbow" => Joint::Elbow,
+                    SHOULDER => Joint::Shoulder,
+                    ELBOW => Joint::Elbow,
                     _ => Joint::Wrist,
                 };
                 let default = match joint {
@@ -389,7 +409,7 @@ fn glue_markers(
                     slide,
                 }
             }
-            "manus" => {
+            MANUS => {
                 let along = rng.gen_range(MANUS_ALONG[0]..MANUS_ALONG[1]);
                 let offset = unit_perpendicular(rng, V3::x())
                     * rng.gen_range(JOINT_OFFSET_M[0]..JOINT_OFFSET_M[1]);
@@ -399,12 +419,12 @@ fn glue_markers(
                     slide,
                 }
             }
-            "hip" => Glue::Body {
+            HIP => Glue::Body {
                 at: V3::zeros(),
                 slide,
             },
             // Tucked under the body, behind and below the hip.
-            "ankle" => Glue::Body {
+            ANKLE => Glue::Body {
                 at: V3::new(-0.02, 0.0, -0.015),
                 slide,
             },
@@ -458,55 +478,18 @@ pub fn truth_angles(p: &Pose, body: &BodyFrame, side: Side) -> Angles {
     }
 }
 
+/// Flies `rig` through the study's two cameras for `o.n_frames` frames with truth made without
+/// the fit's code: the 2D tracks (pixels, top-left origin, first pixel centre at 0), the truth
+/// (metres, in a Z-up calibration frame), what was drawn for the seed and every feather's shaft.
+/// The same options, seed included, give the same bird.
 pub fn fly(rig: &Rig, o: &IndependentOptions) -> IndependentBird {
     let mut rng = ChaCha8Rng::seed_from_u64(o.seed);
     let phase0: f64 = rng.gen_range(0.0..1.0);
     let beat = Beat::draw(&mut rng);
-    let up = V3::new(0.0, 0.0, 1.0);
-    let t_mid = 0.5 * o.n_frames as f64 / o.fps;
-    // Wind tunnel: the shoulder is the reference and wanders about it; travelling: the hip flies
-    // a straight line through the cameras' target at mid-take.
-    let (body, drift) = if o.wind_tunnel {
-        let dir = V3::from(UnitSphere.sample(&mut rng));
-        let amp = rng.gen_range(0.0015..0.0025);
-        let hz = rng.gen_range(2.0..4.0);
-        let ph = rng.gen_range(0.0..TAU);
-        let origin = V3::new(0.0, 0.04, 0.0);
-        let body = BodyFrame::fixed("shoulder", origin, V3::x(), up, o.fps);
-        (body, Some((dir * amp, hz, ph)))
-    } else {
-        let dsc = o.descent_deg.to_radians();
-        let velocity = V3::new(o.speed_m_s * dsc.cos(), 0.0, -o.speed_m_s * dsc.sin());
-        let hip0 = -velocity * t_mid + V3::new(0.0, 0.04, 0.0);
-        (BodyFrame::from_line("hip", hip0, velocity, up, o.fps), None)
-    };
+    let (body, drift) = body_frame(o, &mut rng);
     let glue = glue_markers(rig, o, &mut rng);
-    let feather_draws: Vec<FeatherDraw> = rig
-        .feathers
-        .iter()
-        .map(|_| FeatherDraw {
-            // Quills sit on the trailing, ventral side of the bone.
-            offset: V3::new(
-                rng.gen_range(-0.0005..0.0005),
-                -rng.gen_range(0.0005..0.0015),
-                -rng.gen_range(0.0..0.001),
-            ),
-            // Each within 14 degrees: together at most 20 from the fan.
-            yaw: rng.gen_range(-14.0f64..14.0).to_radians(),
-            pitch: rng.gen_range(-14.0f64..14.0).to_radians(),
-            bend: rng.gen_range(5.0f64..10.0).to_radians(),
-            curl: rng.gen_range(-45.0f64..45.0).to_radians(),
-        })
-        .collect();
+    let feather_draws = draw_feathers(rig, &mut rng);
 
-    let [lh, lf, lm] = BoneName::ALL.map(|b| rig.bones.get(b).length);
-    let mirror = |v: V3| {
-        if o.side == Side::Left {
-            V3::new(v.x, -v.y, v.z)
-        } else {
-            v
-        }
-    };
     let names: Vec<String> = glue.iter().map(|(l, _, _)| l.clone()).collect();
     let mut truth_markers = Tracks3d::new(names.clone(), o.n_frames);
     truth_markers.fps = Some(o.fps);
@@ -526,93 +509,10 @@ pub fn fly(rig: &Rig, o: &IndependentOptions) -> IndependentBird {
             Some((amp, hz, ph)) => amp * (TAU * hz * t + ph).sin(),
             None => V3::from(rig.shoulder_from_hip),
         };
-        let e_b = s_b + a.humerus * V3::x() * lh;
-        let w_b = e_b + a.forearm * V3::x() * lf;
-        let m_b = w_b + a.manus * V3::x() * lm;
-        let anchor = body.reference_at(f);
-        let vec_world = |v: V3| body.from_body(&mirror(v));
-        let to_world = |p: V3| anchor + vec_world(p);
-        let pose = Pose {
-            shoulder: to_world(s_b),
-            elbow: to_world(e_b),
-            wrist: to_world(w_b),
-            manus_tip: to_world(m_b),
-        };
-        let elbow_inc = 180.0 - (j.elbow_flex.cos() * j.elbow_out.cos()).acos().to_degrees();
-        let wrist_inc = 180.0 - j.wrist_flex.to_degrees();
-        // Aerodynamic load in the downstroke pushes the tips up against their ventral curvature.
-        let load = 1.0 - 0.4 * psi.sin();
-        let shafts: Vec<Shaft> = rig
-            .feathers
-            .iter()
-            .zip(&feather_draws)
-            .map(|(fe, d)| {
-                let (q, start, len, e) = match fe.bone {
-                    BoneName::Manus => (a.manus, w_b, lm, (wrist_inc - 110.0) / 65.0),
-                    _ => (a.forearm, e_b, lf, (elbow_inc - 100.0) / 70.0),
-                };
-                let ins = start + q * (V3::x() * (fe.at * len) + d.offset);
-                let th = fan_deg(fe.bone, fe.at, e).to_radians();
-                let fan = q * V3::new(th.sin(), -th.cos(), 0.0);
-                let (tw, p) = (th + d.yaw, d.pitch);
-                let tangent = q * V3::new(tw.sin() * p.cos(), -tw.cos() * p.cos(), p.sin());
-                let dorsal = q * V3::z();
-                let dorsal = (dorsal - tangent * dorsal.dot(&tangent)).normalize();
-                let in_vane = dorsal.cross(&tangent);
-                let curl = -dorsal * d.curl.cos() + in_vane * d.curl.sin();
-                Shaft {
-                    insertion: to_world(ins),
-                    tangent: vec_world(tangent),
-                    curl: vec_world(curl),
-                    bend_rad: d.bend * load,
-                    length: fe.length,
-                    fan: vec_world(fan),
-                }
-            })
-            .collect();
-        let bone_frame = |fr: Frame| match fr {
-            Frame::Body => UnitQuaternion::identity(),
-            Frame::Bone(BoneName::Humerus) => a.humerus,
-            Frame::Bone(BoneName::Forearm) => a.forearm,
-            Frame::Bone(BoneName::Manus) => a.manus,
-        };
-        for (k, (_, _, g)) in glue.iter().enumerate() {
-            let p = match *g {
-                Glue::Joint {
-                    joint,
-                    frame,
-                    offset,
-                    slide,
-                } => {
-                    let at = match joint {
-                        Joint::Shoulder => s_b,
-                        Joint::Elbow => e_b,
-                        Joint::Wrist => w_b,
-                    };
-                    to_world(at + bone_frame(frame) * (offset + slide.at(t)))
-                }
-                Glue::Manus {
-                    along,
-                    offset,
-                    slide,
-                } => to_world(w_b + a.manus * (V3::x() * (along * lm) + offset + slide.at(t))),
-                Glue::Body { at, slide } => to_world(at + slide.at(t)),
-                Glue::Feather { index, fraction } => {
-                    let sh = &shafts[index];
-                    sh.point(fraction * sh.length)
-                }
-            };
-            truth_markers.set(
-                k,
-                f,
-                Sample3 {
-                    xyz: p.into(),
-                    provenance: Provenance::Measured,
-                    cameras: 0,
-                    residual: f64::NAN,
-                },
-            );
-        }
+        let w = Placed::new(rig, o.side, &body, f, s_b, a);
+        let pose = w.pose();
+        let shafts = w.shafts(rig, &feather_draws, &j, psi);
+        w.place_markers(&glue, &shafts, t, f, &mut truth_markers);
         angles.push(truth_angles(&pose, &body, o.side));
         poses.push(pose);
         feathers.push(shafts.iter().map(Shaft::tip).collect());
@@ -631,42 +531,8 @@ pub fn fly(rig: &Rig, o: &IndependentOptions) -> IndependentBird {
     xypts.fps = Some(o.fps);
 
     let drawn = Drawn {
-        markers: glue
-            .iter()
-            .filter_map(|(l, on, g)| {
-                let (offset, along, slide) = match *g {
-                    Glue::Joint { offset, slide, .. } => (offset, None, slide),
-                    Glue::Manus {
-                        along,
-                        offset,
-                        slide,
-                    } => (offset, Some(along), slide),
-                    Glue::Body { at, slide } => (at, None, slide),
-                    Glue::Feather { .. } => return None,
-                };
-                Some(DrawnMarker {
-                    landmark: l.clone(),
-                    on: on.clone(),
-                    offset_m: offset.into(),
-                    distance_m: offset.norm(),
-                    along,
-                    slide_m: 2.0 * slide.amplitude,
-                })
-            })
-            .collect(),
-        feathers: rig
-            .feathers
-            .iter()
-            .zip(&feather_draws)
-            .map(|(fe, d)| DrawnFeather {
-                name: fe.name.clone(),
-                insertion_offset_m: d.offset.into(),
-                yaw_deg: d.yaw.to_degrees(),
-                pitch_deg: d.pitch.to_degrees(),
-                bend_deg: d.bend.to_degrees(),
-                curl_deg: d.curl.to_degrees(),
-            })
-            .collect(),
+        markers: drawn_markers(&glue),
+        feathers: drawn_feathers(rig, &feather_draws),
         phase0,
         drift_m: drift.map(|(amp, _, _)| amp.into()),
     };
@@ -685,4 +551,258 @@ pub fn fly(rig: &Rig, o: &IndependentOptions) -> IndependentBird {
         drawn,
         shafts: shafts_all,
     }
+}
+
+/// The shoulder's drift in a wind tunnel: amplitude (body axes, metres), frequency (Hz), phase.
+type Drift = (V3, f64, f64);
+
+/// The body frame, and in a wind tunnel the shoulder's drift. Wind tunnel: the shoulder is the
+/// reference and wanders about it; travelling: the hip flies a straight line through the
+/// cameras' target at mid-take (and nothing is drawn).
+fn body_frame(o: &IndependentOptions, rng: &mut ChaCha8Rng) -> (BodyFrame, Option<Drift>) {
+    let up = V3::new(0.0, 0.0, 1.0);
+    let t_mid = 0.5 * o.n_frames as f64 / o.fps;
+    if o.wind_tunnel {
+        let dir = V3::from(UnitSphere.sample(&mut *rng));
+        let amp = rng.gen_range(0.0015..0.0025);
+        let hz = rng.gen_range(2.0..4.0);
+        let ph = rng.gen_range(0.0..TAU);
+        let origin = V3::new(0.0, 0.04, 0.0);
+        let body = BodyFrame::fixed(SHOULDER, origin, V3::x(), up, o.fps);
+        (body, Some((dir * amp, hz, ph)))
+    } else {
+        let dsc = o.descent_deg.to_radians();
+        let velocity = V3::new(o.speed_m_s * dsc.cos(), 0.0, -o.speed_m_s * dsc.sin());
+        let hip0 = -velocity * t_mid + V3::new(0.0, 0.04, 0.0);
+        (BodyFrame::from_line(HIP, hip0, velocity, up, o.fps), None)
+    }
+}
+
+/// Each rig feather's quill offset, deviation and bend, in rig order.
+fn draw_feathers(rig: &Rig, rng: &mut ChaCha8Rng) -> Vec<FeatherDraw> {
+    rig.feathers
+        .iter()
+        .map(|_| FeatherDraw {
+            // Quills sit on the trailing, ventral side of the bone.
+            offset: V3::new(
+                rng.gen_range(-0.0005..0.0005),
+                -rng.gen_range(0.0005..0.0015),
+                -rng.gen_range(0.0..0.001),
+            ),
+            // Each within 14 degrees: together at most 20 from the fan.
+            yaw: rng.gen_range(-14.0f64..14.0).to_radians(),
+            pitch: rng.gen_range(-14.0f64..14.0).to_radians(),
+            bend: rng.gen_range(5.0f64..10.0).to_radians(),
+            curl: rng.gen_range(-45.0f64..45.0).to_radians(),
+        })
+        .collect()
+}
+
+/// One frame's arm placed in the world: the joints in right-wing body axes relative to the body's
+/// reference, the bone frames, and the map to world coordinates.
+struct Placed<'a> {
+    body: &'a BodyFrame,
+    side: Side,
+    /// The body's reference in this frame, world.
+    anchor: V3,
+    /// Bone lengths: humerus, forearm, manus, metres.
+    lengths: [f64; 3],
+    /// Shoulder, elbow, wrist and manus tip, right-wing body axes from the body's reference.
+    s_b: V3,
+    e_b: V3,
+    w_b: V3,
+    m_b: V3,
+    /// The bone frames.
+    a: Arm,
+}
+
+impl<'a> Placed<'a> {
+    /// The arm `a` with its shoulder at `s_b` in frame `f` of `body`.
+    fn new(rig: &Rig, side: Side, body: &'a BodyFrame, f: usize, s_b: V3, a: Arm) -> Placed<'a> {
+        let [lh, lf, lm] = BoneName::ALL.map(|b| rig.bones.get(b).length);
+        let e_b = s_b + a.humerus * V3::x() * lh;
+        let w_b = e_b + a.forearm * V3::x() * lf;
+        let m_b = w_b + a.manus * V3::x() * lm;
+        Placed {
+            body,
+            side,
+            anchor: body.reference_at(f),
+            lengths: [lh, lf, lm],
+            s_b,
+            e_b,
+            w_b,
+            m_b,
+            a,
+        }
+    }
+
+    /// A direction in right-wing body axes, in the world.
+    fn vec_world(&self, v: V3) -> V3 {
+        self.body.from_body(&mirror(self.side, v))
+    }
+
+    /// A point in right-wing body axes from the body's reference, in the world.
+    fn to_world(&self, p: V3) -> V3 {
+        self.anchor + self.vec_world(p)
+    }
+
+    /// The joints, world.
+    fn pose(&self) -> Pose {
+        Pose {
+            shoulder: self.to_world(self.s_b),
+            elbow: self.to_world(self.e_b),
+            wrist: self.to_world(self.w_b),
+            manus_tip: self.to_world(self.m_b),
+        }
+    }
+
+    /// Every rig feather's shaft (rig order) at joint angles `j` and phase `psi`.
+    fn shafts(&self, rig: &Rig, draws: &[FeatherDraw], j: &JointAngles, psi: f64) -> Vec<Shaft> {
+        let [_, lf, lm] = self.lengths;
+        let a = &self.a;
+        let elbow_inc = 180.0 - (j.elbow_flex.cos() * j.elbow_out.cos()).acos().to_degrees();
+        let wrist_inc = 180.0 - j.wrist_flex.to_degrees();
+        // Aerodynamic load in the downstroke pushes the tips up against their ventral curvature.
+        let load = 1.0 - 0.4 * psi.sin();
+        rig.feathers
+            .iter()
+            .zip(draws)
+            .map(|(fe, d)| {
+                let (q, start, len, e) = match fe.bone {
+                    BoneName::Manus => (a.manus, self.w_b, lm, (wrist_inc - 110.0) / 65.0),
+                    _ => (a.forearm, self.e_b, lf, (elbow_inc - 100.0) / 70.0),
+                };
+                let ins = start + q * (V3::x() * (fe.at * len) + d.offset);
+                let th = fan_deg(fe.bone, fe.at, e).to_radians();
+                let fan = q * V3::new(th.sin(), -th.cos(), 0.0);
+                let (tw, p) = (th + d.yaw, d.pitch);
+                let tangent = q * V3::new(tw.sin() * p.cos(), -tw.cos() * p.cos(), p.sin());
+                let dorsal = q * V3::z();
+                let dorsal = (dorsal - tangent * dorsal.dot(&tangent)).normalize();
+                let in_vane = dorsal.cross(&tangent);
+                let curl = -dorsal * d.curl.cos() + in_vane * d.curl.sin();
+                Shaft {
+                    insertion: self.to_world(ins),
+                    tangent: self.vec_world(tangent),
+                    curl: self.vec_world(curl),
+                    bend_rad: d.bend * load,
+                    length: fe.length,
+                    fan: self.vec_world(fan),
+                }
+            })
+            .collect()
+    }
+
+    /// Sets every glued marker's true position at time `t` (seconds) in frame `f` of
+    /// `truth_markers`, in `glue`'s order.
+    fn place_markers(
+        &self,
+        glue: &[(String, String, Glue)],
+        shafts: &[Shaft],
+        t: f64,
+        f: usize,
+        truth_markers: &mut Tracks3d,
+    ) {
+        for (k, (_, _, g)) in glue.iter().enumerate() {
+            truth_markers.set(
+                k,
+                f,
+                Sample3 {
+                    xyz: self.marker(g, shafts, t).into(),
+                    provenance: Provenance::Measured,
+                    cameras: 0,
+                    residual: f64::NAN,
+                },
+            );
+        }
+    }
+
+    /// Where the marker glued by `g` is at time `t` (seconds), world.
+    fn marker(&self, g: &Glue, shafts: &[Shaft], t: f64) -> V3 {
+        let a = &self.a;
+        let bone_frame = |fr: Frame| match fr {
+            Frame::Body => UnitQuaternion::identity(),
+            Frame::Bone(BoneName::Humerus) => a.humerus,
+            Frame::Bone(BoneName::Forearm) => a.forearm,
+            Frame::Bone(BoneName::Manus) => a.manus,
+        };
+        match *g {
+            Glue::Joint {
+                joint,
+                frame,
+                offset,
+                slide,
+            } => {
+                let at = match joint {
+                    Joint::Shoulder => self.s_b,
+                    Joint::Elbow => self.e_b,
+                    Joint::Wrist => self.w_b,
+                };
+                self.to_world(at + bone_frame(frame) * (offset + slide.at(t)))
+            }
+            Glue::Manus {
+                along,
+                offset,
+                slide,
+            } => self.to_world(
+                self.w_b + a.manus * (V3::x() * (along * self.lengths[2]) + offset + slide.at(t)),
+            ),
+            Glue::Body { at, slide } => self.to_world(at + slide.at(t)),
+            Glue::Feather { index, fraction } => {
+                let sh = &shafts[index];
+                sh.point(fraction * sh.length)
+            }
+        }
+    }
+}
+
+/// Geometry is built for a right wing in body axes (forward, left, up); a left wing mirrors y.
+fn mirror(side: Side, v: V3) -> V3 {
+    if side == Side::Left {
+        V3::new(v.x, -v.y, v.z)
+    } else {
+        v
+    }
+}
+
+/// The skin markers' glue as drawn (feather markers have none of their own).
+fn drawn_markers(glue: &[(String, String, Glue)]) -> Vec<DrawnMarker> {
+    glue.iter()
+        .filter_map(|(l, on, g)| {
+            let (offset, along, slide) = match *g {
+                Glue::Joint { offset, slide, .. } => (offset, None, slide),
+                Glue::Manus {
+                    along,
+                    offset,
+                    slide,
+                } => (offset, Some(along), slide),
+                Glue::Body { at, slide } => (at, None, slide),
+                Glue::Feather { .. } => return None,
+            };
+            Some(DrawnMarker {
+                landmark: l.clone(),
+                on: on.clone(),
+                offset_m: offset.into(),
+                distance_m: offset.norm(),
+                along,
+                slide_m: 2.0 * slide.amplitude,
+            })
+        })
+        .collect()
+}
+
+/// The feathers as drawn, in rig order, in degrees.
+fn drawn_feathers(rig: &Rig, draws: &[FeatherDraw]) -> Vec<DrawnFeather> {
+    rig.feathers
+        .iter()
+        .zip(draws)
+        .map(|(fe, d)| DrawnFeather {
+            name: fe.name.clone(),
+            insertion_offset_m: d.offset.into(),
+            yaw_deg: d.yaw.to_degrees(),
+            pitch_deg: d.pitch.to_degrees(),
+            bend_deg: d.bend.to_degrees(),
+            curl_deg: d.curl.to_degrees(),
+        })
+        .collect()
 }

@@ -10,6 +10,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::capture::camera::{Camera, Dlt, ImageConvention};
+use crate::wing::landmark::{ELBOW, HIP, MANUS, S2_TIP, SHOULDER, WRIST};
 
 /// A pinhole camera at `eye` looking at `target`, with `up` pointing up in the image, focal length
 /// `f_px` and the principal point at the image centre. Top-left origin, pixel centres at 0.
@@ -120,6 +121,7 @@ pub fn random_points(n: usize, seed: u64) -> Vec<[f64; 3]> {
 /// and folds over its joints).
 #[derive(Debug, Clone, Copy)]
 pub struct Filming {
+    /// Standard deviation of the Gaussian noise on each image coordinate, pixels.
     pub noise_px: f64,
     /// Chance that a marker is hidden in one camera during one upstroke (scaled up proximally).
     pub occlusion: f64,
@@ -159,11 +161,11 @@ pub fn film(
     let noise = Normal::new(0.0, how.noise_px.max(0.0))
         .unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("zero sd"));
     let proximal = |l: &str| match l {
-        "shoulder" => 1.0,
-        "elbow" => 0.9,
-        "s2_tip" => 0.6,
-        "wrist" => 0.5,
-        "manus" => 0.35,
+        SHOULDER => 1.0,
+        ELBOW => 0.9,
+        S2_TIP => 0.6,
+        WRIST => 0.5,
+        MANUS => 0.35,
         _ => 0.2,
     };
     for (k, l) in names.iter().enumerate() {
@@ -185,7 +187,7 @@ pub fn film(
                     xypts.set(k, c, f, uv, Provenance::Measured);
                 }
             }
-            if l == "hip" {
+            if l == HIP {
                 continue;
             }
             let wgt = proximal(l);

@@ -7,8 +7,12 @@ use serde::Serialize;
 
 use crate::V3;
 use crate::error::{Error, Result};
+use crate::wing::landmark::{HIP, SHOULDER};
 use crate::wing::markers::Markers;
 
+/// The bird's body axes and its moving reference point over the take, in the calibration frame
+/// (metres, seconds). Axes are unit vectors in calibration axes. Build it with `fit`,
+/// `from_line` or `fixed`.
 #[derive(Debug, Clone, Serialize)]
 pub struct BodyFrame {
     /// The landmark whose linear path defines the frame.
@@ -17,8 +21,11 @@ pub struct BodyFrame {
     pub origin: [f64; 3],
     /// Velocity along the fitted line, m/s.
     pub velocity: [f64; 3],
+    /// The calibration frame's up axis.
     pub up: [f64; 3],
+    /// The bird's forward axis, horizontal (perpendicular to `up`).
     pub forward: [f64; 3],
+    /// The bird's left: `up` x `forward`.
     pub left: [f64; 3],
     /// Where `forward` comes from: `session` (`[body] forward`), `travel` (the direction of
     /// travel) or `hip and shoulder markers` (a bird that does not travel).
@@ -26,6 +33,7 @@ pub struct BodyFrame {
     /// Whether the reference travels at least `travel_threshold_m_s`: flight speed and descent are
     /// reported only then (a bird in a wind tunnel or hovering does not travel).
     pub travels: bool,
+    /// The speed below which the reference does not travel, m/s (0 for `from_line` and `fixed`).
     pub travel_threshold_m_s: f64,
     /// The reference's speed along its fitted line, m/s, when it travels.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -53,7 +61,7 @@ pub struct BodyFrame {
 fn hip_to_shoulder(markers: &Markers, up: V3) -> Option<V3> {
     let dirs: Vec<V3> = (0..markers.n_frames)
         .filter_map(|f| {
-            let d = markers.get("shoulder", f)? - markers.get("hip", f)?;
+            let d = markers.get(SHOULDER, f)? - markers.get(HIP, f)?;
             let h = d - up * d.dot(&up);
             (h.norm() >= MIN_HIP_SHOULDER_M).then(|| h.normalize())
         })
@@ -93,7 +101,7 @@ impl BodyFrame {
         forward: Option<V3>,
         travel_threshold_m_s: f64,
     ) -> Result<(BodyFrame, Option<String>)> {
-        let reference = ["shoulder", "hip"]
+        let reference = [SHOULDER, HIP]
             .into_iter()
             .find(|l| markers.count(l) >= crate::wing::MIN_FRAMES)
             .ok_or_else(|| {
@@ -225,6 +233,7 @@ impl BodyFrame {
         }
     }
 
+    /// The capture's frame rate, frames per second: frame `f` is at `f / fps` seconds.
     pub fn fps(&self) -> f64 {
         self.fps
     }

@@ -5,43 +5,64 @@
 use serde::Serialize;
 
 use crate::capture::tracks::Provenance;
+use crate::wing::landmark::{ELBOW, MANUS, SHOULDER, WRIST};
 use crate::wing::markers::Markers;
 use crate::wing::rig::{BoneName, Rig};
 
 /// A bone whose robust spread exceeds this fraction of its length is called unstable.
 pub const UNSTABLE_SPREAD: f64 = 0.05;
 
+/// One bone's length statistics over the frames that see both its end markers, metres.
 #[derive(Debug, Clone, Serialize)]
 pub struct BoneStats {
+    /// The bone, measured between the markers of its end landmarks (`BoneName::ends`).
     pub bone: BoneName,
     /// Frames where both end markers were present (measured ones preferred, see `measured_only`).
     pub frames: usize,
+    /// True when at least `MIN_FRAMES` frames had both ends measured, and only those were used;
+    /// false when filled and smoothed samples had to count too.
     pub measured_only: bool,
+    /// Mean distance.
     pub mean_m: f64,
+    /// Sample standard deviation of the distance.
     pub sd_m: f64,
+    /// Median distance.
     pub median_m: f64,
     /// 1.4826 x the median absolute deviation: an SD that outliers do not inflate.
     pub robust_sd_m: f64,
     /// The length the fit uses: the median when the rig says `estimate`, else the rig's length.
     pub length_m: f64,
+    /// Whether `length_m` is the median: the rig asked (`estimate`) and there were at least
+    /// `MIN_FRAMES` frames.
     pub estimated: bool,
+    /// At least `MIN_FRAMES` frames, and `robust_sd_m` within `UNSTABLE_SPREAD` of the median.
     pub stable: bool,
 }
 
+/// Whether a joint marker can be trusted to sit on its joint, judged from the bones it ends.
 #[derive(Debug, Clone, Serialize)]
 pub struct MarkerReliability {
+    /// `shoulder`, `elbow`, `wrist` or `manus`.
     pub landmark: &'static str,
+    /// False when every bone it ends (with enough frames) fluctuates; true otherwise, also when
+    /// no bone it ends has enough frames to judge.
     pub reliable: bool,
+    /// Why, in a phrase for report.json.
     pub reason: String,
 }
 
+/// Bone lengths measured from the markers, and which joint markers look unreliable.
 #[derive(Debug, Clone, Serialize)]
 pub struct BoneReport {
+    /// One entry per bone whose end markers are seen together at least once, proximal first.
     pub bones: Vec<BoneStats>,
+    /// One entry per joint marker the capture has.
     pub markers: Vec<MarkerReliability>,
 }
 
 impl BoneReport {
+    /// The length the fit uses for the bone, metres; NaN when its end markers are never seen
+    /// together.
     pub fn length(&self, b: BoneName) -> f64 {
         self.bones
             .iter()
@@ -49,6 +70,7 @@ impl BoneReport {
             .map_or(f64::NAN, |s| s.length_m)
     }
 
+    /// Whether the landmark's marker is trusted; true for a landmark the report does not judge.
     pub fn reliable(&self, landmark: &str) -> bool {
         self.markers
             .iter()
@@ -69,6 +91,9 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
+/// Measures each bone as the distance between its end markers, frame by frame (measured samples
+/// only when there are `MIN_FRAMES` of them), and judges each joint marker by the bones it ends.
+/// A bone's `length_m` is the median when the rig says `estimate`, else the rig's length.
 pub fn bone_lengths(rig: &Rig, markers: &Markers) -> BoneReport {
     let mut bones = Vec::new();
     for b in BoneName::ALL {
@@ -114,7 +139,7 @@ pub fn bone_lengths(rig: &Rig, markers: &Markers) -> BoneReport {
         });
     }
     let mut out = Vec::new();
-    for l in ["shoulder", "elbow", "wrist", "manus"] {
+    for l in [SHOULDER, ELBOW, WRIST, MANUS] {
         let own: Vec<&BoneStats> = bones
             .iter()
             .filter(|s| {
@@ -143,7 +168,7 @@ pub fn bone_lengths(rig: &Rig, markers: &Markers) -> BoneReport {
             )
         };
         out.push(MarkerReliability {
-            landmark: crate::wing::rig::base_landmark(l).unwrap_or("?"),
+            landmark: crate::wing::landmark::base_landmark(l).unwrap_or("?"),
             reliable,
             reason,
         });

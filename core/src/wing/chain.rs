@@ -12,11 +12,15 @@ use crate::wing::body::BodyFrame;
 use crate::wing::pose::Pose;
 use crate::wing::rig::Side;
 
+/// One frame's arm, in right-wing body axes relative to the shoulder (a left wing mirrored).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Arm {
+    /// The arm frame: its x is the humerus, its z the arm plane's dorsal normal, its y = z x x
+    /// towards the leading edge.
     pub frame: Rotation3<f64>,
-    /// Included angles, radians (pi = straight).
+    /// The elbow's included angle, radians (pi = straight).
     pub elbow: f64,
+    /// The wrist's included angle, radians (pi = straight).
     pub wrist: f64,
     /// The manus turned about the forearm out of the arm plane, radians.
     pub pronation: f64,

@@ -51,6 +51,7 @@ pub fn control_points(
 /// How a frame's feathers are laid on the interremigial curve.
 #[derive(Debug, Clone)]
 pub struct FeatherPlan {
+    /// How the curve is built from its control points, and the targets spread along it.
     pub kind: CurveKind,
     /// Per feather (rig order), metres: a marked feather's is measured from the data.
     pub lengths: Vec<f64>,
@@ -68,7 +69,7 @@ impl FeatherPlan {
             .iter()
             .filter_map(|m| {
                 let fname = m.on.strip_prefix("feather:")?;
-                let l = crate::wing::rig::base_landmark(&m.landmark)?;
+                let l = crate::wing::landmark::base_landmark(&m.landmark)?;
                 if !l.ends_with("_tip") {
                     return None;
                 }

@@ -15,11 +15,17 @@ use crate::wing::body::BodyFrame;
 use crate::wing::pose::Pose;
 use crate::wing::rig::Side;
 
+/// One frame's joint angles, degrees, as defined in the module docs.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Angles {
+    /// Humerus above the body's horizontal plane; negative when depressed.
     pub elevation_deg: f64,
+    /// Humerus forward of the lateral axis, in the horizontal plane; negative when retracted.
     pub protraction_deg: f64,
+    /// Shoulder-elbow-wrist included angle: 180 straight.
     pub elbow_deg: f64,
+    /// Elbow-wrist-manus tip included angle: 180 straight (the fit sets NaN where no marker
+    /// placed the hand).
     pub wrist_deg: f64,
 }
 
@@ -31,6 +37,8 @@ fn included(a: V3, b: V3) -> f64 {
         .to_degrees()
 }
 
+/// The joint angles of a pose, degrees. The humerus angles are taken in the body axes, towards
+/// the wing's own side, so a left and a right wing read alike.
 pub fn angles(pose: &Pose, body: &BodyFrame, side: Side) -> Angles {
     let h = body.to_body(&(pose.elbow - pose.shoulder));
     let lateral = side.lateral_sign() * h.y;
@@ -42,8 +50,10 @@ pub fn angles(pose: &Pose, body: &BodyFrame, side: Side) -> Angles {
     }
 }
 
+/// One wingbeat cycle, top of the wrist path to the next top. Frames are indices from 0.
 #[derive(Debug, Clone, Serialize)]
 pub struct Wingbeat {
+    /// 1 for the first complete cycle of the take.
     pub cycle: usize,
     /// Top of the wrist path: the downstroke starts.
     pub start_frame: usize,
@@ -51,17 +61,26 @@ pub struct Wingbeat {
     pub bottom_frame: usize,
     /// The next top.
     pub end_frame: usize,
+    /// Start to end, seconds.
     pub period_s: f64,
+    /// Start to bottom, seconds.
     pub downstroke_s: f64,
+    /// `downstroke_s / period_s`.
     pub downstroke_fraction: f64,
+    /// `1 / period_s`, Hz.
     pub frequency_hz: f64,
 }
 
+/// The take's wingbeats: the complete cycles and their averages.
 #[derive(Debug, Clone, Serialize)]
 pub struct WingbeatSummary {
+    /// Complete cycles in time order; empty when the take holds less than one.
     pub cycles: Vec<Wingbeat>,
+    /// Cycles over their total duration, Hz; without a complete cycle, from the half beats
+    /// between a top and a bottom; None when there is not even one of those.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frequency_hz: Option<f64>,
+    /// The cycles' mean downstroke fraction; None without a complete cycle.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub downstroke_fraction: Option<f64>,
 }
@@ -111,7 +130,9 @@ fn extremes(h: &[Option<f64>], threshold: f64) -> Vec<(usize, bool)> {
     out
 }
 
-/// Wingbeats from the wrist's height relative to the body reference (metres, per frame).
+/// Wingbeats from the wrist's height relative to the body reference (metres, per frame, None
+/// where unseen) at `fps` frames per second. A top or bottom counts only when the height has
+/// turned by a quarter of its whole range since the last extreme, so noise makes no beats.
 pub fn wingbeats(wrist_height: &[Option<f64>], fps: f64) -> WingbeatSummary {
     let vals: Vec<f64> = wrist_height.iter().flatten().copied().collect();
     let range = vals.iter().cloned().fold(f64::NEG_INFINITY, f64::max)

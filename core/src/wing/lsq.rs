@@ -27,9 +27,10 @@ use crate::capture::tracks::Provenance;
 use crate::error::{Error, Result};
 use crate::wing::body::BodyFrame;
 use crate::wing::chain::{Arm, mirror};
+use crate::wing::landmark::{MANUS, SHOULDER, base_landmark};
 use crate::wing::markers::Markers;
 use crate::wing::pose::{FramePose, JointStatus, Pose, ShoulderModel, shoulder_at};
-use crate::wing::rig::{BoneName, Placement, Rig, Side, base_landmark};
+use crate::wing::rig::{BoneName, Placement, Rig, Side};
 
 /// Weights of the least-squares terms.
 #[derive(Debug, Clone, Copy)]
@@ -51,6 +52,7 @@ pub struct LsqOptions {
     pub acceleration_sd: f64,
     /// Residuals beyond this many SDs count linearly (Huber).
     pub huber_k: f64,
+    /// Most Gauss-Newton iterations; the solve stops sooner when a step is rejected or negligible.
     pub iterations: usize,
 }
 
@@ -76,6 +78,8 @@ impl LsqOptions {
 /// What `solve_lsq` estimated for the whole take.
 #[derive(Debug, Clone)]
 pub struct LsqFit {
+    /// One per frame of the take (`init`'s indexing): the solved frames' poses, in the
+    /// calibration frame, metres; the frames the solve did not take are `init`'s.
     pub frames: Vec<FramePose>,
     /// Humerus, forearm, manus, metres (the manus is not estimated: one marker on it cannot tell
     /// its length from the marker's place along it).
@@ -85,6 +89,7 @@ pub struct LsqFit {
     pub offsets: Vec<(&'static str, Placement, V3)>,
     /// Per feather marker: its landmark and its estimated distance from its feather's insertion.
     pub feather_distances: Vec<(&'static str, f64)>,
+    /// Gauss-Newton iterations run (0 when no frame could be solved).
     pub iterations: usize,
 }
 
@@ -98,16 +103,16 @@ const FILLED_SD_FACTOR: f64 = 4.0;
 struct JointMarker {
     landmark: &'static str,
     place: Placement,
-    nominal: V3,
     /// Index of its offset's x in the global vector.
     g: usize,
 }
 
+/// One feather marker of the rig: its feather's bone and insertion (a fraction of the bone), and
+/// the index of its distance from the insertion in the global vector.
 struct FeatherMarker {
     landmark: &'static str,
     bone: BoneName,
     at: f64,
-    nominal: f64,
     g: usize,
     /// For a feather on the forearm: its marker's constant height above the arm plane (global
     /// index). The secondaries lie near the arm's plane, so this is what lets a secondary stand in
@@ -234,9 +239,91 @@ impl Problem<'_> {
         }
         a
     }
+
+    /// The take's answer for the global parameters `g`, with the `frames` they were solved with.
+    fn fit(&self, frames: Vec<FramePose>, g: &[f64], iterations: usize) -> LsqFit {
+        LsqFit {
+            frames,
+            lengths: [g[G_HUMERUS], g[G_FOREARM], self.manus],
+            offsets: self
+                .joints
+                .iter()
+                .map(|j| (j.landmark, j.place, V3::new(g[j.g], g[j.g + 1], g[j.g + 2])))
+                .collect(),
+            feather_distances: self.feathers.iter().map(|f| (f.landmark, g[f.g])).collect(),
+            iterations,
+        }
+    }
+
+    /// One frame's share of the normal equations at `arm` and `g`; None when the frame has no
+    /// residual or a non-finite one.
+    fn frame_terms(&self, arm: &Arm, g: &[f64], o: &Obs, robust: &[f64]) -> Option<FrameTerms> {
+        let mut r0 = Vec::new();
+        self.residuals(arm, g, o, robust, &mut r0);
+        if r0.is_empty() {
+            return None;
+        }
+        let act = self.active(o);
+        let (jt, jg) = self.jacobians(arm, g, o, robust, &r0, &act);
+        if r0
+            .iter()
+            .chain(jt.iter().flatten())
+            .chain(jg.iter().flatten())
+            .any(|v| !v.is_finite())
+        {
+            // A degenerate frame (markers on top of each other): the smoothness term
+            // carries it.
+            return None;
+        }
+        Some(FrameTerms::of(&r0, &jt, &jg, act))
+    }
+
+    /// The Jacobians of a frame's residuals `r0`, row by row: in the arm's six unknowns, and in
+    /// the global parameters `act`.
+    fn jacobians(
+        &self,
+        arm: &Arm,
+        g: &[f64],
+        o: &Obs,
+        robust: &[f64],
+        r0: &[f64],
+        act: &[usize],
+    ) -> (Vec<[f64; NP]>, Vec<Vec<f64>>) {
+        let mut r1 = Vec::new();
+        let h = 1e-7;
+        // Forward differences: the residuals are smooth, and a few extra evaluations a
+        // frame cost less than the algebra of analytic derivatives through the chain.
+        let mut jt = vec![[0.0; NP]; r0.len()];
+        for p in 0..NP {
+            let t = step_arm(arm, p, h);
+            self.residuals(&t, g, o, robust, &mut r1);
+            for (row, (a, b)) in jt.iter_mut().zip(r1.iter().zip(r0)) {
+                row[p] = (a - b) / h;
+            }
+        }
+        let mut jg = vec![vec![0.0; act.len()]; r0.len()];
+        let mut gp = g.to_vec();
+        for (q, &k) in act.iter().enumerate() {
+            gp[k] += h;
+            self.residuals(arm, &gp, o, robust, &mut r1);
+            gp[k] = g[k];
+            for (row, (a, b)) in jg.iter_mut().zip(r1.iter().zip(r0)) {
+                row[q] = (a - b) / h;
+            }
+        }
+        (jt, jg)
+    }
 }
 
 /// Solves every frame that `init` (the analytic solve) fitted, together.
+///
+/// `markers` are in metres in the calibration frame, `lengths` are the marker-measured humerus,
+/// forearm and manus (metres; the manus stays fixed), `trust` says whether the bone-length report
+/// trusts a landmark's marker, `side` is the wing fitted, and `overrides` replaces a joint
+/// marker's nominal offset and its prior SD (landmark, offset, SD per axis; right-wing bone or
+/// body frame, metres). Frames `init` has no pose for, or whose shoulder cannot be placed, are
+/// returned as `init` has them. Err when a step's equations cannot be solved (for one, the
+/// take-wide parameters are not determined) or the solve diverges.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_lsq(
     rig: &Rig,
@@ -250,69 +337,24 @@ pub fn solve_lsq(
     opts: &LsqOptions,
     overrides: &[(&'static str, V3, V3)],
 ) -> Result<LsqFit> {
-    let n = markers.n_frames;
-    let mirror = |v: V3| mirror(side, v);
-    // The global parameters: lengths, then a 3-vector per joint marker, then a distance per
-    // feather marker.
-    let mut g0: Vec<f64> = vec![lengths[0], lengths[1]];
-    let mut prior_sd: Vec<f64> = vec![
-        lengths[0] * opts.length_prior_fraction,
-        lengths[1] * opts.length_prior_fraction,
-    ];
-    let mut joints: Vec<JointMarker> = Vec::new();
-    let mut feathers: Vec<FeatherMarker> = Vec::new();
-    for m in &rig.markers {
-        let Some(l) = base_landmark(&m.landmark) else {
-            continue;
-        };
-        if markers.count(l) == 0 || joints.iter().any(|j| j.landmark == l) {
-            continue;
-        }
-        if let Some(place) = m.placement() {
-            // A fitted shoulder centre replaces the shoulder marker.
-            if place == Placement::Body && !matches!(shoulder, ShoulderModel::Marker) {
-                continue;
-            }
-            // The data's own estimate of an offset, where the fit has one, stands for the rig's.
-            let (nominal, sd) = overrides.iter().find(|o| o.0 == l).map_or(
-                (
-                    m.offset.vector(),
-                    V3::repeat(m.offset_sd.unwrap_or(opts.offset_prior_sd_m)),
-                ),
-                |o| (o.1, o.2),
-            );
-            joints.push(JointMarker {
-                landmark: l,
-                place,
-                nominal,
-                g: g0.len(),
-            });
-            g0.extend(nominal.iter());
-            prior_sd.extend(sd.iter());
-        } else if let Some(fname) = m.on.strip_prefix("feather:")
-            && let Some(fe) = rig.feather(fname)
-            && fe.bone != BoneName::Humerus
-        {
-            // Mid-shaft markers are named `_mid`; tips sit at the feather's length.
-            let frac = if l.ends_with("_mid") { 0.5 } else { 1.0 };
-            let nominal = fe.length * frac;
-            feathers.push(FeatherMarker {
-                landmark: l,
-                bone: fe.bone,
-                at: fe.at,
-                nominal,
-                g: g0.len(),
-                plane: (fe.bone == BoneName::Forearm).then_some(g0.len() + 1),
-            });
-            g0.push(nominal);
-            // The distance a feather marker keeps is the data's, not the rig's: a loose prior.
-            prior_sd.push(0.3 * nominal);
-            if fe.bone == BoneName::Forearm {
-                g0.push(0.0);
-                prior_sd.push(0.3 * nominal);
-            }
-        }
-    }
+    let take = Take {
+        rig,
+        markers,
+        body,
+        lengths,
+        shoulder,
+        trust,
+        side,
+        init,
+        opts,
+        overrides,
+    };
+    let Globals {
+        joints,
+        feathers,
+        g0,
+        prior_sd,
+    } = take.globals();
     let shoulder_marker = joints.iter().position(|j| j.place == Placement::Body);
     let problem = Problem {
         joints: &joints,
@@ -321,124 +363,351 @@ pub fn solve_lsq(
         shoulder_marker,
         ng: g0.len(),
     };
-    // Observations per frame, for the frames the analytic solve could start.
-    let origin_at = |f: usize| -> Option<V3> {
-        match shoulder {
-            ShoulderModel::Marker => markers.get("shoulder", f),
-            _ => shoulder_at(shoulder, markers, body, f),
-        }
+    let (frames, obs) = take.observations(&joints, &feathers);
+    if frames.is_empty() {
+        // The start is the answer: the nominal offsets and distances, the given lengths.
+        return Ok(problem.fit(init.to_vec(), &g0, 0));
+    }
+    let limits = Limits::of(rig);
+    let arms = take.start(&problem, &g0, &frames, &limits);
+    let ws = opts.acceleration_sd.recip() * body.fps() * body.fps();
+    let solver = GaussNewton {
+        problem: &problem,
+        obs: &obs,
+        linked: linked(&frames),
+        ws2: ws * ws,
+        g0: &g0,
+        prior_sd: &prior_sd,
+        opts,
+        limits,
     };
-    let mut frames: Vec<usize> = Vec::new();
-    let mut obs: Vec<Obs> = Vec::new();
-    for f in 0..n {
-        let (Some(o), Some(_)) = (origin_at(f), init[f].pose) else {
-            continue;
-        };
-        let local = |p: V3| mirror(body.to_body(&(p - o)));
-        let mut ob = Obs {
-            joints: Vec::new(),
-            feathers: Vec::new(),
-        };
-        for (k, j) in joints.iter().enumerate() {
-            if j.place == Placement::Body {
+    let (arms, g, iterations) = solver.run(arms)?;
+    Ok(problem.fit(take.poses(&problem, &frames, &arms, &g), &g, iterations))
+}
+
+/// `solve_lsq`'s inputs, for the steps that set the problem up and read its answer back.
+struct Take<'a> {
+    rig: &'a Rig,
+    markers: &'a Markers,
+    body: &'a BodyFrame,
+    lengths: [f64; 3],
+    shoulder: &'a ShoulderModel,
+    trust: &'a dyn Fn(&str) -> bool,
+    side: Side,
+    init: &'a [FramePose],
+    opts: &'a LsqOptions,
+    overrides: &'a [(&'static str, V3, V3)],
+}
+
+/// The take-wide unknowns: their markers, start values and prior SDs.
+struct Globals {
+    joints: Vec<JointMarker>,
+    feathers: Vec<FeatherMarker>,
+    /// Start values, which the priors also hold the unknowns near.
+    g0: Vec<f64>,
+    prior_sd: Vec<f64>,
+}
+
+impl Take<'_> {
+    fn mirror(&self, v: V3) -> V3 {
+        mirror(self.side, v)
+    }
+
+    /// The shoulder's place in frame `f` (calibration frame), which the observations are taken
+    /// about.
+    fn origin_at(&self, f: usize) -> Option<V3> {
+        match self.shoulder {
+            ShoulderModel::Marker => self.markers.get(SHOULDER, f),
+            _ => shoulder_at(self.shoulder, self.markers, self.body, f),
+        }
+    }
+
+    /// The global parameters: lengths, then a 3-vector per joint marker, then a distance per
+    /// feather marker (and a height above the arm plane for a forearm feather's).
+    fn globals(&self) -> Globals {
+        let (lengths, opts) = (self.lengths, self.opts);
+        let mut g0: Vec<f64> = vec![lengths[0], lengths[1]];
+        let mut prior_sd: Vec<f64> = vec![
+            lengths[0] * opts.length_prior_fraction,
+            lengths[1] * opts.length_prior_fraction,
+        ];
+        let mut joints: Vec<JointMarker> = Vec::new();
+        let mut feathers: Vec<FeatherMarker> = Vec::new();
+        for m in &self.rig.markers {
+            let Some(l) = base_landmark(&m.landmark) else {
+                continue;
+            };
+            if self.markers.count(l) == 0 || joints.iter().any(|j| j.landmark == l) {
                 continue;
             }
-            if let Some(p) = markers.get(j.landmark, f) {
-                let sd = if trust(j.landmark) {
-                    opts.marker_sd_m
-                } else {
-                    opts.unreliable_sd_m
-                };
-                // A filled sample is the gap filler's guess, not a measurement: it keeps the
-                // solve continuous through a gap but must not outvote the measured frames.
-                let sd = if markers.provenance(j.landmark, f) == Provenance::Filled {
-                    sd * FILLED_SD_FACTOR
-                } else {
-                    sd
-                };
-                ob.joints.push((k, local(p), sd));
+            if let Some(place) = m.placement() {
+                // A fitted shoulder centre replaces the shoulder marker.
+                if place == Placement::Body && !matches!(self.shoulder, ShoulderModel::Marker) {
+                    continue;
+                }
+                // The data's own estimate of an offset, where the fit has one, stands for the rig's.
+                let (nominal, sd) = self.overrides.iter().find(|o| o.0 == l).map_or(
+                    (
+                        m.offset.vector(),
+                        V3::repeat(m.offset_sd.unwrap_or(opts.offset_prior_sd_m)),
+                    ),
+                    |o| (o.1, o.2),
+                );
+                joints.push(JointMarker {
+                    landmark: l,
+                    place,
+                    g: g0.len(),
+                });
+                g0.extend(nominal.iter());
+                prior_sd.extend(sd.iter());
+            } else if let Some(fname) = m.on.strip_prefix("feather:")
+                && let Some(fe) = self.rig.feather(fname)
+                && fe.bone != BoneName::Humerus
+            {
+                // Mid-shaft markers are named `_mid`; tips sit at the feather's length.
+                let frac = if l.ends_with("_mid") { 0.5 } else { 1.0 };
+                let nominal = fe.length * frac;
+                feathers.push(FeatherMarker {
+                    landmark: l,
+                    bone: fe.bone,
+                    at: fe.at,
+                    g: g0.len(),
+                    plane: (fe.bone == BoneName::Forearm).then_some(g0.len() + 1),
+                });
+                g0.push(nominal);
+                // The distance a feather marker keeps is the data's, not the rig's: a loose prior.
+                prior_sd.push(0.3 * nominal);
+                if fe.bone == BoneName::Forearm {
+                    g0.push(0.0);
+                    prior_sd.push(0.3 * nominal);
+                }
             }
         }
-        for (k, fm) in feathers.iter().enumerate() {
-            if let Some(p) = markers.get(fm.landmark, f) {
-                ob.feathers.push((k, local(p)));
-            }
+        Globals {
+            joints,
+            feathers,
+            g0,
+            prior_sd,
         }
-        frames.push(f);
-        obs.push(ob);
     }
-    let mut out: Vec<FramePose> = init.to_vec();
-    let m = frames.len();
-    if m == 0 {
-        return Ok(LsqFit {
-            frames: out,
-            lengths,
-            offsets: joints
-                .iter()
-                .map(|j| (j.landmark, j.place, j.nominal))
-                .collect(),
-            feather_distances: feathers.iter().map(|f| (f.landmark, f.nominal)).collect(),
-            iterations: 0,
-        });
-    }
-    // The elbow and the wrist are bound by the rig's limits; the humerus is free (the arm frame is a
-    // rotation), and the pronation is unbounded and unwrapped across frames, so that a turn through
-    // +-180 degrees is no jump.
-    let elbow = rig.limits.elbow.map(f64::to_radians);
-    let wrist = rig.limits.wrist.map(f64::to_radians);
-    let clamp = |a: &mut Arm| {
-        a.elbow = a.elbow.clamp(elbow[0], elbow[1]);
-        a.wrist = a.wrist.clamp(wrist[0], wrist[1]);
-    };
-    // Start from the analytic poses, expressed about the shoulder as the nominal offset puts it.
-    let s0 = problem.model(&REST, &g0).0[0];
-    let mut arms: Vec<Arm> = Vec::with_capacity(m);
-    for &f in &frames {
-        let prev = arms.last().copied();
-        let a = match (init[f].pose, origin_at(f)) {
-            (Some(p), Some(o)) => {
-                let l = |q: V3| mirror(body.to_body(&(q - o))) - s0;
-                let hint = prev.map_or(V3::z(), |a: Arm| a.frame * V3::z());
-                let mut a = Arm::of(l(p.elbow), l(p.wrist), l(p.manus_tip), hint);
-                clamp(&mut a);
-                a
+
+    /// Observations per frame, for the frames the analytic solve could start: the frames' indices
+    /// and their observations, in frame order.
+    fn observations(
+        &self,
+        joints: &[JointMarker],
+        feathers: &[FeatherMarker],
+    ) -> (Vec<usize>, Vec<Obs>) {
+        let mut frames: Vec<usize> = Vec::new();
+        let mut obs: Vec<Obs> = Vec::new();
+        for f in 0..self.markers.n_frames {
+            let (Some(o), Some(_)) = (self.origin_at(f), self.init[f].pose) else {
+                continue;
+            };
+            let local = |p: V3| self.mirror(self.body.to_body(&(p - o)));
+            let mut ob = Obs {
+                joints: Vec::new(),
+                feathers: Vec::new(),
+            };
+            for (k, j) in joints.iter().enumerate() {
+                if j.place == Placement::Body {
+                    continue;
+                }
+                if let Some(p) = self.markers.get(j.landmark, f) {
+                    ob.joints.push((k, local(p), self.joint_sd(j.landmark, f)));
+                }
             }
-            _ => prev.unwrap_or(REST),
+            for (k, fm) in feathers.iter().enumerate() {
+                if let Some(p) = self.markers.get(fm.landmark, f) {
+                    ob.feathers.push((k, local(p)));
+                }
+            }
+            frames.push(f);
+            obs.push(ob);
+        }
+        (frames, obs)
+    }
+
+    /// The SD of a joint marker's sample in frame `f`, metres.
+    fn joint_sd(&self, landmark: &str, f: usize) -> f64 {
+        let sd = if (self.trust)(landmark) {
+            self.opts.marker_sd_m
+        } else {
+            self.opts.unreliable_sd_m
         };
-        let finite = a
-            .frame
-            .matrix()
-            .iter()
-            .chain([a.elbow, a.wrist, a.pronation].iter())
-            .all(|v| v.is_finite());
-        let mut a = if finite { a } else { prev.unwrap_or(REST) };
-        if let Some(q) = prev {
-            let tau = 2.0 * std::f64::consts::PI;
-            a.pronation -= tau * ((a.pronation - q.pronation) / tau).round();
+        // A filled sample is the gap filler's guess, not a measurement: it keeps the
+        // solve continuous through a gap but must not outvote the measured frames.
+        if self.markers.provenance(landmark, f) == Provenance::Filled {
+            sd * FILLED_SD_FACTOR
+        } else {
+            sd
         }
-        arms.push(a);
     }
-    // Smoothness links a frame with its neighbours only where the frames are consecutive.
-    let linked: Vec<bool> = (0..m)
+
+    /// The start: the analytic poses, expressed about the shoulder as the nominal offset puts it,
+    /// with the pronation unwrapped across frames.
+    fn start(&self, problem: &Problem, g0: &[f64], frames: &[usize], limits: &Limits) -> Vec<Arm> {
+        let s0 = problem.model(&REST, g0).0[0];
+        let mut arms: Vec<Arm> = Vec::with_capacity(frames.len());
+        for &f in frames {
+            let prev = arms.last().copied();
+            let a = match (self.init[f].pose, self.origin_at(f)) {
+                (Some(p), Some(o)) => {
+                    let l = |q: V3| self.mirror(self.body.to_body(&(q - o))) - s0;
+                    let hint = prev.map_or(V3::z(), |a: Arm| a.frame * V3::z());
+                    let mut a = Arm::of(l(p.elbow), l(p.wrist), l(p.manus_tip), hint);
+                    limits.clamp(&mut a);
+                    a
+                }
+                _ => prev.unwrap_or(REST),
+            };
+            let finite = a
+                .frame
+                .matrix()
+                .iter()
+                .chain([a.elbow, a.wrist, a.pronation].iter())
+                .all(|v| v.is_finite());
+            let mut a = if finite { a } else { prev.unwrap_or(REST) };
+            if let Some(q) = prev {
+                let tau = 2.0 * std::f64::consts::PI;
+                a.pronation -= tau * ((a.pronation - q.pronation) / tau).round();
+            }
+            arms.push(a);
+        }
+        arms
+    }
+
+    /// `init` with the solved frames' poses (calibration frame) and statuses put in.
+    fn poses(
+        &self,
+        problem: &Problem,
+        frames: &[usize],
+        arms: &[Arm],
+        g: &[f64],
+    ) -> Vec<FramePose> {
+        let mut out: Vec<FramePose> = self.init.to_vec();
+        for (i, &f) in frames.iter().enumerate() {
+            let Some(o) = self.origin_at(f) else { continue };
+            let ([s, e, w, t], _) = problem.model(&arms[i], g);
+            let world = |v: V3| o + self.body.from_body(&self.mirror(v));
+            let pose = Pose {
+                shoulder: world(s),
+                elbow: world(e),
+                wrist: world(w),
+                manus_tip: world(t),
+            };
+            let fp = &mut out[f];
+            // The analytic start's notes (a wrist moved into reach) do not apply to this pose.
+            fp.note = None;
+            fp.pose = Some(pose);
+            fp.status = [JointStatus::Fitted; 4];
+            // A hand no marker saw was only carried by the smoothness term (or held by its start).
+            let hand_seen = self.markers.get(MANUS, f).is_some()
+                || problem.feathers.iter().any(|fm| {
+                    fm.bone == BoneName::Manus && self.markers.get(fm.landmark, f).is_some()
+                });
+            if !hand_seen {
+                fp.status[3] = JointStatus::Unfitted;
+            }
+        }
+        out
+    }
+}
+
+/// The rig's bounds on the elbow and the wrist, radians. The humerus is free (the arm frame is a
+/// rotation), and the pronation is unbounded and unwrapped across frames, so that a turn through
+/// +-180 degrees is no jump.
+struct Limits {
+    elbow: [f64; 2],
+    wrist: [f64; 2],
+}
+
+impl Limits {
+    fn of(rig: &Rig) -> Limits {
+        Limits {
+            elbow: rig.limits.elbow.map(f64::to_radians),
+            wrist: rig.limits.wrist.map(f64::to_radians),
+        }
+    }
+
+    fn clamp(&self, a: &mut Arm) {
+        a.elbow = a.elbow.clamp(self.elbow[0], self.elbow[1]);
+        a.wrist = a.wrist.clamp(self.wrist[0], self.wrist[1]);
+    }
+}
+
+/// Smoothness links a frame with its neighbours only where the frames are consecutive.
+fn linked(frames: &[usize]) -> Vec<bool> {
+    let m = frames.len();
+    (0..m)
         .map(|i| {
             i > 0 && i + 1 < m && frames[i - 1] + 1 == frames[i] && frames[i] + 1 == frames[i + 1]
         })
-        .collect();
-    let ws = opts.acceleration_sd.recip() * body.fps() * body.fps();
-    let ws2 = ws * ws;
-    let mut g = g0.clone();
-    let cost = |arms: &[Arm], g: &[f64], robust: &[Vec<f64>]| -> f64 {
+        .collect()
+}
+
+/// The robust Gauss-Newton solve over the observed frames (`obs`, one per arm).
+struct GaussNewton<'a> {
+    problem: &'a Problem<'a>,
+    obs: &'a [Obs],
+    /// Per frame, whether its second difference is a term.
+    linked: Vec<bool>,
+    /// The smoothness term's weight (its inverse SD in per-frame units, squared).
+    ws2: f64,
+    g0: &'a [f64],
+    prior_sd: &'a [f64],
+    opts: &'a LsqOptions,
+    limits: Limits,
+}
+
+impl GaussNewton<'_> {
+    /// Iterates from `arms` and the global start until a step is rejected or negligible, or
+    /// `opts.iterations` are done: the arms, the global parameters and the iterations run. Err
+    /// when a step cannot be solved or the answer is not finite.
+    fn run(&self, mut arms: Vec<Arm>) -> Result<(Vec<Arm>, Vec<f64>, usize)> {
+        let mut g = self.g0.to_vec();
+        let mut iterations = 0;
+        for _ in 0..self.opts.iterations {
+            iterations += 1;
+            let robust = self.robust_weights(&arms, &g);
+            let normal = self.normal_equations(&arms, &g, &robust);
+            let (dtheta, dg) = normal.solve()?;
+            let (accepted, alpha) = self.line_search(&mut arms, &mut g, &robust, &dtheta, &dg);
+            let step = dtheta
+                .iter()
+                .chain(dg.iter())
+                .fold(0.0f64, |a, v| a.max(v.abs()))
+                * alpha;
+            if !accepted || step < 1e-9 {
+                break;
+            }
+        }
+        if arms
+            .iter()
+            .flat_map(|a| [a.elbow, a.wrist, a.pronation, a.frame.matrix()[(0, 0)]])
+            .chain(g.iter().copied())
+            .any(|v| !v.is_finite())
+        {
+            return Err(Error::invalid("lsq: the solve diverged"));
+        }
+        Ok((arms, g, iterations))
+    }
+
+    /// The robust cost: squared weighted residuals, smoothness and priors.
+    fn cost(&self, arms: &[Arm], g: &[f64], robust: &[Vec<f64>]) -> f64 {
+        let m = arms.len();
         let mut c: f64 = (0..m)
             .into_par_iter()
             .map(|i| {
                 let mut r = Vec::new();
-                problem.residuals(&arms[i], g, &obs[i], &robust[i], &mut r);
+                self.problem
+                    .residuals(&arms[i], g, &self.obs[i], &robust[i], &mut r);
                 r.iter().map(|v| v * v).sum::<f64>()
             })
             .sum();
         for i in 0..m {
-            if linked[i] {
-                c += ws2
+            if self.linked[i] {
+                c += self.ws2
                     * second_difference(&arms[i - 1..=i + 1])
                         .iter()
                         .map(|d| d * d)
@@ -447,25 +716,27 @@ pub fn solve_lsq(
         }
         c + g
             .iter()
-            .zip(&g0)
-            .zip(&prior_sd)
+            .zip(self.g0)
+            .zip(self.prior_sd)
             .map(|((a, b), s)| ((a - b) / s).powi(2))
             .sum::<f64>()
-    };
-    let huber = |s: f64| {
-        if s <= opts.huber_k {
-            1.0
-        } else {
-            (opts.huber_k / s).sqrt()
-        }
-    };
-    let mut iterations = 0;
-    for _ in 0..opts.iterations {
-        iterations += 1;
-        let robust: Vec<Vec<f64>> = (0..m)
+    }
+
+    /// Per frame and observation, the factor its residual is weighted by: Huber's, and for a
+    /// feather marker its inverse SD too.
+    fn robust_weights(&self, arms: &[Arm], g: &[f64]) -> Vec<Vec<f64>> {
+        let opts = self.opts;
+        let huber = |s: f64| {
+            if s <= opts.huber_k {
+                1.0
+            } else {
+                (opts.huber_k / s).sqrt()
+            }
+        };
+        (0..arms.len())
             .map(|i| {
-                let o = &obs[i];
-                let sc = problem.scaled(&arms[i], &g, o, opts.feather_sd_m);
+                let o = &self.obs[i];
+                let sc = self.problem.scaled(&arms[i], g, o, opts.feather_sd_m);
                 sc.iter()
                     .enumerate()
                     .map(|(k, &s)| {
@@ -478,134 +749,150 @@ pub fn solve_lsq(
                     })
                     .collect()
             })
-            .collect();
-        let ng = problem.ng;
-        let mut band = Band::new(m * NP, 3 * NP - 1);
-        let mut border = vec![0.0; m * NP * ng]; // row-major: (i*NP + a) * ng + j
-        let mut cc = DMatrix::<f64>::zeros(ng, ng);
-        let mut gt = vec![0.0; m * NP];
-        let mut gg = DVector::<f64>::zeros(ng);
+            .collect()
+    }
+
+    /// The damped normal equations of one step at `arms` and `g`.
+    fn normal_equations(&self, arms: &[Arm], g: &[f64], robust: &[Vec<f64>]) -> Normal {
+        let m = arms.len();
+        let ng = self.problem.ng;
+        let mut nq = Normal {
+            band: Band::new(m * NP, 3 * NP - 1),
+            border: vec![0.0; m * NP * ng],
+            cc: DMatrix::<f64>::zeros(ng, ng),
+            gt: vec![0.0; m * NP],
+            gg: DVector::<f64>::zeros(ng),
+            ng,
+        };
         // Each frame's normal-equation terms, in parallel: the frames' Jacobians are independent.
         let terms: Vec<Option<FrameTerms>> = (0..m)
             .into_par_iter()
             .map(|i| {
-                let o = &obs[i];
-                let mut r0 = Vec::new();
-                let mut r1 = Vec::new();
-                problem.residuals(&arms[i], &g, o, &robust[i], &mut r0);
-                if r0.is_empty() {
-                    return None;
-                }
-                let act = problem.active(o);
-                let h = 1e-7;
-                // Forward differences: the residuals are smooth, and a few extra evaluations a
-                // frame cost less than the algebra of analytic derivatives through the chain.
-                let mut jt = vec![[0.0; NP]; r0.len()];
-                for p in 0..NP {
-                    let t = step_arm(&arms[i], p, h);
-                    problem.residuals(&t, &g, o, &robust[i], &mut r1);
-                    for (row, (a, b)) in jt.iter_mut().zip(r1.iter().zip(&r0)) {
-                        row[p] = (a - b) / h;
-                    }
-                }
-                let mut jg = vec![vec![0.0; act.len()]; r0.len()];
-                let mut gp = g.clone();
-                for (q, &k) in act.iter().enumerate() {
-                    gp[k] += h;
-                    problem.residuals(&arms[i], &gp, o, &robust[i], &mut r1);
-                    gp[k] = g[k];
-                    for (row, (a, b)) in jg.iter_mut().zip(r1.iter().zip(&r0)) {
-                        row[q] = (a - b) / h;
-                    }
-                }
-                if r0
-                    .iter()
-                    .chain(jt.iter().flatten())
-                    .chain(jg.iter().flatten())
-                    .any(|v| !v.is_finite())
-                {
-                    // A degenerate frame (markers on top of each other): the smoothness term
-                    // carries it.
-                    return None;
-                }
-                let mut t = FrameTerms {
-                    ata: [[0.0; NP]; NP],
-                    gt: [0.0; NP],
-                    border: vec![[0.0; NP]; act.len()],
-                    cc: vec![0.0; act.len() * act.len()],
-                    gg: vec![0.0; act.len()],
-                    act,
-                };
-                for a in 0..NP {
-                    for b in a..NP {
-                        t.ata[a][b] = jt.iter().map(|row| row[a] * row[b]).sum();
-                    }
-                    t.gt[a] = -jt.iter().zip(&r0).map(|(row, r)| row[a] * r).sum::<f64>();
-                    for q in 0..t.act.len() {
-                        t.border[q][a] = jt.iter().zip(&jg).map(|(ra, rb)| ra[a] * rb[q]).sum();
-                    }
-                }
-                let na = t.act.len();
-                for qa in 0..na {
-                    for qb in 0..na {
-                        t.cc[qa * na + qb] = jg.iter().map(|row| row[qa] * row[qb]).sum::<f64>();
-                    }
-                    t.gg[qa] = -jg.iter().zip(&r0).map(|(row, r)| row[qa] * r).sum::<f64>();
-                }
-                Some(t)
+                self.problem
+                    .frame_terms(&arms[i], g, &self.obs[i], &robust[i])
             })
             .collect();
         for (i, t) in terms.iter().enumerate() {
             let Some(t) = t else { continue };
-            for a in 0..NP {
-                for b in a..NP {
-                    band.add(i * NP + a, i * NP + b, t.ata[a][b]);
-                }
-                gt[i * NP + a] += t.gt[a];
-            }
-            let na = t.act.len();
-            for (qa, &ka) in t.act.iter().enumerate() {
-                for a in 0..NP {
-                    border[(i * NP + a) * ng + ka] += t.border[qa][a];
-                }
-                for (qb, &kb) in t.act.iter().enumerate() {
-                    cc[(ka, kb)] += t.cc[qa * na + qb];
-                }
-                gg[ka] += t.gg[qa];
-            }
+            nq.add_frame(i, t);
         }
-        // The second difference is linear in the angles; for the frames it is the change of the
-        // frame-to-frame rotation, whose derivative in each frame's rotation step is +-1 to first
-        // order: the same band as for angles.
-        for i in (0..m).filter(|&i| linked[i]) {
+        self.add_smoothness(arms, &mut nq);
+        for k in 0..ng {
+            let w = self.prior_sd[k].powi(-2);
+            nq.cc[(k, k)] += w;
+            nq.gg[k] -= (g[k] - self.g0[k]) * w;
+        }
+        // A little damping keeps steps sane where a frame's markers barely constrain an angle.
+        for j in 0..m * NP {
+            nq.band.add(j, j, 1e-6);
+        }
+        nq
+    }
+
+    /// The second differences' terms. The second difference is linear in the angles; for the
+    /// frames it is the change of the frame-to-frame rotation, whose derivative in each frame's
+    /// rotation step is +-1 to first order: the same band as for angles.
+    fn add_smoothness(&self, arms: &[Arm], nq: &mut Normal) {
+        let ws2 = self.ws2;
+        for i in (0..arms.len()).filter(|&i| self.linked[i]) {
             let idx = [i - 1, i, i + 1];
             let coef = [1.0, -2.0, 1.0];
             let dd = second_difference(&arms[i - 1..=i + 1]);
             for p in 0..NP {
                 let d = dd[p];
                 for a in 0..3 {
-                    gt[idx[a] * NP + p] -= ws2 * coef[a] * d;
+                    nq.gt[idx[a] * NP + p] -= ws2 * coef[a] * d;
                     for b in a..3 {
-                        band.add(idx[a] * NP + p, idx[b] * NP + p, ws2 * coef[a] * coef[b]);
+                        nq.band
+                            .add(idx[a] * NP + p, idx[b] * NP + p, ws2 * coef[a] * coef[b]);
                     }
                 }
             }
         }
-        for k in 0..ng {
-            let w = prior_sd[k].powi(-2);
-            cc[(k, k)] += w;
-            gg[k] -= (g[k] - g0[k]) * w;
+    }
+
+    /// Backtracks along the step on the same robust weights (a projected Gauss-Newton step can
+    /// overshoot), halving it up to five times. Moves `arms` and `g` to the first point no costlier
+    /// than the start: whether one was found, and the fraction of the step taken.
+    fn line_search(
+        &self,
+        arms: &mut Vec<Arm>,
+        g: &mut Vec<f64>,
+        robust: &[Vec<f64>],
+        dtheta: &[f64],
+        dg: &DVector<f64>,
+    ) -> (bool, f64) {
+        let m = arms.len();
+        let before = self.cost(arms, g, robust);
+        let mut alpha = 1.0;
+        for _ in 0..5 {
+            let t2: Vec<Arm> = (0..m)
+                .map(|i| {
+                    let mut a = apply(&arms[i], &dtheta[i * NP..(i + 1) * NP], alpha);
+                    self.limits.clamp(&mut a);
+                    a
+                })
+                .collect();
+            let g2: Vec<f64> = g
+                .iter()
+                .enumerate()
+                .map(|(k, v)| v + alpha * dg[k])
+                .collect();
+            if self.cost(&t2, &g2, robust) <= before {
+                *arms = t2;
+                *g = g2;
+                return (true, alpha);
+            }
+            alpha *= 0.5;
         }
-        // A little damping keeps steps sane where a frame's markers barely constrain an angle.
-        for j in 0..m * NP {
-            band.add(j, j, 1e-6);
+        (false, alpha)
+    }
+}
+
+/// The normal equations of one Gauss-Newton step, in the per-frame unknowns (the band, `NP` a
+/// frame) and the `ng` take-wide ones (`cc`), coupled by the border.
+struct Normal {
+    band: Band,
+    /// Row-major: (i*NP + a) * ng + j.
+    border: Vec<f64>,
+    cc: DMatrix<f64>,
+    gt: Vec<f64>,
+    gg: DVector<f64>,
+    ng: usize,
+}
+
+impl Normal {
+    /// Adds frame `i`'s share.
+    fn add_frame(&mut self, i: usize, t: &FrameTerms) {
+        let ng = self.ng;
+        for a in 0..NP {
+            for b in a..NP {
+                self.band.add(i * NP + a, i * NP + b, t.ata[a][b]);
+            }
+            self.gt[i * NP + a] += t.gt[a];
         }
-        let chol = band.factor()?;
+        let na = t.act.len();
+        for (qa, &ka) in t.act.iter().enumerate() {
+            for a in 0..NP {
+                self.border[(i * NP + a) * ng + ka] += t.border[qa][a];
+            }
+            for (qb, &kb) in t.act.iter().enumerate() {
+                self.cc[(ka, kb)] += t.cc[qa * na + qb];
+            }
+            self.gg[ka] += t.gg[qa];
+        }
+    }
+
+    /// The step: the per-frame unknowns' (frame-major) and the take-wide ones'.
+    fn solve(self) -> Result<(Vec<f64>, DVector<f64>)> {
+        let ng = self.ng;
+        let n = self.gt.len();
+        let chol = self.band.factor()?;
         // Schur complement of the band: (C - B^T A^-1 B) dg = gg - B^T A^-1 gt.
         // The border by column (one per take-wide unknown), each solved against the band; the
         // columns are independent, and so are the Schur complement's rows.
         let columns: Vec<Vec<f64>> = (0..ng)
-            .map(|k| (0..m * NP).map(|r| border[r * ng + k]).collect())
+            .map(|k| (0..n).map(|r| self.border[r * ng + k]).collect())
             .collect();
         let z: Vec<Vec<f64>> = columns
             .par_iter()
@@ -615,7 +902,7 @@ pub fn solve_lsq(
                 col
             })
             .collect();
-        let mut x0 = gt.clone();
+        let mut x0 = self.gt.clone();
         chol.solve(&mut x0);
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         let rows: Vec<(Vec<f64>, f64)> = (0..ng)
@@ -625,8 +912,8 @@ pub fn solve_lsq(
                 (row, dot(&columns[a], &x0))
             })
             .collect();
-        let mut schur = cc.clone();
-        let mut rhs = gg.clone();
+        let mut schur = self.cc.clone();
+        let mut rhs = self.gg.clone();
         for (a, (row, r)) in rows.iter().enumerate() {
             for b in 0..ng {
                 schur[(a, b)] -= row[b];
@@ -639,85 +926,11 @@ pub fn solve_lsq(
             .map(|c| c.solve(&rhs))
             .or_else(|| schur.lu().solve(&rhs))
             .ok_or_else(|| Error::invalid("lsq: the take-wide parameters are not determined"))?;
-        let dtheta: Vec<f64> = (0..m * NP)
+        let dtheta: Vec<f64> = (0..n)
             .map(|r| x0[r] - (0..ng).map(|k| z[k][r] * dg[k]).sum::<f64>())
             .collect();
-        // Backtrack on the same robust weights: a projected Gauss-Newton step can overshoot.
-        let before = cost(&arms, &g, &robust);
-        let mut alpha = 1.0;
-        let mut accepted = false;
-        for _ in 0..5 {
-            let t2: Vec<Arm> = (0..m)
-                .map(|i| {
-                    let mut a = apply(&arms[i], &dtheta[i * NP..(i + 1) * NP], alpha);
-                    clamp(&mut a);
-                    a
-                })
-                .collect();
-            let g2: Vec<f64> = g
-                .iter()
-                .enumerate()
-                .map(|(k, v)| v + alpha * dg[k])
-                .collect();
-            if cost(&t2, &g2, &robust) <= before {
-                arms = t2;
-                g = g2;
-                accepted = true;
-                break;
-            }
-            alpha *= 0.5;
-        }
-        let step = dtheta
-            .iter()
-            .chain(dg.iter())
-            .fold(0.0f64, |a, v| a.max(v.abs()))
-            * alpha;
-        if !accepted || step < 1e-9 {
-            break;
-        }
+        Ok((dtheta, dg))
     }
-    if arms
-        .iter()
-        .flat_map(|a| [a.elbow, a.wrist, a.pronation, a.frame.matrix()[(0, 0)]])
-        .chain(g.iter().copied())
-        .any(|v| !v.is_finite())
-    {
-        return Err(Error::invalid("lsq: the solve diverged"));
-    }
-    for (i, &f) in frames.iter().enumerate() {
-        let Some(o) = origin_at(f) else { continue };
-        let ([s, e, w, t], _) = problem.model(&arms[i], &g);
-        let world = |v: V3| o + body.from_body(&mirror(v));
-        let pose = Pose {
-            shoulder: world(s),
-            elbow: world(e),
-            wrist: world(w),
-            manus_tip: world(t),
-        };
-        let fp = &mut out[f];
-        // The analytic start's notes (a wrist moved into reach) do not apply to this pose.
-        fp.note = None;
-        fp.pose = Some(pose);
-        fp.status = [JointStatus::Fitted; 4];
-        // A hand no marker saw was only carried by the smoothness term (or held by its start).
-        let hand_seen = markers.get("manus", f).is_some()
-            || feathers
-                .iter()
-                .any(|fm| fm.bone == BoneName::Manus && markers.get(fm.landmark, f).is_some());
-        if !hand_seen {
-            fp.status[3] = JointStatus::Unfitted;
-        }
-    }
-    Ok(LsqFit {
-        frames: out,
-        lengths: [g[G_HUMERUS], g[G_FOREARM], lengths[2]],
-        offsets: joints
-            .iter()
-            .map(|j| (j.landmark, j.place, V3::new(g[j.g], g[j.g + 1], g[j.g + 2])))
-            .collect(),
-        feather_distances: feathers.iter().map(|f| (f.landmark, g[f.g])).collect(),
-        iterations,
-    })
 }
 
 /// One frame's share of the normal equations: its block of the band, its gradient, and its
@@ -730,6 +943,38 @@ struct FrameTerms {
     border: Vec<[f64; NP]>,
     cc: Vec<f64>,
     gg: Vec<f64>,
+}
+
+impl FrameTerms {
+    /// The products of a frame's residuals `r0` and Jacobians (`jt` in its arm, `jg` in the
+    /// globals `act`).
+    fn of(r0: &[f64], jt: &[[f64; NP]], jg: &[Vec<f64>], act: Vec<usize>) -> FrameTerms {
+        let mut t = FrameTerms {
+            ata: [[0.0; NP]; NP],
+            gt: [0.0; NP],
+            border: vec![[0.0; NP]; act.len()],
+            cc: vec![0.0; act.len() * act.len()],
+            gg: vec![0.0; act.len()],
+            act,
+        };
+        for a in 0..NP {
+            for b in a..NP {
+                t.ata[a][b] = jt.iter().map(|row| row[a] * row[b]).sum();
+            }
+            t.gt[a] = -jt.iter().zip(r0).map(|(row, r)| row[a] * r).sum::<f64>();
+            for q in 0..t.act.len() {
+                t.border[q][a] = jt.iter().zip(jg).map(|(ra, rb)| ra[a] * rb[q]).sum();
+            }
+        }
+        let na = t.act.len();
+        for qa in 0..na {
+            for qb in 0..na {
+                t.cc[qa * na + qb] = jg.iter().map(|row| row[qa] * row[qb]).sum::<f64>();
+            }
+            t.gg[qa] = -jg.iter().zip(r0).map(|(row, r)| row[qa] * r).sum::<f64>();
+        }
+        t
+    }
 }
 
 /// An arm for a frame without a start: spread to the side, elbow and wrist half bent.

@@ -3,9 +3,12 @@
 //! erratic).
 
 use crate::V3;
+use crate::wing::landmark::{MANUS, P4_MID, P4_TIP, P9_MID, P9_TIP, S2_TIP, SHOULDER, WRIST};
 
+/// The mesh's vertices as rig landmarks, in the order `area_and_span` takes them (the shoulder
+/// first).
 pub const VERTICES: [&str; 8] = [
-    "shoulder", "wrist", "manus", "p9_mid", "p9_tip", "p4_tip", "p4_mid", "s2_tip",
+    SHOULDER, WRIST, MANUS, P9_MID, P9_TIP, P4_TIP, P4_MID, S2_TIP,
 ];
 
 /// Triangles as indices into VERTICES.

@@ -6,16 +6,18 @@ use std::collections::BTreeMap;
 use crate::V3;
 use crate::capture::tracks::{Provenance, Tracks3d};
 use crate::error::{Error, Result};
-use crate::wing::rig::base_landmark;
+use crate::wing::landmark::base_landmark;
 
 /// 3D markers by rig landmark, in metres. Dorsal duplicates are merged with their ventral twin.
 #[derive(Debug, Clone)]
 pub struct Markers {
+    /// Frames in the take: every track has this many samples, frames indexed from 0.
     pub n_frames: usize,
     tracks: BTreeMap<&'static str, (Vec<Option<V3>>, Vec<Provenance>)>,
 }
 
 impl Markers {
+    /// No landmarks yet, over `n_frames` frames.
     pub fn new(n_frames: usize) -> Self {
         Markers {
             n_frames,
@@ -23,7 +25,10 @@ impl Markers {
         }
     }
 
-    /// From reconstructed tracks and the session's map of capture point -> landmark.
+    /// From reconstructed tracks and the session's map of capture point -> landmark, scaled to
+    /// metres by the tracks' units. Points mapped to one landmark (a ventral marker and its
+    /// dorsal twin) are averaged where both are present, with the weaker provenance of the two.
+    /// Errs when the map names a point the capture lacks or a landmark wingfit does not know.
     pub fn from_tracks(t: &Tracks3d, map: &BTreeMap<String, String>) -> Result<Markers> {
         let scale = t.units.metres_per_unit();
         let mut m = Markers::new(t.n_frames);
@@ -67,16 +72,22 @@ impl Markers {
         Ok(m)
     }
 
+    /// Sets (or replaces) a landmark's track: positions in metres and provenance, each
+    /// `n_frames` long.
     pub fn insert(&mut self, landmark: &'static str, pos: Vec<Option<V3>>, prov: Vec<Provenance>) {
         self.tracks.insert(landmark, (pos, prov));
     }
 
+    /// The landmark's position in frame `f`, metres; None when the landmark has no track, the
+    /// frame has no sample, or `f` is past the end.
     pub fn get(&self, landmark: &str, f: usize) -> Option<V3> {
         self.tracks
             .get(landmark)
             .and_then(|t| t.0.get(f).copied().flatten())
     }
 
+    /// How frame `f`'s sample came about; `Missing` for a landmark without a track. `f` must be
+    /// under `n_frames`.
     pub fn provenance(&self, landmark: &str, f: usize) -> Provenance {
         self.tracks
             .get(landmark)
@@ -91,12 +102,14 @@ impl Markers {
             .map_or((&[][..], &[][..]), |t| (&t.0[..], &t.1[..]))
     }
 
+    /// Frames where the landmark has a position (0 without a track).
     pub fn count(&self, landmark: &str) -> usize {
         self.tracks
             .get(landmark)
             .map_or(0, |t| t.0.iter().flatten().count())
     }
 
+    /// The landmarks with a track, by name, including any whose track has no samples.
     pub fn landmarks(&self) -> impl Iterator<Item = &'static str> + '_ {
         self.tracks.keys().copied()
     }

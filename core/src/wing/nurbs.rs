@@ -5,6 +5,8 @@ use crate::V3;
 use crate::capture::spline::{basis_ders, find_span};
 use crate::error::{Error, Result};
 
+/// A NURBS curve over the parameter [0, 1]: its degree, knot vector, control points and weights.
+/// Its points are in the control points' frame and units.
 pub struct Nurbs {
     degree: usize,
     knots: Vec<f64>,
@@ -149,6 +151,7 @@ pub struct Measured {
 }
 
 impl Measured {
+    /// The curve's length (the polyline's), in the control points' units.
     pub fn length(&self) -> f64 {
         self.cum[POLYLINE]
     }

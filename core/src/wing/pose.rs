@@ -15,21 +15,30 @@ use serde::Serialize;
 
 use crate::V3;
 use crate::wing::body::BodyFrame;
+use crate::wing::landmark::{ELBOW, MANUS, S2_TIP, SHOULDER, WRIST, base_landmark};
 use crate::wing::markers::Markers;
-use crate::wing::rig::{BoneName, Placement, Rig, Side, base_landmark};
+use crate::wing::rig::{BoneName, Placement, Rig, Side};
 
+/// The arm's joints in one frame, calibration frame, metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {
+    /// The shoulder joint (the humerus's head).
     pub shoulder: V3,
+    /// The elbow joint.
     pub elbow: V3,
+    /// The wrist joint.
     pub wrist: V3,
+    /// The manus's distal end, one manus length from the wrist.
     pub manus_tip: V3,
 }
 
+/// Which marker turned the elbow about the shoulder-wrist line in the analytic solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SwivelSource {
+    /// The elbow marker: the elbow turned towards it.
     ElbowMarker,
+    /// The s2_tip marker: the elbow turned towards its side of the shoulder-wrist line.
     S2Plane,
 }
 
@@ -47,6 +56,7 @@ pub enum JointStatus {
 }
 
 impl JointStatus {
+    /// The name joints.csv and the reports give the status.
     pub fn as_str(self) -> &'static str {
         match self {
             JointStatus::Fitted => "fitted",
@@ -55,6 +65,7 @@ impl JointStatus {
         }
     }
 
+    /// The status `as_str` names `s`; None for any other string.
     pub fn parse(s: &str) -> Option<JointStatus> {
         [
             JointStatus::Fitted,
@@ -67,9 +78,10 @@ impl JointStatus {
 }
 
 /// The joints of a pose, in `Pose`'s order and as joints.csv names them.
-pub const JOINTS: [&str; 4] = ["shoulder", "elbow", "wrist", "manus_tip"];
+pub const JOINTS: [&str; 4] = [SHOULDER, ELBOW, WRIST, "manus_tip"];
 
 impl Pose {
+    /// The joints in `JOINTS` order.
     pub fn joints(&self) -> [V3; 4] {
         [self.shoulder, self.elbow, self.wrist, self.manus_tip]
     }
@@ -119,11 +131,15 @@ pub fn hold_manus(poses: &mut [Option<Pose>], status: &[[JointStatus; 4]], lengt
     }
 }
 
+/// One frame's fit: the pose, where each joint came from, and how far the markers are from it.
 #[derive(Debug, Clone, Default)]
 pub struct FramePose {
+    /// The joints; None when the frame was not fitted (`note` says why).
     pub pose: Option<Pose>,
     /// Per joint (`JOINTS` order): placed by markers, carried through a gap, or not placed.
     pub status: [JointStatus; 4],
+    /// What turned the elbow in the analytic solve (kept by the lsq solve, which starts from it);
+    /// None where the analytic solve placed no elbow.
     pub swivel: Option<SwivelSource>,
     /// Distance of each marker from its fitted landmark, metres.
     pub residuals: BTreeMap<&'static str, f64>,
@@ -134,10 +150,10 @@ pub struct FramePose {
 /// Distance of each present marker from its landmark in a pose, metres.
 pub fn residuals(markers: &Markers, pose: &Pose, f: usize) -> BTreeMap<&'static str, f64> {
     [
-        ("shoulder", pose.shoulder),
-        ("elbow", pose.elbow),
-        ("wrist", pose.wrist),
-        ("manus", pose.manus_tip),
+        (SHOULDER, pose.shoulder),
+        (ELBOW, pose.elbow),
+        (WRIST, pose.wrist),
+        (MANUS, pose.manus_tip),
     ]
     .into_iter()
     .filter_map(|(l, p)| markers.get(l, f).map(|m| (l, (m - p).norm())))
@@ -148,17 +164,24 @@ pub fn residuals(markers: &Markers, pose: &Pose, f: usize) -> BTreeMap<&'static 
 #[derive(Debug, Clone, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ShoulderModel {
+    /// The shoulder marker: the analytic solve puts the joint at it, and the lsq solve estimates
+    /// the marker's offset from it.
     Marker,
     /// A fitted centre of rotation, in the frozen body frame (forward, left, up) relative to the
     /// body reference, with the RMS misfit of the elbow path to its sphere.
     Sphere {
+        /// Forward, left, up from the body reference, metres.
         centre: [f64; 3],
+        /// The sphere's radius: the elbow marker's distance from the centre, metres.
         radius_m: f64,
+        /// RMS distance of the elbow path from the sphere, metres.
         rms_m: f64,
     },
 }
 
-/// Least-squares sphere through points: |x|^2 = 2 c.x + k, with k = r^2 - |c|^2.
+/// Least-squares sphere through points: |x|^2 = 2 c.x + k, with k = r^2 - |c|^2. The centre, the
+/// radius and the points' RMS distance from the sphere; None for fewer than four points or no
+/// real sphere.
 pub fn fit_sphere(points: &[V3]) -> Option<(V3, f64, f64)> {
     if points.len() < 4 {
         return None;
@@ -194,7 +217,7 @@ pub fn shoulder_at(
     f: usize,
 ) -> Option<V3> {
     match model {
-        ShoulderModel::Marker => markers.get("shoulder", f),
+        ShoulderModel::Marker => markers.get(SHOULDER, f),
         ShoulderModel::Sphere { centre, .. } => {
             Some(body.reference_at(f) + body.from_body(&V3::from(*centre)))
         }
@@ -211,7 +234,7 @@ fn smoothed_reach(
 ) -> Vec<Option<f64>> {
     let n = markers.n_frames;
     let d: Vec<Option<f64>> = (0..n)
-        .map(|f| Some((markers.get("wrist", f)? - shoulder_at(shoulder, markers, body, f)?).norm()))
+        .map(|f| Some((markers.get(WRIST, f)? - shoulder_at(shoulder, markers, body, f)?).norm()))
         .collect();
     let x: Vec<f64> = (0..n)
         .filter(|&f| d[f].is_some())
@@ -235,10 +258,13 @@ fn smoothed_reach(
     }
 }
 
-/// Solves every frame with fixed bone lengths [humerus, forearm, manus].
-/// The reason given for a frame without any marker.
+/// The note of a frame without any marker (outside the digitised part of a take).
 pub const NOT_DIGITISED: &str = "not digitised: no marker in the frame";
 
+/// Solves every frame with fixed bone lengths [humerus, forearm, manus], metres: one `FramePose`
+/// per frame of `markers`, in the calibration frame. A frame the markers cannot place is left
+/// without a pose, its `note` saying why. `trust_elbow`: the elbow marker, rather than s2_tip,
+/// turns the elbow about the shoulder-wrist line.
 pub fn solve_analytic(
     markers: &Markers,
     body: &BodyFrame,
@@ -246,111 +272,152 @@ pub fn solve_analytic(
     shoulder: &ShoulderModel,
     trust_elbow: bool,
 ) -> Vec<FramePose> {
-    let [lh, lf, lm] = lengths;
-    let reach_of = smoothed_reach(markers, body, shoulder);
+    let ik = Analytic {
+        markers,
+        body,
+        lengths,
+        shoulder,
+        trust_elbow,
+        reach_of: smoothed_reach(markers, body, shoulder),
+    };
     (0..markers.n_frames)
         .into_par_iter()
-        .map(|f| {
-            let mut out = FramePose::default();
-            // Outside the digitised part of a take (DLTdv files run the whole video), say so
-            // rather than list every joint as missing.
-            if markers.landmarks().all(|l| markers.get(l, f).is_none()) {
-                out.note = Some(NOT_DIGITISED.into());
-                return out;
-            }
-            let missing: Vec<&str> = [
-                (
-                    "shoulder",
-                    shoulder_at(shoulder, markers, body, f).is_none(),
-                ),
-                ("wrist", markers.get("wrist", f).is_none()),
-                (
-                    "elbow or s2_tip",
-                    markers.get("elbow", f).is_none() && markers.get("s2_tip", f).is_none(),
-                ),
-            ]
-            .into_iter()
-            .filter_map(|(n, m)| m.then_some(n))
-            .collect();
-            if !missing.is_empty() {
-                out.note = Some(format!("not fitted: no {}", missing.join(", ")));
-                return out;
-            }
-            let (Some(s), Some(w_m)) = (
-                shoulder_at(shoulder, markers, body, f),
-                markers.get("wrist", f),
-            ) else {
-                return out;
-            };
-            let d = w_m - s;
-            let dhat = d / d.norm();
-            let dist = reach_of[f].unwrap_or(d.norm());
-            // Out of reach (or folded tighter than the bones allow): the wrist goes to the nearest
-            // reachable point on the line, and the wrist's residual says by how much it moved.
-            let reach = dist.clamp(
-                (lh - lf).abs() * (1.0 + 1e-9) + 1e-9,
-                (lh + lf) * (1.0 - 1e-9),
-            );
-            if (reach - dist).abs() > 1e-12 {
-                out.note = Some(
-                    "the wrist was out of the arm's reach: moved to the nearest reachable point"
-                        .into(),
-                );
-            }
-            let w = s + dhat * reach;
-            let a = (lh * lh - lf * lf + reach * reach) / (2.0 * reach);
-            let r = (lh * lh - a * a).max(0.0).sqrt();
-            let c = s + dhat * a;
-            let perp = |v: V3| {
-                let q = v - dhat * v.dot(&dhat);
-                (q.norm() > 1e-12).then(|| q.normalize())
-            };
-            // The elbow marker when trusted, else the s2_tip plane, else the elbow marker anyway
-            // (better an untrusted marker than no fit; the report lists it as unreliable).
-            let from_elbow = || {
-                markers
-                    .get("elbow", f)
-                    .and_then(|e| perp(e - c))
-                    .map(|u| (u, SwivelSource::ElbowMarker))
-            };
-            let from_s2 = || {
-                markers
-                    .get("s2_tip", f)
-                    .and_then(|t| perp(t - c))
-                    .map(|u| (u, SwivelSource::S2Plane))
-            };
-            let choice = if trust_elbow {
-                from_elbow().or_else(from_s2)
-            } else {
-                from_s2().or_else(from_elbow)
-            };
-            let Some((u, src)) = choice else {
-                out.note =
-                    Some("not fitted: the swivel markers lie on the shoulder-wrist line".into());
-                return out;
-            };
-            let e = c + u * r;
-            // Without its marker the manus is placed later (carried across a short gap, else held
-            // and flagged); straight along the forearm until then.
-            let manus = markers.get("manus", f);
-            let mdir = manus.map_or((w - e).normalize(), |m| (m - w).normalize());
-            let tip = w + mdir * lm;
-            let pose = Pose {
-                shoulder: s,
-                elbow: e,
-                wrist: w,
-                manus_tip: tip,
-            };
-            out.residuals = residuals(markers, &pose, f);
-            out.pose = Some(pose);
-            out.swivel = Some(src);
-            out.status = [JointStatus::Fitted; 4];
-            if manus.is_none() {
-                out.status[3] = JointStatus::Unfitted;
-            }
-            out
-        })
+        .map(|f| ik.frame(f))
         .collect()
+}
+
+/// `solve_analytic`'s inputs, for its per-frame steps.
+struct Analytic<'a> {
+    markers: &'a Markers,
+    body: &'a BodyFrame,
+    lengths: [f64; 3],
+    shoulder: &'a ShoulderModel,
+    trust_elbow: bool,
+    /// Per frame, the smoothed shoulder-wrist distance, metres.
+    reach_of: Vec<Option<f64>>,
+}
+
+impl Analytic<'_> {
+    /// Frame `f`'s pose by two-bone IK.
+    fn frame(&self, f: usize) -> FramePose {
+        let (markers, [lh, lf, lm]) = (self.markers, self.lengths);
+        let mut out = FramePose::default();
+        if let Some(why) = self.unfitted(f) {
+            out.note = Some(why);
+            return out;
+        }
+        let (Some(s), Some(w_m)) = (
+            shoulder_at(self.shoulder, markers, self.body, f),
+            markers.get(WRIST, f),
+        ) else {
+            return out;
+        };
+        let d = w_m - s;
+        let dhat = d / d.norm();
+        let (reach, moved) = self.reach(f, d.norm());
+        if moved {
+            out.note = Some(
+                "the wrist was out of the arm's reach: moved to the nearest reachable point".into(),
+            );
+        }
+        let w = s + dhat * reach;
+        let a = (lh * lh - lf * lf + reach * reach) / (2.0 * reach);
+        let r = (lh * lh - a * a).max(0.0).sqrt();
+        let c = s + dhat * a;
+        let Some((u, src)) = self.swivel(f, c, dhat) else {
+            out.note = Some("not fitted: the swivel markers lie on the shoulder-wrist line".into());
+            return out;
+        };
+        let e = c + u * r;
+        // Without its marker the manus is placed later (carried across a short gap, else held
+        // and flagged); straight along the forearm until then.
+        let manus = markers.get(MANUS, f);
+        let mdir = manus.map_or((w - e).normalize(), |m| (m - w).normalize());
+        let tip = w + mdir * lm;
+        let pose = Pose {
+            shoulder: s,
+            elbow: e,
+            wrist: w,
+            manus_tip: tip,
+        };
+        out.residuals = residuals(markers, &pose, f);
+        out.pose = Some(pose);
+        out.swivel = Some(src);
+        out.status = [JointStatus::Fitted; 4];
+        if manus.is_none() {
+            out.status[3] = JointStatus::Unfitted;
+        }
+        out
+    }
+
+    /// Why frame `f` cannot be fitted, if it cannot: no marker at all, or no shoulder, wrist or
+    /// swivel marker.
+    fn unfitted(&self, f: usize) -> Option<String> {
+        let markers = self.markers;
+        // Outside the digitised part of a take (DLTdv files run the whole video), say so
+        // rather than list every joint as missing.
+        if markers.landmarks().all(|l| markers.get(l, f).is_none()) {
+            return Some(NOT_DIGITISED.into());
+        }
+        let missing: Vec<&str> = [
+            (
+                SHOULDER,
+                shoulder_at(self.shoulder, markers, self.body, f).is_none(),
+            ),
+            (WRIST, markers.get(WRIST, f).is_none()),
+            (
+                "elbow or s2_tip",
+                markers.get(ELBOW, f).is_none() && markers.get(S2_TIP, f).is_none(),
+            ),
+        ]
+        .into_iter()
+        .filter_map(|(n, m)| m.then_some(n))
+        .collect();
+        (!missing.is_empty()).then(|| format!("not fitted: no {}", missing.join(", ")))
+    }
+
+    /// The shoulder-wrist distance the IK uses in frame `f` (`measured` is this frame's, metres),
+    /// and whether it had to be moved into the arm's reach.
+    fn reach(&self, f: usize, measured: f64) -> (f64, bool) {
+        let [lh, lf, _] = self.lengths;
+        let dist = self.reach_of[f].unwrap_or(measured);
+        // Out of reach (or folded tighter than the bones allow): the wrist goes to the nearest
+        // reachable point on the line, and the wrist's residual says by how much it moved.
+        let reach = dist.clamp(
+            (lh - lf).abs() * (1.0 + 1e-9) + 1e-9,
+            (lh + lf) * (1.0 - 1e-9),
+        );
+        (reach, (reach - dist).abs() > 1e-12)
+    }
+
+    /// The unit direction from the elbow circle's centre `c` to the elbow (perpendicular to the
+    /// shoulder-wrist direction `dhat`), and the marker that gave it; None when the swivel
+    /// markers lie on the shoulder-wrist line.
+    fn swivel(&self, f: usize, c: V3, dhat: V3) -> Option<(V3, SwivelSource)> {
+        let perp = |v: V3| {
+            let q = v - dhat * v.dot(&dhat);
+            (q.norm() > 1e-12).then(|| q.normalize())
+        };
+        // The elbow marker when trusted, else the s2_tip plane, else the elbow marker anyway
+        // (better an untrusted marker than no fit; the report lists it as unreliable).
+        let from_elbow = || {
+            self.markers
+                .get(ELBOW, f)
+                .and_then(|e| perp(e - c))
+                .map(|u| (u, SwivelSource::ElbowMarker))
+        };
+        let from_s2 = || {
+            self.markers
+                .get(S2_TIP, f)
+                .and_then(|t| perp(t - c))
+                .map(|u| (u, SwivelSource::S2Plane))
+        };
+        if self.trust_elbow {
+            from_elbow().or_else(from_s2)
+        } else {
+            from_s2().or_else(from_elbow)
+        }
+    }
 }
 
 #[cfg(test)]
@@ -377,15 +444,22 @@ mod tests {
 /// uses the same angles on mirrored coordinates (y negated).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Chain {
+    /// The humerus above the horizontal (body up).
     pub elevation: f64,
+    /// The humerus forward of straight out to the side, about body up.
     pub protraction: f64,
+    /// The forearm's plane turned about the humerus, from the plane that holds body forward.
     pub swivel: f64,
+    /// The elbow's included angle (pi = straight).
     pub elbow: f64,
+    /// The wrist's included angle (pi = straight).
     pub wrist: f64,
+    /// The manus turned about the forearm out of the arm plane.
     pub pronation: f64,
 }
 
 impl Chain {
+    /// The angles in field order: elevation, protraction, swivel, elbow, wrist, pronation.
     pub fn to_array(&self) -> [f64; 6] {
         [
             self.elevation,
@@ -397,6 +471,7 @@ impl Chain {
         ]
     }
 
+    /// The chain of angles in `to_array`'s order.
     pub fn from_array(a: [f64; 6]) -> Chain {
         Chain {
             elevation: a[0],

@@ -8,20 +8,26 @@ use serde::Serialize;
 use crate::V3;
 use crate::capture::tracks::Provenance;
 use crate::wing::body::BodyFrame;
+use crate::wing::landmark::base_landmark;
 use crate::wing::markers::Markers;
 use crate::wing::pose::{FramePose, JointStatus, dorsal, marker_position};
-use crate::wing::rig::{Placement, Rig, Side, base_landmark};
+use crate::wing::rig::{Placement, Rig, Side};
 
 /// RMS and largest distance over some frames, metres. Absent (not null) when there are none.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Distances {
+    /// How many frames (finite distances) there were.
     pub frames: usize,
+    /// Root mean square, metres.
     pub rms_m: f64,
+    /// The largest, metres.
     pub max_m: f64,
+    /// The median (the mean of the middle two for an even count), metres.
     pub median_m: f64,
 }
 
 impl Distances {
+    /// Over the finite distances in `d`, metres; None when there are none.
     pub fn of(mut d: Vec<f64>) -> Option<Distances> {
         d.retain(|v| v.is_finite());
         if d.is_empty() {
@@ -45,6 +51,7 @@ impl Distances {
 /// One marker's residuals.
 #[derive(Debug, Clone, Serialize)]
 pub struct MarkerResidual {
+    /// The rig landmark the marker is on.
     pub landmark: &'static str,
     /// `joint` (on a bone or the body) or `feather`.
     pub kind: &'static str,
@@ -76,6 +83,11 @@ pub const WARN_MARGIN_M: f64 = 0.002;
 
 /// Residuals of every marker the rig places, and the warnings for joint markers the fit is worse
 /// than by more than `WARN_MARGIN_M` beyond their noise.
+///
+/// `frames` and `feathers` (each frame's feather tips in rig order, calibration frame) are indexed
+/// by frame; `offsets` are the fitted joint markers' offsets (right-wing bone or body frame,
+/// metres), and `noise` gives a landmark's own reconstruction noise, metres, when known. Joint
+/// markers come first, in `offsets`' order, then the feather markers in rig order.
 #[allow(clippy::too_many_arguments)]
 pub fn marker_residuals(
     rig: &Rig,
@@ -87,21 +99,57 @@ pub fn marker_residuals(
     feathers: &[Option<Vec<V3>>],
     noise: &dyn Fn(&str) -> Option<f64>,
 ) -> (Vec<MarkerResidual>, Vec<String>) {
+    let fit = Fit {
+        markers,
+        body,
+        side,
+        frames,
+    };
     let mut out = Vec::new();
     let mut warnings = Vec::new();
-    let split = |d: Vec<(f64, Provenance)>| {
-        let of =
-            |p: Provenance| Distances::of(d.iter().filter(|x| x.1 == p).map(|x| x.0).collect());
-        (
-            of(Provenance::Measured),
-            of(Provenance::Smoothed),
-            of(Provenance::Filled),
-        )
-    };
     for &(l, place, off) in offsets {
+        let (r, warning) = fit.joint(l, place, off, noise(l));
+        warnings.extend(warning);
+        out.push(r);
+    }
+    for m in &rig.markers {
+        let (Some(l), Some(fname)) = (base_landmark(&m.landmark), m.on.strip_prefix("feather:"))
+        else {
+            continue;
+        };
+        let Some(k) = rig.feathers.iter().position(|f| f.name == fname) else {
+            continue;
+        };
+        if markers.count(l) == 0 || out.iter().any(|r: &MarkerResidual| r.landmark == l) {
+            continue;
+        }
+        out.push(fit.feather(rig, l, k, feathers, noise(l)));
+    }
+    (out, warnings)
+}
+
+/// The fit `marker_residuals` judges.
+struct Fit<'a> {
+    markers: &'a Markers,
+    body: &'a BodyFrame,
+    side: Side,
+    frames: &'a [FramePose],
+}
+
+impl Fit<'_> {
+    /// A joint marker's residuals, and the warning when its fitted place is further from it than
+    /// its noise `nz` and `WARN_MARGIN_M` allow.
+    fn joint(
+        &self,
+        l: &'static str,
+        place: Placement,
+        off: V3,
+        nz: Option<f64>,
+    ) -> (MarkerResidual, Option<String>) {
+        let (markers, side) = (self.markers, self.side);
         let mut fitted = Vec::new();
         let mut joint = Vec::new();
-        for (f, fr) in frames.iter().enumerate() {
+        for (f, fr) in self.frames.iter().enumerate() {
             let (Some(p), Some(m)) = (fr.pose, markers.get(l, f)) else {
                 continue;
             };
@@ -116,15 +164,15 @@ pub fn marker_residuals(
             let Some(n) = dorsal(&p, side) else { continue };
             let prov = markers.provenance(l, f);
             fitted.push((
-                (marker_position(&p, body, side, place, off, n) - m).norm(),
+                (marker_position(&p, self.body, side, place, off, n) - m).norm(),
                 prov,
             ));
             if prov != Provenance::Filled {
-                joint.push((marker_position(&p, body, side, place, V3::zeros(), n) - m).norm());
+                joint
+                    .push((marker_position(&p, self.body, side, place, V3::zeros(), n) - m).norm());
             }
         }
-        let (measured, smoothed, filled) = split(fitted);
-        let nz = noise(l);
+        let (measured, smoothed, filled) = by_provenance(fitted);
         // The shoulder marker places the shoulder (its fitted place is itself); its offset is
         // what there is to say.
         let (measured, smoothed, filled) = if place == Placement::Body {
@@ -132,18 +180,19 @@ pub fn marker_residuals(
         } else {
             (measured, smoothed, filled)
         };
-        if let Some(d) = measured.or(smoothed)
-            && d.rms_m > nz.unwrap_or(0.0) + WARN_MARGIN_M
-        {
-            warnings.push(format!(
-                "the fitted {l} marker is {:.1} mm RMS (max {:.1} mm) from the measured one, beyond its own noise ({:.1} mm) by more than {:.0} mm: the rig's bones or offsets do not fit this marker",
-                d.rms_m * 1e3,
-                d.max_m * 1e3,
-                nz.unwrap_or(0.0) * 1e3,
-                WARN_MARGIN_M * 1e3
-            ));
-        }
-        out.push(MarkerResidual {
+        let warning = measured
+            .or(smoothed)
+            .filter(|d| d.rms_m > nz.unwrap_or(0.0) + WARN_MARGIN_M)
+            .map(|d| {
+                format!(
+                    "the fitted {l} marker is {:.1} mm RMS (max {:.1} mm) from the measured one, beyond its own noise ({:.1} mm) by more than {:.0} mm: the rig's bones or offsets do not fit this marker",
+                    d.rms_m * 1e3,
+                    d.max_m * 1e3,
+                    nz.unwrap_or(0.0) * 1e3,
+                    WARN_MARGIN_M * 1e3
+                )
+            });
+        let r = MarkerResidual {
             landmark: l,
             kind: "joint",
             measured,
@@ -152,22 +201,24 @@ pub fn marker_residuals(
             joint_to_marker: Distances::of(joint),
             offset_m: Some(off.into()),
             noise_m: nz,
-        });
+        };
+        (r, warning)
     }
-    for m in &rig.markers {
-        let (Some(l), Some(fname)) = (base_landmark(&m.landmark), m.on.strip_prefix("feather:"))
-        else {
-            continue;
-        };
-        let Some(k) = rig.feathers.iter().position(|f| f.name == fname) else {
-            continue;
-        };
-        if markers.count(l) == 0 || out.iter().any(|r: &MarkerResidual| r.landmark == l) {
-            continue;
-        }
+
+    /// The residuals of the marker `l` on the rig's feather `k`, whose tips per frame are
+    /// `feathers`.
+    fn feather(
+        &self,
+        rig: &Rig,
+        l: &'static str,
+        k: usize,
+        feathers: &[Option<Vec<V3>>],
+        noise: Option<f64>,
+    ) -> MarkerResidual {
+        let markers = self.markers;
         let fe = &rig.feathers[k];
         let mut d = Vec::new();
-        for (f, fr) in frames.iter().enumerate() {
+        for (f, fr) in self.frames.iter().enumerate() {
             let (Some(p), Some(tips), Some(mk)) = (fr.pose, &feathers[f], markers.get(l, f)) else {
                 continue;
             };
@@ -178,8 +229,8 @@ pub fn marker_residuals(
                 markers.provenance(l, f),
             ));
         }
-        let (measured, smoothed, filled) = split(d);
-        out.push(MarkerResidual {
+        let (measured, smoothed, filled) = by_provenance(d);
+        MarkerResidual {
             landmark: l,
             kind: "feather",
             measured,
@@ -187,8 +238,19 @@ pub fn marker_residuals(
             filled,
             joint_to_marker: None,
             offset_m: None,
-            noise_m: noise(l),
-        });
+            noise_m: noise,
+        }
     }
-    (out, warnings)
+}
+
+/// Distances apart by their samples' provenance: measured, smoothed, filled.
+fn by_provenance(
+    d: Vec<(f64, Provenance)>,
+) -> (Option<Distances>, Option<Distances>, Option<Distances>) {
+    let of = |p: Provenance| Distances::of(d.iter().filter(|x| x.1 == p).map(|x| x.0).collect());
+    (
+        of(Provenance::Measured),
+        of(Provenance::Smoothed),
+        of(Provenance::Filled),
+    )
 }

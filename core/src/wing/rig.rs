@@ -8,23 +8,15 @@ use std::path::Path;
 use serde::Deserialize;
 
 use crate::error::{Error, Result};
+use crate::wing::landmark::{ELBOW, LANDMARKS, MANUS, SHOULDER, WRIST, base_landmark};
 
-/// The marker landmarks wingfit knows, spelled exactly so. A dorsal duplicate ends in `_dorsal`.
-pub const LANDMARKS: [&str; 11] = [
-    "p9_tip", "p9_mid", "p4_tip", "p4_mid", "s2_tip", "manus", "wrist", "elbow", "shoulder", "hip",
-    "ankle",
-];
-
-/// The landmark a name refers to, with a dorsal duplicate folded onto its ventral twin.
-pub fn base_landmark(name: &str) -> Option<&'static str> {
-    let base = name.strip_suffix("_dorsal").unwrap_or(name);
-    LANDMARKS.iter().copied().find(|l| *l == base)
-}
-
+/// Which wing: the bird's right or left (`right` / `left` in TOML and report.json).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Side {
+    /// The bird's right wing: it extends along the body's -left axis.
     Right,
+    /// The bird's left wing: it extends along the body's left axis.
     Left,
 }
 
@@ -38,6 +30,7 @@ impl Side {
         }
     }
 
+    /// The other side.
     pub fn mirrored(self) -> Side {
         match self {
             Side::Right => Side::Left,
@@ -46,54 +39,68 @@ impl Side {
     }
 }
 
+/// A bone of the wing's chain, proximal to distal (lowercase in TOML and report.json).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BoneName {
+    /// Shoulder to elbow.
     Humerus,
+    /// Elbow to wrist (radius and ulna).
     Forearm,
+    /// Wrist to manus tip.
     Manus,
 }
 
 impl BoneName {
+    /// Every bone, proximal to distal: the order of `[f64; 3]` bone lengths throughout the fit.
     pub const ALL: [BoneName; 3] = [BoneName::Humerus, BoneName::Forearm, BoneName::Manus];
 
+    /// The bone's name as the rig file and report.json spell it.
     pub fn as_str(self) -> &'static str {
         match self {
             BoneName::Humerus => "humerus",
             BoneName::Forearm => "forearm",
-            BoneName::Manus => "manus",
+            BoneName::Manus => MANUS,
         }
     }
 
     /// The landmarks at the bone's proximal and distal ends.
     pub fn ends(self) -> (&'static str, &'static str) {
         match self {
-            BoneName::Humerus => ("shoulder", "elbow"),
-            BoneName::Forearm => ("elbow", "wrist"),
-            BoneName::Manus => ("wrist", "manus"),
+            BoneName::Humerus => (SHOULDER, ELBOW),
+            BoneName::Forearm => (ELBOW, WRIST),
+            BoneName::Manus => (WRIST, MANUS),
         }
     }
 }
 
+/// One bone of the rig (`[bones.<name>]`).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Bone {
     /// Metres. With `estimate = true` the fit measures the length from the data and this is only
     /// the nominal value (used by `wingfit synth` and to flag implausible estimates).
     pub length: f64,
+    /// Measure the length from the data (the median joint-marker distance) instead of using
+    /// `length`; false when absent.
     #[serde(default)]
     pub estimate: bool,
 }
 
+/// The rig's three bones (`[bones]`).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Bones {
+    /// `[bones.humerus]`: shoulder to elbow.
     pub humerus: Bone,
+    /// `[bones.forearm]`: elbow to wrist.
     pub forearm: Bone,
+    /// `[bones.manus]`: wrist to manus tip.
     pub manus: Bone,
 }
 
 impl Bones {
+    /// The bone by name.
     pub fn get(&self, b: BoneName) -> &Bone {
         match b {
             BoneName::Humerus => &self.humerus,
@@ -117,9 +124,11 @@ pub struct Limits {
     pub wrist: [f64; 2],
 }
 
+/// A flight feather (`[[feathers]]`): a rod of fixed length from its insertion on a bone.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Feather {
+    /// Its name, unique in the rig: markers refer to it as `feather:<name>`.
     pub name: String,
     /// Quill to tip, metres.
     pub length: f64,
@@ -129,6 +138,7 @@ pub struct Feather {
     pub at: f64,
 }
 
+/// How the interremigial curve is built and the feathers aimed along it (`curve.kind`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum CurveKind {
@@ -145,6 +155,7 @@ pub enum CurveKind {
     Control,
 }
 
+/// The interremigial curve that aims the feathers (`[curve]`).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Curve {
@@ -154,6 +165,7 @@ pub struct Curve {
     /// `control`: the study's curve with the targets spread evenly, marked or not.
     #[serde(default)]
     pub kind: CurveKind,
+    /// The NURBS degree, at least 1 and less than the number of control landmarks.
     pub degree: usize,
     /// Control landmarks in order; `shoulder_point` is the point near the shoulder.
     pub control: Vec<String>,
@@ -165,9 +177,11 @@ pub struct Curve {
     pub targets: [f64; 2],
 }
 
+/// A marker on the bird (`[[markers]]`): which landmark it is and what it is glued to.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Marker {
+    /// One of `LANDMARKS`, or one of them ending in `_dorsal` for a dorsal duplicate.
     pub landmark: String,
     /// What the marker is glued to: a bone name, `body`, or `feather:<name>`.
     pub on: String,
@@ -194,7 +208,9 @@ pub struct Marker {
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(untagged)]
 pub enum Offset {
+    /// A distance towards the ventral side, metres (negative: dorsal).
     Ventral(f64),
+    /// `[x, y, z]` in the bone's frame or the body axes, right wing, metres.
     Vector([f64; 3]),
 }
 
@@ -229,31 +245,39 @@ impl Marker {
     pub fn placement(&self) -> Option<Placement> {
         let l = base_landmark(&self.landmark)?;
         if self.on == "body" {
-            return (l == "shoulder").then_some(Placement::Body);
+            return (l == SHOULDER).then_some(Placement::Body);
         }
         let bone = BoneName::ALL.into_iter().find(|b| b.as_str() == self.on)?;
         let at = self.at.or(match (l, bone) {
-            ("elbow", BoneName::Humerus) | ("wrist", BoneName::Forearm) => Some(1.0),
-            ("manus", BoneName::Manus) => Some(1.0),
-            ("elbow", BoneName::Forearm)
-            | ("wrist", BoneName::Manus)
-            | ("shoulder", BoneName::Humerus) => Some(0.0),
+            (ELBOW, BoneName::Humerus) | (WRIST, BoneName::Forearm) => Some(1.0),
+            (MANUS, BoneName::Manus) => Some(1.0),
+            (ELBOW, BoneName::Forearm)
+            | (WRIST, BoneName::Manus)
+            | (SHOULDER, BoneName::Humerus) => Some(0.0),
             _ => None,
         })?;
         Some(Placement::Bone(bone, at))
     }
 }
 
+/// A wing rig as read from its TOML file: see rigs/README.md for the schema. Geometry is metres,
+/// angles degrees. Build it with `Rig::load`, which also validates it.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Rig {
+    /// Free text.
     pub name: String,
+    /// The wing the geometry describes; a session's `mirror = true` fits the other one.
     pub side: Side,
+    /// Nominal bone lengths, and which to measure from the data.
     pub bones: Bones,
+    /// Joint limits, degrees.
     pub limits: Limits,
     /// Distal to proximal: the first feather aims at the start of the curve's target segment.
     pub feathers: Vec<Feather>,
+    /// The interremigial curve that aims the feathers.
     pub curve: Curve,
+    /// The markers, in file order (errors and lsq's offsets refer to them by that index).
     pub markers: Vec<Marker>,
     /// Optional OBJ meshes for the exports, drawn along each element's +Y axis.
     #[serde(default)]
@@ -273,11 +297,14 @@ fn default_shoulder_offset() -> [f64; 3] {
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Meshes {
+    /// The mesh drawn for every bone.
     pub bone: Option<String>,
+    /// The mesh drawn for every feather.
     pub feather: Option<String>,
 }
 
 impl Meshes {
+    /// The mesh files given, bone first, as written (relative to the rig file).
     pub fn files(&self) -> impl Iterator<Item = &str> {
         self.bone.iter().chain(&self.feather).map(String::as_str)
     }
@@ -287,6 +314,10 @@ impl Meshes {
 pub const SHOULDER_POINT: &str = "shoulder_point";
 
 impl Rig {
+    /// Reads and validates a rig file. Errs, naming the file, when it cannot be read, is not
+    /// valid TOML for a rig (with the line; unknown keys included), or fails a check: an
+    /// implausible length, an unknown landmark or bone, a curve with too few control points, a
+    /// mesh path outside the rig's folder (each naming the field, and for a marker its line).
     pub fn load(path: &Path) -> Result<Rig> {
         let text = crate::formats::read_text(path)?;
         let rig: Rig = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
@@ -294,20 +325,39 @@ impl Rig {
         Ok(rig)
     }
 
+    /// Checks what serde cannot: plausible numbers, known landmarks and bones, safe mesh paths.
+    /// The first problem found is the error, naming the file, the field and (for a marker) the
+    /// `[[markers]]` table's line in `text`.
     fn validate(&self, path: &Path, text: &str) -> Result<()> {
-        let bad = |field: &str, msg: String| Error::parse(path, None, Some(field), msg);
+        self.validate_bones(path)?;
+        self.validate_feathers(path)?;
+        self.validate_curve(path)?;
+        self.validate_meshes(path)?;
+        for (i, m) in self.markers.iter().enumerate() {
+            self.validate_marker(path, text, i, m)?;
+        }
+        Ok(())
+    }
+
+    fn validate_bones(&self, path: &Path) -> Result<()> {
         for b in BoneName::ALL {
             let l = self.bones.get(b).length;
             if !(l > 0.0 && l < 1.0) {
-                return Err(bad(
+                return Err(bad_field(
+                    path,
                     &format!("bones.{}.length", b.as_str()),
                     format!("{l} m is not a plausible bone length"),
                 ));
             }
         }
+        Ok(())
+    }
+
+    fn validate_feathers(&self, path: &Path) -> Result<()> {
         for (i, f) in self.feathers.iter().enumerate() {
             if !(0.0..2.0).contains(&f.length) || f.length == 0.0 || !(0.0..=1.0).contains(&f.at) {
-                return Err(bad(
+                return Err(bad_field(
+                    path,
                     &format!("feathers[{i}]"),
                     format!(
                         "feather `{}` needs 0 < length < 2 m and 0 <= at <= 1",
@@ -316,18 +366,28 @@ impl Rig {
                 ));
             }
             if f.bone == BoneName::Humerus {
-                return Err(bad(
+                return Err(bad_field(
+                    path,
                     &format!("feathers[{i}].bone"),
                     "flight feathers insert on the forearm or the manus".into(),
                 ));
             }
         }
         if self.feathers.is_empty() {
-            return Err(bad("feathers", "a rig needs at least one feather".into()));
+            return Err(bad_field(
+                path,
+                "feathers",
+                "a rig needs at least one feather".into(),
+            ));
         }
+        Ok(())
+    }
+
+    fn validate_curve(&self, path: &Path) -> Result<()> {
         let c = &self.curve;
         if c.degree < 1 || c.control.len() <= c.degree {
-            return Err(bad(
+            return Err(bad_field(
+                path,
                 "curve",
                 format!(
                     "a degree-{} curve needs more than {} control points",
@@ -337,7 +397,8 @@ impl Rig {
         }
         for name in &c.control {
             if name != SHOULDER_POINT && base_landmark(name).is_none() {
-                return Err(bad(
+                return Err(bad_field(
+                    path,
                     "curve.control",
                     format!(
                         "unknown landmark `{name}` (known: {}, {SHOULDER_POINT})",
@@ -347,89 +408,107 @@ impl Rig {
             }
         }
         if !(0.0 <= c.targets[0] && c.targets[0] < c.targets[1] && c.targets[1] <= 1.0) {
-            return Err(bad("curve.targets", "needs 0 <= start < end <= 1".into()));
+            return Err(bad_field(
+                path,
+                "curve.targets",
+                "needs 0 <= start < end <= 1".into(),
+            ));
         }
+        Ok(())
+    }
+
+    fn validate_meshes(&self, path: &Path) -> Result<()> {
         for f in self.meshes.files() {
             let p = Path::new(f);
             if p.is_absolute()
                 || p.components()
                     .any(|c| matches!(c, std::path::Component::ParentDir))
             {
-                return Err(bad(
+                return Err(bad_field(
+                    path,
                     "meshes",
                     format!("`{f}`: a mesh path must be relative and inside the rig's folder"),
-                ));
-            }
-        }
-        for (i, m) in self.markers.iter().enumerate() {
-            let line = array_table_line(text, "markers", i);
-            let bad = |field: &str, msg: String| {
-                Error::parse(path, line, Some(&format!("markers[{i}].{field}")), msg)
-            };
-            if base_landmark(&m.landmark).is_none() {
-                return Err(bad(
-                    "landmark",
-                    format!(
-                        "unknown landmark `{}` (known: {})",
-                        m.landmark,
-                        LANDMARKS.join(", ")
-                    ),
-                ));
-            }
-            let bone = BoneName::ALL.iter().any(|b| b.as_str() == m.on);
-            let ok = m.on == "body"
-                || bone
-                || m.on
-                    .strip_prefix("feather:")
-                    .is_some_and(|f| self.feathers.iter().any(|x| x.name == f));
-            if !ok {
-                return Err(bad(
-                    "on",
-                    format!(
-                        "`{}` is not a bone (humerus, forearm, manus), `body` or `feather:<name>` of this rig",
-                        m.on
-                    ),
-                ));
-            }
-            if let Some(at) = m.at
-                && !(bone && (0.0..=1.0).contains(&at))
-            {
-                return Err(bad(
-                    "at",
-                    format!("{at}: `at` is a fraction 0..1 along a bone, for markers on a bone"),
-                ));
-            }
-            if bone && m.placement().is_none() {
-                return Err(bad(
-                    "at",
-                    format!(
-                        "`{}` on the {} has no default place: give `at`, the fraction along the bone",
-                        m.landmark, m.on
-                    ),
-                ));
-            }
-            if let Some(sd) = m.offset_sd
-                && !(sd > 0.0 && sd < 0.05)
-            {
-                return Err(bad(
-                    "offset_sd",
-                    format!("{sd}: an SD is over 0 and under 0.05 m"),
-                ));
-            }
-            let v = m.offset.vector();
-            if !(v.iter().all(|x| x.is_finite()) && v.norm() < 0.05) {
-                return Err(bad(
-                    "offset",
-                    "a marker's offset is a finite distance under 0.05 m".into(),
                 ));
             }
         }
         Ok(())
     }
 
+    /// The `i`th `[[markers]]` table: its landmark, what it rides on, and its numbers.
+    fn validate_marker(&self, path: &Path, text: &str, i: usize, m: &Marker) -> Result<()> {
+        let line = array_table_line(text, "markers", i);
+        let bad = |field: &str, msg: String| {
+            Error::parse(path, line, Some(&format!("markers[{i}].{field}")), msg)
+        };
+        if base_landmark(&m.landmark).is_none() {
+            return Err(bad(
+                "landmark",
+                format!(
+                    "unknown landmark `{}` (known: {})",
+                    m.landmark,
+                    LANDMARKS.join(", ")
+                ),
+            ));
+        }
+        let bone = BoneName::ALL.iter().any(|b| b.as_str() == m.on);
+        let ok = m.on == "body"
+            || bone
+            || m.on
+                .strip_prefix("feather:")
+                .is_some_and(|f| self.feathers.iter().any(|x| x.name == f));
+        if !ok {
+            return Err(bad(
+                "on",
+                format!(
+                    "`{}` is not a bone (humerus, forearm, manus), `body` or `feather:<name>` of this rig",
+                    m.on
+                ),
+            ));
+        }
+        if let Some(at) = m.at
+            && !(bone && (0.0..=1.0).contains(&at))
+        {
+            return Err(bad(
+                "at",
+                format!("{at}: `at` is a fraction 0..1 along a bone, for markers on a bone"),
+            ));
+        }
+        if bone && m.placement().is_none() {
+            return Err(bad(
+                "at",
+                format!(
+                    "`{}` on the {} has no default place: give `at`, the fraction along the bone",
+                    m.landmark, m.on
+                ),
+            ));
+        }
+        if let Some(sd) = m.offset_sd
+            && !(sd > 0.0 && sd < 0.05)
+        {
+            return Err(bad(
+                "offset_sd",
+                format!("{sd}: an SD is over 0 and under 0.05 m"),
+            ));
+        }
+        let v = m.offset.vector();
+        if !(v.iter().all(|x| x.is_finite()) && v.norm() < 0.05) {
+            return Err(bad(
+                "offset",
+                "a marker's offset is a finite distance under 0.05 m".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The feather of that name, or None when the rig has none.
     pub fn feather(&self, name: &str) -> Option<&Feather> {
         self.feathers.iter().find(|f| f.name == name)
     }
+}
+
+/// A rig error in `field` of the file, without a line.
+fn bad_field(path: &Path, field: &str, msg: String) -> Error {
+    Error::parse(path, None, Some(field), msg)
 }
 
 /// A TOML error with its line: toml reports a byte span, editors count lines.

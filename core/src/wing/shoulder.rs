@@ -11,6 +11,7 @@ use crate::error::{Error, Result};
 use crate::wing::MIN_FRAMES;
 use crate::wing::body::BodyFrame;
 use crate::wing::bones::BoneReport;
+use crate::wing::landmark::{ELBOW, SHOULDER};
 use crate::wing::markers::Markers;
 use crate::wing::pose::{ShoulderModel, fit_sphere};
 use crate::wing::rig::Side;
@@ -21,11 +22,15 @@ use crate::wing::rig::Side;
 pub struct ShoulderCheck {
     /// Forward, left, up from the body reference, metres.
     pub centre: [f64; 3],
+    /// The sphere's radius: the elbow marker's distance from the centre, metres.
     pub radius_m: f64,
+    /// RMS distance of the elbow path from the sphere, metres.
     pub rms_m: f64,
     /// The shoulder-elbow marker distance's median, metres.
     pub humerus_markers_m: f64,
+    /// Whether the centre places the shoulder: its radius is within 10% of the humerus.
     pub used: bool,
+    /// Why it is used or not, as report.json says it.
     pub reason: String,
 }
 
@@ -41,21 +46,31 @@ pub struct ShoulderOffset {
     /// the elbow marker's slide is correlated in time, and letting the rest of the fit move the
     /// centre along its weak axis made it worse on the independent synthetic birds.
     pub sd_m: [f64; 3],
+    /// The sphere's radius: the elbow marker's distance from the joint, metres.
     pub radius_m: f64,
+    /// RMS distance of the elbow marker's path from the sphere, metres.
     pub rms_m: f64,
+    /// Frames the sphere was fitted to: both markers present and neither gap-filled.
     pub frames: usize,
+    /// Whether the fit takes the offset: the radius agrees with the humerus (within 10%), the
+    /// centre is within half a humerus of the marker, and the path keeps to its sphere (5% of a
+    /// humerus RMS).
     pub used: bool,
+    /// Why it is used or not, as report.json says it.
     pub reason: String,
 }
 
+/// The shoulder joint's place from its marker, fitted as `ShoulderOffset` says; `humerus` is the
+/// humerus the markers measure, metres. None with fewer than `MIN_FRAMES` frames that have both
+/// markers measured, or when the elbow's path fits no sphere.
 pub fn shoulder_offset(
     markers: &Markers,
     body: &BodyFrame,
     side: Side,
     humerus: f64,
 ) -> Option<ShoulderOffset> {
-    let (e, ep) = markers.series("elbow");
-    let (s, sp) = markers.series("shoulder");
+    let (e, ep) = markers.series(ELBOW);
+    let (s, sp) = markers.series(SHOULDER);
     let local: Vec<V3> = (0..markers.n_frames)
         .filter(|&f| {
             ep.get(f) != Some(&Provenance::Filled) && sp.get(f) != Some(&Provenance::Filled)
@@ -128,12 +143,12 @@ pub fn shoulder_model(
     humerus: f64,
     warnings: &mut Vec<String>,
 ) -> Result<(ShoulderModel, Option<ShoulderCheck>)> {
-    let has_marker = markers.count("shoulder") > 0;
-    if has_marker && bones.reliable("shoulder") {
+    let has_marker = markers.count(SHOULDER) > 0;
+    if has_marker && bones.reliable(SHOULDER) {
         return Ok((ShoulderModel::Marker, None));
     }
     let path: Vec<V3> = (0..markers.n_frames)
-        .filter_map(|f| markers.get("elbow", f).map(|e| body.frozen(&e, f)))
+        .filter_map(|f| markers.get(ELBOW, f).map(|e| body.frozen(&e, f)))
         .collect();
     let sphere = fit_sphere(&path);
     let check = sphere.map(|(c, r, rms)| {

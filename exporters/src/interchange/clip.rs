@@ -10,28 +10,38 @@
 //! - `looping`: one wingbeat, start to end, with the drift between its first and last pose spread
 //!   linearly over the cycle so that the last key equals the first.
 
+use glam::DQuat;
 use nalgebra::{Quaternion, UnitQuaternion};
 use wingfit_core::V3;
 
 use crate::scene::skeleton::Skeleton;
 
+/// What to export of a take: its key rate, speed, keyframe reduction, one looping wingbeat, and
+/// whether the markers and cameras come along. The default is the whole take, keyed on every
+/// fitted frame at the capture rate.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ClipOptions {
     /// Keys per second of the clip's own time (after `time_scale`).
     pub fps: Option<f64>,
     /// Slow motion: the clip lasts this many times the capture (1 when `None`).
     pub time_scale: Option<f64>,
-    /// Millimetres and degrees.
+    /// Keyframe reduction's bound: millimetres for positions and degrees for rotations, against
+    /// every full-rate sample. None keeps every key.
     pub max_error: Option<f64>,
-    /// (first frame, last frame) of the wingbeat to loop.
+    /// (first frame, last frame) of the wingbeat to loop, capture frames, both included; the
+    /// clip's time 0 is the first.
     pub looping: Option<(usize, usize)>,
     /// Only the wing (skeleton and its meshes): no markers, marker mesh or cameras.
     pub clip_only: bool,
 }
 
+/// A channel's keyed values, one per key time.
 #[derive(Debug, Clone)]
 pub enum Values {
+    /// Positions, metres, in the skeleton's axes: a joint's translation relative to its parent,
+    /// or a marker's position.
     Translation(Vec<V3>),
+    /// A joint's rotation relative to its parent, each key in the hemisphere of the one before.
     Rotation(Vec<UnitQuaternion<f64>>),
 }
 
@@ -44,28 +54,38 @@ impl Values {
     }
 }
 
+/// One animated property of one joint or marker, with its own key times.
 #[derive(Debug, Clone)]
 pub struct Channel {
-    /// Joint index, or marker index past the joints (see `Target`).
+    /// The joint or marker it animates.
     pub target: Target,
+    /// Key times, seconds of the clip's own time (after `time_scale`), increasing.
     pub times: Vec<f64>,
+    /// The values at `times`, as many.
     pub values: Values,
 }
 
+/// What a channel animates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Target {
+    /// A skeleton joint, by its index in `Skeleton::joints`.
     Joint(usize),
+    /// A marker, by its index in the marker tracks given to `channels`.
     Marker(usize),
 }
 
+fn dquat(q: &UnitQuaternion<f64>) -> DQuat {
+    let c = q.coords;
+    DQuat::from_xyzw(c.x, c.y, c.z, c.w)
+}
+
+fn unit_quaternion(q: DQuat) -> UnitQuaternion<f64> {
+    UnitQuaternion::new_unchecked(Quaternion::new(q.w, q.x, q.y, q.z))
+}
+
+/// glam's slerp, which takes the short way round, as glTF players do.
 fn slerp(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, s: f64) -> UnitQuaternion<f64> {
-    // Take the short way round, as glTF players do.
-    let b = if a.coords.dot(&b.coords) < 0.0 {
-        UnitQuaternion::new_unchecked(-b.into_inner())
-    } else {
-        *b
-    };
-    a.try_slerp(&b, s, 1e-12).unwrap_or(b)
+    unit_quaternion(dquat(a).slerp(dquat(b), s))
 }
 
 /// Value of a channel at time t, interpolated as a LINEAR glTF sampler plays it.
@@ -128,7 +148,12 @@ fn reduce(times: &[f64], v: &Values, tol: f64) -> Vec<usize> {
     (0..n).filter(|&i| keep[i]).collect()
 }
 
-/// Builds the clip's channels from the skeleton's fitted frames and the markers.
+/// Builds the clip's channels from the skeleton's fitted frames and the markers: per joint a
+/// translation and a rotation channel (relative to its parent), then one translation channel per
+/// marker that is present in the clip. `markers` are tracks over the take's frames in the
+/// skeleton's axes (None where absent) and `fps` the capture rate; keys fall on fitted frames
+/// (markers: on frames where present) unless `opts.fps` resamples. A joint channel that never
+/// changes has one key.
 pub fn channels(
     sk: &Skeleton,
     markers: &[Vec<Option<V3>>],
@@ -139,32 +164,10 @@ pub fn channels(
         .filter(|&f| sk.frames[f].is_some() && opts.looping.is_none_or(|(a, b)| f >= a && f <= b))
         .collect();
     let t0 = opts.looping.map_or(0.0, |(a, _)| a as f64 / fps);
+    let times: Vec<f64> = frames.iter().map(|&f| f as f64 / fps - t0).collect();
     let mut out = Vec::new();
     for j in 0..sk.joints.len() {
-        let times: Vec<f64> = frames.iter().map(|&f| f as f64 / fps - t0).collect();
-        let locals: Vec<_> = frames
-            .iter()
-            .filter_map(|&f| sk.frames[f].as_ref().map(|g| sk.local(g, j)))
-            .collect();
-        out.push(Channel {
-            target: Target::Joint(j),
-            times: times.clone(),
-            values: Values::Translation(locals.iter().map(|l| l.translation.vector).collect()),
-        });
-        // Each key in the hemisphere of the one before: q and -q are one rotation, but a player
-        // or an importer that interpolates the components (Blender's f-curves) swings through
-        // every orientation between them.
-        let mut rotations: Vec<UnitQuaternion<f64>> = locals.iter().map(|l| l.rotation).collect();
-        for i in 1..rotations.len() {
-            if rotations[i].coords.dot(&rotations[i - 1].coords) < 0.0 {
-                rotations[i] = UnitQuaternion::new_unchecked(-rotations[i].into_inner());
-            }
-        }
-        out.push(Channel {
-            target: Target::Joint(j),
-            times,
-            values: Values::Rotation(rotations),
-        });
+        out.extend(joint_channels(sk, j, &frames, &times));
     }
     for (m, track) in markers.iter().enumerate() {
         let present: Vec<usize> = (0..track.len())
@@ -223,6 +226,36 @@ pub fn channels(
     out
 }
 
+/// Joint j's translation and rotation channels relative to its parent, keyed on `frames` (fitted
+/// frames of the skeleton) at `times`.
+fn joint_channels(sk: &Skeleton, j: usize, frames: &[usize], times: &[f64]) -> [Channel; 2] {
+    let locals: Vec<_> = frames
+        .iter()
+        .filter_map(|&f| sk.frames[f].as_ref().map(|g| sk.local(g, j)))
+        .collect();
+    // Each key in the hemisphere of the one before: q and -q are one rotation, but a player
+    // or an importer that interpolates the components (Blender's f-curves) swings through
+    // every orientation between them.
+    let mut rotations: Vec<UnitQuaternion<f64>> = locals.iter().map(|l| l.rotation).collect();
+    for i in 1..rotations.len() {
+        if rotations[i].coords.dot(&rotations[i - 1].coords) < 0.0 {
+            rotations[i] = UnitQuaternion::new_unchecked(-rotations[i].into_inner());
+        }
+    }
+    [
+        Channel {
+            target: Target::Joint(j),
+            times: times.to_vec(),
+            values: Values::Translation(locals.iter().map(|l| l.translation.vector).collect()),
+        },
+        Channel {
+            target: Target::Joint(j),
+            times: times.to_vec(),
+            values: Values::Rotation(rotations),
+        },
+    ]
+}
+
 /// Spreads the difference between the last and the first value over the cycle.
 fn close_loop(c: &mut Channel) {
     let n = c.times.len();
@@ -242,14 +275,11 @@ fn close_loop(c: &mut Channel) {
             // The drift the short way round; a cycle whose keys came back to -q0 (one rotation,
             // the other sign) ends on -q0, and its last key is turned to q0's sign so that the
             // loop closes to the component.
-            let last = if q[0].coords.dot(&q[n - 1].coords) < 0.0 {
-                UnitQuaternion::new_unchecked(-q[n - 1].into_inner())
-            } else {
-                q[n - 1]
-            };
-            let drift = q[0] * last.inverse();
+            let (first, last) = (dquat(&q[0]), dquat(&q[n - 1]));
+            let last = if first.dot(last) < 0.0 { -last } else { last };
+            let drift = first * last.inverse();
             for (i, v) in q.iter_mut().enumerate() {
-                *v = slerp(&UnitQuaternion::identity(), &drift, s(c.times[i])) * *v;
+                *v = unit_quaternion(DQuat::IDENTITY.slerp(drift, s(c.times[i])) * dquat(v));
             }
             if q[0].coords.dot(&q[n - 1].coords) < 0.0 {
                 q[n - 1] = UnitQuaternion::new_unchecked(-q[n - 1].into_inner());

@@ -11,6 +11,7 @@ use json::{Accessor, Index, Node};
 use nalgebra::Matrix4;
 use serde_json::json;
 use wingfit_core::V3;
+use wingfit_core::capture::Provenance;
 
 use crate::interchange::clip::{self, ClipOptions};
 use crate::scene::fitdir::FitDir;
@@ -220,9 +221,10 @@ fn skinned_mesh(b: &mut Builder, name: &str, m: &RigidMesh) -> Index<json::Mesh>
     })
 }
 
-/// The document and its binary chunk.
+/// The document and its binary chunk: the joints' nodes, the skinned meshes, the marker empties,
+/// the animation, the cameras and the scene, pushed in that order (the order of the nodes,
+/// accessors and buffer views in the file).
 fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Root, Vec<u8>)> {
-    use json::accessor::Type as T;
     let mut b = Builder {
         root: json::Root {
             asset: json::Asset {
@@ -233,8 +235,40 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         },
         bin: Bin::default(),
     };
+    joint_nodes(&mut b, sk);
+    let mesh_nodes = skinned_meshes(&mut b, fit, sk, opts);
+    let empties = marker_empties(&mut b, fit, opts);
+    let animation = animation(&mut b, fit, sk, opts, &empties);
+    let markers_node = (!opts.clip_only).then(|| {
+        b.root.push(Node {
+            name: Some("markers".into()),
+            children: Some(empties.nodes),
+            ..Default::default()
+        })
+    });
+    b.root.push(animation);
+    let camera_nodes = cameras(&mut b, fit, opts);
+    let scene = b.root.push(json::Scene {
+        extensions: None,
+        extras: scene_extras(fit, sk, opts),
+        name: Some("wingfit".into()),
+        nodes: [
+            vec![Index::new(0)],
+            mesh_nodes,
+            markers_node.into_iter().collect(),
+            camera_nodes,
+        ]
+        .concat(),
+    });
+    b.root.scene = Some(scene);
+    b.bin.align(4);
+    Ok((b.root, b.bin.data))
+}
+
+/// The joints' nodes, node j for joint j, parents before children, with the rest pose as their
+/// local transforms.
+fn joint_nodes(b: &mut Builder, sk: &Skeleton) {
     let nj = sk.joints.len();
-    // Joint nodes, parents before children, with the rest pose as their local transforms.
     let mut nodes: Vec<Node> = (0..nj)
         .map(|j| {
             let l = sk.local(&sk.bind, j);
@@ -257,25 +291,64 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
     for n in nodes {
         b.root.push(n);
     }
+}
 
+/// The meshes, all skinned rigidly to the one skin, and their nodes: the bones, the feathers, the
+/// wing's surface and (unless the clip is only the wing) the marker mesh.
+fn skinned_meshes(
+    b: &mut Builder,
+    fit: &FitDir,
+    sk: &Skeleton,
+    opts: &ClipOptions,
+) -> Vec<Index<Node>> {
     // Bone and feather meshes, skinned rigidly: each vertex belongs to one joint with weight 1.
     // Two meshes, so that animators can hide the feathers.
     let rods: Vec<(&str, Index<json::Mesh>)> = [("wing bones", false), ("wing feathers", true)]
         .into_iter()
         .map(|(name, feathers)| {
             let m = RigidMesh::rods(fit, sk, |j| j.feather == feathers);
-            (name, skinned_mesh(&mut b, name, &m))
+            (name, skinned_mesh(b, name, &m))
         })
         .collect();
     // The study's marker mesh on the fitted markers, rigid on their joints like the rods: it
     // deforms with the one armature, and shows where the fit puts the markers the mesh joins.
     let markers = RigidMesh::markers(fit, sk);
-    let marker_mesh = (!markers.is_empty() && !opts.clip_only)
-        .then(|| skinned_mesh(&mut b, "marker mesh", &markers));
+    let marker_mesh =
+        (!markers.is_empty() && !opts.clip_only).then(|| skinned_mesh(b, "marker mesh", &markers));
     // The wing's surface, each vertex rigid on its joint: the surface the overlays draw as the
     // wing's silhouette, flat-shaded.
     let surface = RigidMesh::surface(fit, sk).unshared();
-    let surface_mesh = skinned_mesh(&mut b, "wing surface", &surface);
+    let surface_mesh = skinned_mesh(b, "wing surface", &surface);
+    let skin = skin(b, sk);
+    let mesh_node = |b: &mut Builder, name: &str, mesh, extras| {
+        b.root.push(Node {
+            name: Some(name.into()),
+            mesh: Some(mesh),
+            skin: Some(skin),
+            extras,
+            ..Default::default()
+        })
+    };
+    let mut nodes: Vec<Index<Node>> = rods
+        .into_iter()
+        .map(|(name, mesh)| mesh_node(b, name, mesh, Default::default()))
+        .collect();
+    nodes.push(mesh_node(
+        b,
+        "wing surface",
+        surface_mesh,
+        Default::default(),
+    ));
+    if let Some(m) = marker_mesh {
+        let e = extras(json!({ "vertices": marker_mesh::VERTICES, "placement": "fitted" }));
+        nodes.push(mesh_node(b, "marker mesh", m, e));
+    }
+    nodes
+}
+
+/// The skin: every joint, rooted at the root's node, with the rest pose's inverse bind matrices.
+fn skin(b: &mut Builder, sk: &Skeleton) -> Index<json::Skin> {
+    use json::accessor::Type as T;
     let ibm: Vec<f32> = sk
         .bind
         .iter()
@@ -285,42 +358,26 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         })
         .collect();
     let a_ibm = b.floats(&ibm, T::Mat4, None, false, "inverse bind matrices");
-    let skin = b.root.push(json::Skin {
+    b.root.push(json::Skin {
         extensions: None,
         extras: Default::default(),
         inverse_bind_matrices: Some(a_ibm),
-        joints: (0..nj as u32).map(Index::new).collect(),
+        joints: (0..sk.joints.len() as u32).map(Index::new).collect(),
         name: Some("wing".into()),
         skeleton: Some(Index::new(0)),
-    });
-    let mut mesh_nodes: Vec<Index<Node>> = rods
-        .into_iter()
-        .map(|(name, mesh)| {
-            b.root.push(Node {
-                name: Some(name.into()),
-                mesh: Some(mesh),
-                skin: Some(skin),
-                ..Default::default()
-            })
-        })
-        .collect();
-    mesh_nodes.push(b.root.push(Node {
-        name: Some("wing surface".into()),
-        mesh: Some(surface_mesh),
-        skin: Some(skin),
-        ..Default::default()
-    }));
-    if let Some(m) = marker_mesh {
-        mesh_nodes.push(b.root.push(Node {
-            name: Some("marker mesh".into()),
-            mesh: Some(m),
-            skin: Some(skin),
-            extras: extras(json!({ "vertices": marker_mesh::VERTICES, "placement": "fitted" })),
-            ..Default::default()
-        }));
-    }
+    })
+}
 
-    // Marker empties, keyed where the marker is present, and the animation of joints and markers.
+/// The marker empties: each landmark's track in glTF's axes (none for a clip of the wing only),
+/// the node of each landmark that has a sample, and those nodes in order.
+struct MarkerEmpties {
+    tracks: Vec<Vec<Option<V3>>>,
+    node: Vec<Option<Index<Node>>>,
+    nodes: Vec<Index<Node>>,
+}
+
+/// One empty per marker with a sample, at its first position, its provenance in extras.
+fn marker_empties(b: &mut Builder, fit: &FitDir, opts: &ClipOptions) -> MarkerEmpties {
     // A clip for an engine has neither markers nor cameras: only the wing.
     let names: Vec<&str> = if opts.clip_only {
         Vec::new()
@@ -338,8 +395,8 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
                 .collect()
         })
         .collect();
-    let mut marker_node = vec![None; names.len()];
-    let mut marker_nodes = Vec::new();
+    let mut node = vec![None; names.len()];
+    let mut nodes = Vec::new();
     for (k, l) in names.iter().enumerate() {
         let frames: Vec<usize> = (0..fit.markers.n_frames)
             .filter(|&f| tracks[k][f].is_some())
@@ -347,31 +404,54 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         let Some(first) = frames.first().and_then(|&f| tracks[k][f]) else {
             continue;
         };
-        // Provenance as runs of frames, [first, last, "measured" | "smoothed" | "filled"]: every
-        // keyed sample is covered, and a take of thousands of frames stays small.
-        let mut runs: Vec<(usize, usize, &str)> = Vec::new();
-        let provenance = fit.markers.series(l).1;
-        for &f in &frames {
-            let p = provenance[f].as_str();
-            match runs.last_mut() {
-                Some(r) if r.2 == p && r.1 + 1 == f => r.1 = f,
-                _ => runs.push((f, f, p)),
-            }
-        }
-        let node = b.root.push(Node {
+        let runs = provenance_runs(&frames, fit.markers.series(l).1);
+        let n = b.root.push(Node {
             name: Some(format!("marker {l}")),
             translation: Some(f3(first)),
             extras: extras(json!({ "landmark": l, "provenance_runs": runs })),
             ..Default::default()
         });
-        marker_node[k] = Some(node);
-        marker_nodes.push(node);
+        node[k] = Some(n);
+        nodes.push(n);
     }
+    MarkerEmpties {
+        tracks,
+        node,
+        nodes,
+    }
+}
+
+/// Provenance as runs of frames, [first, last, "measured" | "smoothed" | "filled"]: every keyed
+/// sample (`frames`, increasing) is covered, and a take of thousands of frames stays small.
+fn provenance_runs(
+    frames: &[usize],
+    provenance: &[Provenance],
+) -> Vec<(usize, usize, &'static str)> {
+    let mut runs: Vec<(usize, usize, &str)> = Vec::new();
+    for &f in frames {
+        let p = provenance[f].as_str();
+        match runs.last_mut() {
+            Some(r) if r.2 == p && r.1 + 1 == f => r.1 = f,
+            _ => runs.push((f, f, p)),
+        }
+    }
+    runs
+}
+
+/// The animation of the joints and the marker empties, one LINEAR sampler per channel of the
+/// clip; channels that share key times share one input accessor.
+fn animation(
+    b: &mut Builder,
+    fit: &FitDir,
+    sk: &Skeleton,
+    opts: &ClipOptions,
+    empties: &MarkerEmpties,
+) -> json::Animation {
+    use json::accessor::Type as T;
     let mut channels = Vec::new();
     let mut samplers = Vec::new();
-    // Channels that share key times share one input accessor.
     let mut inputs: Vec<(Vec<f64>, Index<Accessor>)> = Vec::new();
-    for c in clip::channels(sk, &tracks, fit.fps, opts) {
+    for c in clip::channels(sk, &empties.tracks, fit.fps, opts) {
         if c.times.is_empty() {
             continue;
         }
@@ -386,27 +466,12 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         };
         let node = match c.target {
             clip::Target::Joint(j) => Index::new(j as u32),
-            clip::Target::Marker(m) => match marker_node[m] {
+            clip::Target::Marker(m) => match empties.node[m] {
                 Some(n) => n,
                 None => continue,
             },
         };
-        let (path, output) = match &c.values {
-            clip::Values::Translation(v) => {
-                let data: Vec<f32> = v.iter().flat_map(|p| f3(*p)).collect();
-                (
-                    json::animation::Property::Translation,
-                    b.floats(&data, T::Vec3, None, false, ""),
-                )
-            }
-            clip::Values::Rotation(q) => {
-                let data: Vec<f32> = q.iter().flat_map(quat).collect();
-                (
-                    json::animation::Property::Rotation,
-                    b.floats(&data, T::Vec4, None, false, ""),
-                )
-            }
-        };
+        let (path, output) = channel_output(b, &c.values);
         samplers.push(json::animation::Sampler {
             extensions: None,
             extras: Default::default(),
@@ -426,28 +491,48 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
             extras: Default::default(),
         });
     }
-    let markers_node = (!opts.clip_only).then(|| {
-        b.root.push(Node {
-            name: Some("markers".into()),
-            children: Some(marker_nodes),
-            ..Default::default()
-        })
-    });
     let clip_name = if opts.looping.is_some() {
         "wingbeat loop"
     } else {
         "take"
     };
-    b.root.push(json::Animation {
+    json::Animation {
         extensions: None,
         extras: Default::default(),
         channels,
         name: Some(clip_name.into()),
         samplers,
-    });
+    }
+}
 
-    // The session's calibrated cameras. glTF's perspective camera has no principal point, so that
-    // goes into extras, with the image size; the fov and aspect ratio carry fx and fy.
+/// A channel's values as a sampler's output accessor, and the property they animate.
+fn channel_output(
+    b: &mut Builder,
+    values: &clip::Values,
+) -> (json::animation::Property, Index<Accessor>) {
+    use json::accessor::Type as T;
+    match values {
+        clip::Values::Translation(v) => {
+            let data: Vec<f32> = v.iter().flat_map(|p| f3(*p)).collect();
+            (
+                json::animation::Property::Translation,
+                b.floats(&data, T::Vec3, None, false, ""),
+            )
+        }
+        clip::Values::Rotation(q) => {
+            let data: Vec<f32> = q.iter().flat_map(quat).collect();
+            (
+                json::animation::Property::Rotation,
+                b.floats(&data, T::Vec4, None, false, ""),
+            )
+        }
+    }
+}
+
+/// The session's calibrated cameras and their nodes (none for a clip of the wing only). glTF's
+/// perspective camera has no principal point, so that goes into extras, with the image size; the
+/// fov and aspect ratio carry fx and fy.
+fn cameras(b: &mut Builder, fit: &FitDir, opts: &ClipOptions) -> Vec<Index<Node>> {
     let mut camera_nodes = Vec::new();
     for c in fit.cameras.iter().filter(|_| !opts.clip_only) {
         let (w, h) = (c.image_size[0] as f64, c.image_size[1] as f64);
@@ -480,6 +565,12 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
             ..Default::default()
         }));
     }
+    camera_nodes
+}
+
+/// The scene's extras: units, axes, source, rig, side, solver, rates, the clip's options, which
+/// frames were fitted, and each joint's status as runs of frames.
+fn scene_extras(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> json::Extras {
     let fitted_flags: Vec<bool> = sk.frames.iter().map(Option::is_some).collect();
     // A keyed pose says nothing of how it was found: these say which joints the markers placed
     // and which were carried across a gap or held (an unfitted manus tip rides on the forearm).
@@ -488,34 +579,22 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
         .into_iter()
         .map(|(name, runs)| (name.to_owned(), json!(runs)))
         .collect();
-    let scene = b.root.push(json::Scene {
-        extensions: None,
-        extras: extras(json!({
-            "units": "m",
-            "up": "+y (the capture's +z)",
-            "source": fit.path.display().to_string(),
-            "rig": fit.rig.name,
-            "side": crate::scene::fitdir::side_name(fit.side),
-            "solver": fit.solver,
-            "fps": fit.fps,
-            "clip": { "fps": opts.fps, "time_scale": opts.time_scale.unwrap_or(1.0), "clip_only": opts.clip_only, "max_error_mm_deg": opts.max_error, "loop_frames": opts.looping },
-            "fitted": fitted_flags,
-            "joint_status": joint_status,
-        })),
-        name: Some("wingfit".into()),
-        nodes: [
-            vec![Index::new(0)],
-            mesh_nodes,
-            markers_node.into_iter().collect(),
-            camera_nodes,
-        ]
-        .concat(),
-    });
-    b.root.scene = Some(scene);
-    b.bin.align(4);
-    Ok((b.root, b.bin.data))
+    extras(json!({
+        "units": "m",
+        "up": "+y (the capture's +z)",
+        "source": fit.path.display().to_string(),
+        "rig": fit.rig.name,
+        "side": crate::scene::fitdir::side_name(fit.side),
+        "solver": fit.solver,
+        "fps": fit.fps,
+        "clip": { "fps": opts.fps, "time_scale": opts.time_scale.unwrap_or(1.0), "clip_only": opts.clip_only, "max_error_mm_deg": opts.max_error, "loop_frames": opts.looping },
+        "fitted": fitted_flags,
+        "joint_status": joint_status,
+    }))
 }
 
+/// The fit as a binary glTF (.glb): the JSON chunk, padded with spaces to 4 bytes, then the
+/// binary chunk. Y up, metres; see the module's description for its content.
 pub fn to_glb(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<Vec<u8>> {
     let (mut root, bin) = document(fit, sk, opts)?;
     root.push(json::Buffer {

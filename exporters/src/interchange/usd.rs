@@ -47,44 +47,49 @@ fn joint_paths(sk: &Skeleton) -> Vec<String> {
     out
 }
 
-/// The face attributes of a triangle mesh.
+/// A formatting result as this module's: writing into a String fails only if a value's own
+/// formatting does.
+fn written(r: std::fmt::Result) -> Result<()> {
+    r.map_err(|_| Error::Invalid("formatting USDA".into()))
+}
+
 /// A mesh bound rigidly to the skeleton: vertex k follows joint `joints[k]` with weight 1.
 fn bound_mesh(w: &mut String, name: &str, m: &RigidMesh) -> Result<()> {
     let (pts, tris, joints) = (&m.points, &m.triangles, &m.joints);
-    let e = |r: std::fmt::Result| r.map_err(|_| Error::Invalid("formatting USDA".into()));
     let points: Vec<String> = pts.iter().map(|p| v3(*p)).collect();
     let ji: Vec<String> = joints.iter().map(|j| j.to_string()).collect();
     let weights = vec!["1"; ji.len()];
-    e(writeln!(
+    written(writeln!(
         w,
         "    def Mesh \"{name}\" (\n        prepend apiSchemas = [\"SkelBindingAPI\"]\n    )\n    {{"
     ))?;
-    e(writeln!(
+    written(writeln!(
         w,
         "        point3f[] points = [{}]",
         points.join(", ")
     ))?;
-    e(writeln!(w, "{}", triangle_faces(tris)))?;
-    e(writeln!(
+    written(writeln!(w, "{}", triangle_faces(tris)))?;
+    written(writeln!(
         w,
         "        uniform token subdivisionScheme = \"none\""
     ))?;
-    e(writeln!(
+    written(writeln!(
         w,
         "        int[] primvars:skel:jointIndices = [{}] (\n            elementSize = 1\n            interpolation = \"vertex\"\n        )",
         ji.join(", ")
     ))?;
-    e(writeln!(
+    written(writeln!(
         w,
         "        float[] primvars:skel:jointWeights = [{}] (\n            elementSize = 1\n            interpolation = \"vertex\"\n        )",
         weights.join(", ")
     ))?;
-    e(writeln!(
+    written(writeln!(
         w,
         "        matrix4d primvars:skel:geomBindTransform = ((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))\n        rel skel:skeleton = </Wing/Skeleton>\n    }}\n"
     ))
 }
 
+/// The face attributes of a triangle mesh.
 fn triangle_faces(tris: &[[usize; 3]]) -> String {
     let counts = vec!["3"; tris.len()];
     let idx: Vec<String> = tris.iter().flatten().map(|i| i.to_string()).collect();
@@ -100,6 +105,10 @@ fn tokens(v: &[String]) -> String {
     format!("[{}]", q.join(", "))
 }
 
+/// The fit as USDA text: the stage's metadata, then under the SkelRoot `/Wing` the Skeleton with
+/// its SkelAnimation, the bound rods and wing surface, the marker mesh, the cameras and the
+/// markers' points. Z up (the capture's axes; `sk` must be built with `Axes::ZUp`), metres, one
+/// time code per capture frame. Err when no frame was fitted.
 pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
     let n = fit.joints.len();
     let fitted: Vec<usize> = (0..n).filter(|&f| sk.frames[f].is_some()).collect();
@@ -107,23 +116,37 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         (Some(a), Some(b)) => (*a, *b),
         _ => return Err(Error::Invalid("no frame was fitted".into())),
     };
-    let paths = joint_paths(sk);
     let mut s = String::new();
     let w = &mut s;
-    let e = |r: std::fmt::Result| r.map_err(|_| Error::Invalid("formatting USDA".into()));
-    e(writeln!(
+    stage(w, fit, sk, (start, end))?;
+    skeleton(w, fit, sk, &fitted)?;
+    // Rods, bound rigidly: one joint per vertex with weight 1; the wing's surface (as the glTF and
+    // the overlays have it), its vertices rigid on their joints.
+    bound_mesh(w, "Rods", &RigidMesh::rods(fit, sk, |_| true))?;
+    bound_mesh(w, "WingSurface", &RigidMesh::surface(fit, sk))?;
+    marker_mesh(w, fit)?;
+    cameras(w, fit)?;
+    markers(w, fit)?;
+    Ok(s)
+}
+
+/// The stage's metadata (the fitted frames span `start..=end`) and the opening of the SkelRoot,
+/// with the units, the rig and which frames were fitted.
+fn stage(w: &mut String, fit: &FitDir, sk: &Skeleton, (start, end): (usize, usize)) -> Result<()> {
+    let n = fit.joints.len();
+    written(writeln!(
         w,
         "#usda 1.0\n(\n    defaultPrim = \"Wing\"\n    doc = \"wingfit: {} wing fitted with the {} solver, from {}\"",
         crate::scene::fitdir::side_name(fit.side),
         fit.solver,
         fit.path.display().to_string().replace('"', "'")
     ))?;
-    e(writeln!(
+    written(writeln!(
         w,
         "    upAxis = \"Z\"\n    metersPerUnit = 1\n    timeCodesPerSecond = {fps}\n    framesPerSecond = {fps}\n    startTimeCode = {start}\n    endTimeCode = {end}\n)\n",
         fps = fit.fps
     ))?;
-    e(writeln!(
+    written(writeln!(
         w,
         "def SkelRoot \"Wing\" (\n    prepend apiSchemas = [\"SkelBindingAPI\"]\n)\n{{\n    rel skel:skeleton = </Wing/Skeleton>\n    rel skel:animationSource = </Wing/Skeleton/Motion>\n    custom string wingfit:units = \"m\"\n    custom string wingfit:rig = \"{}\"",
         fit.rig.name.replace('"', "'")
@@ -137,49 +160,91 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
             }
         })
         .collect();
-    e(writeln!(
+    written(writeln!(
         w,
         "    custom int[] wingfit:fitted = [{}]\n",
         fitted_flags.join(", ")
-    ))?;
+    ))
+}
+
+/// The Skeleton prim and, inside it, its SkelAnimation.
+fn skeleton(w: &mut String, fit: &FitDir, sk: &Skeleton, fitted: &[usize]) -> Result<()> {
+    let paths = joint_paths(sk);
     // Skeleton: bind transforms in skeleton space (the Wing prim has no transform), rest
     // transforms local to the parent.
     let bind: Vec<String> = sk.bind.iter().map(matrix).collect();
     let rest: Vec<String> = (0..sk.joints.len())
         .map(|j| matrix(&sk.local(&sk.bind, j)))
         .collect();
-    e(writeln!(
+    written(writeln!(
         w,
         "    def Skeleton \"Skeleton\" (\n        prepend apiSchemas = [\"SkelBindingAPI\"]\n    )\n    {{"
     ))?;
-    e(writeln!(
+    written(writeln!(
         w,
         "        uniform token[] joints = {}",
         tokens(&paths)
     ))?;
-    e(writeln!(
+    written(writeln!(
         w,
         "        uniform matrix4d[] bindTransforms = [{}]",
         bind.join(", ")
     ))?;
-    e(writeln!(
+    written(writeln!(
         w,
         "        uniform matrix4d[] restTransforms = [{}]",
         rest.join(", ")
     ))?;
-    e(writeln!(
+    written(writeln!(
         w,
         "        rel skel:animationSource = </Wing/Skeleton/Motion>\n"
     ))?;
-    // Which joints the markers placed, as runs of frames per joint (the glTF's `joint_status`
-    // extras): USD dictionaries hold no mixed arrays, so a run is one entry of each of `first`,
-    // `last` and `status`.
+    animation(w, fit, sk, &paths, fitted)?;
+    written(writeln!(w, "    }}\n"))
+}
+
+/// The SkelAnimation `Motion`: the joints' status as customData, and each joint's local
+/// translation and rotation sampled on the fitted frames.
+fn animation(
+    w: &mut String,
+    fit: &FitDir,
+    sk: &Skeleton,
+    paths: &[String],
+    fitted: &[usize],
+) -> Result<()> {
+    written(writeln!(
+        w,
+        "        def SkelAnimation \"Motion\" (\n            customData = {{\n                dictionary joint_status = {{\n{}                }}\n            }}\n        )\n        {{\n            uniform token[] joints = {}",
+        joint_status(fit)?,
+        tokens(paths)
+    ))?;
+    let (tr, ro) = local_samples(sk, fitted)?;
+    written(writeln!(
+        w,
+        "            float3[] translations.timeSamples = {{\n{tr}            }}"
+    ))?;
+    written(writeln!(
+        w,
+        "            quatf[] rotations.timeSamples = {{\n{ro}            }}"
+    ))?;
+    let ones: Vec<&str> = vec!["(1, 1, 1)"; sk.joints.len()];
+    written(writeln!(
+        w,
+        "            half3[] scales = [{}]\n        }}",
+        ones.join(", ")
+    ))
+}
+
+/// Which joints the markers placed, as runs of frames per joint (the glTF's `joint_status`
+/// extras): USD dictionaries hold no mixed arrays, so a run is one entry of each of `first`,
+/// `last` and `status`.
+fn joint_status(fit: &FitDir) -> Result<String> {
     let mut status = String::new();
     for (name, runs) in fit.joint_status_runs() {
         let col = |f: &dyn Fn(&(usize, usize, &str)) -> String| {
             runs.iter().map(f).collect::<Vec<_>>().join(", ")
         };
-        e(writeln!(
+        written(writeln!(
             status,
             "                    dictionary {name} = {{\n                        int[] first = [{}]\n                        int[] last = [{}]\n                        string[] status = [{}]\n                    }}",
             col(&|r| r.0.to_string()),
@@ -187,17 +252,17 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
             col(&|r| format!("\"{}\"", r.2)),
         ))?;
     }
-    e(writeln!(
-        w,
-        "        def SkelAnimation \"Motion\" (\n            customData = {{\n                dictionary joint_status = {{\n{status}                }}\n            }}\n        )\n        {{\n            uniform token[] joints = {}",
-        tokens(&paths)
-    ))?;
+    Ok(status)
+}
+
+/// The time samples of the joints' local translations and rotations on the fitted frames.
+fn local_samples(sk: &Skeleton, fitted: &[usize]) -> Result<(String, String)> {
     let mut tr = String::new();
     let mut ro = String::new();
     // Each joint's quaternion in the hemisphere of its previous sample: one rotation either
     // sign, but an interpolation of the components between opposite signs swings around.
     let mut prev: Vec<Option<nalgebra::Vector4<f64>>> = vec![None; sk.joints.len()];
-    for &f in &fitted {
+    for &f in fitted {
         let Some(g) = &sk.frames[f] else { continue };
         let locals: Vec<Iso> = (0..sk.joints.len()).map(|j| sk.local(g, j)).collect();
         let t: Vec<String> = locals.iter().map(|l| v3(l.translation.vector)).collect();
@@ -217,126 +282,125 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
                 )
             })
             .collect();
-        e(writeln!(tr, "                {f}: [{}],", t.join(", ")))?;
-        e(writeln!(ro, "                {f}: [{}],", q.join(", ")))?;
+        written(writeln!(tr, "                {f}: [{}],", t.join(", ")))?;
+        written(writeln!(ro, "                {f}: [{}],", q.join(", ")))?;
     }
-    e(writeln!(
-        w,
-        "            float3[] translations.timeSamples = {{\n{tr}            }}"
-    ))?;
-    e(writeln!(
-        w,
-        "            quatf[] rotations.timeSamples = {{\n{ro}            }}"
-    ))?;
-    let ones: Vec<&str> = vec!["(1, 1, 1)"; sk.joints.len()];
-    e(writeln!(
-        w,
-        "            half3[] scales = [{}]\n        }}\n    }}\n",
-        ones.join(", ")
-    ))?;
+    Ok((tr, ro))
+}
 
-    // Rods, bound rigidly: one joint per vertex with weight 1; the wing's surface (as the glTF and
-    // the overlays have it), its vertices rigid on their joints.
-    bound_mesh(w, "Rods", &RigidMesh::rods(fit, sk, |_| true))?;
-    bound_mesh(w, "WingSurface", &RigidMesh::surface(fit, sk))?;
-
-    // The study's marker mesh, glued to its eight markers, in the frames where all eight exist.
+/// The study's marker mesh, glued to its eight markers, in the frames where all eight exist; none
+/// when no frame has all eight.
+fn marker_mesh(w: &mut String, fit: &FitDir) -> Result<()> {
     let verts = wingfit_core::wing::marker_mesh::VERTICES;
     let mut mesh_ts = String::new();
     for f in 0..fit.markers.n_frames {
         let p: Option<Vec<V3>> = verts.iter().map(|l| fit.markers.get(l, f)).collect();
         if let Some(p) = p {
             let p: Vec<String> = p.into_iter().map(v3).collect();
-            e(writeln!(mesh_ts, "            {f}: [{}],", p.join(", ")))?;
+            written(writeln!(mesh_ts, "            {f}: [{}],", p.join(", ")))?;
         }
     }
-    if !mesh_ts.is_empty() {
-        let names: Vec<String> = verts.iter().map(|v| v.to_string()).collect();
-        e(writeln!(
-            w,
-            "    def Mesh \"MarkerMesh\"\n    {{\n        custom token[] wingfit:vertices = {}",
-            tokens(&names)
-        ))?;
-        e(writeln!(
-            w,
-            "{}",
-            triangle_faces(&wingfit_core::wing::marker_mesh::TRIANGLES)
-        ))?;
-        e(writeln!(
-            w,
-            "        uniform token subdivisionScheme = \"none\"\n        uniform bool doubleSided = 1"
-        ))?;
-        e(writeln!(
-            w,
-            "        point3f[] points.timeSamples = {{\n{mesh_ts}        }}\n    }}\n"
-        ))?;
+    if mesh_ts.is_empty() {
+        return Ok(());
     }
+    let names: Vec<String> = verts.iter().map(|v| v.to_string()).collect();
+    written(writeln!(
+        w,
+        "    def Mesh \"MarkerMesh\"\n    {{\n        custom token[] wingfit:vertices = {}",
+        tokens(&names)
+    ))?;
+    written(writeln!(
+        w,
+        "{}",
+        triangle_faces(&wingfit_core::wing::marker_mesh::TRIANGLES)
+    ))?;
+    written(writeln!(
+        w,
+        "        uniform token subdivisionScheme = \"none\"\n        uniform bool doubleSided = 1"
+    ))?;
+    written(writeln!(
+        w,
+        "        point3f[] points.timeSamples = {{\n{mesh_ts}        }}\n    }}\n"
+    ))
+}
 
-    // The session's calibrated cameras: the same transform as the Blender camera (both look down
-    // -Z with +Y up), and the attributes `wingfit cameras` prints.
-    if !fit.cameras.is_empty() {
-        e(writeln!(w, "    def Xform \"Cameras\"\n    {{"))?;
-        for c in &fit.cameras {
-            let r = &c.blender.rotation;
-            let l = c.blender.location;
-            // USD rows are the camera's axes (the columns of the rotation), then its position.
-            let m = format!(
-                "(({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 1))",
-                r[0][0],
-                r[1][0],
-                r[2][0],
-                r[0][1],
-                r[1][1],
-                r[2][1],
-                r[0][2],
-                r[1][2],
-                r[2][2],
-                l[0],
-                l[1],
-                l[2]
-            );
-            let u = &c.usd;
-            let name: String = c
-                .name
-                .chars()
-                .map(|ch| {
-                    if ch.is_ascii_alphanumeric() || ch == '_' {
-                        ch
-                    } else {
-                        '_'
-                    }
-                })
-                .collect();
-            let name = if name.starts_with(|ch: char| ch.is_ascii_digit()) {
-                format!("cam_{name}")
+/// A camera's name as a USD prim name: letters, digits and underscores, not starting with a digit.
+fn prim_name(name: &str) -> String {
+    let name: String = name
+        .chars()
+        .map(|ch| {
+            if ch.is_ascii_alphanumeric() || ch == '_' {
+                ch
             } else {
-                name
-            };
-            e(writeln!(w, "        def Camera \"{name}\"\n        {{"))?;
-            e(writeln!(
-                w,
-                "            matrix4d xformOp:transform = {m}\n            uniform token[] xformOpOrder = [\"xformOp:transform\"]"
-            ))?;
-            e(writeln!(
-                w,
-                "            float focalLength = {}\n            float horizontalAperture = {}\n            float verticalAperture = {}",
-                u.focal_length, u.horizontal_aperture, u.vertical_aperture
-            ))?;
-            e(writeln!(
-                w,
-                "            float horizontalApertureOffset = {}\n            float verticalApertureOffset = {}",
-                u.horizontal_aperture_offset, u.vertical_aperture_offset
-            ))?;
-            e(writeln!(
-                w,
-                "            float2 clippingRange = (0.001, 1000)\n            custom int2 wingfit:imageSize = ({}, {})\n        }}",
-                c.image_size[0], c.image_size[1]
-            ))?;
-        }
-        e(writeln!(w, "    }}\n"))?;
+                '_'
+            }
+        })
+        .collect();
+    if name.starts_with(|ch: char| ch.is_ascii_digit()) {
+        format!("cam_{name}")
+    } else {
+        name
     }
+}
 
-    // Markers: the points present in each frame, with stable ids and their provenance.
+/// The session's calibrated cameras under `/Wing/Cameras`, when it has any: the same transform as
+/// the Blender camera (both look down -Z with +Y up), and the attributes `wingfit cameras` prints.
+fn cameras(w: &mut String, fit: &FitDir) -> Result<()> {
+    if fit.cameras.is_empty() {
+        return Ok(());
+    }
+    written(writeln!(w, "    def Xform \"Cameras\"\n    {{"))?;
+    for c in &fit.cameras {
+        let r = &c.blender.rotation;
+        let l = c.blender.location;
+        // USD rows are the camera's axes (the columns of the rotation), then its position.
+        let m = format!(
+            "(({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 0), ({}, {}, {}, 1))",
+            r[0][0],
+            r[1][0],
+            r[2][0],
+            r[0][1],
+            r[1][1],
+            r[2][1],
+            r[0][2],
+            r[1][2],
+            r[2][2],
+            l[0],
+            l[1],
+            l[2]
+        );
+        let u = &c.usd;
+        written(writeln!(
+            w,
+            "        def Camera \"{}\"\n        {{",
+            prim_name(&c.name)
+        ))?;
+        written(writeln!(
+            w,
+            "            matrix4d xformOp:transform = {m}\n            uniform token[] xformOpOrder = [\"xformOp:transform\"]"
+        ))?;
+        written(writeln!(
+            w,
+            "            float focalLength = {}\n            float horizontalAperture = {}\n            float verticalAperture = {}",
+            u.focal_length, u.horizontal_aperture, u.vertical_aperture
+        ))?;
+        written(writeln!(
+            w,
+            "            float horizontalApertureOffset = {}\n            float verticalApertureOffset = {}",
+            u.horizontal_aperture_offset, u.vertical_aperture_offset
+        ))?;
+        written(writeln!(
+            w,
+            "            float2 clippingRange = (0.001, 1000)\n            custom int2 wingfit:imageSize = ({}, {})\n        }}",
+            c.image_size[0], c.image_size[1]
+        ))?;
+    }
+    written(writeln!(w, "    }}\n"))
+}
+
+/// The markers as UsdGeomPoints: the points present in each frame, with stable ids and their
+/// provenance; then the SkelRoot's closing brace.
+fn markers(w: &mut String, fit: &FitDir) -> Result<()> {
     let names: Vec<&str> = fit.markers.landmarks().collect();
     let (mut p_ts, mut id_ts, mut pv_ts) = (String::new(), String::new(), String::new());
     for f in 0..fit.markers.n_frames {
@@ -353,28 +417,27 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
             .iter()
             .map(|&k| format!("\"{}\"", fit.markers.provenance(names[k], f).as_str()))
             .collect();
-        e(writeln!(p_ts, "            {f}: [{}],", p.join(", ")))?;
-        e(writeln!(id_ts, "            {f}: [{}],", ids.join(", ")))?;
-        e(writeln!(pv_ts, "            {f}: [{}],", pv.join(", ")))?;
+        written(writeln!(p_ts, "            {f}: [{}],", p.join(", ")))?;
+        written(writeln!(id_ts, "            {f}: [{}],", ids.join(", ")))?;
+        written(writeln!(pv_ts, "            {f}: [{}],", pv.join(", ")))?;
     }
     let landmark_tokens: Vec<String> = names.iter().map(|s| s.to_string()).collect();
-    e(writeln!(
+    written(writeln!(
         w,
         "    def Points \"Markers\"\n    {{\n        custom token[] wingfit:landmarks = {}",
         tokens(&landmark_tokens)
     ))?;
-    e(writeln!(
+    written(writeln!(
         w,
         "        point3f[] points.timeSamples = {{\n{p_ts}        }}"
     ))?;
-    e(writeln!(
+    written(writeln!(
         w,
         "        int64[] ids.timeSamples = {{\n{id_ts}        }}"
     ))?;
-    e(writeln!(w, "        float[] widths = [0.002]"))?;
-    e(writeln!(
+    written(writeln!(w, "        float[] widths = [0.002]"))?;
+    written(writeln!(
         w,
         "        token[] primvars:provenance (\n            interpolation = \"vertex\"\n        )\n        token[] primvars:provenance.timeSamples = {{\n{pv_ts}        }}\n    }}\n}}"
-    ))?;
-    Ok(s)
+    ))
 }

@@ -18,6 +18,7 @@ enum Frames {
     Folder(Vec<PathBuf>),
 }
 
+/// One session camera's footage: where each capture frame's image is, and the size it must have.
 pub struct Footage {
     camera: String,
     size: [u32; 2],
@@ -172,6 +173,7 @@ impl Footage {
     }
 }
 
+/// A linear-light value (clamped to 0-1) as an 8-bit sRGB level.
 pub fn linear_to_srgb(c: f32) -> u8 {
     let c = c.clamp(0.0, 1.0);
     let s = if c <= 0.003_130_8 {
@@ -182,11 +184,13 @@ pub fn linear_to_srgb(c: f32) -> u8 {
     (s * 255.0 + 0.5) as u8
 }
 
-/// Grey levels of the synthetic footage.
+/// The synthetic footage's background grey level (8-bit).
 pub const BACKGROUND: u8 = 16;
+/// The grey level of the wing's silhouette in the synthetic footage (8-bit).
 pub const WING: u8 = 90;
 /// What a marker dot adds to what lies under it, at its centre when it stands still.
 pub const DOT: u8 = 140;
+/// A marker dot's radius in the synthetic footage, pixels.
 pub const DOT_RADIUS: f32 = 2.5;
 
 /// One synthetic footage frame, 8-bit grey: a dark background, the wing's grey silhouette, and a

@@ -5,23 +5,31 @@
 
 use tiny_skia::{FillRule, LineCap, LineJoin, Mask, Paint, PathBuilder, Pixmap, Stroke, Transform};
 use wingfit_core::V3;
-use wingfit_core::capture::tracks::Provenance;
+use wingfit_core::capture::Provenance;
+use wingfit_core::wing::Pose;
 use wingfit_core::wing::marker_mesh;
-use wingfit_core::wing::pose::Pose;
 
 use crate::raster::view::{View, WingShape};
 use crate::scene::fitdir::FitDir;
 use crate::scene::skeleton::{FittedMarker, Skeleton};
 use crate::{Error, Result};
 
-/// Colours (straight RGBA) of the overlay's layers; the README shows them.
+// Colours (straight RGBA) of the overlay's layers; the README shows them.
+/// The fitted wing's silhouette (straight RGBA).
 pub const WING: [u8; 4] = [60, 170, 255, 90];
+/// The fitted bones: shoulder to elbow to wrist to manus tip (straight RGBA).
 pub const BONE: [u8; 4] = [255, 255, 255, 255];
+/// The feathers, insertion to tip (straight RGBA).
 pub const FEATHER: [u8; 4] = [255, 210, 60, 230];
+/// The study's marker mesh on the measured markers (straight RGBA).
 pub const MESH: [u8; 4] = [230, 80, 230, 200];
+/// The ring of a measured marker sample (straight RGBA).
 pub const MEASURED: [u8; 4] = [60, 230, 90, 255];
+/// The ring of a smoothed marker sample (straight RGBA).
 pub const SMOOTHED: [u8; 4] = [60, 200, 230, 255];
+/// The ring of a filled marker sample (straight RGBA).
 pub const FILLED: [u8; 4] = [255, 130, 30, 255];
+/// The cross where the fit puts a marker (straight RGBA).
 pub const FITTED: [u8; 4] = [255, 40, 40, 255];
 
 /// The fit of frame `f`: the skeleton in the capture's axes (`Axes::ZUp`), which gives the

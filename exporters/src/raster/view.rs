@@ -7,17 +7,20 @@
 
 use tiny_skia::{Path, PathBuilder};
 use wingfit_core::V3;
-use wingfit_core::capture::camera::{Camera, ImageConvention};
-use wingfit_core::capture::decompose;
-use wingfit_core::wing::feathers::insertion;
-use wingfit_core::wing::pose::Pose;
-use wingfit_core::wing::rig::Rig;
+use wingfit_core::capture::{Camera, ImageConvention};
+use wingfit_core::capture::{decompose, to_corner_top_left};
+use wingfit_core::wing::Pose;
+use wingfit_core::wing::Rig;
+use wingfit_core::wing::insertion;
 
 use crate::scene::surface::{self, Vertex};
 use crate::{Error, Result};
 
+/// One camera's view of the world: its DLT, lens and image convention, and its image size.
 pub struct View<'a> {
+    /// The session camera: DLT coefficients, image convention and lens.
     pub camera: &'a Camera,
+    /// The image's width and height, pixels.
     pub size: [u32; 2],
     /// Calibration units per metre (the DLT takes points in the calibration's units).
     units_per_metre: f64,
@@ -30,6 +33,8 @@ pub struct View<'a> {
 }
 
 impl<'a> View<'a> {
+    /// The view of a camera whose DLT takes points in calibration units of `metres_per_unit`
+    /// metres each. Err when the camera's image size is not known.
     pub fn new(camera: &'a Camera, metres_per_unit: f64) -> Result<View<'a>> {
         let size = camera.image_size.ok_or_else(|| {
             Error::Invalid(format!(
@@ -37,8 +42,8 @@ impl<'a> View<'a> {
                 camera.name
             ))
         })?;
-        let front = decompose::to_corner_top_left(&camera.dlt, camera.convention, size[1] as f64)
-            .and_then(|d| decompose::decompose(&d).ok())
+        let front = to_corner_top_left(&camera.dlt, camera.convention, size[1] as f64)
+            .and_then(|d| decompose(&d).ok())
             .map(|d| (V3::from(d.centre), d.r().row(2).transpose()));
         Ok(View {
             camera,
@@ -125,11 +130,15 @@ impl<'a> View<'a> {
 
 /// The wing of one frame, in world metres: the arm, and each feather from insertion to tip.
 pub struct WingShape {
+    /// The arm's joints.
     pub pose: Pose,
+    /// Each feather's (insertion, tip), in the rig's order.
     pub feathers: Vec<(V3, V3)>,
 }
 
 impl WingShape {
+    /// The wing of a pose and its fitted feather tips (the rig's order); the insertions are where
+    /// the rig puts them on the pose's bones.
     pub fn new(rig: &Rig, pose: Pose, tips: &[V3]) -> WingShape {
         let feathers = rig
             .feathers
@@ -140,6 +149,7 @@ impl WingShape {
         WingShape { pose, feathers }
     }
 
+    /// Where a point of the wing's surface is in this frame.
     pub fn point(&self, v: Vertex) -> V3 {
         let p = &self.pose;
         match v {
@@ -152,6 +162,7 @@ impl WingShape {
         }
     }
 
+    /// The wing's surface (`surface::triangles`) placed in this frame.
     pub fn triangles(&self) -> Vec<[V3; 3]> {
         surface::triangles(self.feathers.len())
             .into_iter()
@@ -179,7 +190,7 @@ impl WingShape {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use wingfit_core::capture::camera::{Distortion, Origin, PixelCenter};
+    use wingfit_core::capture::{Distortion, Origin, PixelCenter};
 
     #[test]
     fn points_land_where_the_lens_puts_them_and_not_from_behind() {
@@ -191,8 +202,8 @@ mod tests {
             pixel_center: PixelCenter::One,
         };
         let flip = nalgebra::Matrix3::new(1.0, 0.0, 1.0, 0.0, -1.0, 1024.0, 0.0, 0.0, 1.0);
-        cam.dlt = wingfit_core::capture::camera::Dlt::from_matrix(&(flip * cam.dlt.matrix()))
-            .expect("a DLT");
+        cam.dlt =
+            wingfit_core::capture::Dlt::from_matrix(&(flip * cam.dlt.matrix())).expect("a DLT");
         cam.convention = bl;
         let d = Distortion {
             fx: 1700.0,
@@ -215,7 +226,7 @@ mod tests {
         assert!((y as f64 - (1024.0 - raw[1] + 0.5)).abs() < 1e-3);
         // A point as far behind the camera as the bird is in front.
         let c = V3::from(
-            wingfit_core::capture::decompose::decompose(&cam.dlt)
+            wingfit_core::capture::decompose(&cam.dlt)
                 .expect("a camera")
                 .centre,
         );

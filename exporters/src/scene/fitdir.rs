@@ -4,33 +4,46 @@ use std::path::{Path, PathBuf};
 
 use wingfit_core::V3;
 use wingfit_core::formats::fit_dir;
-use wingfit_core::wing::markers::Markers;
-use wingfit_core::wing::pose::{JOINTS, JointStatus, Pose};
-use wingfit_core::wing::rig::{Rig, Side};
+use wingfit_core::wing::Markers;
+use wingfit_core::wing::{JOINTS, JointStatus, Pose};
+use wingfit_core::wing::{Rig, Side};
 
 use crate::{Error, Result};
 
 /// Runs of frames with one status: (first frame, last frame, status).
 pub type StatusRuns = Vec<(usize, usize, &'static str)>;
 
+/// A fit directory's contents, as the exporters use them. Frames are indexed as in joints.csv
+/// (from 0); positions are in metres on the capture's axes (the calibration frame).
 pub struct FitDir {
+    /// The directory it was read from.
     pub path: PathBuf,
+    /// The capture rate, frames per second.
     pub fps: f64,
+    /// The solver that made the fit (`analytic` or `lsq`), as report.json says.
     pub solver: String,
     /// Which wing was fitted: it sets which side of the arm's plane is dorsal.
     pub side: Side,
+    /// The rig the fit used (the directory's copy, rig.toml).
     pub rig: Rig,
+    /// The arm's joints per frame; None where the shoulder, elbow and wrist were not all placed.
+    /// An unfitted manus tip in a posed frame is held (see `joint_status`).
     pub joints: Vec<Option<Pose>>,
     /// Per frame and joint (`pose::JOINTS` order): fitted from markers, carried, or unfitted.
     pub joint_status: Vec<[JointStatus; 4]>,
+    /// The feathers of feathers.csv in its column order, which is the rig's.
     pub feather_names: Vec<String>,
+    /// Each feather's fitted tip per frame, in `feather_names` order; None where the feathers
+    /// were not fitted.
     pub feathers: Vec<Option<Vec<V3>>>,
+    /// The 3D markers (measured, smoothed or filled, with their provenance), from markers.csv.
     pub markers: Markers,
     /// Wingbeat cycles from report.json: (start frame, end frame).
     pub cycles: Vec<(usize, usize)>,
+    /// The rig's bone and feather meshes, if it names any.
     pub meshes: crate::scene::mesh::MeshSet,
     /// The session's calibrated cameras (cameras.json), when it had `[[camera]]` tables.
-    pub cameras: Vec<wingfit_core::capture::decompose::CameraReport>,
+    pub cameras: Vec<wingfit_core::capture::CameraReport>,
 }
 
 const FILES: [&str; 5] = [
@@ -63,22 +76,10 @@ impl FitDir {
     }
 
     /// Reads a fit directory without its manifest (`wingfit run` reads back what it has just
-    /// written, before the manifest exists).
+    /// written, before the manifest exists). Err names the file that is missing, unreadable or
+    /// inconsistent with the others.
     pub fn read(dir: &Path) -> Result<FitDir> {
-        let missing: Vec<&str> = FILES
-            .iter()
-            .copied()
-            .filter(|f| !dir.join(f).is_file())
-            .collect();
-        if !missing.is_empty() {
-            return Err(Error::Input {
-                path: dir.to_owned(),
-                message: format!(
-                    "not a complete fit directory: no {} (make one with `wingfit run SESSION --out DIR`)",
-                    missing.join(", ")
-                ),
-            });
-        }
+        check_complete(dir)?;
         let (head, side) = fit_dir::read_report_head(&dir.join("report.json"))?;
         let fps = head.fps;
         let solver = head.solver.as_str().to_owned();
@@ -90,48 +91,14 @@ impl FitDir {
             .collect();
         let rig = Rig::load(&dir.join("rig.toml"))?;
         let meshes = crate::scene::mesh::MeshSet::load(dir, &rig.meshes)?;
-        let cp = dir.join("cameras.json");
-        let cameras = if cp.is_file() {
-            let text = std::fs::read_to_string(&cp).map_err(|e| Error::Input {
-                path: cp.clone(),
-                message: e.to_string(),
-            })?;
-            serde_json::from_str(&text).map_err(|e| Error::Input {
-                path: cp.clone(),
-                message: format!("not a cameras file: {e}"),
-            })?
-        } else {
-            Vec::new()
-        };
+        let cameras = read_cameras(dir)?;
         let fit_dir::Joints {
             poses: joints,
             status: joint_status,
         } = fit_dir::read_joints(&dir.join("joints.csv"))?;
         let (feather_names, feathers) = fit_dir::read_feathers(&dir.join("feathers.csv"))?;
         let markers = fit_dir::read_markers(&dir.join("markers.csv"))?;
-        let n = joints.len();
-        if feathers.len() != n || markers.n_frames != n {
-            return Err(Error::Input {
-                path: dir.to_owned(),
-                message: format!(
-                    "joints.csv has {n} frames, feathers.csv {}, markers.csv {}",
-                    feathers.len(),
-                    markers.n_frames
-                ),
-            });
-        }
-        if feather_names.len() != rig.feathers.len()
-            || feather_names
-                .iter()
-                .zip(&rig.feathers)
-                .any(|(a, b)| *a != b.name)
-        {
-            return Err(Error::Input {
-                path: dir.join("feathers.csv"),
-                message: "its feathers are not those of rig.toml".into(),
-            });
-        }
-        Ok(FitDir {
+        let fit = FitDir {
             path: dir.to_owned(),
             fps,
             solver,
@@ -145,7 +112,39 @@ impl FitDir {
             cycles,
             meshes,
             cameras,
-        })
+        };
+        fit.check_consistent()?;
+        Ok(fit)
+    }
+
+    /// Err unless joints.csv, feathers.csv and markers.csv have as many frames, and feathers.csv
+    /// has the feathers of rig.toml in its order.
+    fn check_consistent(&self) -> Result<()> {
+        let dir = &self.path;
+        let n = self.joints.len();
+        if self.feathers.len() != n || self.markers.n_frames != n {
+            return Err(Error::Input {
+                path: dir.to_owned(),
+                message: format!(
+                    "joints.csv has {n} frames, feathers.csv {}, markers.csv {}",
+                    self.feathers.len(),
+                    self.markers.n_frames
+                ),
+            });
+        }
+        if self.feather_names.len() != self.rig.feathers.len()
+            || self
+                .feather_names
+                .iter()
+                .zip(&self.rig.feathers)
+                .any(|(a, b)| *a != b.name)
+        {
+            return Err(Error::Input {
+                path: dir.join("feathers.csv"),
+                message: "its feathers are not those of rig.toml".into(),
+            });
+        }
+        Ok(())
     }
 
     /// Each joint's status over the take, as runs of frames that cover every frame: per joint
@@ -168,6 +167,41 @@ impl FitDir {
             })
             .collect()
     }
+}
+
+/// Err naming the files a fit directory must have and `dir` has not.
+fn check_complete(dir: &Path) -> Result<()> {
+    let missing: Vec<&str> = FILES
+        .iter()
+        .copied()
+        .filter(|f| !dir.join(f).is_file())
+        .collect();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    Err(Error::Input {
+        path: dir.to_owned(),
+        message: format!(
+            "not a complete fit directory: no {} (make one with `wingfit run SESSION --out DIR`)",
+            missing.join(", ")
+        ),
+    })
+}
+
+/// The session's cameras from cameras.json, or none when the directory has no such file.
+fn read_cameras(dir: &Path) -> Result<Vec<wingfit_core::capture::CameraReport>> {
+    let cp = dir.join("cameras.json");
+    if !cp.is_file() {
+        return Ok(Vec::new());
+    }
+    let text = std::fs::read_to_string(&cp).map_err(|e| Error::Input {
+        path: cp.clone(),
+        message: e.to_string(),
+    })?;
+    serde_json::from_str(&text).map_err(|e| Error::Input {
+        path: cp.clone(),
+        message: format!("not a cameras file: {e}"),
+    })
 }
 
 /// The side as report.json and the exports spell it.

@@ -8,14 +8,18 @@ use wingfit_core::V3;
 use crate::scene::skeleton::Joint;
 use crate::{Error, Result};
 
+/// The geometry of one bone or feather in its own axes: +Y along the element from its head.
 #[derive(Debug, Clone)]
 pub struct ElementMesh {
+    /// Vertices, in units of the element's length until `MeshSet::for_joint` scales them to
+    /// metres.
     pub positions: Vec<V3>,
+    /// Triangles as indices into `positions`.
     pub triangles: Vec<[u32; 3]>,
 }
 
 impl ElementMesh {
-    /// A square rod of the given length and half-width along +Y.
+    /// A square rod along +Y from the origin: `length` long, `r` its half-width, metres.
     pub fn rod(length: f64, r: f64) -> ElementMesh {
         let mut positions = Vec::new();
         for y in [0.0, length] {
@@ -43,7 +47,9 @@ impl ElementMesh {
         }
     }
 
-    /// Every object of an OBJ file, triangulated, as one mesh.
+    /// Every object of an OBJ file, triangulated, as one mesh, in the file's units. Err (naming
+    /// the file) when it is missing, unreadable, has no faces, or has non-finite vertices or
+    /// faces past its vertices.
     pub fn load_obj(path: &Path) -> Result<ElementMesh> {
         if !path.is_file() {
             return Err(Error::Input {
@@ -110,12 +116,16 @@ impl ElementMesh {
 /// The rig's meshes, when it names any.
 #[derive(Debug, Clone, Default)]
 pub struct MeshSet {
+    /// The mesh drawn for every bone, in units of its length; None: a square rod.
     pub bone: Option<ElementMesh>,
+    /// The mesh drawn for every feather, in units of its length; None: a square rod.
     pub feather: Option<ElementMesh>,
 }
 
 impl MeshSet {
-    pub fn load(rig_dir: &Path, meshes: &wingfit_core::wing::rig::Meshes) -> Result<MeshSet> {
+    /// The meshes the rig names, read from OBJ files relative to `rig_dir` (a fit directory holds
+    /// its rig's meshes beside rig.toml). Err when a named file cannot be read as a mesh.
+    pub fn load(rig_dir: &Path, meshes: &wingfit_core::wing::Meshes) -> Result<MeshSet> {
         let load = |f: &Option<String>| {
             f.as_ref()
                 .map(|f| ElementMesh::load_obj(&rig_dir.join(f)))
@@ -127,7 +137,9 @@ impl MeshSet {
         })
     }
 
-    /// The mesh of one joint in its own axes; None for the root.
+    /// The mesh of one joint in its own axes, metres, scaled to its length: the rig's mesh for
+    /// a bone or a feather (as `is_feather` says), else a square rod of the joint's radius. None
+    /// for a joint of no length (the root).
     pub fn for_joint(&self, joint: &Joint, is_feather: bool) -> Option<ElementMesh> {
         if joint.length <= 0.0 {
             return None;

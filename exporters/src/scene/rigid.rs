@@ -10,11 +10,15 @@ use crate::scene::fitdir::FitDir;
 use crate::scene::skeleton::{self, Skeleton};
 use crate::scene::surface::{self, Vertex};
 
+/// A triangle mesh whose every vertex follows one skeleton joint with weight 1, its points placed
+/// in the bind pose in the skeleton's axes.
 #[derive(Debug, Clone, Default)]
 pub struct RigidMesh {
+    /// The vertices in the bind pose, metres, in the skeleton's axes.
     pub points: Vec<V3>,
-    /// The joint each point follows.
+    /// The joint each point follows (an index into `Skeleton::joints`), one per point.
     pub joints: Vec<usize>,
+    /// Triangles as indices into `points`.
     pub triangles: Vec<[usize; 3]>,
 }
 
@@ -25,6 +29,7 @@ impl RigidMesh {
         self.points.len() - 1
     }
 
+    /// Whether the mesh has no triangles (it then draws nothing and is not written).
     pub fn is_empty(&self) -> bool {
         self.triangles.is_empty()
     }

@@ -8,27 +8,37 @@
 //! the top of an upstroke) still has its dorsal side where it was, and a normal flipped to face up
 //! would turn every frame by 180 degrees about its bone there.
 
-use nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion};
+use glam::{DQuat, DVec3};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use wingfit_core::V3;
-use wingfit_core::capture::tracks::Provenance;
-use wingfit_core::wing::feathers::insertion;
-use wingfit_core::wing::pose::Pose;
-use wingfit_core::wing::rig::{BoneName, Side};
+use wingfit_core::capture::Provenance;
+use wingfit_core::wing::Pose;
+use wingfit_core::wing::insertion;
+use wingfit_core::wing::{BoneName, Rig, Side};
 
 use crate::scene::fitdir::FitDir;
 use crate::{Error, Result};
 
+/// A joint's rigid transform (rotation, then translation, metres) as the skeleton stores it: the
+/// joint's frame expressed in the skeleton's axes (global), or in its parent's (`Skeleton::local`).
 pub type Iso = Isometry3<f64>;
 
-/// The skeleton's joints in order: the root (the body), the arm's three bones, then one joint per
-/// feather in the rig's order.
+/// Index of the root joint: the body, at the shoulder, with the skeleton's axes (no rotation).
+/// The skeleton's joints are in order: the root, the arm's three bones, then one joint per
+/// feather in the rig's order; every parent comes before its children.
 pub const ROOT: usize = 0;
+/// Index of the humerus joint: from the shoulder to the elbow, child of the root.
 pub const HUMERUS: usize = 1;
+/// Index of the forearm joint: from the elbow to the wrist, child of the humerus.
 pub const FOREARM: usize = 2;
+/// Index of the manus joint: from the wrist to the manus tip, child of the forearm.
 pub const MANUS: usize = 3;
-/// The joint of feather `i` is `FIRST_FEATHER + i`.
+/// The joint of feather `i` (the rig's order) is `FIRST_FEATHER + i`; its parent is the manus or
+/// the forearm, the bone the rig inserts it on.
 pub const FIRST_FEATHER: usize = 4;
 
+/// A point of the capture's Z-up axes in glTF's Y-up axes: (x, y, z) -> (x, z, -y), a rotation
+/// (right-handed in, right-handed out), metres unchanged.
 pub fn y_up(p: V3) -> V3 {
     V3::new(p.x, p.z, -p.y)
 }
@@ -36,13 +46,14 @@ pub fn y_up(p: V3) -> V3 {
 /// The axes a skeleton is built in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Axes {
-    /// The capture's own, Z up.
+    /// The capture's own, Z up (the calibration frame; USD and the overlays).
     ZUp,
-    /// glTF's.
+    /// glTF's, Y up: the capture's axes turned by `y_up`.
     YUp,
 }
 
 impl Axes {
+    /// A point (or direction) of the capture's axes in these axes.
     pub fn convert(self, p: V3) -> V3 {
         match self {
             Axes::ZUp => p,
@@ -50,6 +61,7 @@ impl Axes {
         }
     }
 
+    /// The capture's up direction in these axes, unit length.
     pub fn up(self) -> V3 {
         match self {
             Axes::ZUp => V3::new(0.0, 0.0, 1.0),
@@ -58,22 +70,32 @@ impl Axes {
     }
 }
 
+/// One joint of the skeleton: a bone or a feather, drawn as a rod along its +Y.
 #[derive(Debug, Clone)]
 pub struct Joint {
+    /// `root`, `humerus`, `forearm`, `manus`, or the feather's name in the rig.
     pub name: String,
+    /// Index of the parent joint; None for the root only.
     pub parent: Option<usize>,
+    /// Whether the joint is a feather rather than the root or a bone.
     pub feather: bool,
     /// Length of the rod drawn along +Y, metres (0 for the root).
     pub length: f64,
+    /// Half-width of the default square rod, metres (0 for the root).
     pub radius: f64,
 }
 
+/// The fitted wing as an animated skeleton: its joints and each joint's global transform per
+/// frame of the take, in the axes it was built in.
 pub struct Skeleton {
+    /// The joints in order (`ROOT`, `HUMERUS`, `FOREARM`, `MANUS`, then the feathers).
     pub joints: Vec<Joint>,
-    /// Global transforms per frame; None where the frame was not fitted.
+    /// Global transforms per frame of the take (indexed as joints.csv), one per joint; None where
+    /// the frame was not fitted (its shoulder, elbow and wrist were not all placed).
     pub frames: Vec<Option<Vec<Iso>>>,
-    /// The rest pose: the first fitted frame.
+    /// The rest pose: the first fitted frame's global transforms.
     pub bind: Vec<Iso>,
+    /// The axes `frames` and `bind` are in.
     pub axes: Axes,
 }
 
@@ -81,79 +103,152 @@ pub struct Skeleton {
 /// that joint's frame over the frames where it was measured (filled samples are not evidence).
 #[derive(Debug, Clone)]
 pub struct FittedMarker {
+    /// The marker's landmark name in the rig (and in markers.csv).
     pub landmark: String,
+    /// Index of the joint it rides on.
     pub joint: usize,
+    /// Its place in that joint's frame, metres.
     pub local: V3,
+}
+
+/// glam's vector from core's.
+fn dvec(v: V3) -> DVec3 {
+    DVec3::new(v.x, v.y, v.z)
+}
+
+/// Core's vector from glam's.
+fn v3(v: DVec3) -> V3 {
+    V3::new(v.x, v.y, v.z)
+}
+
+/// Unit length by dividing by the length: glam's `normalize` multiplies by its reciprocal, one
+/// rounding more, and the exports' digits were written with the division.
+fn unit(v: DVec3) -> DVec3 {
+    v / v.length()
+}
+
+/// A joint's frame while the skeleton is posed: glam's rotation and translation, composed as
+/// rigid transforms (rotation first) and stored as `Iso` once posed.
+#[derive(Debug, Clone, Copy)]
+struct Rigid {
+    rotation: DQuat,
+    translation: DVec3,
+}
+
+impl Rigid {
+    fn from_iso(g: &Iso) -> Rigid {
+        let q = g.rotation.coords;
+        Rigid {
+            rotation: DQuat::from_xyzw(q.x, q.y, q.z, q.w),
+            translation: dvec(g.translation.vector),
+        }
+    }
+
+    fn to_iso(self) -> Iso {
+        let q = self.rotation;
+        Iso::from_parts(
+            Translation3::from(v3(self.translation)),
+            UnitQuaternion::new_unchecked(Quaternion::new(q.w, q.x, q.y, q.z)),
+        )
+    }
+
+    /// `self` after `rhs`: rhs's frame expressed in self's parent's.
+    fn then(self, rhs: Rigid) -> Rigid {
+        Rigid {
+            rotation: self.rotation * rhs.rotation,
+            translation: self.translation + self.rotation * rhs.translation,
+        }
+    }
+
+    fn inverse(self) -> Rigid {
+        let rotation = self.rotation.inverse();
+        Rigid {
+            rotation,
+            translation: rotation * -self.translation,
+        }
+    }
+
+    fn transform_point(self, p: DVec3) -> DVec3 {
+        self.rotation * p + self.translation
+    }
+
+    fn inverse_transform_point(self, p: DVec3) -> DVec3 {
+        self.rotation.inverse() * (p - self.translation)
+    }
 }
 
 /// The dorsal normal of the arm's plane, unit length, or None for a straight (or folded flat)
 /// arm. For a right wing (E - S) x (W - E) is dorsal: with the wing out to the side and the elbow
 /// bent forward it points up. A left wing is the mirror image, whose cross product points the
-/// other way. Both axes the skeleton is built in are right-handed, so this holds in either.
+/// other way. Both axes the skeleton is built in are right-handed, so this holds in either: `p`
+/// may be in the capture's axes or already converted, and the normal is in the same axes.
 pub fn dorsal_normal(side: Side, p: &Pose) -> Option<V3> {
-    let a = p.elbow - p.shoulder;
-    let b = p.wrist - p.elbow;
-    let n = a.cross(&b);
+    dorsal(side, p).map(v3)
+}
+
+fn dorsal(side: Side, p: &Pose) -> Option<DVec3> {
+    let a = dvec(p.elbow) - dvec(p.shoulder);
+    let b = dvec(p.wrist) - dvec(p.elbow);
+    let n = a.cross(b);
     // sin of the elbow's bend below 1e-9: the plane is lost in rounding.
-    if n.norm() <= 1e-9 * a.norm() * b.norm() {
+    if n.length() <= 1e-9 * a.length() * b.length() {
         return None;
     }
-    let n = n.normalize();
+    let n = unit(n);
     Some(match side {
         Side::Right => n,
         Side::Left => -n,
     })
 }
 
-/// A bone frame at `head` with +Y towards `tail` and +Z as close to `normal` as it can be.
-fn frame(head: V3, tail: V3, normal: V3) -> Iso {
-    let y = (tail - head).normalize();
-    let mut z = normal - y * normal.dot(&y);
-    if z.norm() < 1e-9 {
-        // The normal lies along the bone: any perpendicular will do, and it only happens for a
-        // degenerate fit.
-        z = y.cross(&V3::new(1.0, 0.0, 0.0));
-    }
-    let z = z.normalize();
-    let x = y.cross(&z);
-    let r = Rotation3::from_basis_unchecked(&[x, y, z]);
-    Iso::from_parts(
-        Translation3::from(head),
-        UnitQuaternion::from_rotation_matrix(&r),
-    )
+/// The rotation whose columns are the axes x, y and z, with the sign the exports have always
+/// had: q and -q are one rotation, but the files carry the components, and the positive one is
+/// the component the diagonal says is largest (w when the trace is positive).
+fn rotation_of_axes(x: DVec3, y: DVec3, z: DVec3) -> DQuat {
+    let q = DQuat::from_rotation_axes(x, y, z);
+    let lead = if x.x + y.y + z.z > 0.0 {
+        q.w
+    } else if x.x > y.y && x.x > z.z {
+        q.x
+    } else if y.y > z.z {
+        q.y
+    } else {
+        q.z
+    };
+    if lead < 0.0 { -q } else { q }
 }
 
-pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
-    let rig = &fit.rig;
+/// A bone frame at `head` with +Y towards `tail` and +Z as close to `normal` as it can be.
+fn frame(head: DVec3, tail: DVec3, normal: DVec3) -> Rigid {
+    let y = unit(tail - head);
+    let mut z = normal - y * normal.dot(y);
+    if z.length() < 1e-9 {
+        // The normal lies along the bone: any perpendicular will do, and it only happens for a
+        // degenerate fit.
+        z = y.cross(DVec3::X);
+    }
+    let z = unit(z);
+    let x = y.cross(z);
+    Rigid {
+        rotation: rotation_of_axes(x, y, z),
+        translation: head,
+    }
+}
+
+/// The root, the arm's bones and one joint per feather of the rig, lengths not yet known.
+fn joint_list(rig: &Rig) -> Vec<Joint> {
+    let joint = |name: &str, parent, radius| Joint {
+        name: name.into(),
+        parent,
+        feather: false,
+        length: 0.0,
+        radius,
+    };
     let mut joints = vec![
-        Joint {
-            name: "root".into(),
-            parent: None,
-            feather: false,
-            length: 0.0,
-            radius: 0.0,
-        },
-        Joint {
-            name: "humerus".into(),
-            parent: Some(ROOT),
-            feather: false,
-            length: 0.0,
-            radius: 0.0015,
-        },
-        Joint {
-            name: "forearm".into(),
-            parent: Some(HUMERUS),
-            feather: false,
-            length: 0.0,
-            radius: 0.0012,
-        },
-        Joint {
-            name: "manus".into(),
-            parent: Some(FOREARM),
-            feather: false,
-            length: 0.0,
-            radius: 0.001,
-        },
+        joint("root", None, 0.0),
+        joint("humerus", Some(ROOT), 0.0015),
+        joint("forearm", Some(HUMERUS), 0.0012),
+        joint("manus", Some(FOREARM), 0.001),
     ];
     for f in &rig.feathers {
         let parent = if f.bone == BoneName::Manus {
@@ -169,81 +264,124 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
             radius: 0.0006,
         });
     }
-    let y_up = |p: V3| axes.convert(p);
-    let converted = |p: &Pose| Pose {
-        shoulder: y_up(p.shoulder),
-        elbow: y_up(p.elbow),
-        wrist: y_up(p.wrist),
-        manus_tip: y_up(p.manus_tip),
-    };
+    joints
+}
+
+/// A fitted frame's joints in the skeleton's axes.
+fn converted(axes: Axes, p: &Pose) -> Pose {
+    Pose {
+        shoulder: axes.convert(p.shoulder),
+        elbow: axes.convert(p.elbow),
+        wrist: axes.convert(p.wrist),
+        manus_tip: axes.convert(p.manus_tip),
+    }
+}
+
+/// Every joint's global frame in one fitted frame: `q` is its pose and `tips` its fitted feather
+/// tips, both in the skeleton's axes, `normal` the dorsal normal it is posed with and `bind` the
+/// rest pose, once the first fitted frame has set it.
+fn pose_frame(
+    rig: &Rig,
+    joints: &[Joint],
+    q: &Pose,
+    tips: Option<&[DVec3]>,
+    normal: DVec3,
+    bind: Option<&[Rigid]>,
+) -> Vec<Rigid> {
+    let (shoulder, elbow, wrist) = (dvec(q.shoulder), dvec(q.elbow), dvec(q.wrist));
+    let mut g = vec![
+        Rigid {
+            rotation: DQuat::IDENTITY,
+            translation: shoulder,
+        },
+        frame(shoulder, elbow, normal),
+        frame(elbow, wrist, normal),
+        frame(wrist, dvec(q.manus_tip), normal),
+    ];
+    for (i, fe) in rig.feathers.iter().enumerate() {
+        let parent = joints[FIRST_FEATHER + i].parent.unwrap_or(0);
+        let ins = dvec(insertion(q, fe.bone, fe.at));
+        let placed = match tips {
+            Some(tips) => frame(ins, tips[i], normal),
+            // Feathers not fitted in this frame (no curve markers): they ride on their bone
+            // as in the rest pose.
+            None => match bind {
+                Some(b) => g[parent].then(b[parent].inverse().then(b[FIRST_FEATHER + i])),
+                None => frame(
+                    ins,
+                    ins + g[parent].rotation * DVec3::new(0.0, 0.0, -1.0),
+                    normal,
+                ),
+            },
+        };
+        g.push(placed);
+    }
+    g
+}
+/// Poses every fitted frame: the global frames per frame (None where not fitted) and the rest
+/// pose, the first fitted frame's. The dorsal normal is carried through straight-arm frames.
+fn pose_frames(
+    fit: &FitDir,
+    axes: Axes,
+    joints: &[Joint],
+) -> (Vec<Option<Vec<Rigid>>>, Option<Vec<Rigid>>) {
     // Until the first bent arm, the plane of the first one (a take that starts straight); world up
     // only when no frame has a plane at all.
     let mut normal = fit
         .joints
         .iter()
         .flatten()
-        .find_map(|p| dorsal_normal(fit.side, &converted(p)))
-        .unwrap_or_else(|| axes.up());
-    let mut bind: Option<Vec<Iso>> = None;
+        .find_map(|p| dorsal(fit.side, &converted(axes, p)))
+        .unwrap_or_else(|| dvec(axes.up()));
+    let mut bind: Option<Vec<Rigid>> = None;
     let mut frames = Vec::with_capacity(fit.joints.len());
     for (k, pose) in fit.joints.iter().enumerate() {
         let Some(p) = pose else {
             frames.push(None);
             continue;
         };
-        let q = converted(p);
+        let q = converted(axes, p);
         // A straight arm has no plane: keep the last one, which the wing cannot have left in a frame.
-        if let Some(n) = dorsal_normal(fit.side, &q) {
+        if let Some(n) = dorsal(fit.side, &q) {
             normal = n;
         }
-        let mut g = vec![
-            Iso::from_parts(Translation3::from(q.shoulder), UnitQuaternion::identity()),
-            frame(q.shoulder, q.elbow, normal),
-            frame(q.elbow, q.wrist, normal),
-            frame(q.wrist, q.manus_tip, normal),
-        ];
-        for (i, fe) in rig.feathers.iter().enumerate() {
-            let parent = joints[FIRST_FEATHER + i].parent.unwrap_or(0);
-            let ins = insertion(&q, fe.bone, fe.at);
-            let iso = match &fit.feathers[k] {
-                Some(tips) => frame(ins, y_up(tips[i]), normal),
-                // Feathers not fitted in this frame (no curve markers): they ride on their bone
-                // as in the rest pose.
-                None => match &bind {
-                    Some(b) => g[parent] * (b[parent].inverse() * b[FIRST_FEATHER + i]),
-                    None => frame(
-                        ins,
-                        ins + (g[parent].rotation * V3::new(0.0, 0.0, -1.0)),
-                        normal,
-                    ),
-                },
-            };
-            g.push(iso);
-        }
+        let tips: Option<Vec<DVec3>> = fit.feathers[k]
+            .as_ref()
+            .map(|t| t.iter().map(|p| dvec(axes.convert(*p))).collect());
+        let g = pose_frame(
+            &fit.rig,
+            joints,
+            &q,
+            tips.as_deref(),
+            normal,
+            bind.as_deref(),
+        );
         if bind.is_none() {
             bind = Some(g.clone());
         }
         frames.push(Some(g));
     }
-    let bind = bind.ok_or_else(|| {
-        Error::Invalid(format!(
-            "{}: no frame was fitted, so there is nothing to export",
-            fit.path.display()
-        ))
-    })?;
+    (frames, bind)
+}
+
+/// Sets the bones' lengths from the rest pose (the manus to its tip in the first fitted frame),
+/// and the feathers' from the first frame whose feathers were fitted.
+fn set_lengths(joints: &mut [Joint], fit: &FitDir, axes: Axes, bind: &[Rigid]) {
     for (j, joint) in joints.iter_mut().enumerate().take(4).skip(1) {
         let tail = if j < 3 {
-            bind[j + 1].translation.vector
+            bind[j + 1].translation
         } else {
-            y_up(
-                fit.joints
-                    .iter()
-                    .flatten()
-                    .next()
-                    .map_or(V3::zeros(), |p| p.manus_tip),
+            dvec(
+                axes.convert(
+                    fit.joints
+                        .iter()
+                        .flatten()
+                        .next()
+                        .map_or(V3::zeros(), |p| p.manus_tip),
+                ),
             )
         };
-        joint.length = (tail - bind[j].translation.vector).norm();
+        joint.length = (tail - bind[j].translation).length();
     }
     // A feather is as long as the fit made it (a marked feather's length is measured from its
     // marker), which feathers.csv says: its distance from insertion to tip in a fitted frame.
@@ -253,14 +391,29 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
         .zip(&fit.feathers)
         .find_map(|(p, t)| Some(((*p)?, t.as_ref()?)))
     {
-        for (i, fe) in rig.feathers.iter().enumerate() {
+        for (i, fe) in fit.rig.feathers.iter().enumerate() {
             joints[FIRST_FEATHER + i].length = (tips[i] - insertion(&pose, fe.bone, fe.at)).norm();
         }
     }
+}
+
+/// The skeleton of a fit directory in the given axes: every fitted frame posed, the rest pose, and
+/// each joint's length. Err when no frame was fitted (nothing to export).
+pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
+    let mut joints = joint_list(&fit.rig);
+    let (frames, bind) = pose_frames(fit, axes, &joints);
+    let bind = bind.ok_or_else(|| {
+        Error::Invalid(format!(
+            "{}: no frame was fitted, so there is nothing to export",
+            fit.path.display()
+        ))
+    })?;
+    set_lengths(&mut joints, fit, axes, &bind);
+    let isos = |g: &[Rigid]| g.iter().map(|r| r.to_iso()).collect::<Vec<Iso>>();
     Ok(Skeleton {
         joints,
-        frames,
-        bind,
+        frames: frames.iter().map(|g| g.as_deref().map(isos)).collect(),
+        bind: isos(&bind),
         axes,
     })
 }
@@ -302,9 +455,8 @@ pub fn fitted_markers(fit: &FitDir, sk: &Skeleton) -> Vec<FittedMarker> {
             if *prov == Provenance::Filled {
                 continue;
             }
-            sum += g[joint]
-                .inverse_transform_point(&sk.axes.convert(*p).into())
-                .coords;
+            sum +=
+                v3(Rigid::from_iso(&g[joint]).inverse_transform_point(dvec(sk.axes.convert(*p))));
             n += 1;
         }
         if n > 0 {
@@ -322,13 +474,19 @@ impl Skeleton {
     /// A fitted marker's position in frame `f`, in the skeleton's axes.
     pub fn marker_at(&self, m: &FittedMarker, f: usize) -> Option<V3> {
         let g = self.frames.get(f)?.as_ref()?;
-        Some(g[m.joint].transform_point(&m.local.into()).coords)
+        Some(v3(
+            Rigid::from_iso(&g[m.joint]).transform_point(dvec(m.local))
+        ))
     }
 
-    /// A joint's transform relative to its parent.
+    /// A joint's transform relative to its parent (the root's is its global one); `globals` is
+    /// one frame of `frames`, or `bind`.
     pub fn local(&self, globals: &[Iso], j: usize) -> Iso {
         match self.joints[j].parent {
-            Some(p) => globals[p].inverse() * globals[j],
+            Some(p) => Rigid::from_iso(&globals[p])
+                .inverse()
+                .then(Rigid::from_iso(&globals[j]))
+                .to_iso(),
             None => globals[j],
         }
     }

@@ -6,11 +6,17 @@
 /// counted as the rig lists them, distal to proximal).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Vertex {
+    /// The shoulder joint.
     Shoulder,
+    /// The elbow joint.
     Elbow,
+    /// The wrist joint.
     Wrist,
+    /// The manus's distal end.
     ManusTip,
+    /// Where feather `i` (the rig's order) inserts on its bone.
     Insertion(usize),
+    /// Feather `i`'s tip.
     Tip(usize),
 }
 

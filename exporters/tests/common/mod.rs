@@ -6,9 +6,9 @@
 use std::path::Path;
 
 use wingfit_core::V3;
-use wingfit_core::wing::feathers::insertion;
-use wingfit_core::wing::pose::Pose;
-use wingfit_core::wing::rig::Rig;
+use wingfit_core::wing::Pose;
+use wingfit_core::wing::Rig;
+use wingfit_core::wing::insertion;
 
 pub fn rig_path() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../rigs/red_winged_blackbird.toml")
