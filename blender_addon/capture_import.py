@@ -200,6 +200,10 @@ def true_lengths(context, arm):
     lengths = {b.name: b["length_m"] for b in arm.data.bones if "length_m" in b}
     if not lengths:
         return
+    # The root stands for the body at the shoulder and has no length of its own: drawn as long as
+    # the humerus, it no longer dwarfs the wing (the importer made it 415 mm).
+    for b in arm.data.bones:
+        lengths.setdefault(b.name, lengths.get("humerus", 0.0))
     active = context.view_layer.objects.active
     context.view_layer.objects.active = arm
     bpy.ops.object.mode_set(mode="EDIT")

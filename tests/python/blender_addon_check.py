@@ -43,6 +43,9 @@ out["filled"] = filled
 out["bone_status"] = status
 out["bone_status_runs"] = {b: json.loads(arm.pose.bones[b]["wingfit_status_runs"]) for b in ("humerus", "forearm", "manus")}
 out["status_codes"] = json.loads(arm["wingfit_status_codes"])
+out["bone_lengths"] = {b.name: b.length for b in arm.data.bones}
+out["custom_shapes"] = [pb.name for pb in arm.pose.bones if pb.custom_shape is not None]
+out["collections"] = [c.name for c in bpy.data.collections]
 ad = arm.animation_data
 out["nla"] = {
     "active_action": ad.action.name if ad.action else None,

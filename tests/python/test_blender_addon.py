@@ -177,6 +177,25 @@ def test_the_composite_shows_the_footage_of_the_same_frame(addon):
         assert moving.sum() > 50 and same[1] > 0.99 and max(same[0], same[2]) < 0.7, (fr, moving.sum(), same)
 
 
+def test_bones_are_as_long_as_their_limbs_and_feathers(addon):
+    """glTF has no bone tails: the importer guessed 4 mm forearms. Each arm bone is now as long as
+    the fit's bone and each feather bone as long as the feather the fit used; no bone has the
+    importer's icosphere shape, and its hidden collection is not made."""
+    work, out = addon
+    report = json.loads((work / "fit" / "report.json").read_text())
+    lengths = out["bone_lengths"]
+    bones = dict(zip(("humerus", "forearm", "manus"), report["lengths_m"]))
+    for bone in ("humerus", "forearm"):
+        assert abs(lengths[bone] - bones[bone]) < 1e-4, (bone, lengths[bone], bones[bone])
+    feathers = {f["feather"]: f["used_m"] for f in report["feather_lengths"]}
+    assert len(feathers) == 18
+    worst = max(abs(lengths[name] - used) for name, used in feathers.items())
+    assert worst < 1e-4, worst
+    # The root has no length of its own: it is drawn as long as the humerus.
+    assert abs(lengths["root"] - bones["humerus"]) < 1e-4, lengths["root"]
+    assert out["custom_shapes"] == [] and "glTF_not_exported" not in out["collections"]
+
+
 def test_the_take_and_each_wingbeat_are_nla_strips_with_markers(addon):
     """One strip for the take, named after the session, with the armature's action slot left
     free for the animator's layers; one strip per report.json cycle on a muted track; timeline

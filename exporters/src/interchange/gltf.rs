@@ -276,6 +276,12 @@ fn joint_nodes(b: &mut Builder, sk: &Skeleton) {
                 name: Some(sk.joints[j].name.clone()),
                 translation: Some(f3(l.translation.vector)),
                 rotation: Some(json::scene::UnitQuaternion(quat(&l.rotation))),
+                // glTF joints have no length; importers guess one (Blender made the forearm
+                // 4 mm). The bone runs along its +Y for this long: a limb to its child joint, a
+                // feather to its tip.
+                extras: (sk.joints[j].length > 0.0)
+                    .then(|| extras(json!({ "length_m": sk.joints[j].length })))
+                    .unwrap_or_default(),
                 ..Default::default()
             }
         })
