@@ -1,5 +1,7 @@
 //! `wingfit calibrate`: DLT calibration of each camera from a calibration object and its image
 //! points (wingfit-core's `calibrate`), written as one coefficient file.
+//! It owns the arguments and the output file; the solve and the file formats are wingfit-core's,
+//! and the file is written through `output`, never directly.
 
 use std::path::PathBuf;
 

@@ -1,4 +1,5 @@
 //! `wingfit cameras`: prints each session camera's decomposition (wingfit-core's `decompose`).
+//! It owns the printing only: the reports are wingfit-core's, and it writes no file.
 
 use std::path::PathBuf;
 

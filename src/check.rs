@@ -1,4 +1,6 @@
 //! `wingfit check`: whether an output is one whole output of one run, as its manifest lists it.
+//! It owns the verdict it prints; the hashing is wingfit-core's `manifest`, and taking the
+//! output's claim, which completes a commit a dead writer left, is `claim`'s.
 
 use std::path::PathBuf;
 

@@ -9,6 +9,9 @@
 //! - the cleanup on SIGINT and SIGTERM: every temporary path is registered here while it exists,
 //!   and the signal thread removes them, under the same lock a commit holds while it renames, so a
 //!   signal lands before a commit or after it, never inside.
+//!
+//! It owns these mechanisms and imports neither wingfit library nor another module of the binary;
+//! what an output holds, and its manifest, are `output`'s.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

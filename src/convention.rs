@@ -1,4 +1,6 @@
 //! The image-convention flags shared by the commands that read 2D points.
+//! It owns the flags only; what a convention means, and converting between two, is wingfit-core's
+//! `ImageConvention`.
 
 use clap::ValueEnum;
 use wingfit_core::capture::{ImageConvention, Origin, PixelCenter};

@@ -1,5 +1,7 @@
 //! `wingfit export`: a fit directory to one glb, glTF, USDA or BVH file (wingfit-export writes
 //! them; this module picks the format and writes the file).
+//! It owns the flags and their checks; every byte of the export is wingfit-export's, and the file
+//! is written through `output`.
 
 use std::path::PathBuf;
 

@@ -7,7 +7,8 @@ use wingfit_core::info::summarise;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// A DLTdv or Argus xypts, xyzpts, xyzres, offsets, coefficient or camera-profile file.
+    /// A DLTdv or Argus xypts, xyzpts, xyzres, offsets, coefficient or camera-profile file, or a
+    /// C3D, TRC or anipose 3D file.
     file: PathBuf,
     /// Print the summary as JSON.
     #[arg(long)]

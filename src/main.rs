@@ -14,6 +14,7 @@ mod cameras;
 mod check;
 mod claim;
 mod convention;
+mod convert;
 mod export;
 mod info;
 mod output;
@@ -62,6 +63,9 @@ enum Command {
     Overlay(overlay::Args),
     /// Summarise any capture file wingfit reads: points, cameras, frames, coverage and gaps.
     Info(info::Args),
+    /// Convert a 3D marker file (DLTdv xyzpts, C3D, TRC, anipose or named-column CSV) to xyzpts,
+    /// TRC or C3D, provenance kept where the format has a place for it.
+    Convert(convert::Args),
     /// Check an output (a fit directory, an overlay or synth folder, or a reconstruct prefix)
     /// against its manifest, completing a commit that an interrupted command left half done.
     Check(check::Args),
@@ -82,6 +86,7 @@ fn main() -> ExitCode {
         Command::Cameras(a) => cameras::run(a),
         Command::Export(a) => export::run(a),
         Command::Info(a) => info::run(a),
+        Command::Convert(a) => convert::run(a),
         Command::Overlay(a) => overlay::run(a, &reporter),
         Command::Synth(a) => synth::run(a),
         Command::Check(a) => check::run(a),

@@ -15,6 +15,9 @@
 //!
 //! Every output is claimed while written (`claim::Claim`). An output never replaces one of the
 //! command's inputs, nor a symbolic link, device, FIFO, folder or read-only file.
+//!
+//! It owns how files are made, never what they hold: the bytes come from the commands, the
+//! manifest's format from wingfit-core's `manifest`, the claims and journals from `claim`.
 
 use std::path::{Path, PathBuf};
 

@@ -1,5 +1,7 @@
 //! `wingfit overlay`: arguments, the checks of the footage before anything is drawn, and the
 //! frames written as one folder. The drawing is wingfit-export's (`overlay`, `footage`, `view`).
+//! It owns the arguments and the checks; it projects and draws nothing itself, and writes through
+//! `output`.
 
 use std::path::PathBuf;
 

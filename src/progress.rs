@@ -1,5 +1,7 @@
 //! How the binary shows progress: an indicatif bar on a terminal, JSON lines on stderr for the
 //! Blender add-on (`--progress json`), or nothing.
+//! It owns the display only: what is counted is wingfit-core's (`Progress`), and this is the one
+//! module that uses indicatif.
 
 use std::io::{IsTerminal, Write};
 use std::sync::Mutex;

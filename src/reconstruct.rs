@@ -1,5 +1,7 @@
 //! `wingfit reconstruct` and `wingfit fill`: arguments, wingfit-core's `pipeline::prepare` and
 //! bootstrap intervals, the DLTdv-compatible files written under a prefix, and the summaries.
+//! It owns the arguments, the summaries and which files go under the prefix; the computation is
+//! wingfit-core's, and the files are written through `output`.
 
 use std::path::PathBuf;
 

@@ -1,5 +1,7 @@
 //! `wingfit run`: a session fitted by wingfit-core's `Session::run`, its fit directory (with
 //! wing.glb and wing.usda from wingfit-export) committed as one folder, and the summary printed.
+//! It owns the arguments and the summary; the fit and the files' contents are the libraries', and
+//! the folder is committed through `output`.
 
 use std::path::PathBuf;
 

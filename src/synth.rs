@@ -392,6 +392,7 @@ fn session_toml(a: &Args, rig: &Rig, bird: &Bird, side: Side, fps: f64) -> Resul
             dlt: Some("cal_dltCoefs.csv".into()),
             xypts: Some("trial_xypts.csv".into()),
             xyzpts: None,
+            columns: None,
             offsets: None,
             profile: None,
             max_gap: 30,

@@ -320,7 +320,15 @@ fn files_of_other_kinds_are_named() {
         let p = d.join(name);
         std::fs::write(&p, bytes).unwrap();
         let p = p.to_str().unwrap();
-        refused(&["info", p], d, &[name, expect]);
+        // `info` reads C3D and TRC files: these two are damaged ones to it, named but not as what
+        // they are; as 2D tracks they are named as what they are.
+        let read_by_info = name.ends_with(".c3d") || name.ends_with(".trc");
+        let info_says: &[&str] = if read_by_info {
+            &[name]
+        } else {
+            &[name, expect]
+        };
+        refused(&["info", p], d, info_says);
         let prefix = format!("{}/r_", d.display());
         let coefs = format!("{SAMPLE}/cal_dltCoefs.csv");
         refused(
@@ -334,7 +342,7 @@ fn files_of_other_kinds_are_named() {
                 &prefix,
             ],
             d,
-            &[name],
+            &[name, if read_by_info { expect } else { name }],
         );
     }
 }
@@ -444,14 +452,21 @@ fn a_camera_whose_coefficients_are_degenerate_is_named() {
 }
 
 #[test]
-fn real_c3d_and_trc_files_are_named_as_what_they_are() {
+fn real_c3d_and_trc_files_given_as_2d_tracks_are_named_as_what_they_are() {
     for (folder, ext, says) in [
-        ("c3d", "c3d", "this is a C3D motion-capture file"),
-        ("trc", "trc", "this is a TRC marker file"),
+        ("c3d", "c3d", "this is a C3D motion-capture file: 3D points"),
+        (
+            "trc",
+            "trc",
+            "this is a TRC marker file (OpenSim/Motion Analysis): 3D points",
+        ),
     ] {
         let Some(dir) = common::data(folder) else {
             return;
         };
+        let out = tempfile::tempdir().unwrap();
+        let prefix = format!("{}/r_", out.path().display());
+        let coefs = format!("{SAMPLE}/cal_dltCoefs.csv");
         let mut seen = 0;
         for e in std::fs::read_dir(&dir).unwrap().flatten() {
             let p = e.path();
@@ -459,10 +474,16 @@ fn real_c3d_and_trc_files_are_named_as_what_they_are() {
             if !is || std::fs::metadata(&p).unwrap().len() == 0 {
                 continue;
             }
-            let o = run(&["info", p.to_str().unwrap()]);
-            let err = stderr(&o);
-            assert_eq!(o.status.code(), Some(1), "{err}");
-            assert!(err.contains(says), "{}: {err}", p.display());
+            let args = [
+                "reconstruct",
+                "--dlt",
+                &coefs,
+                "--xypts",
+                p.to_str().unwrap(),
+                "--out",
+                &prefix,
+            ];
+            refused(&args, out.path(), &[says]);
             seen += 1;
         }
         assert!(seen >= 4, "{seen} {ext} files in {}", dir.display());

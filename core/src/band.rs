@@ -1,4 +1,6 @@
 //! Symmetric positive definite band matrices: assembly and LDL^T solves.
+//! It owns the linear algebra only and imports nothing of the crate but `error`: what the rows
+//! mean is its callers' (`capture::spline`, `wing::lsq`).
 
 use crate::error::{Error, Result};
 

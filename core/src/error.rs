@@ -1,5 +1,7 @@
 //! The one error type of wingfit-core. Every variant that comes from a file names the file and, where
 //! it can, the line (1-based, as an editor shows it) and the column or field.
+//! It owns the error type and imports no other module of the crate, so that every module can
+//! return it without making an import circle.
 
 use std::path::PathBuf;
 

@@ -18,6 +18,12 @@ pub enum Kind {
     ArgusXypts,
     /// 3D points (`pt1_X` or `name_X` headers).
     Xyzpts,
+    /// A C3D motion-capture file (its 3D points).
+    C3d,
+    /// An OpenSim / Pose2Sim TRC marker file.
+    Trc,
+    /// anipose's 3D CSV (`name_x, ..., name_error, name_ncams, name_score`).
+    AniposeXyz,
     /// DLTdv residuals, pixels (`pt1_dltres`).
     Xyzres,
     /// DLTdv 95% interval half-widths (`pt1_X+-CI`).
@@ -96,6 +102,13 @@ pub struct Summary {
 }
 
 fn detect(path: &Path) -> Result<Kind> {
+    let bytes = crate::formats::read_bytes(path)?;
+    if crate::formats::c3d::is_c3d(&bytes) {
+        return Ok(Kind::C3d);
+    }
+    if bytes.starts_with(b"PathFileType") {
+        return Ok(Kind::Trc);
+    }
     let text = read_text(path)?;
     let first = text
         .lines()
@@ -103,7 +116,9 @@ fn detect(path: &Path) -> Result<Kind> {
         .ok_or_else(|| Error::parse(path, None, None, "the file is empty"))?;
     let cells: Vec<&str> = first.split(',').map(str::trim).collect();
     let c0 = cells[0];
-    let kind = if c0.contains("_cam_") {
+    let kind = if crate::formats::mocap::points_format(first, None).is_some() {
+        Kind::AniposeXyz
+    } else if c0.contains("_cam_") {
         Kind::ArgusXypts
     } else if c0.contains("_cam") {
         Kind::DltdvXypts
@@ -142,7 +157,7 @@ fn detect(path: &Path) -> Result<Kind> {
             path,
             Some(1),
             None,
-            "not a capture file wingfit reads (DLTdv or Argus xypts, xyzpts, xyzres, xyzCI, offsets, DLT coefficients, camera profile)",
+            "not a capture file wingfit reads (DLTdv or Argus xypts, xyzpts, xyzres, xyzCI, offsets, DLT coefficients, camera profile, C3D, TRC, anipose 3D CSV)",
         ));
     };
     Ok(kind)
@@ -181,6 +196,12 @@ fn summarise_read(path: &Path) -> Result<Summary> {
         }
         Kind::Xyzpts => {
             let t = dltdv::read_xyzpts(path, None)?;
+            per_point(kind, t.point_names.clone(), t.n_frames, |p, f| {
+                t.get(p, f).is_present()
+            })
+        }
+        Kind::C3d | Kind::Trc | Kind::AniposeXyz => {
+            let t = crate::formats::read_3d(path, None, crate::capture::LengthUnit::M, None)?;
             per_point(kind, t.point_names.clone(), t.n_frames, |p, f| {
                 t.get(p, f).is_present()
             })

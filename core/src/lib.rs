@@ -12,6 +12,9 @@
 //! `progress` and `info` beside them. `capture` and `wing` keep their files private and re-export
 //! what callers use. The entry points are also here at the root: `Session::load(path)?.run(..)`
 //! (see `Session::run`) fits a session and writes nothing; `fit` fits markers to a `Rig`.
+//!
+//! This file owns the module list, the root re-exports and `V3`, and no computation; the crate
+//! never depends on wingfit-export or the binary, which build on it.
 
 // Numerical loops here follow published algorithms index by index; iterator rewrites obscure them.
 #![allow(clippy::needless_range_loop)]

@@ -308,7 +308,11 @@ impl Session {
                 )?;
                 (p.recon, p.cameras, p.warnings)
             }
-            Input::ThreeD { xyzpts } => (dltdv::read_xyzpts(xyzpts, None)?, Vec::new(), Vec::new()),
+            Input::ThreeD { xyzpts, columns } => (
+                crate::formats::read_3d(xyzpts, columns.as_deref(), self.units, Some(self.units))?,
+                Vec::new(),
+                Vec::new(),
+            ),
         };
         recon.units = self.units;
         let markers = Markers::from_tracks(&recon, &self.markers)
@@ -379,7 +383,7 @@ impl Run {
                     .flatten()
                     .cloned(),
             ),
-            Input::ThreeD { xyzpts } => v.push(xyzpts.clone()),
+            Input::ThreeD { xyzpts, .. } => v.push(xyzpts.clone()),
         }
         for c in &s.cameras {
             v.extend(c.profile.iter().chain(&c.calibration).cloned());

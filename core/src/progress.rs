@@ -1,5 +1,7 @@
 //! Progress reporting for long computations. The library only counts work; the binary decides how
 //! to show it (a terminal bar, JSON lines for the Blender add-on, or nothing).
+//! It owns the `Progress` trait and `Silent`, and imports nothing, so that any computation can
+//! report its work without knowing how it is shown.
 
 /// Receives the progress of one task at a time; every method does nothing by default. It is
 /// `Sync` because parallel loops call `advance` from several threads at once.

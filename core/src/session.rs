@@ -145,9 +145,14 @@ pub struct CaptureTable {
     /// and `xyzpts` is given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub xypts: Option<String>,
-    /// 3D points (DLTdv xyzpts) in the calibration frame, in `units`.
+    /// 3D points in the calibration frame: DLTdv xyzpts (in `units`), a C3D or TRC file (in its
+    /// own units, converted to `units`), anipose's 3D CSV, or any CSV with `columns`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub xyzpts: Option<String>,
+    /// With `xyzpts`: the pattern naming a CSV's coordinate columns, e.g.
+    /// `"{name}_rot_xyz_{axis}"` (axis `1..3` or `x..z`); the names are the `[markers]` keys.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub columns: Option<String>,
     /// DLTdv offsets file (rows are master frames); used with `xypts` only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub offsets: Option<String>,
@@ -183,8 +188,10 @@ pub enum Input {
     },
     /// Read reconstructed 3D points.
     ThreeD {
-        /// DLTdv xyzpts file, in the calibration frame and the session's `units`.
+        /// The 3D points file (DLTdv xyzpts, C3D, TRC, anipose or named-column CSV).
         xyzpts: PathBuf,
+        /// A named-column CSV's pattern (`[capture] columns`).
+        columns: Option<String>,
     },
 }
 
@@ -356,6 +363,7 @@ impl Source<'_> {
             }
             (None, Some(xyz)) => Ok(Input::ThreeD {
                 xyzpts: self.rel(xyz),
+                columns: c.columns.clone(),
             }),
             _ => Err(Error::parse(
                 path,

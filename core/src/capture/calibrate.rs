@@ -5,6 +5,9 @@
 //! Error figures are in pixels and come in two forms, because the tools of the field differ:
 //! `rmse_px` is the Euclidean RMS over points, sqrt(mean(e_u^2 + e_v^2)); `rmse_component_px` is
 //! easyWand's dltRMSE, the RMS over the u and v components, which is rmse_px / sqrt(2).
+//!
+//! It owns the solve and its diagnostics. It reads no file (the CSVs are `formats::calib`'s), and
+//! of the crate it imports only `camera`, `error` and `progress`: nothing of `wing`.
 
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{DMatrix, Dyn, Matrix3, Matrix3x4, Matrix4, OMatrix, OVector, U11, Vector3};

@@ -11,6 +11,9 @@
 //!   Argus a bottom-left origin. Coefficients are valid only in the convention they were made in.
 //! - The DLT maps world points to ideal (undistorted) image points; a `Distortion` turns those into
 //!   the raw points a digitiser clicks, and back.
+//!
+//! It owns these types and their projections and imports nothing of the crate, so that every
+//! module can use a camera; coefficient files are `formats::dltdv`'s, a session's cameras `lens`'s.
 
 use nalgebra::Matrix3x4;
 use serde::{Deserialize, Serialize};

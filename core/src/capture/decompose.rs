@@ -1,6 +1,9 @@
 //! A DLT camera as a real camera: RQ decomposition of the 3x4 projection into intrinsics K, a
 //! rotation R and a centre C, with what does not fit a pinhole camera (skew, non-square pixels)
 //! reported, and the pinhole camera's leftover reprojection error over given points.
+//! It owns the decomposition and the camera reports made from it (cameras.json); it never changes
+//! a camera the reconstruction uses, and outside `capture` it imports only `error` and `session`
+//! (whose camera tables the reports name), nothing of `wing`.
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};

@@ -3,6 +3,8 @@
 //! gaps of at most `max_gap` frames that lie between measured samples are filled: nothing is
 //! extrapolated. Filled samples are flagged `Filled`; measured samples keep their values unless
 //! `replace_measured` is set, and then they are flagged `Smoothed`.
+//! It owns what is filled and the per-series report; the spline is `spline`'s. Outside `capture`
+//! it imports only `error` and `progress`: it knows no cameras, file formats or wings.
 
 use rayon::prelude::*;
 use serde::Serialize;

@@ -3,6 +3,9 @@
 //! anipose calibration.toml, in OpenCV's convention, converted), or the capture's one profile file
 //! (`[capture] profile`), checked against the camera's image size; and the session's cameras
 //! assembled from the DLT, the `[[camera]]` tables and the lenses.
+//! It owns where each lens comes from; the lens files' layouts are `formats::profile`'s and
+//! `formats::anipose`'s. With `decompose` it is the only capture file that imports `session`, and
+//! it imports nothing of `wing`.
 
 use crate::capture::camera::{Camera, Distortion, Dlt};
 use crate::error::{Error, Result};

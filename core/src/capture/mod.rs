@@ -2,6 +2,8 @@
 //! 2D and 3D tracks with per-sample provenance (`tracks`), smoothing splines and gap filling
 //! (`spline`, `gapfill`), and DLT reconstruction with residuals and intervals (`reconstruct`).
 //! It knows nothing of wings: `wing` builds on it, never the reverse.
+//! Outside it, its files import only `error`, `progress` and `band`, except `lens` (the
+//! `session`'s camera tables and `formats`' lens files) and `decompose` (the `session`).
 //!
 //! Its files are private: their types and functions are re-exported here, so a caller writes
 //! `wingfit_core::capture::{Camera, Tracks2d, reconstruct}`.

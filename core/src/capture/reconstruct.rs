@@ -2,6 +2,8 @@
 //! cameras whose 2D sample is present are stacked into an unweighted linear least-squares problem, and
 //! the residual is DLTdv's sqrt(SSE / (2n - 3)) in pixels. Also per-camera frame offsets (DLTdv's
 //! sub-frame interpolation) and DLTdv's bootstrap 95% intervals, seeded so that runs repeat.
+//! It owns triangulation, offsets and intervals. It reads no file (DLTdv's are `formats::dltdv`'s)
+//! and outside `capture` imports only `error` and `progress`.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

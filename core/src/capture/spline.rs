@@ -7,6 +7,9 @@
 //! MATLAB and Python users get the same numbers. The quintic uses B-splines with a knot at every
 //! data site and the exact penalty matrix; it is the same variational problem for any m, which the
 //! tests use to cross-check the two against each other.
+//!
+//! It owns the splines and their B-spline basis, which `wing::nurbs` reuses; it knows nothing of
+//! tracks or gaps (those are `gapfill`'s) and imports only `band` and `error`.
 
 use crate::band::Band;
 use crate::error::{Error, Result};

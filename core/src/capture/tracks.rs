@@ -1,6 +1,8 @@
 //! 2D and 3D marker tracks with per-sample provenance. A sample says whether it was measured, filled
 //! by a spline, replaced by a smoothed value, or is missing; 3D samples also say which cameras saw
 //! them and their DLT residual. Nothing downstream may drop these flags.
+//! It owns the track containers and the provenance words; it imports only the crate's error type,
+//! so that every layer can carry tracks, and it fills or reconstructs nothing.
 
 use serde::{Deserialize, Serialize};
 
@@ -341,5 +343,18 @@ impl Tracks3d {
     /// Counts of samples by provenance.
     pub fn counts(&self) -> ProvenanceCounts {
         ProvenanceCounts::of(self.samples.iter().map(|s| s.provenance))
+    }
+
+    /// The same tracks in `to` units: positions and intervals scaled, residuals (pixels) kept.
+    pub fn in_units(mut self, to: LengthUnit) -> Self {
+        let k = self.units.metres_per_unit() / to.metres_per_unit();
+        for s in &mut self.samples {
+            s.xyz = s.xyz.map(|v| v * k);
+        }
+        for c in self.ci.iter_mut().flatten() {
+            *c = c.map(|v| v * k);
+        }
+        self.units = to;
+        self
     }
 }

@@ -2,6 +2,8 @@
 //! (K), `distortions` (OpenCV k1 k2 p1 p2 k3), `rotation` (Rodrigues) and `translation`, in OpenCV's
 //! image convention (top-left origin, first pixel centre at 0). Only the lens is read: wingfit's
 //! cameras come from the DLT.
+//! It owns this file's parsing and the conversion to a `Distortion`; which camera gets which lens
+//! is `capture::lens`'s. Of `wing` it uses only `rig`'s TOML error message.
 
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -2,6 +2,8 @@
 //! comes before `cam_2`), image origin bottom-left. Parsed by name; returned in camera order.
 //! Argus's own xyzpts are not read: its reconstruction mixes up the v rows between cameras, so
 //! wingfit reconstructs from these 2D points and the coefficients instead.
+//! It owns the Argus column names only: the numbers are parsed by `table` and the tracks built by
+//! `dltdv`, and it writes nothing.
 
 use std::path::Path;
 

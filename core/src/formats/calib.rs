@@ -1,6 +1,8 @@
 //! The CSV files of `wingfit calibrate`: the calibration object (`x,y,z`, optionally a leading
 //! `name` column, one control point per row) and each camera's digitised control points (`u,v`, one
 //! row per control point in the same order, NaN where the point is not visible).
+//! It owns reading these two files (nothing here writes them); the calibration itself is
+//! `capture::calibrate`'s.
 
 use std::path::Path;
 

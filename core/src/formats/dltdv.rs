@@ -1,6 +1,8 @@
 //! DLTdv's CSV files (Hedrick lab). No frame column: row k is frame k (0-based here, frame 1 in
 //! MATLAB). Missing values are `NaN`. Headers are parsed by name, so both generations work:
 //! DLTdv 5-8.3 write `pt1_cam1_X,pt1_cam1_Y,...`, DLTdv 8.4+ write `<name>_cam1_U,<name>_cam1_V,...`.
+//! It owns these layouts, read and written: readers take a path, writers a caller's `Write`, so it
+//! creates no file (the binary does) and reconstructs nothing (`capture::reconstruct` does).
 
 use std::io::Write;
 use std::path::Path;

@@ -1,5 +1,7 @@
 //! The files of a fit directory (`wingfit run --out DIR`), documented in the README. Positions are
 //! metres in the capture's axes; unfitted frames are NaN; time is frame / fps in seconds.
+//! It owns this layout, read and written: writers take a caller's `Write` (the binary makes the
+//! files) and the readers serve the exporters. It fits nothing; the values are `wing`'s.
 
 use std::io::Write;
 

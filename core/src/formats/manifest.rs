@@ -3,6 +3,9 @@
 //! wingfit version and the command. It is written last, so a reader that finds every listed file
 //! with its size and hash knows it reads one whole output of one run, and not files of two runs or
 //! of an interrupted one.
+//!
+//! It owns the manifest's JSON and its checks: it reads and hashes the listed files but writes
+//! none; the binary's `output` writes the manifest, last.
 
 use std::path::{Path, PathBuf};
 

@@ -5,10 +5,12 @@
 
 pub mod anipose;
 pub mod argus;
+pub mod c3d;
 pub mod calib;
 pub mod dltdv;
 pub mod fit_dir;
 pub mod manifest;
+pub mod mocap;
 pub mod profile;
 pub mod provenance;
 mod table;
@@ -29,6 +31,70 @@ pub fn read_2d(path: &Path) -> Result<crate::capture::tracks::Tracks2d> {
     } else {
         dltdv::xypts_from_table(path, &t)
     }
+}
+
+/// 3D points from a DLTdv xyzpts file or, told apart by their content, a C3D, TRC, anipose or
+/// (with `columns`) named-column CSV file. A C3D or TRC file states its unit; a CSV is taken to
+/// be in `csv_unit`. With `to`, the points are converted to it; without, they keep the file's
+/// unit. `Tracks3d::units` says which.
+pub fn read_3d(
+    path: &Path,
+    columns: Option<&str>,
+    csv_unit: crate::capture::LengthUnit,
+    to: Option<crate::capture::LengthUnit>,
+) -> Result<crate::capture::Tracks3d> {
+    let bytes = read_bytes(path)?;
+    let t = if c3d::is_c3d(&bytes) {
+        c3d::read_points(path, &bytes)?
+    } else {
+        // A TRC file is text that `sniff` names, so that the 2D readers refuse it by name.
+        if !bytes.starts_with(TRC_MAGIC) {
+            refuse_other(path, &bytes)?;
+        }
+        let text = decode(path, bytes)?;
+        match mocap::points_format(&text, columns) {
+            Some(format) => mocap::read_points(path, &text, format, columns, csv_unit)?,
+            None => {
+                let mut t = dltdv::read_xyzpts(path, None)?;
+                t.units = csv_unit;
+                t
+            }
+        }
+    };
+    Ok(match to {
+        Some(to) => t.in_units(to),
+        None => t,
+    })
+}
+
+/// The 3D files `write_3d` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PointsFile {
+    /// A DLTdv xyzpts CSV (names as headers), with no place for provenance: pair it with
+    /// `provenance::write_3d`.
+    Xyzpts,
+    /// An OpenSim TRC file: it has no place for provenance, so filled samples are written as gaps.
+    Trc,
+    /// A C3D file: provenance in the residuals (see `c3d::PROVENANCE`).
+    C3d,
+}
+
+/// `t` as a file of `kind`, in `t.units`; and how many filled samples the format could not flag
+/// and so left out (TRC only).
+pub fn write_3d(t: &crate::capture::Tracks3d, kind: PointsFile) -> Result<(Vec<u8>, usize)> {
+    Ok(match kind {
+        PointsFile::Xyzpts => {
+            let mut w = Vec::new();
+            dltdv::write_xyzpts(&mut w, t, dltdv::HeaderStyle::Named)
+                .map_err(|e| Error::invalid(format!("writing xyzpts: {e}")))?;
+            (w, 0)
+        }
+        PointsFile::Trc => {
+            let (trc, left_out) = mocap::trc_of(t);
+            (mocap::trc::write(&trc).into_bytes(), left_out)
+        }
+        PointsFile::C3d => (c3d::write(&c3d::c3d_of(t)), 0),
+    })
 }
 
 /// The largest input file read, in bytes (1 GiB unless the binary sets it: `--max-input-mb`).
@@ -79,7 +145,9 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
         .take(64 << 10)
         .read_to_end(&mut bytes)
         .map_err(io)?;
-    if sniff(&bytes).is_some() {
+    // A file wingfit reads none of (an image, an archive) is named from its first block; C3D
+    // and TRC files are read whole.
+    if sniff(&bytes).is_some() && !c3d::is_c3d(&bytes) && !bytes.starts_with(TRC_MAGIC) {
         return Ok(bytes);
     }
     file.read_to_end(&mut bytes).map_err(io)?;
@@ -97,19 +165,22 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
     Ok(bytes)
 }
 
+/// How a TRC file begins.
+const TRC_MAGIC: &[u8] = b"PathFileType";
+
 /// What a file that is not one of the text tables wingfit reads appears to be, from its first
 /// bytes: so that a C3D or TRC file is named, not reported as a parse error on line 1.
 pub fn sniff(bytes: &[u8]) -> Option<&'static str> {
     let head = &bytes[..bytes.len().min(512)];
     // C3D: byte 2 of the header is 0x50 (the parameter block's key), byte 1 its block number.
-    if head.len() >= 512 && head[1] == 0x50 && (1..=127).contains(&head[0]) {
+    if c3d::is_c3d(head) {
         return Some(
-            "this is a C3D motion-capture file; wingfit does not read C3D yet: export its points as a TRC or DLTdv xyzpts CSV (ezc3d, Mokka or Vicon Nexus can)",
+            "this is a C3D motion-capture file: 3D points, which a session reads as `xyzpts`",
         );
     }
-    if head.starts_with(b"PathFileType") {
+    if head.starts_with(TRC_MAGIC) {
         return Some(
-            "this is a TRC marker file (OpenSim/Motion Analysis); wingfit does not read TRC yet: convert it to a DLTdv xyzpts CSV (one pt_X,pt_Y,pt_Z column triple per marker)",
+            "this is a TRC marker file (OpenSim/Motion Analysis): 3D points, which a session reads as `xyzpts`",
         );
     }
     if head.starts_with(b"\xff\xfe") || head.starts_with(b"\xfe\xff") {
@@ -142,14 +213,27 @@ pub fn sniff(bytes: &[u8]) -> Option<&'static str> {
 /// appears to be (see `sniff`), or the line where the text stops being UTF-8.
 pub(crate) fn read_text(path: &Path) -> Result<String> {
     let bytes = read_bytes(path)?;
-    if let Some(what) = sniff(&bytes) {
-        let what = if what.starts_with("this is") {
-            what.to_owned()
-        } else {
-            format!("this is {what}; wingfit reads text files (CSV, TOML)")
-        };
-        return Err(Error::parse(path, None, None, what));
+    refuse_other(path, &bytes)?;
+    decode(path, bytes)
+}
+
+/// Err when `bytes` are not one of the text tables wingfit reads (see `sniff`).
+fn refuse_other(path: &Path, bytes: &[u8]) -> Result<()> {
+    match sniff(bytes) {
+        Some(what) => {
+            let what = if what.starts_with("this is") {
+                what.to_owned()
+            } else {
+                format!("this is {what}; wingfit reads text files (CSV, TOML)")
+            };
+            Err(Error::parse(path, None, None, what))
+        }
+        None => Ok(()),
     }
+}
+
+/// `bytes` as UTF-8 text, a leading byte-order mark dropped.
+fn decode(path: &Path, bytes: Vec<u8>) -> Result<String> {
     let text = String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
         let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;

@@ -4,6 +4,9 @@
 //!   missing (a 3D sample is as good as its worst 2D input), cameras lists the 1-based cameras used
 //!   joined by `+`.
 //! - 2D: `<point>_cam<k>` per point and camera, with the same words.
+//!
+//! It owns these layouts and only writes them, into a caller's `Write` (the binary makes the
+//! files); the provenance words themselves are `capture::tracks`'.
 
 use std::io::Write;
 

@@ -1,4 +1,6 @@
 //! A numeric CSV table with an optional header: the common shape of every DLTdv-family file.
+//! It owns the CSV parsing the formats share (numbers, NaN, the header) and knows no column
+//! names, which are each format's; it is private to `formats`.
 
 use std::path::Path;
 

@@ -3,6 +3,8 @@
 //! Markers sit slightly off their landmarks (towards the ventral side), pixel noise is added, and
 //! occlusion gaps fall in the upstroke, longer for proximal markers. Ground truth (joints, angles,
 //! feather tips) is computed with the same definitions the fit uses, so errors can be measured.
+//! It owns this generator; its truth uses the fit's own model (`pose`, `feathers`, `kinematics`)
+//! but calls no solver and not `fit`, and it writes no file (`wingfit synth` does).
 
 use std::f64::consts::PI;
 

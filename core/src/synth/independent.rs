@@ -6,6 +6,8 @@
 //! or wind-tunnel body, the truth angles from their definitions, and the study cameras' view of it
 //! all with pixel noise and upstroke occlusions. From the rig it reads only data: bone and feather
 //! lengths, where feathers insert, and which markers exist and what they are glued to.
+//! It may not use the fit's code (`fit`, `lsq`, `feathers`, `nurbs`, `markers`, the pose and angle
+//! functions), `bird::fly` or wingfit-export: core/tests/independent_bird.rs fails if it does.
 
 use std::f64::consts::{PI, TAU};
 

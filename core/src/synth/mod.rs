@@ -2,6 +2,8 @@
 //! (1280 x 1024), and random camera rigs and points for round-trip tests. The synthetic birds that
 //! these cameras film are in `bird` (truth made with the fit's own model) and `independent` (truth
 //! made without it).
+//! It owns the cameras and `film` (3D truth to noisy, occluded 2D tracks) that both birds use; of
+//! `wing` it uses only the landmark names, and it writes no file (`wingfit synth` does).
 
 pub mod bird;
 pub mod independent;

@@ -2,6 +2,8 @@
 //! travel (a linear fit of the shoulder or hip marker), flight speed and descent angle when the bird
 //! travels, and trajectories re-expressed relative to the moving reference (the study's "frozen"
 //! view). Body axes: forward (horizontal), left, up.
+//! It owns the body axes and the frozen view; it reads `markers` and the landmark names, and
+//! imports neither a solver nor `fit`.
 
 use serde::Serialize;
 

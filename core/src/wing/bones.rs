@@ -1,6 +1,8 @@
 //! Bone lengths from the data: per-frame distances between joint markers, their statistics, and
 //! which markers look unreliable. The study found the humerus and ulna lengths fluctuating (the
 //! shoulder and elbow markers could not sit on their joints) while the manus stayed within 1 mm SD.
+//! It owns the length statistics and the marker reliability verdicts; it reads `markers` and the
+//! `rig`, and imports neither a solver nor `fit`.
 
 use serde::Serialize;
 

@@ -3,6 +3,8 @@
 //! interpolated between the fitted neighbours, so bone lengths hold) when the gap is at most
 //! `max_gap` frames; anything longer is left unfitted, and a fitted frame's unplaced manus is held
 //! (`pose::hold_manus`) with its status saying so.
+//! It owns carrying poses across gaps and works on poses alone: it imports none of `markers`,
+//! `lsq` and `fit`.
 
 use crate::V3;
 use crate::wing::body::BodyFrame;

@@ -4,6 +4,9 @@
 //! A rotation has no gimbal lock: Euler-like angles (`pose::Chain`) are singular when the humerus
 //! points forward or back, where a folded wing holds it, and a solver there turns the swivel at
 //! random.
+//!
+//! It owns this parametrisation and its conversions to and from a `Pose`; it imports neither
+//! `markers` nor `fit`, and `lsq` and `carry` are what move it.
 
 use nalgebra::{Rotation3, Unit, UnitQuaternion};
 

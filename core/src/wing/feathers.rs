@@ -3,6 +3,8 @@
 //! by arc length over the rig's segment, and each feather is a rod of fixed length from its
 //! insertion on the forearm or manus toward its target. As the joints extend the curve lengthens
 //! and the feathers spread, as in the study.
+//! It owns the feathers' insertions, aims and tips; it reads `markers`, the `rig` and a `Pose`,
+//! and imports neither `lsq` nor `fit`.
 
 use crate::V3;
 use crate::error::Result;

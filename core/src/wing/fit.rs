@@ -1,5 +1,8 @@
 //! The fitting pipeline: capture markers -> body frame -> bone lengths -> pose per frame ->
 //! feathers, kinematics, marker mesh and wingbeats, with a report that says how good each part is.
+//! It owns the order of the steps and the report; each step is its own module's, and no wing
+//! module imports this one. It writes no file: `pipeline` lays the results out with
+//! `formats::fit_dir`, and the binary writes them.
 
 use std::collections::BTreeMap;
 

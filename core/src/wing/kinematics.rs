@@ -7,6 +7,9 @@
 //!
 //! Wingbeats: a downstroke is the wrist moving down relative to the moving body reference; a
 //! cycle runs from one top of the wrist path to the next.
+//!
+//! It owns these definitions and works on fitted poses alone: it imports none of `markers`, `lsq`
+//! and `fit`.
 
 use serde::Serialize;
 

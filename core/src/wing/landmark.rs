@@ -2,6 +2,8 @@
 //! landmark once and a typo is a compile error. The spellings are the session's and the rig's
 //! (`[markers]` keys and `landmark = "..."`), and a dorsal duplicate adds `_dorsal`. It owns names
 //! only; what a landmark sits on is the rig's (`rig`), where it was seen the markers' (`markers`).
+//! It imports nothing, so that every module, `session` included, can name landmarks without an
+//! import circle.
 
 /// The shoulder (the humerus's head), a joint marker on the body.
 pub const SHOULDER: &str = "shoulder";

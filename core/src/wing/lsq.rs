@@ -17,6 +17,9 @@
 //! wrist's limits bound every step; the humerus is free. The per-frame part is banded (a frame couples with two neighbours each side) and
 //! the take-wide part is a border, so each Gauss-Newton step is a few banded solves and one small
 //! dense one (the Schur complement of the band).
+//!
+//! It owns this solve; it reads `markers` and the `rig`, and may not import `fit` (the
+//! orchestrator), which calls it.
 
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;

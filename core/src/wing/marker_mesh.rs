@@ -1,6 +1,8 @@
 //! The study's marker mesh: eight markers joined by seven triangles and glued to the markers, with
 //! the wing's area and span per frame. The elbow is left out, as in the study (its marker was too
 //! erratic).
+//! It owns the mesh's topology and measures and imports only the landmark names, so that the
+//! exporters draw the same mesh without the fit.
 
 use crate::V3;
 use crate::wing::landmark::{MANUS, P4_MID, P4_TIP, P9_MID, P9_TIP, S2_TIP, SHOULDER, WRIST};

@@ -1,5 +1,7 @@
 //! The capture's 3D markers by rig landmark, in metres, with each sample's provenance: what every
 //! part of the wing fit reads. Dorsal duplicates are merged with their ventral twin.
+//! It owns the container and the mapping from capture tracks to landmarks; it imports only
+//! `capture::tracks`, `error` and the landmark names, no other wing module, so every part reads it.
 
 use std::collections::BTreeMap;
 

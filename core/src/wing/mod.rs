@@ -1,6 +1,8 @@
 //! The wing: its rig, the capture's markers by landmark, the body frame, bone lengths, the pose
 //! solvers, the feathers on the interremigial curve, kinematics and the study's marker mesh, and the
 //! fit that runs them in order (`fit`). Solvers and parts import `markers`, never `fit`.
+//! Outside `wing` its files import only `capture` (tracks, the spline basis), `band`, `error`,
+//! `formats` (in `fit` and `rig`) and `session` (in `fit`); never `synth` or `pipeline`.
 //!
 //! Its files are private: the wing's types and functions are re-exported here, so a caller writes
 //! `wingfit_core::wing::{Rig, fit, FitOptions}`. The landmark names (`landmark`) and the study's

@@ -1,5 +1,7 @@
 //! The interremigial curve: a clamped NURBS curve through its control points (the study's Maya
 //! curve), evaluated by its B-spline basis, with points spread evenly by arc length.
+//! It owns the curve; it borrows the B-spline basis from `capture::spline` and imports no wing
+//! module: aiming feathers along it is `feathers`'.
 
 use crate::V3;
 use crate::capture::spline::{basis_ders, find_span};

@@ -6,6 +6,8 @@
 //! behind the shoulder-wrist line, and the secondaries trail behind it); the manus points at the
 //! manus marker. A frame without the markers for this is left
 //! unfitted and reported, never invented.
+//! It owns the `Pose` every other part reads and the analytic solve; it reads `markers` and the
+//! `rig`, and may not import `fit` (which picks the solver) or `lsq`.
 
 use std::collections::BTreeMap;
 

@@ -2,6 +2,8 @@
 //! joint or bone point plus its estimated offset) against the measured marker, its joint against
 //! it, and each marked feather's tip against its marker; measured and filled (or smoothed)
 //! samples apart, so that the fit is judged on data and not on the gap filler's guesses.
+//! It owns these comparisons only: it reads `markers`, the poses and `feathers`' insertions, and
+//! imports neither `lsq` nor `fit`, which calls it.
 
 use serde::Serialize;
 

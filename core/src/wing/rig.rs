@@ -2,6 +2,8 @@
 //! feathers and where they insert, the interremigial curve that aims them, and the marker
 //! landmarks. The schema is documented in rigs/README.md; lengths are in metres, angles in degrees.
 //! A rig describes one wing (`side`); a session flips it to the other side with one flag.
+//! It owns the schema and its checks, and reads its file through `formats`; of `wing` it imports
+//! only the landmark names, so that every part can read a rig.
 
 use std::path::Path;
 

@@ -2,6 +2,8 @@
 //! the shoulder marker), or, for a marker the bone lengths distrust, a centre of rotation of the
 //! elbow's path about the body; each estimate is checked against the humerus the markers measure
 //! and used only when it agrees, and report.json says which and why.
+//! It owns the shoulder estimates and their checks; it reads `markers` and `bones`' report, and
+//! imports neither `lsq` nor `fit`.
 
 use serde::Serialize;
 

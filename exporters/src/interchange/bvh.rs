@@ -5,6 +5,8 @@
 //! provenance or joint status (the format has no comments and no metadata): frames that were not
 //! fitted are interpolated between their fitted neighbours (the glb and usda exports mark them,
 //! and which joints were carried or not placed).
+//! It owns the BVH text; the skeleton is the `scene`'s. It returns a `String` for the binary to
+//! write and imports nothing of `raster`.
 
 use std::fmt::Write;
 

@@ -9,6 +9,9 @@
 //!   degrees for rotations. Marker channels are measured data and keep every sample.
 //! - `looping`: one wingbeat, start to end, with the drift between its first and last pose spread
 //!   linearly over the cycle so that the last key equals the first.
+//!
+//! It owns which keys are kept and when; the poses are the `scene` skeleton's. Only `gltf` uses
+//! it, and it imports nothing of `raster`.
 
 use glam::DQuat;
 use nalgebra::{Quaternion, UnitQuaternion};

@@ -4,6 +4,8 @@
 //! on fitted frames (a viewer interpolates across the others; extras say which frames were fitted,
 //! per joint whether the markers placed it, it was carried across a gap or it was not placed, and,
 //! per marker keyframe, whether the sample was measured, smoothed or filled). Y up, metres.
+//! It owns the glTF document; the skeleton and meshes are the `scene`'s, the keys `clip`'s. It
+//! returns bytes or text for the binary to write and imports nothing of `raster`.
 
 use gltf::json;
 use json::validation::{Checked::Valid, USize64};
@@ -279,9 +281,11 @@ fn joint_nodes(b: &mut Builder, sk: &Skeleton) {
                 // glTF joints have no length; importers guess one (Blender made the forearm
                 // 4 mm). The bone runs along its +Y for this long: a limb to its child joint, a
                 // feather to its tip.
-                extras: (sk.joints[j].length > 0.0)
-                    .then(|| extras(json!({ "length_m": sk.joints[j].length })))
-                    .unwrap_or_default(),
+                extras: if sk.joints[j].length > 0.0 {
+                    extras(json!({ "length_m": sk.joints[j].length }))
+                } else {
+                    None
+                },
                 ..Default::default()
             }
         })

@@ -6,6 +6,9 @@
 //! Written as USDA text by hand because no Rust crate that builds on our toolchain writes USD that
 //! Pixar's library opens (openusd 0.6 writes unbracketed one-item lists and bad usdc); the suite
 //! opens every file with Pixar's usd-core to keep this honest.
+//!
+//! It owns the USDA text; the skeleton and meshes are the `scene`'s. It returns a `String` for the
+//! binary to write and imports nothing of `raster`.
 
 use std::fmt::Write;
 

@@ -2,6 +2,8 @@
 //! folder of images (PNG, JPEG or EXR), its frames matched to the capture's by the camera's
 //! `offset`, checked against the camera's image size and read as opaque RGBA; and the synthetic
 //! footage `wingfit synth` renders for its cameras.
+//! It owns reading footage and rendering the synthetic kind; it returns pixels and writes no file
+//! (`wingfit synth` does), and of the exporters it imports only `view`, nothing of `interchange`.
 
 use std::path::{Path, PathBuf};
 

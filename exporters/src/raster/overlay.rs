@@ -2,6 +2,8 @@
 //! wing's silhouette, bones, feathers, the study's marker mesh, the markers as measured (coloured
 //! by provenance) and where the fit puts them. Also the wing's mask alone, and the encoders for
 //! the frames (PNG, and EXR with linear, premultiplied alpha as compositors expect).
+//! It owns the drawing and the encoding; the projection is `view`'s, the poses the `scene`'s. It
+//! writes no file (`wingfit overlay` does) and imports nothing of `interchange`.
 
 use tiny_skia::{FillRule, LineCap, LineJoin, Mask, Paint, PathBuilder, Pixmap, Stroke, Transform};
 use wingfit_core::V3;

@@ -4,6 +4,9 @@
 //! Pixel coordinates here are tiny-skia's: origin at the top-left corner of the image (not a pixel
 //! centre), v down, so the first pixel's centre is at (0.5, 0.5). World points are in the capture's
 //! frame and metres.
+//!
+//! It owns the projection into drawing coordinates but not the camera model: the DLT and the lens
+//! are wingfit-core's `Camera`. It reads the `scene`'s surface, nothing of `interchange`.
 
 use tiny_skia::{Path, PathBuilder};
 use wingfit_core::V3;

@@ -1,4 +1,7 @@
 //! A fit directory read back: what the exporters need of `wingfit run`'s outputs.
+//! It owns checking that the files agree; the CSVs, the report and the rig are parsed by
+//! wingfit-core (`formats::fit_dir`, `Rig::load`). It writes nothing and imports neither
+//! `interchange` nor `raster`.
 
 use std::path::{Path, PathBuf};
 

@@ -1,5 +1,7 @@
 //! The geometry drawn for each bone and feather: a thin square rod by default, or the rig's OBJ
 //! meshes (read with tobj), modelled in units of the element's length along +Y.
+//! It owns the element meshes, read only; the rig names the OBJ files. It imports neither
+//! `interchange` nor `raster`, which use these meshes.
 
 use std::path::Path;
 

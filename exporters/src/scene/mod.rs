@@ -2,6 +2,8 @@
 //! skeleton posed per frame (`skeleton`), the rig's meshes (`mesh`), the meshes bound rigidly to
 //! the skeleton (`rigid`) and the wing's surface (`surface`). It writes no file format and draws
 //! nothing.
+//! It imports neither `interchange` nor `raster`, which build on it
+//! (exporters/tests/module_trees.rs checks).
 
 pub mod fitdir;
 pub mod mesh;

@@ -1,6 +1,8 @@
 //! Meshes bound rigidly to the skeleton (each vertex follows one joint with weight 1), in the bind
 //! pose's world frame: the bone and feather rods, the wing's surface and the study's marker mesh.
 //! glTF and USD write the same meshes from here.
+//! It owns the binding only: the meshes come from `mesh` (through the fit directory) and
+//! `surface`, the poses from `skeleton`, and it imports neither `interchange` nor `raster`.
 
 use nalgebra::Point3;
 use wingfit_core::V3;

@@ -7,6 +7,9 @@
 //! Dorsal is anatomical, not "towards world up": a wing rolled past vertical (in a turn, or at
 //! the top of an upstroke) still has its dorsal side where it was, and a normal flipped to face up
 //! would turn every frame by 180 degrees about its bone there.
+//!
+//! It owns the joints' transforms per frame; the poses are wingfit-core's, read by `fitdir`. It
+//! writes no format and imports neither `interchange` nor `raster`.
 
 use glam::{DQuat, DVec3};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};

@@ -1,6 +1,7 @@
 //! The wing's surface, one triangulation for every output that shows it: the glTF's skinned wing
 //! surface, the overlays' silhouette and `synth`'s footage. Triangles are named by the wing's
 //! points, so each output places them its own way (a pose and feather tips, or skeleton joints).
+//! It owns the triangulation only and imports nothing: placing the points is each output's.
 
 /// A point of the wing: the arm's joints and tip, and each feather's insertion and tip (feathers
 /// counted as the rig lists them, distal to proximal).
