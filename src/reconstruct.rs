@@ -15,6 +15,7 @@ use wingfit_core::capture::{LengthUnit, ProvenanceCounts, Tracks2d, Tracks3d};
 use wingfit_core::formats::{dltdv, provenance};
 use wingfit_core::pipeline::{FillSummary, Prepared, Sources, fill, prepare};
 use wingfit_core::progress::Progress;
+use wingfit_core::session::TrackFiles;
 
 use crate::convention::ConventionArgs;
 use crate::output::Outputs;
@@ -201,6 +202,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         OffsetRowsArg::Master => OffsetRows::Master,
         OffsetRowsArg::Camera => OffsetRows::Camera,
     };
+    let track_files = TrackFiles::Xypts(a.xypts.clone());
     let Prepared {
         cameras,
         tracks,
@@ -210,7 +212,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     } = prepare(
         &Sources {
             dlt: &a.dlt,
-            xypts: &a.xypts,
+            tracks: &track_files,
             offsets: a.offsets.as_deref().map(|o| (o, rows)),
             profile: a.profile.as_deref(),
             session: None,

@@ -79,6 +79,11 @@ pub struct Args {
     /// Do not render footage (footage/CAMERA/00000.png ...).
     #[arg(long)]
     no_footage: bool,
+    /// Also write each camera's tracks as a DeepLabCut CSV (CAMERA_dlc.csv, with likelihoods;
+    /// a hidden marker is a low-likelihood guess, as a network gives one), and read those in the
+    /// session instead of trial_xypts.csv.
+    #[arg(long)]
+    dlc: bool,
 }
 
 /// The longest synthetic take, frames (33 minutes at 500 fps).
@@ -168,6 +173,9 @@ pub fn run(a: Args) -> Result<()> {
     out.also_reading([a.rig.as_path()])?;
     add_calibration(&mut out, &a, &bird)?;
     add_truth(&mut out, &a, &rig, &bird, fps)?;
+    if a.dlc {
+        add_dlc(&mut out, &a, &bird)?;
+    }
     let footage_dirs: Vec<PathBuf> = if a.no_footage {
         Vec::new()
     } else {
@@ -354,6 +362,51 @@ fn add_truth(out: &mut Outputs, a: &Args, rig: &Rig, bird: &Bird, fps: f64) -> R
     Ok(())
 }
 
+/// The session's likelihood threshold for `--dlc`: DeepLabCut's default `pcutoff`.
+const DLC_LIKELIHOOD: f64 = 0.6;
+
+/// Each camera's tracks as DeepLabCut writes them: a seen marker with a likelihood of 0.9 to 1,
+/// a hidden one as a guess somewhere in the image with a likelihood under 0.3, so that the
+/// session's threshold turns exactly the hidden ones into gaps.
+fn add_dlc(out: &mut Outputs, a: &Args, bird: &Bird) -> Result<()> {
+    use rand::Rng;
+    use wingfit_core::formats::mocap::dlc::{self, Dlc, DlcSample};
+    let mut rng = ChaCha8Rng::seed_from_u64(a.seed ^ 0xD1C);
+    let t = &bird.xypts;
+    for (k, cam) in bird.cameras.iter().enumerate() {
+        let [w, h] = cam.image_size.unwrap_or([1280, 1024]).map(f64::from);
+        let samples = (0..t.n_frames)
+            .map(|f| {
+                (0..t.n_points())
+                    .map(|p| {
+                        Some(match t.get(p, k, f) {
+                            Some(xy) => DlcSample {
+                                xy,
+                                likelihood: rng.gen_range(0.9..=1.0),
+                            },
+                            None => DlcSample {
+                                xy: [rng.gen_range(0.0..w), rng.gen_range(0.0..h)],
+                                likelihood: rng.gen_range(0.0..0.3),
+                            },
+                        })
+                    })
+                    .collect()
+            })
+            .collect();
+        let d = Dlc {
+            scorer: "DLC_wingfit_synth".into(),
+            parts: t.point_names.clone(),
+            frames: (0..t.n_frames).collect(),
+            samples,
+        };
+        out.add(a.out.join(format!("{}_dlc.csv", cam.name)), |w| {
+            w.extend_from_slice(dlc::write(&d).as_bytes());
+            Ok(())
+        })?;
+    }
+    Ok(())
+}
+
 fn generator_name(g: Generator) -> &'static str {
     match g {
         Generator::Study => "wingfit synth",
@@ -390,7 +443,14 @@ fn session_toml(a: &Args, rig: &Rig, bird: &Bird, side: Side, fps: f64) -> Resul
         solver: Default::default(),
         capture: CaptureTable {
             dlt: Some("cal_dltCoefs.csv".into()),
-            xypts: Some("trial_xypts.csv".into()),
+            xypts: (!a.dlc).then(|| "trial_xypts.csv".into()),
+            dlc: a.dlc.then(|| {
+                bird.cameras
+                    .iter()
+                    .map(|c| format!("{}_dlc.csv", c.name))
+                    .collect()
+            }),
+            likelihood: a.dlc.then_some(DLC_LIKELIHOOD),
             xyzpts: None,
             columns: None,
             offsets: None,

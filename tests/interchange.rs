@@ -322,3 +322,95 @@ fn damaged_c3d_and_trc_files_name_what_is_wrong() {
     );
     assert!(!d.join("f2").exists());
 }
+
+#[test]
+fn a_deeplabcut_capture_fits_as_the_same_capture_in_dltdv_layout() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().join("dlc");
+    let rig = Path::new(ROOT).join("rigs/red_winged_blackbird.toml");
+    ok(&[
+        "synth",
+        "--rig",
+        rig.to_str().unwrap(),
+        "--out",
+        d.to_str().unwrap(),
+        "--dlc",
+        "--no-footage",
+        "--frames",
+        "60",
+    ]);
+    let session = d.join("session.toml");
+    let text = std::fs::read_to_string(&session).unwrap();
+    assert!(
+        text.contains("dlc = [") && !text.contains("xypts ="),
+        "{text}"
+    );
+    // The same capture read from trial_xypts.csv.
+    let dltdv = d.join("dltdv.toml");
+    let capture = text.find("[capture]").unwrap();
+    let rest = &text[capture..];
+    let end = rest.find("\n\n").unwrap_or(rest.len());
+    let table: String = rest[..end]
+        .lines()
+        .filter(|l| !l.starts_with("dlc") && !l.starts_with("likelihood"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(
+        &dltdv,
+        text.replace(&rest[..end], &(table + "xypts = \"trial_xypts.csv\"")),
+    )
+    .unwrap();
+    let o = run(&[
+        "run",
+        session.to_str().unwrap(),
+        "--out",
+        d.join("fit_dlc").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let said = stderr(&o);
+    assert!(
+        said.contains("detections below likelihood 0.6 were left out as gaps"),
+        "{said}"
+    );
+    let from_dlc = read_csv(&d.join("fit_dlc/joints.csv")).1;
+    let from_xypts = joints(&d, &dltdv);
+    let w = worst(&from_dlc, &from_xypts);
+    println!("DeepLabCut layout against DLTdv layout: joints within {w:e} m");
+    assert!(w == 0.0, "{w}");
+
+    // Files that call the wrist `carpus`: one camera's only (the files disagree), then both
+    // (they do not track what the session's [markers] name).
+    let renamed = |cam: &str| {
+        let csv = std::fs::read_to_string(d.join(format!("{cam}_dlc.csv"))).unwrap();
+        let out: String = csv
+            .lines()
+            .map(|l| match l.starts_with("bodyparts") {
+                true => l.replace("wrist", "carpus") + "\n",
+                false => format!("{l}\n"),
+            })
+            .collect();
+        std::fs::write(d.join(format!("{cam}_carpus.csv")), out).unwrap();
+    };
+    renamed("side");
+    renamed("rear");
+    for (k, (cams, says)) in [
+        (&["side"][..], "are not those of"),
+        (&["side", "rear"][..], "[markers] name wrist"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut t = text.clone();
+        for c in cams {
+            t = t.replace(&format!("\"{c}_dlc.csv\""), &format!("\"{c}_carpus.csv\""));
+        }
+        let bad = d.join(format!("carpus{k}.toml"));
+        std::fs::write(&bad, t).unwrap();
+        let out = d.join(format!("fit_bad{k}"));
+        let o = run(&["run", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains("_carpus.csv") && err.contains(says), "{err}");
+        assert!(!out.exists());
+    }
+}

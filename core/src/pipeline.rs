@@ -34,7 +34,7 @@ use crate::capture::tracks::{ProvenanceCounts, Tracks2d, Tracks3d};
 use crate::error::{Error, Result};
 use crate::formats::{dltdv, fit_dir};
 use crate::progress::Progress;
-use crate::session::{Input, Session, Solver};
+use crate::session::{Input, Session, Solver, TrackFiles};
 use crate::wing::fit::{FitOptions, FitResult, Report, fit};
 use crate::wing::markers::Markers;
 use crate::wing::rig::Rig;
@@ -43,8 +43,8 @@ use crate::wing::rig::Rig;
 pub struct Sources<'a> {
     /// The DLT coefficient file (11 rows, one column per camera).
     pub dlt: &'a Path,
-    /// The 2D tracks: DLTdv or Argus xypts, in the cameras' image convention.
-    pub xypts: &'a Path,
+    /// The 2D tracks' files, in the cameras' image convention.
+    pub tracks: &'a TrackFiles,
     /// A DLTdv offsets file and how its rows relate to the tracks' rows.
     pub offsets: Option<(&'a Path, OffsetRows)>,
     /// An easyWand/Argus profile giving the cameras their lenses; ignored when `session` has
@@ -130,19 +130,30 @@ fn context(e: Error, what: impl std::fmt::Display) -> Error {
 /// image with `strict` set, or no point is seen by two cameras in any frame.
 pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
     let dlts = dltdv::read_coefficients(i.dlt)?;
-    let mut tracks = crate::formats::read_2d(i.xypts)?;
+    let mut warnings = Vec::new();
+    let mut tracks = match i.tracks {
+        TrackFiles::Xypts(p) => crate::formats::read_2d(p)?,
+        TrackFiles::Dlc { files, likelihood } => {
+            let (t, notes) = crate::formats::mocap::read_dlc(files, *likelihood)?;
+            warnings.extend(notes);
+            t
+        }
+    };
+    let source = i.tracks.describe();
+    if let (TrackFiles::Dlc { files, .. }, Some(s)) = (i.tracks, i.session) {
+        check_bodyparts(files, &tracks, s)?;
+    }
     tracks.fps = i.fps;
     if tracks.n_cameras < 2 {
         return Err(Error::invalid(format!(
             "{}: holds the tracks of {} camera; a 3D point needs two or more cameras that see it",
-            i.xypts.display(),
-            tracks.n_cameras
+            source, tracks.n_cameras
         )));
     }
     if dlts.len() != tracks.n_cameras {
         return Err(Error::invalid(format!(
             "{} has {} cameras but {} has coefficients for {}",
-            i.xypts.display(),
+            source,
             tracks.n_cameras,
             i.dlt.display(),
             dlts.len()
@@ -165,11 +176,10 @@ pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
     if let Some(p) = i.profile.filter(|_| !from_session) {
         crate::capture::lens::apply_profile(&mut cameras, p)?;
     }
-    let mut warnings = Vec::new();
     for o in outside_images(&tracks, &cameras) {
         let msg = format!(
             "{}: camera {} has {} of its {} digitised points outside its {}x{} image by more than {} px (the first: {} in frame {} at ({:.1}, {:.1})); are the cameras in the DLT file's order, and its image size right?",
-            i.xypts.display(),
+            source,
             o.camera,
             o.outside,
             o.of,
@@ -199,7 +209,7 @@ pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
     if (0..recon.n_points()).all(|p| recon.series(p).iter().all(|s| !s.is_present())) {
         return Err(Error::invalid(format!(
             "{}: no point is seen by two cameras in any frame, so nothing can be reconstructed in 3D",
-            i.xypts.display()
+            source
         )));
     }
     Ok(Prepared {
@@ -209,6 +219,35 @@ pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
         fill,
         warnings,
     })
+}
+
+/// Every `[markers]` key is a bodypart of the DeepLabCut files: Err names the files and lists
+/// their bodyparts.
+fn check_bodyparts(files: &[PathBuf], tracks: &Tracks2d, session: &Session) -> Result<()> {
+    let unknown: Vec<&str> = session
+        .markers
+        .keys()
+        .filter(|k| !tracks.point_names.contains(k))
+        .map(String::as_str)
+        .collect();
+    if unknown.is_empty() {
+        return Ok(());
+    }
+    Err(Error::parse(
+        &files[0],
+        Some(2),
+        Some("bodyparts"),
+        format!(
+            "the session's [markers] name {} that the DeepLabCut files ({}) do not track; their bodyparts are {}",
+            unknown.join(", "),
+            files
+                .iter()
+                .map(|f| f.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            tracks.point_names.join(", ")
+        ),
+    ))
 }
 
 /// What `Session::run` may change of what the session says.
@@ -282,7 +321,7 @@ impl Session {
         let (mut recon, cameras, warnings) = match &self.input {
             Input::TwoD {
                 dlt,
-                xypts,
+                tracks,
                 offsets,
                 profile,
             } => {
@@ -295,7 +334,7 @@ impl Session {
                 let p = prepare(
                     &Sources {
                         dlt,
-                        xypts,
+                        tracks,
                         offsets: offsets.as_deref().map(|o| (o, OffsetRows::Master)),
                         profile: profile.as_deref(),
                         session: Some(self),
@@ -374,15 +413,19 @@ impl Run {
         match &s.input {
             Input::TwoD {
                 dlt,
-                xypts,
+                tracks,
                 offsets,
                 profile,
-            } => v.extend(
-                [Some(dlt), Some(xypts), offsets.as_ref(), profile.as_ref()]
-                    .into_iter()
-                    .flatten()
-                    .cloned(),
-            ),
+            } => {
+                v.push(dlt.clone());
+                v.extend(tracks.paths());
+                v.extend(
+                    [offsets.as_ref(), profile.as_ref()]
+                        .into_iter()
+                        .flatten()
+                        .cloned(),
+                );
+            }
             Input::ThreeD { xyzpts, .. } => v.push(xyzpts.clone()),
         }
         for c in &s.cameras {

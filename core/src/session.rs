@@ -153,6 +153,13 @@ pub struct CaptureTable {
     /// `"{name}_rot_xyz_{axis}"` (axis `1..3` or `x..z`); the names are the `[markers]` keys.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub columns: Option<String>,
+    /// 2D tracks as DeepLabCut CSVs, one per camera in DLT column order (instead of `xypts`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dlc: Option<Vec<String>>,
+    /// With `dlc`: detections below this likelihood become gaps (DeepLabCut's own `pcutoff`
+    /// default, 0.6, when not given).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub likelihood: Option<f64>,
     /// DLTdv offsets file (rows are master frames); used with `xypts` only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub offsets: Option<String>,
@@ -172,6 +179,40 @@ fn default_max_gap() -> usize {
     30
 }
 
+/// The files a capture's 2D tracks are read from.
+#[derive(Debug, Clone)]
+pub enum TrackFiles {
+    /// One DLTdv or Argus xypts file holding every camera.
+    Xypts(PathBuf),
+    /// One DeepLabCut CSV per camera, in DLT column order; a detection whose likelihood is below
+    /// `likelihood` is a gap (filled and flagged like any other).
+    Dlc {
+        /// The files, one per camera.
+        files: Vec<PathBuf>,
+        /// The least likelihood kept, 0..=1.
+        likelihood: f64,
+    },
+}
+
+impl TrackFiles {
+    /// The files, for a run's list of inputs.
+    pub fn paths(&self) -> Vec<PathBuf> {
+        match self {
+            TrackFiles::Xypts(p) => vec![p.clone()],
+            TrackFiles::Dlc { files, .. } => files.clone(),
+        }
+    }
+
+    /// How messages name the tracks: the xypts file, or the DeepLabCut files.
+    pub fn describe(&self) -> String {
+        self.paths()
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
 /// Where the capture's 3D markers come from.
 #[derive(Debug, Clone)]
 pub enum Input {
@@ -180,7 +221,7 @@ pub enum Input {
         /// DLT coefficient file, one column per camera.
         dlt: PathBuf,
         /// 2D tracks, pixels, one camera per DLT column.
-        xypts: PathBuf,
+        tracks: TrackFiles,
         /// DLTdv offsets file, if any.
         offsets: Option<PathBuf>,
         /// `[capture] profile`: one lens profile for all cameras, if any.
@@ -344,19 +385,32 @@ impl Source<'_> {
     /// `[capture]`: 2D tracks with their coefficients, or 3D points, never both.
     fn input(&self, c: &CaptureTable) -> Result<Input> {
         let path = self.path;
-        match (&c.xypts, &c.xyzpts) {
-            (Some(xy), None) => {
+        let tracks = match (&c.xypts, &c.dlc) {
+            (Some(xy), None) => Some(TrackFiles::Xypts(self.rel(xy))),
+            (None, Some(files)) => Some(self.dlc(files, c.likelihood)?),
+            (None, None) => None,
+            (Some(_), Some(_)) => {
+                return Err(Error::parse(
+                    path,
+                    self.key_line("dlc"),
+                    Some("capture.dlc"),
+                    "give `xypts` or `dlc`, not both",
+                ));
+            }
+        };
+        match (tracks, &c.xyzpts) {
+            (Some(tracks), None) => {
                 let dlt = c.dlt.as_ref().ok_or_else(|| {
                     Error::parse(
                         path,
-                        self.key_line("xypts"),
+                        self.key_line(if c.dlc.is_some() { "dlc" } else { "xypts" }),
                         Some("capture.dlt"),
                         "2D tracks need DLT coefficients (`dlt = ...`) to reconstruct",
                     )
                 })?;
                 Ok(Input::TwoD {
                     dlt: self.rel(dlt),
-                    xypts: self.rel(xy),
+                    tracks,
                     offsets: c.offsets.as_deref().map(|p| self.rel(p)),
                     profile: c.profile.as_deref().map(|p| self.rel(p)),
                 })
@@ -369,9 +423,34 @@ impl Source<'_> {
                 path,
                 self.key_line("[capture]"),
                 Some("capture"),
-                "give exactly one of `xypts` (with `dlt`) or `xyzpts`",
+                "give exactly one of `xypts` or `dlc` (with `dlt`), or `xyzpts`",
             )),
         }
+    }
+
+    /// `[capture] dlc` and `likelihood`: two or more files, a likelihood in 0..=1.
+    fn dlc(&self, files: &[String], likelihood: Option<f64>) -> Result<TrackFiles> {
+        if files.len() < 2 {
+            return Err(Error::parse(
+                self.path,
+                self.key_line("dlc"),
+                Some("capture.dlc"),
+                "a 3D point needs two or more cameras: give one DeepLabCut CSV per camera",
+            ));
+        }
+        let likelihood = likelihood.unwrap_or(0.6);
+        if !(0.0..=1.0).contains(&likelihood) {
+            return Err(Error::parse(
+                self.path,
+                self.key_line("likelihood"),
+                Some("capture.likelihood"),
+                format!("{likelihood} is not a likelihood (0 to 1)"),
+            ));
+        }
+        Ok(TrackFiles::Dlc {
+            files: files.iter().map(|f| self.rel(f)).collect(),
+            likelihood,
+        })
     }
 
     /// `[markers]`: every landmark known, and none given to two capture points.

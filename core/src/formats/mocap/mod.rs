@@ -238,14 +238,7 @@ pub fn read_points(
 ) -> crate::Result<crate::capture::Tracks3d> {
     use crate::capture::{LengthUnit, Provenance, Sample3, Tracks3d};
 
-    let named = |e: Error| match e {
-        Error::Parse {
-            line,
-            field,
-            message,
-        } => crate::Error::parse(path, Some(line), field.as_deref(), message),
-        other => crate::Error::parse(path, None, None, other.to_string()),
-    };
+    let named = |e: Error| at(path, e);
     let (names, frames, fps, unit) = match format {
         PointsFormat::Trc => {
             let t = trc::read(text).map_err(named)?;
@@ -315,6 +308,111 @@ pub fn trc_of(t: &crate::capture::Tracks3d) -> (trc::Trc, usize) {
         times: (0..t.n_frames).map(|f| f as f64 / rate).collect(),
     };
     (trc, left_out)
+}
+
+/// 2D tracks from one DeepLabCut CSV per camera (`files`, in DLT column order), pixels in
+/// DeepLabCut's convention (top-left origin, first pixel centre at 0). A detection below
+/// `likelihood` is left out as a gap: gap filling fills it and flags it filled, as any gap. Every
+/// file must track the same bodyparts (the first file's order names the points); the frames are
+/// the union of the files' frame numbers. Also returns, per file, a note of how many detections
+/// fell below the likelihood, for the run's warnings.
+pub fn read_dlc(
+    files: &[std::path::PathBuf],
+    likelihood: f64,
+) -> crate::Result<(crate::capture::Tracks2d, Vec<String>)> {
+    use crate::capture::{Provenance, Tracks2d};
+    let mut read = Vec::with_capacity(files.len());
+    for path in files {
+        let text = crate::formats::read_text(path)?;
+        let d = dlc::read(&text).map_err(|e| at(path, e))?;
+        if let Some((first, d0)) = files.first().zip(read.first())
+            && !same_parts(d0, &d)
+        {
+            let d0: &dlc::Dlc = d0;
+            return Err(crate::Error::parse(
+                path,
+                Some(2),
+                Some("bodyparts"),
+                format!(
+                    "its bodyparts ({}) are not those of {} ({}): every camera's file tracks the same points",
+                    d.parts.join(", "),
+                    first.display(),
+                    d0.parts.join(", ")
+                ),
+            ));
+        }
+        read.push(d);
+    }
+    let names = read[0].parts.clone();
+    // Frame numbers come from the rows (or image names): a gap of a few empty frames is normal,
+    // one that would allocate far more frames than the files have rows is a damaged file.
+    for (d, path) in read.iter().zip(files) {
+        let last = d.frames.iter().copied().max().unwrap_or(0);
+        if last > 10 * d.frames.len() + 1000 {
+            return Err(crate::Error::parse(
+                path,
+                None,
+                Some("index"),
+                format!(
+                    "its frame numbers reach {last} over {} rows: not a take's frames",
+                    d.frames.len()
+                ),
+            ));
+        }
+    }
+    let n_frames = read
+        .iter()
+        .flat_map(|d| d.frames.iter().map(|f| f + 1))
+        .max()
+        .unwrap_or(0);
+    let mut t = Tracks2d::new(names.clone(), files.len(), n_frames);
+    let mut notes = Vec::new();
+    for (camera, (d, path)) in read.iter().zip(files).enumerate() {
+        let column: Vec<usize> = names
+            .iter()
+            .map(|n| d.parts.iter().position(|p| p == n).unwrap_or(0))
+            .collect();
+        let mut dropped = 0;
+        for (row, frame) in d.samples.iter().zip(&d.frames) {
+            for (point, &c) in column.iter().enumerate() {
+                match row[c] {
+                    Some(s) if s.likelihood >= likelihood => {
+                        t.set(point, camera, *frame, s.xy, Provenance::Measured)
+                    }
+                    Some(_) => dropped += 1,
+                    None => {}
+                }
+            }
+        }
+        if dropped > 0 {
+            notes.push(format!(
+                "{}: {dropped} detections below likelihood {likelihood} were left out as gaps",
+                path.display()
+            ));
+        }
+    }
+    Ok((t, notes))
+}
+
+/// Whether two files track the same bodyparts, in any order.
+fn same_parts(a: &dlc::Dlc, b: &dlc::Dlc) -> bool {
+    let mut x = a.parts.clone();
+    let mut y = b.parts.clone();
+    x.sort();
+    y.sort();
+    x == y
+}
+
+/// A format error as wingfit's, the file named.
+fn at(path: &std::path::Path, e: Error) -> crate::Error {
+    match e {
+        Error::Parse {
+            line,
+            field,
+            message,
+        } => crate::Error::parse(path, Some(line), field.as_deref(), message),
+        other => crate::Error::parse(path, None, None, other.to_string()),
+    }
 }
 
 #[cfg(test)]
