@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use wingfit_core::capture::session_camera_reports;
 use wingfit_core::formats::dltdv;
+use wingfit_core::session::session_camera_reports;
 use wingfit_core::session::{Input, Session};
 
 #[derive(clap::Args)]

@@ -170,7 +170,7 @@ fn session_camera(a: &Args) -> Result<(Session, Vec<Camera>, usize)> {
         );
     };
     let cameras =
-        wingfit_core::capture::session_cameras(&session, &dltdv::read_coefficients(dlt)?)?;
+        wingfit_core::session::session_cameras(&session, &dltdv::read_coefficients(dlt)?)?;
     let Some(k) = cameras.iter().position(|c| c.name == a.camera) else {
         bail!(
             "{}: no camera named `{}` (its cameras: {})",

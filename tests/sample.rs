@@ -234,6 +234,7 @@ fn every_subcommand_and_option_is_documented() {
         "export",
         "overlay",
         "info",
+        "convert",
         "check",
         "synth",
     ];

@@ -162,7 +162,7 @@ pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
     // A session's cameras carry their lenses, the capture's profile included.
     let from_session = i.session.is_some_and(|s| !s.cameras.is_empty());
     let mut cameras: Vec<Camera> = match i.session {
-        Some(s) if from_session => crate::capture::lens::session_cameras(s, &dlts)?,
+        Some(s) if from_session => crate::session::session_cameras(s, &dlts)?,
         _ => dlts
             .iter()
             .enumerate()
@@ -174,7 +174,7 @@ pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
             .collect(),
     };
     if let Some(p) = i.profile.filter(|_| !from_session) {
-        crate::capture::lens::apply_profile(&mut cameras, p)?;
+        crate::capture::apply_profile(&mut cameras, p)?;
     }
     for o in outside_images(&tracks, &cameras) {
         let msg = format!(
@@ -485,8 +485,8 @@ impl Run {
         }
         // The session's cameras, for the exporters' camera nodes and prims.
         if !self.session.cameras.is_empty() && !self.cameras.is_empty() {
-            let reports = crate::capture::decompose::session_reports(&self.session, &self.cameras)
-                .map_err(|e| {
+            let reports =
+                crate::session::session_reports(&self.session, &self.cameras).map_err(|e| {
                     context(e, format!("the cameras of {}", self.session.path.display()))
                 })?;
             let mut text = serde_json::to_string_pretty(&reports)

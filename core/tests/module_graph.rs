@@ -1,6 +1,6 @@
-//! No import circle between the files of core: each file's `crate::` and `super::` paths are
-//! resolved to the module files they name, and the graph of files must have no cycle. A circle
-//! means two modules own parts of one concept (issue 12).
+//! No import circle between the files of a crate (core, exporters, and the binary): each file's
+//! `crate::` and `super::` paths are resolved to the module files they name, and the graph of
+//! files must have no cycle. A circle means two modules own parts of one concept (issue 12).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -108,9 +108,26 @@ fn references(module: &str, text: &str) -> Vec<Vec<String>> {
 }
 
 #[test]
-fn the_files_of_core_import_each_other_in_no_circle() {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
-    let mods = modules(&src);
+fn the_files_of_each_crate_import_each_other_in_no_circle() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for src in ["src", "../exporters/src", "../src"] {
+        let circles = circles(&root.join(src));
+        assert!(
+            circles.is_empty(),
+            "import circles in {src}:\n{}",
+            circles.join("\n")
+        );
+    }
+    // The check sees a circle where there is one.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("a.rs"), "use crate::b::B;\npub struct A;\n").unwrap();
+    std::fs::write(dir.path().join("b.rs"), "use crate::a::A;\npub struct B;\n").unwrap();
+    assert_eq!(circles(dir.path()), ["a <-> b"]);
+}
+
+/// The import circles between the files under `src`, each as `a <-> b`.
+fn circles(src: &Path) -> Vec<String> {
+    let mods = modules(src);
     let mut edges: BTreeMap<&str, BTreeSet<&str>> = BTreeMap::new();
     for (m, path) in &mods {
         let text = std::fs::read_to_string(path).unwrap();
@@ -141,21 +158,15 @@ fn the_files_of_core_import_each_other_in_no_circle() {
                 .map_or(vec![], |s| s.iter().map(|t| index_of[t]).collect())
         })
         .collect();
-    let circles = sccs(&adj)
+    sccs(&adj)
         .into_iter()
         .filter(|c| c.len() > 1)
         .map(|c| {
-            c.iter()
-                .map(|&i| names[i])
-                .collect::<Vec<_>>()
-                .join(" <-> ")
+            let mut c: Vec<&str> = c.iter().map(|&i| names[i]).collect();
+            c.sort();
+            c.join(" <-> ")
         })
-        .collect::<Vec<_>>();
-    assert!(
-        circles.is_empty(),
-        "import circles in core:\n{}",
-        circles.join("\n")
-    );
+        .collect()
 }
 
 fn sccs(adj: &[Vec<usize>]) -> Vec<Vec<usize>> {
@@ -239,5 +250,26 @@ fn the_check_sees_a_circle_and_grouped_imports() {
             r.contains(&want.iter().map(|s| s.to_string()).collect()),
             "{want:?} not in {r:?}"
         );
+    }
+}
+
+#[test]
+fn capture_knows_nothing_of_sessions_or_wings() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    for (m, path) in modules(&src) {
+        if !m.starts_with("capture") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        for r in references(&m, without_tests(&text)) {
+            assert!(
+                !matches!(
+                    r.first().map(String::as_str),
+                    Some("session" | "wing" | "pipeline")
+                ),
+                "{m} imports {}",
+                r.join("::")
+            );
+        }
     }
 }

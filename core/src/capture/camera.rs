@@ -13,7 +13,8 @@
 //!   the raw points a digitiser clicks, and back.
 //!
 //! It owns these types and their projections and imports nothing of the crate, so that every
-//! module can use a camera; coefficient files are `formats::dltdv`'s, a session's cameras `lens`'s.
+//! module can use a camera; coefficient files are `formats::dltdv`'s, a session's cameras
+//! `session::cameras`'.
 
 use nalgebra::Matrix3x4;
 use serde::{Deserialize, Serialize};

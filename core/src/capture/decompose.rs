@@ -1,9 +1,9 @@
 //! A DLT camera as a real camera: RQ decomposition of the 3x4 projection into intrinsics K, a
 //! rotation R and a centre C, with what does not fit a pinhole camera (skew, non-square pixels)
 //! reported, and the pinhole camera's leftover reprojection error over given points.
-//! It owns the decomposition and the camera reports made from it (cameras.json); it never changes
-//! a camera the reconstruction uses, and outside `capture` it imports only `error` and `session`
-//! (whose camera tables the reports name), nothing of `wing`.
+//! It owns the decomposition and the camera report made from it (cameras.json); it never changes
+//! a camera the reconstruction uses, and outside `capture` it imports only `error`. A session's
+//! reports (with its footage) are `session::cameras`'.
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -406,38 +406,4 @@ pub fn camera_report(
         footage: None,
         footage_offset: 0,
     })
-}
-
-/// Reports for every camera of a session, made from its DLT coefficients as
-/// `lens::session_cameras` makes the cameras.
-pub fn session_camera_reports(
-    session: &crate::session::Session,
-    dlts: &[Dlt],
-) -> Result<Vec<CameraReport>> {
-    session_reports(
-        session,
-        &crate::capture::lens::session_cameras(session, dlts)?,
-    )
-}
-
-/// Reports for a session's cameras, as `lens::session_cameras` made them, with their footage.
-pub fn session_reports(
-    session: &crate::session::Session,
-    cameras: &[crate::capture::camera::Camera],
-) -> Result<Vec<CameraReport>> {
-    cameras
-        .iter()
-        .zip(&session.cameras)
-        .map(|(c, spec)| {
-            let mut r = camera_report(c, session.units.metres_per_unit())?;
-            r.footage = spec.footage.as_ref().map(|p| {
-                std::path::absolute(p)
-                    .unwrap_or_else(|_| p.clone())
-                    .display()
-                    .to_string()
-            });
-            r.footage_offset = spec.offset;
-            Ok(r)
-        })
-        .collect()
 }

@@ -2,8 +2,8 @@
 //! 2D and 3D tracks with per-sample provenance (`tracks`), smoothing splines and gap filling
 //! (`spline`, `gapfill`), and DLT reconstruction with residuals and intervals (`reconstruct`).
 //! It knows nothing of wings: `wing` builds on it, never the reverse.
-//! Outside it, its files import only `error`, `progress` and `band`, except `lens` (the
-//! `session`'s camera tables and `formats`' lens files) and `decompose` (the `session`).
+//! Outside it, its files import only `error`, `progress`, `band` and, for `lens`, the profile
+//! reader of `formats`: never `session` or `wing`. A session's cameras are `session::cameras`'.
 //!
 //! Its files are private: their types and functions are re-exported here, so a caller writes
 //! `wingfit_core::capture::{Camera, Tracks2d, reconstruct}`.
@@ -21,11 +21,10 @@ pub use calibrate::{CameraCalibration, MIN_POINTS, PointDiagnostic, calibrate_ca
 pub use camera::{Camera, Distortion, Dlt, ImageConvention, Origin, PixelCenter};
 pub use decompose::{
     BlenderCamera, CameraReport, Decomposition, UsdCamera, blender_camera, camera_report,
-    decompose, pinhole_error, session_camera_reports, session_reports, to_corner_top_left,
-    usd_camera, view_points,
+    decompose, pinhole_error, to_corner_top_left, usd_camera, view_points,
 };
 pub use gapfill::{FillOptions, SeriesReport, fill_gaps};
-pub use lens::{apply_profile, lens, session_cameras};
+pub use lens::apply_profile;
 pub use reconstruct::{
     CiOptions, IMAGE_TOLERANCE_PX, OffsetRows, Offsets, OutsideImage, apply_offsets, bootstrap_ci,
     noise, outside_images, reconstruct, triangulate,

@@ -3,7 +3,7 @@
 //! image convention (top-left origin, first pixel centre at 0). Only the lens is read: wingfit's
 //! cameras come from the DLT.
 //! It owns this file's parsing and the conversion to a `Distortion`; which camera gets which lens
-//! is `capture::lens`'s. Of `wing` it uses only `rig`'s TOML error message.
+//! is `session::cameras`'. It imports nothing of `wing`.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -38,8 +38,8 @@ struct RawCamera {
 /// table is malformed (its line given) or there is none.
 pub fn read(path: &Path) -> Result<Vec<Lens>> {
     let text = super::read_text(path)?;
-    let tables: BTreeMap<String, toml::Value> =
-        toml::from_str(&text).map_err(|e| crate::wing::rig::toml_error(path, &text, &e))?;
+    let tables: BTreeMap<String, toml::Value> = toml::from_str(&text)
+        .map_err(|e| crate::formats::toml_lines::toml_error(path, &text, &e))?;
     let mut out = Vec::new();
     for (key, v) in tables {
         // `metadata` and any other table without a camera matrix are not cameras.

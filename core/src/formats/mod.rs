@@ -14,6 +14,7 @@ pub mod mocap;
 pub mod profile;
 pub mod provenance;
 mod table;
+pub(crate) mod toml_lines;
 
 use std::cell::RefCell;
 use std::io::Read;

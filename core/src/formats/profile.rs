@@ -2,7 +2,7 @@
 //! columns `cam f W H cx cy AR k1 k2 t1 t2 k3`, focal length and principal point in pixels.
 //! AR is taken as fy / fx (it is 1 in every file we have seen).
 //! It owns reading these files (nothing here writes them); which camera takes which row is
-//! `capture::lens`'s.
+//! `capture::lens`'s and `session::cameras`'.
 
 use std::path::Path;
 

@@ -7,7 +7,6 @@ use std::path::Path;
 
 use wingfit_core::V3;
 
-use crate::scene::skeleton::Joint;
 use crate::{Error, Result};
 
 /// The geometry of one bone or feather in its own axes: +Y along the element from its head.
@@ -139,11 +138,11 @@ impl MeshSet {
         })
     }
 
-    /// The mesh of one joint in its own axes, metres, scaled to its length: the rig's mesh for
-    /// a bone or a feather (as `is_feather` says), else a square rod of the joint's radius. None
-    /// for a joint of no length (the root).
-    pub fn for_joint(&self, joint: &Joint, is_feather: bool) -> Option<ElementMesh> {
-        if joint.length <= 0.0 {
+    /// The mesh of one joint (`length` and rod `radius`, metres) in its own axes, scaled to its
+    /// length: the rig's mesh for a bone or a feather (as `is_feather` says), else a square rod of
+    /// that radius. None for a joint of no length (the root).
+    pub fn for_joint(&self, length: f64, radius: f64, is_feather: bool) -> Option<ElementMesh> {
+        if length <= 0.0 {
             return None;
         }
         let own = if is_feather {
@@ -152,8 +151,8 @@ impl MeshSet {
             &self.bone
         };
         Some(match own {
-            Some(m) => m.scaled(joint.length),
-            None => ElementMesh::rod(joint.length, joint.radius),
+            Some(m) => m.scaled(length),
+            None => ElementMesh::rod(length, radius),
         })
     }
 }

@@ -40,7 +40,10 @@ impl RigidMesh {
     pub fn rods(fit: &FitDir, sk: &Skeleton, which: impl Fn(&skeleton::Joint) -> bool) -> Self {
         let mut m = RigidMesh::default();
         for (j, joint) in sk.joints.iter().enumerate().filter(|(_, jt)| which(jt)) {
-            let Some(e) = fit.meshes.for_joint(joint, joint.feather) else {
+            let Some(e) = fit
+                .meshes
+                .for_joint(joint.length, joint.radius, joint.feather)
+            else {
                 continue;
             };
             let base = m.points.len();

@@ -2,6 +2,10 @@
 //! whole pipeline. Paths are relative to the session file. Unknown keys and unknown landmark names
 //! are errors that give the line.
 
+mod cameras;
+
+pub use cameras::{lens, session_camera_reports, session_cameras, session_reports};
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -10,8 +14,8 @@ use toml::Spanned;
 
 use crate::capture::tracks::LengthUnit;
 use crate::error::{Error, Result};
+use crate::formats::toml_lines::{line_of, toml_error};
 use crate::wing::landmark::{LANDMARKS, base_landmark};
-use crate::wing::rig::{line_of, toml_error};
 
 /// How the pose is fitted to the markers (`solver = ...` in the session, `--solver` on the command
 /// line).
@@ -555,7 +559,12 @@ impl Source<'_> {
             v => {
                 return Err(Error::parse(
                     path,
-                    crate::wing::rig::array_table_key_line(text, "camera", i, "pixel_center"),
+                    crate::formats::toml_lines::array_table_key_line(
+                        text,
+                        "camera",
+                        i,
+                        "pixel_center",
+                    ),
                     Some(&field("pixel_center")),
                     format!("{v}: the first pixel's centre is at 0 or at 1"),
                 ));
@@ -564,7 +573,7 @@ impl Source<'_> {
         if c.image_size.contains(&0) {
             return Err(Error::parse(
                 path,
-                crate::wing::rig::array_table_key_line(text, "camera", i, "image_size"),
+                crate::formats::toml_lines::array_table_key_line(text, "camera", i, "image_size"),
                 Some(&field("image_size")),
                 "an image is at least 1 x 1 pixels",
             ));
@@ -572,7 +581,7 @@ impl Source<'_> {
         if c.profile.is_some() && c.calibration.is_some() {
             return Err(Error::parse(
                 path,
-                crate::wing::rig::array_table_key_line(text, "camera", i, "calibration"),
+                crate::formats::toml_lines::array_table_key_line(text, "camera", i, "calibration"),
                 Some(&field("calibration")),
                 "give a lens `profile` or a `calibration`, not both",
             ));
@@ -580,7 +589,7 @@ impl Source<'_> {
         if before.iter().any(|x: &CameraSpec| x.name == c.name) {
             return Err(Error::parse(
                 path,
-                crate::wing::rig::array_table_line(text, "camera", i),
+                crate::formats::toml_lines::array_table_line(text, "camera", i),
                 Some(&field("name")),
                 format!("`{}`: another camera has this name", c.name),
             ));
