@@ -1,33 +1,15 @@
 //! The starling's DLT cameras decomposed: what is left over when each is made a pinhole camera.
 
-use std::path::PathBuf;
+mod common;
 
 use wingfit_core::capture::{decompose, pinhole_error};
 use wingfit_core::formats::dltdv;
 
-fn data() -> Option<PathBuf> {
-    let root = std::env::var_os("WINGFIT_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data"))
-        });
-    let d = root.join("starling-windtunnel");
-    if d.is_dir() {
-        return Some(d);
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("real data {} is missing (set WINGFIT_DATA)", d.display());
-    }
-    eprintln!(
-        "NOTICE: skipping, real data {} is missing (set WINGFIT_DATA)",
-        d.display()
-    );
-    None
-}
-
 #[test]
 fn starling_cameras_as_pinholes() {
-    let Some(d) = data() else { return };
+    let Some(d) = common::data("starling-windtunnel") else {
+        return;
+    };
     let dlts = dltdv::read_coefficients(&d.join("calib_02_dltCoefs.csv")).unwrap();
     let mut rdr = csv::Reader::from_path(d.join("calib_02_easyWand_frame5_with_uv.csv")).unwrap();
     let h = rdr.headers().unwrap().clone();

@@ -150,7 +150,7 @@ pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
     }
 
     let cameras = study_cameras();
-    let mut xypts = film(
+    let xypts = film(
         &cameras,
         &truth_markers,
         &names,
@@ -158,7 +158,6 @@ pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
         &o.filming,
         &mut rng,
     );
-    xypts.fps = Some(o.fps);
     Bird {
         cameras,
         xypts,

@@ -522,7 +522,7 @@ pub fn fly(rig: &Rig, o: &IndependentOptions) -> IndependentBird {
     }
 
     let cameras = study_cameras();
-    let mut xypts = film(
+    let xypts = film(
         &cameras,
         &truth_markers,
         &names,
@@ -530,7 +530,6 @@ pub fn fly(rig: &Rig, o: &IndependentOptions) -> IndependentBird {
         &o.filming,
         &mut rng,
     );
-    xypts.fps = Some(o.fps);
 
     let drawn = Drawn {
         markers: drawn_markers(&glue),

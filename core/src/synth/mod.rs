@@ -146,7 +146,7 @@ impl Default for Filming {
 }
 
 /// The 2D tracks of `markers` (points named `names`) in `cameras`, for a wingbeat whose phase in
-/// each frame is `phases` (the downstroke fills [0, pi)).
+/// each frame is `phases` (the downstroke fills [0, pi)), at the markers' frame rate.
 pub fn film(
     cameras: &[Camera],
     markers: &crate::capture::tracks::Tracks3d,
@@ -211,5 +211,6 @@ pub fn film(
             }
         }
     }
+    xypts.fps = markers.fps;
     xypts
 }

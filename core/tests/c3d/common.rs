@@ -1,6 +1,4 @@
-//! Where the C3D sample files are, as wingfit's tests find real data: `$WINGFIT_DATA/c3d`, else
-//! `shared/data/c3d` beside the repository. Missing data fails under CI=true and is skipped, with
-//! a notice, elsewhere.
+//! The C3D sample files (../shared/data/c3d, found as core's tests find real data), read.
 #![allow(dead_code)]
 
 use std::path::PathBuf;
@@ -9,25 +7,7 @@ pub struct Data(PathBuf);
 
 impl Data {
     pub fn find() -> Option<Data> {
-        let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-        let roots = match std::env::var_os("WINGFIT_DATA") {
-            Some(root) => vec![PathBuf::from(root)],
-            None => vec![
-                manifest.join("../shared/data"),
-                manifest.join("../../shared/data"),
-            ],
-        };
-        if let Some(dir) = roots.iter().map(|r| r.join("c3d")).find(|d| d.is_dir()) {
-            return Some(Data(dir));
-        }
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
-            panic!("real data {:?}/c3d is missing (set WINGFIT_DATA)", roots[0]);
-        }
-        eprintln!(
-            "NOTICE: skipping, real data {:?}/c3d is missing (set WINGFIT_DATA)",
-            roots[0]
-        );
-        None
+        super::data::data("c3d").map(Data)
     }
 
     pub fn bytes(&self, name: &str) -> Vec<u8> {

@@ -4,6 +4,8 @@
 //! the `c3d` package) is tests/python/test_c3d.py.
 
 mod common;
+#[path = "../common/mod.rs"]
+mod data;
 mod fuzz;
 mod read;
 mod write;

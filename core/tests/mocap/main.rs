@@ -2,27 +2,14 @@
 //! every real TRC file in ../shared/data/trc read and round-tripped, and no mutation of a valid
 //! file makes a reader panic.
 
+#[path = "../common/mod.rs"]
+mod common;
 mod fuzz;
 mod real_trc;
 
 use std::path::PathBuf;
 
-/// ../shared/data/trc (or $WINGFIT_DATA/trc). Missing: a failure under CI=true, else a notice.
+/// ../shared/data/trc (or $WINGFIT_DATA/trc).
 fn trc_dir() -> Option<PathBuf> {
-    let root = std::env::var_os("WINGFIT_DATA").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data"),
-        PathBuf::from,
-    );
-    let dir = root.join("trc");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("real data {} is missing (set WINGFIT_DATA)", dir.display());
-    }
-    eprintln!(
-        "NOTICE: skipping, real data {} is missing (set WINGFIT_DATA)",
-        dir.display()
-    );
-    None
+    common::data("trc")
 }
