@@ -6,8 +6,9 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
+use wingfit_core::formats::PointsFile;
 use wingfit_export::interchange::clip::ClipOptions;
-use wingfit_export::interchange::{bvh, gltf, usd};
+use wingfit_export::interchange::{bvh, gltf, mocap, usd};
 use wingfit_export::scene::fitdir::FitDir;
 use wingfit_export::scene::skeleton;
 
@@ -23,6 +24,11 @@ pub enum Format {
     Usda,
     /// BVH of the bone chain.
     Bvh,
+    /// TRC (OpenSim), millimetres: the measured markers and the fitted joints as virtual
+    /// markers (`fit_shoulder`, ...); filled marker samples are gaps, as TRC cannot flag them.
+    Trc,
+    /// C3D, metres: the same points, provenance in the residuals (-1 missing, 0 filled or fitted).
+    C3d,
 }
 
 #[derive(clap::Args)]
@@ -66,6 +72,12 @@ fn wingbeat_hz(fit: &FitDir) -> Option<f64> {
 
 /// One export of a loaded fit directory.
 pub fn render(fit: &FitDir, format: Format, opts: &ClipOptions) -> Result<Vec<u8>> {
+    // Markers and joints as points: no skeleton.
+    match format {
+        Format::Trc => return Ok(mocap::to_points_file(fit, PointsFile::Trc)?.0),
+        Format::C3d => return Ok(mocap::to_points_file(fit, PointsFile::C3d)?.0),
+        _ => {}
+    }
     let axes = match format {
         Format::Usda => skeleton::Axes::ZUp,
         _ => skeleton::Axes::YUp,
@@ -76,6 +88,8 @@ pub fn render(fit: &FitDir, format: Format, opts: &ClipOptions) -> Result<Vec<u8
         Format::Gltf => gltf::to_gltf(fit, &sk, opts)?.into_bytes(),
         Format::Usda => usd::to_usda(fit, &sk)?.into_bytes(),
         Format::Bvh => bvh::to_bvh(fit, &sk)?.into_bytes(),
+        // Written above, without a skeleton.
+        Format::Trc | Format::C3d => Vec::new(),
     })
 }
 
@@ -157,5 +171,13 @@ pub fn run(a: Args) -> Result<()> {
     })?;
     out.commit()?;
     outln!("wrote {} ({} bytes)", a.out.display(), bytes.len());
+    if a.format == Format::Trc {
+        let filled = mocap::filled_markers(&fit);
+        if filled > 0 {
+            eprintln!(
+                "warning: TRC cannot flag filled samples: {filled} filled marker samples were written as gaps (the C3D export keeps them, flagged)"
+            );
+        }
+    }
     Ok(())
 }

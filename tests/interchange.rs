@@ -414,3 +414,57 @@ fn a_deeplabcut_capture_fits_as_the_same_capture_in_dltdv_layout() {
         assert!(!out.exists());
     }
 }
+
+#[test]
+fn a_fit_exports_its_markers_and_joints_as_trc_and_c3d() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fit = d.join("fit");
+    let session = Path::new(ROOT).join("examples/sample/session.toml");
+    ok(&[
+        "run",
+        session.to_str().unwrap(),
+        "--out",
+        fit.to_str().unwrap(),
+    ]);
+    let (header, joints) = read_csv(&fit.join("joints.csv"));
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    for ext in ["c3d", "trc"] {
+        let out = d.join(format!("wing.{ext}"));
+        ok(&[
+            "export",
+            fit.to_str().unwrap(),
+            "--format",
+            ext,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        // Read back through the session reader, in metres.
+        let t = wingfit_core::formats::read_3d(
+            &out,
+            None,
+            wingfit_core::capture::LengthUnit::M,
+            Some(wingfit_core::capture::LengthUnit::M),
+        )
+        .unwrap();
+        let p = t.point_names.iter().position(|n| n == "fit_elbow").unwrap();
+        let mut worst = 0.0f64;
+        for (f, row) in joints.iter().enumerate() {
+            let s = t.get(p, f);
+            for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+                worst = worst.max((s.xyz[k] - row[col(&format!("elbow_{axis}"))]).abs());
+            }
+            if ext == "c3d" {
+                // A fitted joint is no measurement: flagged as C3D flags interpolated points.
+                assert_eq!(s.provenance, wingfit_core::capture::Provenance::Filled);
+            }
+        }
+        println!("{ext}: fit_elbow within {worst:.1e} m of joints.csv");
+        assert!(worst < 1e-6, "{ext}: {worst}");
+        assert!(
+            t.point_names.iter().any(|n| n == "wrist"),
+            "{:?}",
+            t.point_names
+        );
+    }
+}

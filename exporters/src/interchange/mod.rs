@@ -7,4 +7,5 @@
 pub mod bvh;
 pub mod clip;
 pub mod gltf;
+pub mod mocap;
 pub mod usd;
