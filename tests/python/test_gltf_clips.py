@@ -143,3 +143,30 @@ def test_a_clip_only_export_holds_the_wing_and_nothing_else(wingfit, tmp_path):
     wingfit("export", fit, "--out", full, "--loop")
     full_names = {n.get("name") for n in read_glb(full)[0]["nodes"]}
     assert "markers" in full_names and "marker mesh" in full_names
+
+
+def test_a_clip_for_engines_has_the_take_and_each_wingbeat(wingfit, tmp_path):
+    """`--clip-only` without `--loop`: the take, then one looping animation per full wingbeat of
+    report.json, each closing on its own period."""
+    import json
+
+    fit = tmp_path / "fit"
+    wingfit("run", SESSION, "--out", fit)
+    cycles = json.loads((fit / "report.json").read_text())["wingbeats"]["cycles"]
+    assert cycles
+    out = tmp_path / "engine.glb"
+    wingfit("export", fit, "--out", out, "--clip-only")
+    issues = validate(out)["issues"]
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
+    doc, binary = read_glb(out)
+    names = [a["name"] for a in doc["animations"]]
+    assert names == ["take"] + [f"wingbeat {c['cycle']}" for c in cycles], names
+    for a, c in zip(doc["animations"][1:], cycles):
+        period = (c["end_frame"] - c["start_frame"]) / 500
+        for ch in a["channels"]:
+            s = a["samplers"][ch["sampler"]]
+            t, v = accessor(doc, binary, s["input"]), accessor(doc, binary, s["output"])
+            if len(t) == 1:
+                continue
+            assert abs(t[0]) < 1e-6 and abs(t[-1] - period) < 1e-6
+            assert np.allclose(v[0], v[-1], atol=1e-6)

@@ -240,7 +240,25 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
     joint_nodes(&mut b, sk);
     let mesh_nodes = skinned_meshes(&mut b, fit, sk, opts);
     let empties = marker_empties(&mut b, fit, opts);
-    let animation = animation(&mut b, fit, sk, opts, &empties);
+    let take = animation(&mut b, fit, sk, opts, &empties);
+    // For engines: each full wingbeat as a looping animation of its own, after the take.
+    let cycles: Vec<json::Animation> = if opts.clip_only && opts.looping.is_none() {
+        fit.cycles
+            .iter()
+            .enumerate()
+            .map(|(k, &cycle)| {
+                let one = ClipOptions {
+                    looping: Some(cycle),
+                    ..*opts
+                };
+                let mut a = animation(&mut b, fit, sk, &one, &empties);
+                a.name = Some(format!("wingbeat {}", k + 1));
+                a
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     let markers_node = (!opts.clip_only).then(|| {
         b.root.push(Node {
             name: Some("markers".into()),
@@ -248,7 +266,10 @@ fn document(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<(json::Ro
             ..Default::default()
         })
     });
-    b.root.push(animation);
+    b.root.push(take);
+    for a in cycles {
+        b.root.push(a);
+    }
     let camera_nodes = cameras(&mut b, fit, opts);
     let scene = b.root.push(json::Scene {
         extensions: None,
