@@ -61,6 +61,10 @@ pub struct Args {
     /// marker mesh and the cameras.
     #[arg(long)]
     clip_only: bool,
+    /// Root motion removed: the bird's travel (the straight line fitted to the root's path) is
+    /// taken out of the root and the markers; it beats its wings in place, its bob kept.
+    #[arg(long)]
+    in_place: bool,
 }
 
 /// The wingbeat frequency from report.json's cycles: the capture's rate over the mean cycle.
@@ -146,6 +150,7 @@ fn clip_options(a: &Args, fit: &FitDir) -> Result<ClipOptions> {
         max_error: a.max_error,
         looping,
         clip_only: a.clip_only,
+        in_place: a.in_place,
     })
 }
 
@@ -157,10 +162,11 @@ pub fn run(a: Args) -> Result<()> {
             || opts.max_error.is_some()
             || opts.looping.is_some()
             || opts.time_scale.is_some()
-            || opts.clip_only)
+            || opts.clip_only
+            || opts.in_place)
     {
         bail!(
-            "--fps, --max-error, --loop, --time-scale and --clip-only apply to glb and gltf exports"
+            "--fps, --max-error, --loop, --time-scale, --clip-only and --in-place apply to glb and gltf exports"
         );
     }
     let bytes = render(&fit, a.format, &opts)?;

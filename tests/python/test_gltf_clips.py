@@ -170,3 +170,32 @@ def test_a_clip_for_engines_has_the_take_and_each_wingbeat(wingfit, tmp_path):
                 continue
             assert abs(t[0]) < 1e-6 and abs(t[-1] - period) < 1e-6
             assert np.allclose(v[0], v[-1], atol=1e-6)
+
+
+def test_in_place_takes_the_travel_out_and_keeps_the_bob(wingfit, tmp_path):
+    fit = tmp_path / "fit"
+    wingfit("run", SESSION, "--out", fit)
+    full, still = tmp_path / "full.glb", tmp_path / "in_place.glb"
+    wingfit("export", fit, "--out", full)
+    wingfit("export", fit, "--out", still, "--in-place")
+    issues = validate(still)["issues"]
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
+    _, a = channels(full)
+    _, b = channels(still)
+    (ta, pa), (tb, pb) = a[("root", "translation")], b[("root", "translation")]
+    slope = lambda t, p: np.polyfit(t, p, 1)[0]
+    speed_full = np.linalg.norm([slope(ta, pa[:, k]) for k in range(3)])
+    speed_still = np.linalg.norm([slope(tb, pb[:, k]) for k in range(3)])
+    print(f"root travel: {speed_full:.3f} m/s in the take, {speed_still:.2e} m/s in place")
+    assert speed_full > 3 and speed_still < 1e-3
+    # What is left is the bob: the take's path less its straight line.
+    detrended = pa - np.outer(ta - ta[0], [slope(ta, pa[:, k]) for k in range(3)])
+    assert np.allclose(detrended, pb, atol=1e-5)
+    # The markers move with the root: relative to it, nothing changed.
+    marker = next(k for k in a if k[0].startswith("marker ") and k[1] == "translation")
+    (tm, pm), (_, qm) = a[marker], b[marker]
+    shift = pa - pb
+    common = [i for i, t in enumerate(tm) if np.isclose(ta, t, atol=1e-6).any()]
+    for i in common:
+        j = int(np.argmin(np.abs(ta - tm[i])))
+        assert np.allclose(pm[i] - qm[i], shift[j], atol=1e-5)

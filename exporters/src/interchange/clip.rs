@@ -17,7 +17,7 @@ use glam::DQuat;
 use nalgebra::{Quaternion, UnitQuaternion};
 use wingfit_core::V3;
 
-use crate::scene::skeleton::Skeleton;
+use crate::scene::skeleton::{ROOT, Skeleton};
 
 /// What to export of a take: its key rate, speed, keyframe reduction, one looping wingbeat, and
 /// whether the markers and cameras come along. The default is the whole take, keyed on every
@@ -36,6 +36,9 @@ pub struct ClipOptions {
     pub looping: Option<(usize, usize)>,
     /// Only the wing (skeleton and its meshes): no markers, marker mesh or cameras.
     pub clip_only: bool,
+    /// Root motion removed: the root's travel (the straight line fitted to its path) is taken
+    /// out of the root and the markers, so that the bird beats its wings in place, its bob kept.
+    pub in_place: bool,
 }
 
 /// A channel's keyed values, one per key time.
@@ -185,6 +188,9 @@ pub fn channels(
             values: Values::Translation(present.iter().filter_map(|&f| track[f]).collect()),
         });
     }
+    if opts.in_place {
+        remove_travel(&mut out);
+    }
     if opts.looping.is_some() {
         for c in &mut out {
             close_loop(c);
@@ -227,6 +233,44 @@ pub fn channels(
         }
     }
     out
+}
+
+/// Takes the root's travel out of every translation that is on the capture's axes (the root's,
+/// and the markers'): the least-squares line through the root's keyed positions, v (t - t0), is
+/// subtracted at each key's time t, so the root stays where it began, give or take its bob.
+fn remove_travel(channels: &mut [Channel]) {
+    let Some(root) = channels
+        .iter()
+        .find(|c| c.target == Target::Joint(ROOT) && matches!(c.values, Values::Translation(_)))
+    else {
+        return;
+    };
+    let Values::Translation(p) = &root.values else {
+        return;
+    };
+    let n = p.len() as f64;
+    if p.len() < 2 {
+        return;
+    }
+    let t0 = root.times[0];
+    let tm = root.times.iter().sum::<f64>() / n;
+    let pm = p.iter().sum::<V3>() / n;
+    let stt: f64 = root.times.iter().map(|t| (t - tm) * (t - tm)).sum();
+    let v = root
+        .times
+        .iter()
+        .zip(p)
+        .map(|(t, x)| (x - pm) * (t - tm))
+        .sum::<V3>()
+        / stt.max(f64::MIN_POSITIVE);
+    for c in channels.iter_mut() {
+        let on_capture_axes = matches!(c.target, Target::Marker(_) | Target::Joint(ROOT));
+        if let (true, Values::Translation(x)) = (on_capture_axes, &mut c.values) {
+            for (x, t) in x.iter_mut().zip(&c.times) {
+                *x -= v * (t - t0);
+            }
+        }
+    }
 }
 
 /// Joint j's translation and rotation channels relative to its parent, keyed on `frames` (fitted

@@ -618,7 +618,7 @@ fn scene_extras(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> json::Extras
         "side": crate::scene::fitdir::side_name(fit.side),
         "solver": fit.solver,
         "fps": fit.fps,
-        "clip": { "fps": opts.fps, "time_scale": opts.time_scale.unwrap_or(1.0), "clip_only": opts.clip_only, "max_error_mm_deg": opts.max_error, "loop_frames": opts.looping },
+        "clip": { "fps": opts.fps, "time_scale": opts.time_scale.unwrap_or(1.0), "clip_only": opts.clip_only, "in_place": opts.in_place, "max_error_mm_deg": opts.max_error, "loop_frames": opts.looping },
         "fitted": fitted_flags,
         "joint_status": joint_status,
     }))
