@@ -18,6 +18,7 @@ use wingfit_core::wing::{FramePose, JointStatus};
 use wingfit_core::wing::{Rig, Side};
 
 use wingfit_core::V3;
+use wingfit_core::capture::outside_images;
 use wingfit_export::raster::footage::{exposure, synthetic_frame};
 use wingfit_export::raster::overlay;
 use wingfit_export::raster::view::{View, WingShape};
@@ -169,6 +170,14 @@ pub fn run(a: Args) -> Result<()> {
         SideArg::Mirrored => rig.side.mirrored(),
     };
     let (bird, fps, drawn) = make_bird(&a, &rig, side);
+    // The study bird travels at 4.4 m/s: a long take flies out of the cameras' views, and
+    // points no camera could have seen make a capture no one could have filmed.
+    for o in outside_images(&bird.xypts, &bird.cameras) {
+        eprintln!(
+            "warning: {} of camera {}'s {} points fall outside its {}x{} image (the first: {} in frame {}): the bird flies out of view; a shorter take, or --generator independent --wind-tunnel, stays in it",
+            o.outside, o.camera, o.of, o.image_size[0], o.image_size[1], o.first.0, o.first.1
+        );
+    }
     let mut out = Outputs::folder(&a.out, "synth", &a.rig)?;
     out.also_reading([a.rig.as_path()])?;
     add_calibration(&mut out, &a, &bird)?;

@@ -288,7 +288,14 @@ fn files_of_other_kinds_are_named() {
     let mut c3d = vec![0u8; 1024];
     c3d[0] = 2;
     c3d[1] = 0x50;
-    let cases: [(&str, Vec<u8>, &str); 6] = [
+    let mut h5 = b"\x89HDF\r\n\x1a\n".to_vec();
+    h5.resize(2048, 0);
+    let cases: [(&str, Vec<u8>, &str); 7] = [
+        (
+            "side_dlc.h5",
+            h5,
+            "an HDF5 file, such as DeepLabCut's or SLEAP's .h5",
+        ),
         ("walk.c3d", c3d, "this is a C3D motion-capture file"),
         (
             "walk.trc",

@@ -278,3 +278,34 @@ fn every_subcommand_and_option_is_documented() {
         }
     }
 }
+
+#[test]
+fn synth_warns_when_the_bird_flies_out_of_view() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/rigs/red_winged_blackbird.toml"
+    );
+    let mk = |frames: &str, out: &str| {
+        let out = dir.path().join(out);
+        let o = run(&[
+            "synth",
+            "--rig",
+            rig,
+            "--out",
+            out.to_str().unwrap(),
+            "--frames",
+            frames,
+            "--no-footage",
+        ]);
+        assert!(o.status.success());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    // 100 frames at 4.4 m/s stay in view; 1,000 (8.8 m of flight) do not.
+    assert!(!mk("100", "short").contains("flies out of view"));
+    let long = mk("1000", "long");
+    assert!(
+        long.contains("flies out of view") && long.contains("camera side"),
+        "{long}"
+    );
+}

@@ -199,6 +199,10 @@ pub fn sniff(bytes: &[u8]) -> Option<&'static str> {
             "a MATLAB .mat file (save the table as CSV from MATLAB)",
         ),
         (b"\x1f\x8b", "a gzip file (decompress it first)"),
+        (
+            b"\x89HDF\r\n\x1a\n",
+            "an HDF5 file, such as DeepLabCut's or SLEAP's .h5 (wingfit reads DeepLabCut's CSV: save it with `save_as_csv=True`, or for SLEAP export the analysis as CSV)",
+        ),
     ] {
         if head.starts_with(magic) {
             return Some(what);
