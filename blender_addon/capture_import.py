@@ -214,6 +214,28 @@ def true_lengths(context, arm):
     context.view_layer.objects.active = active
 
 
+def bone_collections(arm, rig_feathers):
+    """The armature's bone collections: `body` (the root), `arm` (humerus, forearm, manus),
+    `primaries` and `secondaries` (the rig's feathers on the manus and on the forearm)."""
+    groups = {"body": ["root"], "arm": ["humerus", "forearm", "manus"], "primaries": [], "secondaries": []}
+    for name, bone in rig_feathers:
+        groups["primaries" if bone == "manus" else "secondaries"].append(name)
+    for group, names in groups.items():
+        coll = arm.data.collections.get(group) or arm.data.collections.new(group)
+        for n in names:
+            b = arm.data.bones.get(n)
+            if b is not None:
+                coll.assign(b)
+
+
+def rig_feathers(fit_dir):
+    """(name, bone) of each feather of the fit's rig (rig.toml in the fit directory)."""
+    import tomllib
+
+    rig = tomllib.loads((pathlib.Path(fit_dir) / "rig.toml").read_text())
+    return [(f["name"], f["bone"]) for f in rig.get("feathers", [])]
+
+
 def take_name(session):
     """A take's name: its session file's stem, or its folder's name for a file called session.toml."""
     p = pathlib.Path(session)
@@ -343,6 +365,7 @@ def build_scene(context, session, fit_dir, cameras):
     for o in imported:
         if o.type == "ARMATURE":
             true_lengths(context, o)
+            bone_collections(o, rig_feathers(fit_dir))
             mark_bone_status(o, status)
             wingbeat_nla(scene, o, take_name(session), report.get("wingbeats", {}).get("cycles", []))
     runs = provenance_runs(fit_dir / "markers.csv")

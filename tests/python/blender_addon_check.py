@@ -44,6 +44,7 @@ out["bone_status"] = status
 out["bone_status_runs"] = {b: json.loads(arm.pose.bones[b]["wingfit_status_runs"]) for b in ("humerus", "forearm", "manus")}
 out["status_codes"] = json.loads(arm["wingfit_status_codes"])
 out["bone_lengths"] = {b.name: b.length for b in arm.data.bones}
+out["bone_collections"] = {c.name: sorted(b.name for b in c.bones) for c in arm.data.collections}
 out["custom_shapes"] = [pb.name for pb in arm.pose.bones if pb.custom_shape is not None]
 out["collections"] = [c.name for c in bpy.data.collections]
 ad = arm.animation_data

@@ -194,6 +194,11 @@ def test_bones_are_as_long_as_their_limbs_and_feathers(addon):
     # The root has no length of its own: it is drawn as long as the humerus.
     assert abs(lengths["root"] - bones["humerus"]) < 1e-4, lengths["root"]
     assert out["custom_shapes"] == [] and "glTF_not_exported" not in out["collections"]
+    # Bone collections an animator can show and hide: the body, the arm and each feather tract.
+    c = out["bone_collections"]
+    assert c["body"] == ["root"] and c["arm"] == ["forearm", "humerus", "manus"], c
+    assert c["primaries"] == sorted(f"p{k}" for k in range(1, 10)), c
+    assert c["secondaries"] == sorted(f"s{k}" for k in range(1, 10)), c
 
 
 def test_the_take_and_each_wingbeat_are_nla_strips_with_markers(addon):
