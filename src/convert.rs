@@ -28,6 +28,10 @@ pub struct Args {
     /// their own.
     #[arg(long, default_value = "m")]
     input_units: String,
+    /// The frame rate of an input that states none (DLTdv xyzpts, CSVs), frames per second;
+    /// C3D and TRC files say their own.
+    #[arg(long)]
+    fps: Option<f64>,
 }
 
 fn unit(flag: &str, u: &str) -> Result<LengthUnit> {
@@ -50,7 +54,25 @@ pub fn run(a: Args) -> Result<()> {
     };
     let input_units = unit("--input-units", &a.input_units)?;
     let to = a.units.as_deref().map(|u| unit("--units", u)).transpose()?;
-    let tracks = read_3d(&a.input, a.columns.as_deref(), input_units, to)?;
+    let mut tracks = read_3d(&a.input, a.columns.as_deref(), input_units, to)?;
+    if let Some(f) = a.fps {
+        if !(f > 0.0 && f <= 1e6) {
+            bail!("--fps {f}: a frame rate is over 0 and at most 1,000,000 frames per second");
+        }
+        tracks.fps = tracks.fps.or(Some(f));
+    }
+    // TRC and C3D state a rate; a made-up one would be a silent lie.
+    if tracks.fps.is_none() && kind != PointsFile::Xyzpts {
+        bail!(
+            "{}: the file states no frame rate, which a {} file must: give --fps",
+            a.input.display(),
+            if kind == PointsFile::Trc {
+                "TRC"
+            } else {
+                "C3D"
+            }
+        );
+    }
     let (bytes, left_out) = write_3d(&tracks, kind)?;
     let mut out = Outputs::reading([a.input.as_path()]);
     out.add(&a.out, |w| {

@@ -92,6 +92,8 @@ fn the_same_points_in_any_format_fit_the_same_wing() {
         ok(&[
             "convert",
             xyz.to_str().unwrap(),
+            "--fps",
+            "500",
             "--out",
             file.to_str().unwrap(),
             "--units",
@@ -273,6 +275,8 @@ fn damaged_c3d_and_trc_files_name_what_is_wrong() {
     ok(&[
         "convert",
         xyz.to_str().unwrap(),
+        "--fps",
+        "500",
         "--out",
         c3d.to_str().unwrap(),
     ]);
@@ -298,6 +302,8 @@ fn damaged_c3d_and_trc_files_name_what_is_wrong() {
     ok(&[
         "convert",
         xyz.to_str().unwrap(),
+        "--fps",
+        "500",
         "--out",
         trc.to_str().unwrap(),
     ]);
@@ -467,4 +473,37 @@ fn a_fit_exports_its_markers_and_joints_as_trc_and_c3d() {
             t.point_names
         );
     }
+}
+
+#[test]
+fn convert_refuses_to_invent_a_frame_rate() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let xyz = sample_points(d);
+    let out = d.join("s.trc");
+    let o = run(&[
+        "convert",
+        xyz.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("states no frame rate") && err.contains("--fps"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    // Given, it is the file's.
+    ok(&[
+        "convert",
+        xyz.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--fps",
+        "500",
+    ]);
+    let t =
+        wingfit_core::formats::mocap::trc::read(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(t.rate_hz, 500.0);
 }

@@ -115,7 +115,7 @@ def test_a_c3d_written_by_wingfit_reads_back_in_both_references(wingfit, tmp_pat
     s = ROOT / "examples" / "sample"
     wingfit("reconstruct", "--dlt", s / "cal_dltCoefs.csv", "--xypts", s / "trial_xypts.csv", "--out", f"{tmp_path}/s_", "--fill-gaps", "30")
     out = tmp_path / "s.c3d"
-    wingfit("convert", tmp_path / "s_xyzpts.csv", "--out", out, "--units", "mm")
+    wingfit("convert", tmp_path / "s_xyzpts.csv", "--out", out, "--units", "mm", "--fps", 500)
     labels, points = ours(wingfit, out, tmp_path)
     # The metres of the xyzpts, in millimetres.
     with open(tmp_path / "s_xyzpts.csv", newline="") as f:

@@ -183,7 +183,7 @@ pub(crate) fn csv_rows(
         .filter(|r| !matches!(r, Ok((_, rec)) if rec.iter().all(str::is_empty)))
 }
 
-/// The 3D formats [`read_points`] reads, as `wingfit info` and report.json name them.
+/// The 3D text formats [`read_points`] reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PointsFormat {
     /// An OpenSim / Pose2Sim TRC file.
@@ -192,17 +192,6 @@ pub enum PointsFormat {
     Anipose,
     /// A CSV whose columns the session's `columns` pattern names.
     Named,
-}
-
-impl PointsFormat {
-    /// The format's name for messages.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            PointsFormat::Trc => "TRC",
-            PointsFormat::Anipose => "anipose 3D CSV",
-            PointsFormat::Named => "named-column CSV",
-        }
-    }
 }
 
 /// The text's layout when it is one of [`PointsFormat`]'s, from its first line and `columns`
@@ -226,9 +215,9 @@ pub fn points_format(text: &str, columns: Option<&str>) -> Option<PointsFormat> 
 const ANIPOSE_COLUMNS: &str = "{name}_{axis}";
 
 /// 3D points in `format` from `text` (the file at `path`, named in errors), in the TRC file's own
-/// unit; the CSV formats state none and are taken to be in `csv_unit`. Every sample is measured: these files
-/// do not say which of their samples their makers filled. anipose's `_error`, `_ncams` and
-/// `_score` columns are not read (the residual is NaN, as for any 3D file).
+/// unit; the CSV formats state none and are taken to be in `csv_unit`. Every sample is measured:
+/// these files do not say which of their samples their makers filled. anipose's `_error`,
+/// `_ncams` and `_score` columns are not read (the residual is NaN, as for any 3D file).
 pub fn read_points(
     path: &std::path::Path,
     text: &str,
