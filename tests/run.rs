@@ -273,6 +273,27 @@ fn run_fits_the_real_starling_wing() {
     assert!((17.5..=18.5).contains(&f), "wingbeat {f} Hz");
     // A wind tunnel: the forward axis is the session's, and no flight speed is claimed.
     assert_eq!(r["body"]["forward_source"], "session");
+    // Frame 93's elbow was clicked on the shoulder in all three cameras (0.5 mm from it, in
+    // DLTdv's own r07_xyzpts.csv too): the one sample left out, and said so.
+    let outliers: Vec<(String, u64)> = r["outliers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| {
+            (
+                o["landmark"].as_str().unwrap().to_owned(),
+                o["frame"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(outliers, [("elbow".to_owned(), 93)]);
+    assert!(
+        r["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains("elbow in frame 93"))
+    );
     assert_eq!(r["body"]["travels"], false);
     assert!(r["body"].get("speed_m_s").is_none());
     // No frame's arm plane turns over: the dorsal normal (right wing) between consecutive frames.

@@ -81,7 +81,8 @@ impl BoneReport {
     }
 }
 
-fn median(v: &mut [f64]) -> f64 {
+/// The median of `v` (reordered); NaN when empty.
+pub(crate) fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
     if n == 0 {

@@ -23,6 +23,7 @@ use crate::wing::landmark::{ELBOW, HIP, S2_TIP, SHOULDER, WRIST, base_landmark};
 use crate::wing::lsq::{LsqOptions, solve_lsq};
 use crate::wing::marker_mesh::{VERTICES, area_and_span};
 use crate::wing::markers::Markers;
+use crate::wing::outliers::{Outlier, impossible_samples};
 use crate::wing::pose::{
     FramePose, JOINTS, JointStatus, ShoulderModel, correct_offsets, solve_analytic,
 };
@@ -108,6 +109,8 @@ pub struct FitResult {
     pub carried_frames: usize,
     /// Per feather (rig order): the rig's length and the one the fit used.
     pub feather_lengths: Vec<FeatherLength>,
+    /// Marker samples left out of the fit because no wing could make them (`outliers`).
+    pub outliers: Vec<Outlier>,
     /// What the fit noticed but did not stop for, one sentence each, in the order found.
     pub warnings: Vec<String>,
 }
@@ -251,6 +254,12 @@ fn check_landmarks(rig: &Rig, m: &Markers) -> Result<Vec<String>> {
 /// markers; it never invents a frame the markers do not place, beyond the carried gaps.
 pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) -> Result<FitResult> {
     let mut warnings = check_landmarks(rig, markers)?;
+    // Samples no wing could make are left out of everything below, residuals included: a
+    // mislabelled click is the capture's error, not the fit's.
+    let outliers = impossible_samples(markers);
+    warnings.extend(crate::wing::outliers::warning(&outliers));
+    let kept = crate::wing::outliers::without(markers, &outliers);
+    let markers = &kept;
     let body = body_frame(rig, markers, up, fps, opts.forward, &mut warnings)?;
     let bones = bone_lengths(rig, markers);
     let lengths = pose_lengths(rig, &bones, &mut warnings)?;
@@ -313,6 +322,7 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
         wingbeats,
         marker_residuals,
         carried_frames,
+        outliers,
         warnings,
     })
 }
@@ -769,6 +779,8 @@ pub struct Report<'a> {
     pub marker_residuals: &'a [MarkerResidual],
     /// Per feather: the rig's length and the one used.
     pub feather_lengths: &'a [FeatherLength],
+    /// Marker samples left out of the fit as digitising errors: no wing could make them.
+    pub outliers: &'a [Outlier],
     /// Per landmark of the capture, by name: its coverage and provenance.
     pub markers: Vec<MarkerCoverage>,
     /// Wingbeat cycles and rates.
@@ -818,6 +830,7 @@ impl FitResult {
             joints: self.joint_counts(),
             marker_residuals: &self.marker_residuals,
             feather_lengths: &self.feather_lengths,
+            outliers: &self.outliers,
             markers: marker_coverage(markers),
             wingbeats: &self.wingbeats,
             mesh_area_m2_mean: mean(self.mesh.iter().flatten().map(|m| m.0)),

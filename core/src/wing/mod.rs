@@ -20,6 +20,7 @@ pub(crate) mod lsq;
 pub mod marker_mesh;
 pub(crate) mod markers;
 pub(crate) mod nurbs;
+pub(crate) mod outliers;
 pub(crate) mod pose;
 pub(crate) mod residuals;
 pub(crate) mod rig;
@@ -37,6 +38,7 @@ pub use kinematics::{Angles, Wingbeat, WingbeatSummary, angles, wingbeats};
 pub use lsq::{LsqFit, LsqOptions, solve_lsq};
 pub use markers::Markers;
 pub use nurbs::{Measured, Nurbs};
+pub use outliers::{Outlier, impossible_samples};
 pub use pose::{
     Chain, FramePose, JOINTS, JointStatus, NOT_DIGITISED, Pose, ShoulderModel, SwivelSource,
     bone_frame, chain_of, correct_offsets, dorsal, fit_sphere, forward, hold_manus,
