@@ -75,12 +75,19 @@ fn wingbeat_hz(fit: &FitDir) -> Option<f64> {
 }
 
 /// One export of a loaded fit directory.
+/// The points file a format is, for TRC and C3D.
+fn points_file(format: Format) -> Option<PointsFile> {
+    match format {
+        Format::Trc => Some(PointsFile::Trc),
+        Format::C3d => Some(PointsFile::C3d),
+        _ => None,
+    }
+}
+
 pub fn render(fit: &FitDir, format: Format, opts: &ClipOptions) -> Result<Vec<u8>> {
     // Markers and joints as points: no skeleton.
-    match format {
-        Format::Trc => return Ok(mocap::to_points_file(fit, PointsFile::Trc)?.0),
-        Format::C3d => return Ok(mocap::to_points_file(fit, PointsFile::C3d)?.0),
-        _ => {}
+    if let Some(kind) = points_file(format) {
+        return Ok(mocap::to_points_file(fit, kind)?.0);
     }
     let axes = match format {
         Format::Usda => skeleton::Axes::ZUp,
@@ -169,7 +176,10 @@ pub fn run(a: Args) -> Result<()> {
             "--fps, --max-error, --loop, --time-scale, --clip-only and --in-place apply to glb and gltf exports"
         );
     }
-    let bytes = render(&fit, a.format, &opts)?;
+    let (bytes, left_out) = match points_file(a.format) {
+        Some(kind) => mocap::to_points_file(&fit, kind)?,
+        None => (render(&fit, a.format, &opts)?, 0),
+    };
     let mut out = Outputs::reading(fit.inputs().iter().map(|p| p.as_path()));
     out.add(&a.out, |w| {
         w.extend_from_slice(&bytes);
@@ -177,13 +187,10 @@ pub fn run(a: Args) -> Result<()> {
     })?;
     out.commit()?;
     outln!("wrote {} ({} bytes)", a.out.display(), bytes.len());
-    if a.format == Format::Trc {
-        let filled = mocap::filled_markers(&fit);
-        if filled > 0 {
-            eprintln!(
-                "warning: TRC cannot flag filled samples: {filled} filled marker samples were written as gaps (the C3D export keeps them, flagged)"
-            );
-        }
+    if left_out > 0 {
+        eprintln!(
+            "warning: TRC cannot flag filled samples: {left_out} filled marker samples were written as gaps (the C3D export keeps them, flagged)"
+        );
     }
     Ok(())
 }

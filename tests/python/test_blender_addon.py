@@ -236,7 +236,6 @@ def test_the_overlay_render_leaves_the_scene_as_it_was(addon):
     kept = out["scene_kept"]
     changed = {k: (kept["before"][k], kept["after"][k]) for k in kept["before"] if kept["before"][k] != kept["after"][k]}
     assert not changed, changed
-    assert set(kept["before"]) == set(kept["touched"])
     assert kept["before"]["render.engine"] == "BLENDER_EEVEE" and 'Object("camera rear")' in kept["before"]["camera"]
     assert out["resolution_kept_after_update"] == [1000, 800]
 

@@ -56,7 +56,8 @@ pub fn read_3d(
         match mocap::points_format(&text, columns) {
             Some(format) => mocap::read_points(path, &text, format, columns, csv_unit)?,
             None => {
-                let mut t = dltdv::read_xyzpts(path, None)?;
+                // The file is in memory already: the xyzpts reader reads it from there.
+                let mut t = with_bytes(path, text.into_bytes(), || dltdv::read_xyzpts(path, None))?;
                 t.units = csv_unit;
                 t
             }
@@ -91,7 +92,7 @@ pub fn write_3d(t: &crate::capture::Tracks3d, kind: PointsFile) -> Result<(Vec<u
             (w, 0)
         }
         PointsFile::Trc => {
-            let (trc, left_out) = mocap::trc_of(t);
+            let (trc, left_out) = mocap::trc_of(t, |_| false);
             (mocap::trc::write(&trc).into_bytes(), left_out)
         }
         PointsFile::C3d => (c3d::write(&c3d::c3d_of(t)), 0),

@@ -150,14 +150,7 @@ pub fn fly(rig: &Rig, o: &BirdOptions) -> Bird {
     }
 
     let cameras = study_cameras();
-    let xypts = film(
-        &cameras,
-        &truth_markers,
-        &names,
-        &phases,
-        &o.filming,
-        &mut rng,
-    );
+    let xypts = film(&cameras, &truth_markers, &phases, &o.filming, &mut rng);
     Bird {
         cameras,
         xypts,

@@ -522,14 +522,7 @@ pub fn fly(rig: &Rig, o: &IndependentOptions) -> IndependentBird {
     }
 
     let cameras = study_cameras();
-    let xypts = film(
-        &cameras,
-        &truth_markers,
-        &names,
-        &phases,
-        &o.filming,
-        &mut rng,
-    );
+    let xypts = film(&cameras, &truth_markers, &phases, &o.filming, &mut rng);
 
     let drawn = Drawn {
         markers: drawn_markers(&glue),

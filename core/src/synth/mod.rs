@@ -145,12 +145,11 @@ impl Default for Filming {
     }
 }
 
-/// The 2D tracks of `markers` (points named `names`) in `cameras`, for a wingbeat whose phase in
+/// The 2D tracks of `markers` (named as they are) in `cameras`, for a wingbeat whose phase in
 /// each frame is `phases` (the downstroke fills [0, pi)), at the markers' frame rate.
 pub fn film(
     cameras: &[Camera],
     markers: &crate::capture::tracks::Tracks3d,
-    names: &[String],
     phases: &[f64],
     how: &Filming,
     rng: &mut ChaCha8Rng,
@@ -159,7 +158,8 @@ pub fn film(
     use rand_distr::{Distribution, Normal};
     use std::f64::consts::PI;
     let n = markers.n_frames;
-    let mut xypts = crate::capture::tracks::Tracks2d::new(names.to_vec(), cameras.len(), n);
+    let mut xypts =
+        crate::capture::tracks::Tracks2d::new(markers.point_names.clone(), cameras.len(), n);
     let noise = Normal::new(0.0, how.noise_px.max(0.0))
         .unwrap_or_else(|_| Normal::new(0.0, 0.0).expect("zero sd"));
     let proximal = |l: &str| match l {
@@ -170,7 +170,7 @@ pub fn film(
         MANUS => 0.35,
         _ => 0.2,
     };
-    for (k, l) in names.iter().enumerate() {
+    for (k, l) in markers.point_names.iter().enumerate() {
         for (c, cam) in cameras.iter().enumerate() {
             for f in 0..n {
                 let s = markers.get(k, f);

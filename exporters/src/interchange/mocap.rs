@@ -45,18 +45,6 @@ pub fn tracks(fit: &FitDir) -> Tracks3d {
     t
 }
 
-/// How many of the fit's marker samples were filled (a TRC leaves them out).
-pub fn filled_markers(fit: &FitDir) -> usize {
-    fit.markers
-        .landmarks()
-        .map(|l| {
-            (0..fit.markers.n_frames)
-                .filter(|&f| fit.markers.provenance(l, f) == Provenance::Filled)
-                .count()
-        })
-        .sum()
-}
-
 fn sample(xyz: [f64; 3], provenance: Provenance) -> Sample3 {
     Sample3 {
         xyz,
@@ -68,25 +56,14 @@ fn sample(xyz: [f64; 3], provenance: Provenance) -> Sample3 {
 
 /// The fit as a C3D (metres; provenance in the residuals) or a TRC (millimetres, as OpenSim
 /// expects) file. TRC has no place for provenance: its filled marker samples are left out as
-/// gaps (the second value counts them, as `filled_markers` does), while the fitted joints are
-/// written, their `fit_` names saying what they are.
+/// gaps (the second value counts them), while the fitted joints are written, their `fit_` names
+/// saying what they are.
 pub fn to_points_file(fit: &FitDir, kind: PointsFile) -> Result<(Vec<u8>, usize)> {
     let t = tracks(fit);
     if kind != PointsFile::Trc {
         return Ok(write_3d(&t, kind)?);
     }
-    let t = t.in_units(LengthUnit::Mm);
-    let (mut trc, left_out) = trc_of(&t);
     let first_joint = t.n_points() - JOINTS.len();
-    let mut joints_left_out = 0;
-    for (f, row) in trc.frames.iter_mut().enumerate() {
-        for (p, cell) in row.iter_mut().enumerate().skip(first_joint) {
-            let s = t.get(p, f);
-            if s.provenance == Provenance::Filled {
-                *cell = Some(s.xyz);
-                joints_left_out += 1;
-            }
-        }
-    }
-    Ok((trc::write(&trc).into_bytes(), left_out - joints_left_out))
+    let (trc, left_out) = trc_of(&t.in_units(LengthUnit::Mm), |p| p >= first_joint);
+    Ok((trc::write(&trc).into_bytes(), left_out))
 }

@@ -264,9 +264,14 @@ pub fn read_points(
 }
 
 /// `t` as a TRC file's content, in `t.units`, frames numbered from 1 at `t.fps` (1 Hz when the
-/// tracks carry none). TRC has no place for provenance, so filled samples are left out as gaps;
-/// the second value counts them. Smoothed samples (measured, then smoothed) are written.
-pub fn trc_of(t: &crate::capture::Tracks3d) -> (trc::Trc, usize) {
+/// tracks carry none). TRC has no place for provenance, so filled samples are left out as gaps,
+/// except in the points `estimated` names, which are estimates as a whole (a fit's joints, their
+/// names say so); the second value counts what was left out. Smoothed samples (measured, then
+/// smoothed) are written.
+pub fn trc_of(
+    t: &crate::capture::Tracks3d,
+    estimated: impl Fn(usize) -> bool,
+) -> (trc::Trc, usize) {
     use crate::capture::Provenance;
     let rate = t.fps.unwrap_or(1.0);
     let mut left_out = 0;
@@ -277,7 +282,7 @@ pub fn trc_of(t: &crate::capture::Tracks3d) -> (trc::Trc, usize) {
                     let s = t.get(p, f);
                     match s.provenance {
                         Provenance::Missing => None,
-                        Provenance::Filled => {
+                        Provenance::Filled if !estimated(p) => {
                             left_out += 1;
                             None
                         }
