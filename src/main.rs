@@ -21,6 +21,7 @@ mod output;
 mod overlay;
 mod progress;
 mod reconstruct;
+mod report;
 mod run;
 mod synth;
 
@@ -66,6 +67,8 @@ enum Command {
     /// Convert a 3D marker file (DLTdv xyzpts, C3D, TRC, anipose or named-column CSV) to xyzpts,
     /// TRC or C3D, provenance kept where the format has a place for it.
     Convert(convert::Args),
+    /// Write a fit directory's capture report: one self-contained HTML page of its figures.
+    Report(report::Args),
     /// Check an output (a fit directory, an overlay or synth folder, or a reconstruct prefix)
     /// against its manifest, completing a commit that an interrupted command left half done.
     Check(check::Args),
@@ -87,6 +90,7 @@ fn main() -> ExitCode {
         Command::Export(a) => export::run(a),
         Command::Info(a) => info::run(a),
         Command::Convert(a) => convert::run(a),
+        Command::Report(a) => report::run(a),
         Command::Overlay(a) => overlay::run(a, &reporter),
         Command::Synth(a) => synth::run(a),
         Command::Check(a) => check::run(a),

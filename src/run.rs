@@ -39,6 +39,14 @@ pub struct Args {
     /// Refuse digitised points outside a camera's image size (a warning otherwise).
     #[arg(long)]
     strict: bool,
+    /// Bootstrap the whole fit N times (2D points perturbed by their own noise, then fill,
+    /// reconstruction and fit again) for 95% bands on the joint angles and bone lengths, in
+    /// report.json's `uncertainty` and report.html; 0 for none.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    bootstrap: usize,
+    /// The bootstrap's random seed: the same seed gives the same bands on any number of threads.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
 }
 
 pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
@@ -52,7 +60,17 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         rig: a.rig.clone(),
         strict: a.strict,
     };
-    let fitted = session.run(&opts, progress)?;
+    let mut fitted = session.run(&opts, progress)?;
+    if a.bootstrap > 0 {
+        match fitted.bootstrap(a.bootstrap, a.seed, progress) {
+            Ok(u) => fitted.uncertainty = Some(u),
+            // A capture of 3D points has no 2D tracks to perturb: said, not fatal.
+            Err(e) => {
+                eprintln!("warning: no bootstrap: {e}");
+                fitted.uncertainty_note = Some(e.to_string());
+            }
+        }
+    }
     for w in &fitted.warnings {
         eprintln!("warning: {w}");
     }
@@ -70,8 +88,11 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         })?;
     }
     // wing.glb and wing.usda are made from the files just written, as `wingfit export` makes them.
-    let staging = out.staging().context("the fit directory is built aside")?;
-    let mut fit_dir = wingfit_export::scene::fitdir::FitDir::read(staging)
+    let staging = out
+        .staging()
+        .context("the fit directory is built aside")?
+        .to_owned();
+    let mut fit_dir = wingfit_export::scene::fitdir::FitDir::read(&staging)
         .context("reading back the fit directory")?;
     fit_dir.path = a.out.clone();
     let glb = render(&fit_dir, Format::Glb, &Default::default()).context("exporting wing.glb")?;
@@ -85,13 +106,19 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         w.extend_from_slice(&usda);
         Ok(())
     })?;
+    let html =
+        crate::report::render_staged(&staging, &a.out, &session).context("writing report.html")?;
+    out.add(a.out.join("report.html"), |w| {
+        w.extend_from_slice(html.as_bytes());
+        Ok(())
+    })?;
     out.commit()?;
     let report = fitted.report();
     if a.json {
         outln!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
-    print_summary(report);
+    print_summary(report.fit);
     outln!("wrote {}", a.out.display());
     Ok(())
 }

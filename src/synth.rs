@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use wingfit_core::formats::dltdv::{self, HeaderStyle};
 use wingfit_core::formats::fit_dir;
-use wingfit_core::session::{BodyTable, CameraTable, CaptureTable, SessionFile};
+use wingfit_core::session::{BodyTable, CalibrationTable, CameraTable, CaptureTable, SessionFile};
 use wingfit_core::synth::Filming;
 use wingfit_core::synth::bird::{Bird, BirdOptions, fly};
 use wingfit_core::synth::independent::{self, Drawn, IndependentOptions};
@@ -467,6 +467,13 @@ fn session_toml(a: &Args, rig: &Rig, bird: &Bird, side: Side, fps: f64) -> Resul
             max_gap: 30,
             smooth: Some(0.5),
         },
+        // The files `add_calibration` writes, so that a fit reports how well they calibrate.
+        calibration: Some(CalibrationTable {
+            object: "calib_object.csv".into(),
+            images: (1..=bird.cameras.len())
+                .map(|k| format!("calib_cam{k}.csv"))
+                .collect(),
+        }),
         camera: cameras,
         // Nothing travels in a wind tunnel, so the body's forward axis cannot come from the
         // flight path.

@@ -26,8 +26,14 @@ fn refused(args: &[&str], dir: &Path, expect: &[&str]) -> String {
 /// A copy of the sample capture's files in `dir`, with a session whose rig path is absolute;
 /// `cameras` keeps its [[camera]] tables (without footage), `xypts` edits the 2D tracks.
 fn sample_copy(dir: &Path, cameras: bool, xypts: impl FnOnce(String) -> String) -> PathBuf {
-    let coefs = "cal_dltCoefs.csv";
-    std::fs::copy(Path::new(SAMPLE).join(coefs), dir.join(coefs)).unwrap();
+    for f in [
+        "cal_dltCoefs.csv",
+        "calib_object.csv",
+        "calib_cam1.csv",
+        "calib_cam2.csv",
+    ] {
+        std::fs::copy(Path::new(SAMPLE).join(f), dir.join(f)).unwrap();
+    }
     let xy = std::fs::read_to_string(Path::new(SAMPLE).join("trial_xypts.csv")).unwrap();
     std::fs::write(dir.join("trial_xypts.csv"), xypts(xy)).unwrap();
     let text = std::fs::read_to_string(Path::new(SAMPLE).join("session.toml")).unwrap();

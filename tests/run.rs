@@ -34,9 +34,12 @@ fn run_on_the_sample_writes_a_documented_fit_directory() {
             "joints.csv",
             "kinematics.csv",
             "manifest.json",
+            "marker_residuals.csv",
             "markers.csv",
             "mesh.csv",
+            "report.html",
             "report.json",
+            "residuals.csv",
             "rig.toml",
             "wing.glb",
             "wing.usda"
@@ -337,20 +340,11 @@ fn a_wind_tunnel_without_a_forward_axis_is_warned_about() {
 }
 
 fn run_fails(session: &str, expect: &[&str]) {
-    let dir = tempfile::tempdir().unwrap();
     let sample = Path::new(sample_session()).parent().unwrap();
-    let text = session.replace("SAMPLE", &sample.display().to_string());
-    let sp = dir.path().join("bad_session.toml");
-    std::fs::write(&sp, text).unwrap();
-    let out = dir.path().join("fit");
-    let o = run(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    for e in expect {
-        assert!(err.contains(e), "`{e}` not in: {err}");
-    }
-    assert!(!out.exists(), "a fit directory was left behind");
+    common::run_fails_on(
+        &session.replace("SAMPLE", &sample.display().to_string()),
+        expect,
+    );
 }
 
 const GOOD: &str = "fps = 500.0\nunits = \"m\"\nup = \"+z\"\nrig = \"SAMPLE/../../rigs/red_winged_blackbird.toml\"\n[capture]\ndlt = \"SAMPLE/cal_dltCoefs.csv\"\nxypts = \"SAMPLE/trial_xypts.csv\"\n[markers]\n";
@@ -576,25 +570,19 @@ fn session_with_meshes(dir: &Path, obj: Option<&str>) -> std::path::PathBuf {
     if let Some(text) = obj {
         std::fs::write(rigs.join("meshes/vane.obj"), text).unwrap();
     }
-    let sample = Path::new(sample_session()).parent().unwrap();
-    let session = std::fs::read_to_string(sample_session()).unwrap();
-    let session = session
-        .lines()
-        .map(|l| {
-            if l.starts_with("rig = ") {
-                format!("rig = \"{}\"", rigs.join("wing.toml").display())
-            } else if l.starts_with("dlt = ") || l.starts_with("xypts = ") {
-                let (k, v) = l.split_once(" = ").unwrap();
-                format!("{k} = \"{}\"", sample.join(v.trim_matches('"')).display())
-            } else {
-                l.to_owned()
-            }
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
-    let p = dir.join("session.toml");
-    std::fs::write(&p, session).unwrap();
-    p
+    let wing = rigs.join("wing.toml");
+    edited_sample(dir, |text| {
+        text.lines()
+            .map(|l| {
+                if l.starts_with("rig = ") {
+                    format!("rig = \"{}\"", wing.display())
+                } else {
+                    l.to_owned()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    })
 }
 
 const VANE: &str = "# a feather vane, in units of the feather's length along +Y\nv -0.01 0 0\nv 0.01 0 0\nv 0.05 1 0\nv -0.05 0.9 0\nf 1 2 3\nf 1 3 4\n";
@@ -663,20 +651,24 @@ fn rig_obj_meshes_reach_the_exports_and_bad_ones_are_refused() {
 fn edited_sample(dir: &Path, edit: impl Fn(String) -> String) -> std::path::PathBuf {
     let sample = Path::new(sample_session()).parent().unwrap();
     let text = std::fs::read_to_string(sample_session()).unwrap();
-    let text = text
+    let mut text = text
         .replace(
             "\"../../rigs",
             &format!("\"{}/../../rigs", sample.display()),
         )
-        .replace(
-            "\"cal_dltCoefs.csv\"",
-            &format!("\"{}/cal_dltCoefs.csv\"", sample.display()),
-        )
-        .replace(
-            "\"trial_xypts.csv\"",
-            &format!("\"{}/trial_xypts.csv\"", sample.display()),
-        )
         .replace("\"footage/", &format!("\"{}/footage/", sample.display()));
+    for f in [
+        "cal_dltCoefs.csv",
+        "trial_xypts.csv",
+        "calib_object.csv",
+        "calib_cam1.csv",
+        "calib_cam2.csv",
+    ] {
+        text = text.replace(
+            &format!("\"{f}\""),
+            &format!("\"{}/{f}\"", sample.display()),
+        );
+    }
     let p = dir.join("session.toml");
     std::fs::write(&p, edit(text)).unwrap();
     p

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The whole wingfit test suite, on a fresh machine: formatting and lints, the Rust unit and
-# end-to-end tests, then the Python checks (csaps, the glTF validator, usd-core, Blender) in local
-# venvs and a local npm folder that this script makes.
+# end-to-end tests, then the Python checks (csaps, the glTF validator, usd-core, Blender, the HTML
+# report in headless Chromium) in local venvs and a local npm folder that this script makes.
 # Real-data tests read ../shared/data (or $WINGFIT_DATA); under CI=true a missing folder fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,25 +14,33 @@ if [[ ! -x .venv/bin/python ]]; then
   python3 -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
-# Blender as a module, in its own venv, and the system libraries it links.
-blender_libs=(libx11-6 libxrender1 libxfixes3 libxi6 libxkbcommon0 libxext6 libsm6 libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri)
-if ! dpkg -s "${blender_libs[@]}" >/dev/null 2>&1; then
-  # Installed only where this script may (as root, or with password-less sudo); elsewhere it
-  # stops with the command to run once.
+# Debian packages the checks need, installed only where this script may (as root, or with
+# password-less sudo); elsewhere it stops with the command to run once.
+apt_ensure() {
+  local what=$1
+  shift
+  if dpkg -s "$@" >/dev/null 2>&1; then
+    return
+  fi
   if [[ $EUID -eq 0 ]]; then
-    apt-get update -qq && apt-get install -y -qq "${blender_libs[@]}" >/dev/null
+    apt-get update -qq && apt-get install -y -qq "$@" >/dev/null
   elif sudo -n true 2>/dev/null; then
-    sudo apt-get update -qq && sudo apt-get install -y -qq "${blender_libs[@]}" >/dev/null
+    sudo apt-get update -qq && sudo apt-get install -y -qq "$@" >/dev/null
   else
-    echo "Blender's system libraries are missing; install them once with:" >&2
-    echo "  sudo apt-get install -y ${blender_libs[*]}" >&2
+    echo "$what missing; install them once with:" >&2
+    echo "  sudo apt-get install -y $*" >&2
     exit 1
   fi
-fi
+}
+# Blender as a module, in its own venv, and the system libraries it links.
+apt_ensure "Blender's system libraries are" libx11-6 libxrender1 libxfixes3 libxi6 libxkbcommon0 libxext6 libsm6 libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri
 if [[ ! -x .venv-blender/bin/python ]]; then
   python3 -m venv .venv-blender
 fi
 .venv-blender/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements-blender.txt
-# The Khronos glTF validator (npm), pinned in tests/node/package.json.
+# The Khronos glTF validator and playwright-core (npm), pinned in tests/node/package.json.
 npm install --prefix tests/node --no-audit --no-fund --no-package-lock --loglevel=error
+# Debian's Chromium for the HTML report's browser test (playwright-core drives /usr/bin/chromium;
+# it never downloads a browser of its own).
+apt_ensure "Chromium is" chromium
 WINGFIT_BIN="$PWD/target/release/wingfit" .venv/bin/python -m pytest tests/python -q -rs

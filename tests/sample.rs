@@ -235,6 +235,7 @@ fn every_subcommand_and_option_is_documented() {
         "overlay",
         "info",
         "convert",
+        "report",
         "check",
         "synth",
     ];

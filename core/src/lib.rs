@@ -8,7 +8,8 @@
 //!
 //! The surface follows the data: `capture` (cameras, tracks, gap filling, reconstruction),
 //! `wing` (rig, markers, solvers, the fit), `formats` (one module per file format), `synth`
-//! (synthetic captures), `session` and `pipeline` (a session file, and running it), with
+//! (synthetic captures), `session` and `pipeline` (a session file, and running it),
+//! `uncertainty` (the whole-fit bootstrap of a run), with
 //! `progress` and `info` beside them. `capture` and `wing` keep their files private and re-export
 //! what callers use. The entry points are also here at the root: `Session::load(path)?.run(..)`
 //! (see `Session::run`) fits a session and writes nothing; `fit` fits markers to a `Rig`.
@@ -29,6 +30,7 @@ pub mod pipeline;
 pub mod progress;
 pub mod session;
 pub mod synth;
+pub mod uncertainty;
 pub mod wing;
 
 pub use error::{Error, Result};

@@ -1,7 +1,8 @@
 //! The pipeline as a library: 2D tracks and DLT coefficients to 3D markers (`prepare`, what
-//! `reconstruct` and `run` share), and a session to its fitted wing (`Session::run`), writing
-//! nothing. What a fit directory holds is rendered here (`Run::fit_dir_files`); writing it
-//! atomically, exporting glb/usda and printing are the binary's.
+//! `reconstruct` and `run` share), a session to its fitted wing (`Session::run`), and a fitted
+//! run to its bootstrap bands (`Run::bootstrap`, computed by `uncertainty`), writing nothing.
+//! What a fit directory holds is rendered here (`Run::fit_dir_files`); writing it atomically,
+//! exporting glb/usda and printing are the binary's.
 //!
 //! Fitting the bundled sample session (`examples/sample/session.toml`, a synthetic two-camera
 //! capture of 100 frames):
@@ -28,13 +29,16 @@ use serde::Serialize;
 use crate::V3;
 use crate::capture::camera::{Camera, ImageConvention};
 use crate::capture::gapfill::{FillOptions, SeriesReport, fill_gaps};
-use crate::capture::reconstruct::{IMAGE_TOLERANCE_PX, OffsetRows, apply_offsets, outside_images};
+use crate::capture::reconstruct::{
+    IMAGE_TOLERANCE_PX, OffsetRows, apply_offsets, camera_residuals, outside_images,
+};
 use crate::capture::spline::Degree;
 use crate::capture::tracks::{ProvenanceCounts, Tracks2d, Tracks3d};
 use crate::error::{Error, Result};
 use crate::formats::{dltdv, fit_dir};
 use crate::progress::Progress;
 use crate::session::{Input, Session, Solver, TrackFiles};
+use crate::uncertainty::{BootstrapOptions, Uncertainty};
 use crate::wing::fit::{FitOptions, FitResult, Report, fit};
 use crate::wing::markers::Markers;
 use crate::wing::rig::Rig;
@@ -129,6 +133,12 @@ fn context(e: Error, what: impl std::fmt::Display) -> Error {
 /// have fewer than two cameras or another number than the coefficients, a point lies outside its
 /// image with `strict` set, or no point is seen by two cameras in any frame.
 pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
+    prepare_keeping(i, progress).map(|(p, _)| p)
+}
+
+/// `prepare`, also returning the 2D tracks as read, offsets applied, before gap filling: what
+/// the bootstrap perturbs and the camera residuals are measured against.
+fn prepare_keeping(i: &Sources, progress: &dyn Progress) -> Result<(Prepared, Tracks2d)> {
     let dlts = dltdv::read_coefficients(i.dlt)?;
     let mut warnings = Vec::new();
     let mut tracks = match i.tracks {
@@ -201,6 +211,7 @@ pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
         tracks = apply_offsets(&tracks, &offsets, rows)
             .map_err(|e| context(e, format!("applying {}", o.display())))?;
     }
+    let read = tracks.clone();
     let fill = match &i.fill {
         Some(opts) => Some(fill(&mut tracks, opts, progress)?),
         None => None,
@@ -212,13 +223,16 @@ pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
             source
         )));
     }
-    Ok(Prepared {
-        cameras,
-        tracks,
-        recon,
-        fill,
-        warnings,
-    })
+    Ok((
+        Prepared {
+            cameras,
+            tracks,
+            recon,
+            fill,
+            warnings,
+        },
+        read,
+    ))
 }
 
 /// Every `[markers]` key is a bodypart of the DeepLabCut files: Err names the files and lists
@@ -278,6 +292,34 @@ pub struct Run {
     pub result: FitResult,
     /// What the caller should show the user before the report's own warnings.
     pub warnings: Vec<String>,
+    /// Per camera (`cameras` order), per frame: the RMS reprojection error in pixels of the
+    /// points that camera digitised in that frame (`capture::reconstruct::camera_residuals`, on
+    /// the measured samples), None where it digitised no reconstructed point. Empty when the
+    /// capture is 3D points.
+    pub camera_residuals: Vec<Vec<Option<f64>>>,
+    /// The whole-fit bootstrap's bands, when `Run::bootstrap` has been run and its result put
+    /// here; report.json then has an `uncertainty` section. None after `Session::run`.
+    pub uncertainty: Option<Uncertainty>,
+    /// Why there are no bands when a bootstrap was asked for and could not be made (a capture
+    /// of 3D points, say): report.json then has `"uncertainty": {"note": ...}`. Ignored when
+    /// `uncertainty` is Some. None after `Session::run`.
+    pub uncertainty_note: Option<String>,
+    /// The cameras recalibrated from the session's `[calibration]` files, with the leave-one-out
+    /// diagnostic and how the DLT coefficients in use reproject them: report.json's
+    /// `calibration`. None without `[calibration]`.
+    pub calibration: Option<crate::session::CalibrationReport>,
+    /// What a bootstrap draw redoes the capture from; None when the capture is 3D points.
+    pub(crate) redraw: Option<Redraw>,
+    /// The options the rig was fitted with, for the bootstrap's fits.
+    pub(crate) fit_options: FitOptions,
+}
+
+/// The 2D capture as the run read it, for `Run::bootstrap` to perturb and redo.
+pub(crate) struct Redraw {
+    /// The 2D tracks as read, offsets applied, before gap filling.
+    pub(crate) tracks: Tracks2d,
+    /// The gap filling the run did.
+    pub(crate) fill: FillOptions,
 }
 
 impl Session {
@@ -318,7 +360,7 @@ impl Session {
         } else {
             rig.side
         };
-        let (mut recon, cameras, warnings) = match &self.input {
+        let (mut recon, cameras, warnings, redraw, camera_residuals) = match &self.input {
             Input::TwoD {
                 dlt,
                 tracks,
@@ -331,7 +373,7 @@ impl Session {
                     replace_measured: self.smooth.is_some(),
                     ..Default::default()
                 };
-                let p = prepare(
+                let (p, read) = prepare_keeping(
                     &Sources {
                         dlt,
                         tracks,
@@ -345,11 +387,17 @@ impl Session {
                     },
                     progress,
                 )?;
-                (p.recon, p.cameras, p.warnings)
+                // Against the clicks, not the splines: the filled and smoothed tracks would
+                // measure the spline's fit, not the camera's.
+                let residuals = camera_residuals(&p.cameras, &read, &p.recon);
+                let redraw = Redraw { tracks: read, fill };
+                (p.recon, p.cameras, p.warnings, Some(redraw), residuals)
             }
             Input::ThreeD { xyzpts, columns } => (
                 crate::formats::read_3d(xyzpts, columns.as_deref(), self.units, Some(self.units))?,
                 Vec::new(),
+                Vec::new(),
+                None,
                 Vec::new(),
             ),
         };
@@ -369,9 +417,19 @@ impl Session {
             rig,
             rig_path,
             markers,
-            cameras,
             result,
             warnings,
+            calibration: if cameras.is_empty() {
+                None
+            } else {
+                crate::session::calibration_report(self, &cameras, progress)?
+            },
+            cameras,
+            camera_residuals,
+            uncertainty: None,
+            uncertainty_note: None,
+            redraw,
+            fit_options: fit_opts,
         })
     }
 
@@ -398,10 +456,123 @@ impl Session {
     }
 }
 
+/// report.json's content: the fit's report, and the bootstrap's bands when the run has them.
+/// It dereferences to the fit's `Report`, so that `run.report().fitted_frames` reads as before.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunReport<'a> {
+    /// The fit's report, its fields at the top level of report.json.
+    #[serde(flatten)]
+    pub fit: Report<'a>,
+    /// report.json's `uncertainty` section (`Run::uncertainty`, else `Run::uncertainty_note`),
+    /// left out when None.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<UncertaintySection<'a>>,
+    /// report.json's `calibration` section (`Run::calibration`), left out when None.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<&'a crate::session::CalibrationReport>,
+}
+
+/// report.json's `uncertainty`: the bootstrap's bands, or why there are none.
+#[derive(Debug, Clone, Serialize)]
+#[serde(untagged)]
+pub enum UncertaintySection<'a> {
+    /// The bands.
+    Bands(&'a Uncertainty),
+    /// Why a bootstrap that was asked for made none.
+    Note {
+        /// One sentence.
+        note: &'a str,
+    },
+}
+
+impl<'a> std::ops::Deref for RunReport<'a> {
+    type Target = Report<'a>;
+    fn deref(&self) -> &Report<'a> {
+        &self.fit
+    }
+}
+
 impl Run {
     /// report.json's content.
-    pub fn report(&self) -> Report<'_> {
-        self.result.report(&self.markers)
+    pub fn report(&self) -> RunReport<'_> {
+        RunReport {
+            fit: self.result.report(&self.markers),
+            uncertainty: match (&self.uncertainty, &self.uncertainty_note) {
+                (Some(u), _) => Some(UncertaintySection::Bands(u)),
+                (None, Some(note)) => Some(UncertaintySection::Note { note }),
+                (None, None) => None,
+            },
+            calibration: self.calibration.as_ref(),
+        }
+    }
+
+    /// Bootstraps the whole fit (`uncertainty`): `draws` times, every digitised (measured, not
+    /// filled) 2D sample of the capture is perturbed by N(0, s) in u and v, s the point's noise
+    /// as the reconstruction of the digitised samples measures it (`uncertainty::Noise::Residual`;
+    /// DLTdv's s = rmse * sqrt(2) / n, which `bootstrap_with` also offers, is about half the
+    /// noise with two cameras), and the take is gap-filled, reconstructed and fitted again with
+    /// the run's rig, solver, side, body axis, gap and lengths policy. Draws run in parallel, each
+    /// from its own random stream of `seed`, so the result does not depend on the number of
+    /// threads. `progress` counts draws (`bootstrap`). Put the result in `uncertainty` for
+    /// report.json to carry it.
+    ///
+    /// A draw whose reconstruction or fit fails is counted in `failed_draws` and left out. Err
+    /// when `draws` is 0, when every draw fails, or when the capture is 3D points (there are no
+    /// 2D tracks to perturb: a caller may note it and go on).
+    ///
+    /// ```no_run
+    /// use wingfit_core::pipeline::RunOptions;
+    /// use wingfit_core::progress::Silent;
+    /// use wingfit_core::session::Session;
+    ///
+    /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/sample/session.toml");
+    /// let mut run = Session::load(path.as_ref())?.run(&RunOptions::default(), &Silent)?;
+    /// let u = run.bootstrap(200, 1, &Silent)?;
+    /// println!("elbow band {:?} deg wide", u.angles.elbow_deg.median_width_deg);
+    /// run.uncertainty = Some(u); // report.json now has its `uncertainty` section
+    /// # Ok::<(), wingfit_core::Error>(())
+    /// ```
+    pub fn bootstrap(
+        &self,
+        draws: usize,
+        seed: u64,
+        progress: &dyn Progress,
+    ) -> Result<Uncertainty> {
+        let opts = BootstrapOptions {
+            draws,
+            seed,
+            ..Default::default()
+        };
+        self.bootstrap_with(&opts, progress)
+    }
+
+    /// `bootstrap` with its options spelled out, the 2D noise among them
+    /// (`uncertainty::Noise`: the residuals' own, or DLTdv's smaller one).
+    pub fn bootstrap_with(
+        &self,
+        opts: &BootstrapOptions,
+        progress: &dyn Progress,
+    ) -> Result<Uncertainty> {
+        let name = self.session.path.display().to_string();
+        let Some(redraw) = &self.redraw else {
+            return Err(Error::invalid(format!(
+                "{name}: the capture is 3D points, so there are no 2D tracks to perturb: the bootstrap needs 2D tracks and their DLT coefficients"
+            )));
+        };
+        let capture = crate::uncertainty::Capture {
+            name,
+            cameras: &self.cameras,
+            tracks: &redraw.tracks,
+            fill: &redraw.fill,
+            units: self.session.units,
+            map: &self.session.markers,
+            rig: &self.rig,
+            up: V3::from(self.session.up),
+            fps: self.session.fps,
+            fit: &self.fit_options,
+            result: &self.result,
+        };
+        crate::uncertainty::bootstrap(&capture, opts, progress)
     }
 
     /// The files the run read: no output of it may replace one.
@@ -431,12 +602,18 @@ impl Run {
         for c in &s.cameras {
             v.extend(c.profile.iter().chain(&c.calibration).cloned());
         }
+        if let Some(c) = &s.calibration {
+            v.extend(c.paths());
+        }
         v
     }
 
     /// The fit directory's files (name, bytes), all but wing.glb and wing.usda (the exporters
-    /// make them from these) and the manifest (written with them): the CSVs, report.json, a copy
-    /// of the rig and its meshes, and cameras.json when the session's cameras were used.
+    /// make them from these) and the manifest (written with them): the CSVs, report.json (with
+    /// an `uncertainty` section when `uncertainty` is Some), a copy of the rig and its meshes,
+    /// cameras.json when the session's cameras were used, and residuals.csv (each camera's
+    /// reprojection error per frame, `fit_dir::write_series`) when the capture was
+    /// reconstructed here from 2D tracks.
     pub fn fit_dir_files(&self) -> Result<Vec<(String, Vec<u8>)>> {
         let fps = self.session.fps;
         let r = &self.result;
@@ -471,6 +648,30 @@ impl Run {
                 render(&|w| fit_dir::write_mesh(w, fps, &r.mesh))?,
             ),
         ];
+        if !self.cameras.is_empty() && self.camera_residuals.len() == self.cameras.len() {
+            let names: Vec<String> = self
+                .cameras
+                .iter()
+                .map(|c| format!("{}_px", c.name))
+                .collect();
+            files.push((
+                "residuals.csv".into(),
+                render(&|w| {
+                    fit_dir::write_series(w, fps, r.frames.len(), &names, &self.camera_residuals)
+                })?,
+            ));
+        }
+        let judged: Vec<_> = r
+            .marker_residuals
+            .iter()
+            .filter(|m| !m.series_m.is_empty())
+            .collect();
+        let names: Vec<String> = judged.iter().map(|m| format!("{}_m", m.landmark)).collect();
+        let series: Vec<Vec<Option<f64>>> = judged.iter().map(|m| m.series_m.clone()).collect();
+        files.push((
+            "marker_residuals.csv".into(),
+            render(&|w| fit_dir::write_series(w, fps, r.frames.len(), &names, &series))?,
+        ));
         // The rig goes with the fit, so that the fit directory can be exported on its own.
         let read = |p: &Path| {
             std::fs::read(p).map_err(|error| Error::Io {
@@ -505,5 +706,52 @@ impl Run {
     /// 3D points).
     pub fn cameras_unused(&self) -> bool {
         !self.session.cameras.is_empty() && self.cameras.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::progress::Silent;
+
+    #[test]
+    fn residuals_csv_has_each_cameras_reprojection_error_per_frame() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../examples/sample/session.toml"
+        );
+        let run = Session::load(path.as_ref())
+            .unwrap()
+            .run(&RunOptions::default(), &Silent)
+            .unwrap();
+        assert!(run.uncertainty.is_none());
+        let files = run.fit_dir_files().unwrap();
+        let (_, csv) = files.iter().find(|(n, _)| n == "residuals.csv").unwrap();
+        let text = std::str::from_utf8(csv).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("frame,time,side_px,rear_px"));
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(rows.len(), 100);
+        for c in [2, 3] {
+            let mut v: Vec<f64> = rows
+                .iter()
+                .map(|r| r[c])
+                .filter(|x| x.is_finite())
+                .collect();
+            assert!(v.len() >= 95, "camera column {c}: {} frames", v.len());
+            v.sort_by(f64::total_cmp);
+            // 0.5 px of noise per coordinate, and a reconstruction smoothed through the clicks:
+            // each click is up to sqrt(2) x 0.5 px from where the reconstruction projects.
+            let median = v[v.len() / 2];
+            assert!(
+                (0.3..1.2).contains(&median),
+                "camera column {c}: {median} px"
+            );
+        }
+        // The run keeps the same numbers.
+        assert_eq!(run.camera_residuals.len(), 2);
+        assert_eq!(run.camera_residuals[0][5].unwrap_or(f64::NAN), rows[5][2]);
     }
 }

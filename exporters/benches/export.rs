@@ -1,5 +1,6 @@
-//! Speed target of the export (issue 4): 5,000 fitted frames to glb in under 100 ms on the 2-core
-//! reference machine. Run with `cargo bench -p wingfit-export`.
+//! Speed targets on the 2-core reference machine: 5,000 fitted frames to glb in under 100 ms
+//! (issue 4), and the capture report of a 5,000-frame fit, read and rendered, in under 1 s
+//! (issue 15). Run with `cargo bench -p wingfit-export`.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -63,12 +64,13 @@ fn bench_export(c: &mut Criterion) {
     write("markers.csv", &|w| {
         fit_dir::write_markers(w, 500.0, &markers)
     });
+    write("kinematics.csv", &|w| {
+        fit_dir::write_kinematics(w, 500.0, &r.angles)
+    });
+    write("mesh.csv", &|w| fit_dir::write_mesh(w, 500.0, &r.mesh));
     std::fs::copy(&rig_path, d.join("rig.toml")).expect("rig copy");
-    std::fs::write(
-        d.join("report.json"),
-        r#"{"fps": 500.0, "solver": "analytic", "side": "right", "wingbeats": {"cycles": []}}"#,
-    )
-    .expect("report");
+    let report = serde_json::to_string(&r.report(&markers)).expect("report");
+    std::fs::write(d.join("report.json"), report).expect("report");
     let fitdir = FitDir::read(d).expect("fit dir");
     let mut g = c.benchmark_group("export");
     g.sample_size(20);
@@ -76,6 +78,12 @@ fn bench_export(c: &mut Criterion) {
         b.iter(|| {
             let sk = skeleton::build(&fitdir, skeleton::Axes::YUp).expect("skeleton");
             gltf::to_glb(&fitdir, &sk, &Default::default()).expect("glb")
+        })
+    });
+    g.bench_function("report of 5,000 frames", |b| {
+        b.iter(|| {
+            let data = wingfit_export::report::ReportData::read(d).expect("report data");
+            wingfit_export::report::render(&data, &[], None).expect("report")
         })
     });
     g.finish();

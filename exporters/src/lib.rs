@@ -10,6 +10,7 @@
 
 pub mod interchange;
 pub mod raster;
+pub mod report;
 pub mod scene;
 
 /// Why an export or an overlay failed; its message is what the command prints.

@@ -1,8 +1,9 @@
 //! 3D reconstruction from two or more cameras, exactly as DLTdv does it: for each frame and point, the
 //! cameras whose 2D sample is present are stacked into an unweighted linear least-squares problem, and
 //! the residual is DLTdv's sqrt(SSE / (2n - 3)) in pixels. Also per-camera frame offsets (DLTdv's
-//! sub-frame interpolation) and DLTdv's bootstrap 95% intervals, seeded so that runs repeat.
-//! It owns triangulation, offsets and intervals. It reads no file (DLTdv's are `formats::dltdv`'s)
+//! sub-frame interpolation), DLTdv's bootstrap 95% intervals, seeded so that runs repeat, and each
+//! camera's reprojection residual per frame. It owns triangulation, offsets, intervals (and the
+//! 2D noise they perturb with, which the whole-fit bootstrap shares) and the camera residuals. It reads no file (DLTdv's are `formats::dltdv`'s)
 //! and outside `capture` imports only `error` and `progress`.
 
 use rand::SeedableRng;
@@ -352,12 +353,7 @@ pub fn bootstrap_ci(
             let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
             rng.set_stream(p as u64);
             let series = recon.series(p);
-            let two_cam: Vec<f64> = series
-                .iter()
-                .filter(|s| s.is_present() && s.n_cameras() == 2)
-                .map(|s| s.residual)
-                .collect();
-            let two_cam_mean = two_cam.iter().sum::<f64>() / two_cam.len().max(1) as f64;
+            let sds = perturbation_sd_px(series);
             let mut ci = vec![[f64::NAN; 3]; n_frames];
             let mut raw = Vec::with_capacity(cameras.len());
             let mut obs = Vec::with_capacity(cameras.len());
@@ -373,13 +369,7 @@ pub fn bootstrap_ci(
                         raw.push((c, uv));
                     }
                 }
-                let n = raw.len() as f64;
-                let rmse = if raw.len() == 2 {
-                    two_cam_mean
-                } else {
-                    s.residual
-                };
-                let sd = rmse * std::f64::consts::SQRT_2 / n;
+                let sd = sds[f];
                 draws.clear();
                 for _ in 0..opts.draws {
                     obs.clear();
@@ -401,6 +391,90 @@ pub fn bootstrap_ci(
     progress.finish();
     recon.ci = Some(per_point.into_iter().flatten().collect());
     Ok(())
+}
+
+/// DLTdv's perturbation SD of one point's 2D samples in each frame, pixels: rmse * sqrt(2) / n,
+/// with n the cameras the point was reconstructed from in that frame and rmse its residual there
+/// (for two-camera frames, whose residual DLTdv does not trust, the mean over the point's
+/// two-camera frames). NaN where the point is not reconstructed. `bootstrap_ci` perturbs with it,
+/// and so does the whole-fit bootstrap (`uncertainty`), so that both carry the same noise.
+pub(crate) fn perturbation_sd_px(series: &[Sample3]) -> Vec<f64> {
+    let two_cam: Vec<f64> = series
+        .iter()
+        .filter(|s| s.is_present() && s.n_cameras() == 2)
+        .map(|s| s.residual)
+        .collect();
+    let two_cam_mean = two_cam.iter().sum::<f64>() / two_cam.len().max(1) as f64;
+    series
+        .iter()
+        .map(|s| {
+            if !s.is_present() {
+                return f64::NAN;
+            }
+            let n = s.n_cameras();
+            let rmse = if n == 2 { two_cam_mean } else { s.residual };
+            rmse * std::f64::consts::SQRT_2 / f64::from(n)
+        })
+        .collect()
+}
+
+/// Each camera's reprojection error per frame: the RMS, over the points that camera measured in
+/// that frame and that `recon` has, of the distance in pixels between the measured point and the
+/// reconstruction projected into the camera. Distances are taken as `reconstruct` takes them, in
+/// the ideal image (the measured point undistorted by the camera's lens, the reconstruction
+/// projected by its DLT), in the camera's image convention: the Euclidean distance, not
+/// easyWand's per-component RMS (which is this divided by sqrt(2)). Only `Measured` samples of
+/// `tracks` count: a spline's value says nothing of the camera, so pass the tracks as digitised
+/// (before gap filling and smoothing) to measure the cameras against their own clicks. Returns
+/// `[camera][frame]`, None where the camera measured no reconstructed point; empty when the
+/// numbers of cameras differ.
+pub fn camera_residuals(
+    cameras: &[Camera],
+    tracks: &Tracks2d,
+    recon: &Tracks3d,
+) -> Vec<Vec<Option<f64>>> {
+    if cameras.len() != tracks.n_cameras {
+        return Vec::new();
+    }
+    let n_frames = tracks.n_frames.min(recon.n_frames);
+    // Points by name: the reconstruction need not list them in the tracks' order.
+    let points: Vec<(usize, usize)> = (0..tracks.n_points())
+        .filter_map(|p| {
+            let q = recon
+                .point_names
+                .iter()
+                .position(|n| *n == tracks.point_names[p])?;
+            Some((p, q))
+        })
+        .collect();
+    cameras
+        .par_iter()
+        .enumerate()
+        .map(|(c, cam)| {
+            (0..n_frames)
+                .map(|f| {
+                    let (mut n, mut ss) = (0usize, 0.0);
+                    for &(p, q) in &points {
+                        let (Some(uv), Provenance::Measured) = tracks.sample(p, c, f) else {
+                            continue;
+                        };
+                        let s = recon.get(q, f);
+                        if !s.is_present() {
+                            continue;
+                        }
+                        let ideal = cam.undistort(uv);
+                        let proj = cam.dlt.project(s.xyz);
+                        let d2 = (proj[0] - ideal[0]).powi(2) + (proj[1] - ideal[1]).powi(2);
+                        if d2.is_finite() {
+                            n += 1;
+                            ss += d2;
+                        }
+                    }
+                    (n > 0).then(|| (ss / n as f64).sqrt())
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// Sample standard deviation (n - 1), as MATLAB's std.
@@ -522,6 +596,51 @@ mod tests {
     use super::*;
     use crate::progress::Silent;
     use crate::synth::{random_cameras, random_points};
+
+    #[test]
+    fn camera_residuals_split_dltdvs_residual_among_the_cameras_that_measured() {
+        let cams = random_cameras(3, 11);
+        let pts = random_points(2, 5);
+        let mut t = Tracks2d::new(vec!["a".into(), "b".into()], 3, 3);
+        for (p, x) in pts.iter().enumerate() {
+            for (c, cam) in cams.iter().enumerate() {
+                let uv = cam.project_raw(*x);
+                // Frame 0 exact; frame 1 camera 1 clicks 3 px off; frame 2 camera 2 does not
+                // see point a, and its sample of b is a filled guess.
+                match (p, c) {
+                    (_, 1) => t.set(p, c, 1, [uv[0] + 3.0, uv[1]], Provenance::Measured),
+                    _ => t.set(p, c, 1, uv, Provenance::Measured),
+                }
+                t.set(p, c, 0, uv, Provenance::Measured);
+                match (p, c) {
+                    (0, 2) => {}
+                    (1, 2) => t.set(p, c, 2, [uv[0], uv[1] + 9.0], Provenance::Filled),
+                    _ => t.set(p, c, 2, uv, Provenance::Measured),
+                }
+            }
+        }
+        let r = reconstruct(&cams, &t, &Silent).unwrap();
+        let res = camera_residuals(&cams, &t, &r);
+        assert_eq!((res.len(), res[0].len()), (3, 3));
+        for c in 0..3 {
+            assert!(res[c][0].unwrap() < 1e-6, "camera {c}: {:?}", res[c][0]);
+        }
+        // Per point, the cameras' squared errors add up to DLTdv's SSE = residual^2 (2n - 3),
+        // and each camera's mean square is over the two points.
+        let ss: f64 = (0..3).map(|c| res[c][1].unwrap().powi(2)).sum();
+        let dltdv = (0..2)
+            .map(|p| r.get(p, 1).residual.powi(2) * 3.0)
+            .sum::<f64>()
+            / 2.0;
+        assert!((ss - dltdv).abs() < 1e-3 * dltdv, "{ss} vs {dltdv}");
+        // The off camera carries most of the error.
+        assert!(res[1][1] > res[0][1] && res[1][1] > res[2][1]);
+        // Camera 2 measured nothing in frame 2; the filled guess does not count.
+        assert_eq!(res[2][2], None);
+        assert!(res[0][2].unwrap() < 1e-6);
+        // Other numbers of cameras: no residuals rather than a panic.
+        assert!(camera_residuals(&cams[..2], &t, &r).is_empty());
+    }
 
     #[test]
     fn a_filled_camera_neither_moves_nor_relabels_a_point_two_cameras_measured() {

@@ -150,6 +150,39 @@ pub fn write_mesh(
     Ok(())
 }
 
+/// Per-frame series as `frame,time,COLUMN,...`, `values[c][f]` (NaN where None or beyond a
+/// series):
+/// - residuals.csv: per camera, in the cameras' order, `<camera>_px`: pixels in that camera's
+///   image convention, the RMS over the points that camera digitised in that frame (measured
+///   samples only: a gap filler's or smoother's value says nothing of the camera) of the
+///   Euclidean distance between the click and the reconstruction projected into the camera (in
+///   the ideal image, as reconstruction measures it); NaN where it digitised no point that was
+///   reconstructed.
+/// - marker_residuals.csv: per marker report.json's `marker_residuals` judge, `<landmark>_m`:
+///   metres from its fitted place to the measured marker (`MarkerResidual::series_m`).
+pub fn write_series(
+    w: &mut impl Write,
+    fps: f64,
+    n_frames: usize,
+    columns: &[String],
+    values: &[Vec<Option<f64>>],
+) -> std::io::Result<()> {
+    let mut h = vec!["frame".to_owned(), "time".to_owned()];
+    h.extend(columns.iter().cloned());
+    writeln!(w, "{}", h.join(","))?;
+    for f in 0..n_frames {
+        let mut row = vec![f.to_string(), time(fps, f)];
+        row.extend((0..columns.len()).map(|c| {
+            num(values
+                .get(c)
+                .and_then(|r| r.get(f).copied().flatten())
+                .unwrap_or(f64::NAN))
+        }));
+        writeln!(w, "{}", row.join(","))?;
+    }
+    Ok(())
+}
+
 /// joints.csv read back.
 pub struct Joints {
     /// One pose per frame, None where the frame was not fitted. A manus tip that joints.csv leaves

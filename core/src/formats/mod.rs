@@ -34,6 +34,14 @@ pub fn read_2d(path: &Path) -> Result<crate::capture::tracks::Tracks2d> {
     }
 }
 
+/// A numeric CSV with a header (a fit directory's kinematics.csv, mesh.csv, residuals.csv):
+/// its column names and rows, NaN where a cell is `NaN` or empty. Err names the file and line of
+/// a cell that is not a number or a row of another width.
+pub fn read_numeric_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
+    let t = table::read(path, true)?;
+    Ok((t.header, t.rows))
+}
+
 /// 3D points from a DLTdv xyzpts file or, told apart by their content, a C3D, TRC, anipose or
 /// (with `columns`) named-column CSV file. A C3D or TRC file states its unit; a CSV is taken to
 /// be in `csv_unit`. With `to`, the points are converted to it; without, they keep the file's

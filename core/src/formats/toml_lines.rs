@@ -25,9 +25,17 @@ pub(crate) fn array_table_line(text: &str, name: &str, i: usize) -> Option<usize
 /// The line of `key` inside the `i`th `[[name]]` table (or the table's own line when the key is
 /// not written there), so that an error in the second camera points at the second camera.
 pub(crate) fn array_table_key_line(text: &str, name: &str, i: usize, key: &str) -> Option<usize> {
-    let start = array_table_line(text, name, i)?;
-    let found = text
-        .lines()
+    Some(key_line_in_table(
+        text,
+        array_table_line(text, name, i)?,
+        key,
+    ))
+}
+
+/// The line of `key` in the table whose header is on line `start` (1-based), or `start` when
+/// the key is not written on a line of its own before the next table.
+pub(crate) fn key_line_in_table(text: &str, start: usize, key: &str) -> usize {
+    text.lines()
         .enumerate()
         .skip(start)
         .take_while(|(_, l)| !l.trim_start().starts_with('['))
@@ -36,8 +44,7 @@ pub(crate) fn array_table_key_line(text: &str, name: &str, i: usize, key: &str) 
                 .strip_prefix(key)
                 .is_some_and(|r| r.trim_start().starts_with('='))
         })
-        .map(|(k, _)| k + 1);
-    Some(found.unwrap_or(start))
+        .map_or(start, |(k, _)| k + 1)
 }
 
 /// The 1-based line of byte `offset` in `text`.

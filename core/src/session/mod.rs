@@ -2,8 +2,12 @@
 //! whole pipeline. Paths are relative to the session file. Unknown keys and unknown landmark names
 //! are errors that give the line.
 
+mod calibration;
 mod cameras;
 
+pub use calibration::{
+    CalibrationPoint, CalibrationReport, CameraCalibrationReport, calibration_report,
+};
 pub use cameras::{lens, session_camera_reports, session_cameras, session_reports};
 
 use std::collections::BTreeMap;
@@ -64,6 +68,10 @@ pub struct SessionFile<S = Spanned<String>, V = Spanned<toml::Value>> {
     pub solver: Solver,
     /// `[capture]`: where the markers come from.
     pub capture: CaptureTable,
+    /// `[calibration]`, if given: the calibration object and each camera's view of it, for the
+    /// calibration's diagnostics.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<CalibrationTable<S>>,
     /// One table per DLT column, in camera order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub camera: Vec<CameraTable>,
@@ -81,6 +89,19 @@ pub struct SessionFile<S = Spanned<String>, V = Spanned<toml::Value>> {
 pub struct BodyTable<V = Spanned<toml::Value>> {
     /// An axis (`"+x"`) or a vector `[x, y, z]` of the calibration frame.
     pub forward: V,
+}
+
+/// `[calibration]`: the files a `wingfit calibrate` would read, so that a fit can report how well
+/// the calibration fits its control points and whether the coefficients in use are its own.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationTable<S = Spanned<String>> {
+    /// The calibration object's CSV (`x,y,z` or `name,x,y,z`, in the session's `units`),
+    /// relative to the session.
+    pub object: S,
+    /// One digitised-points CSV (`u,v`, NaN where hidden) per camera, in the DLT file's column
+    /// order, relative to the session.
+    pub images: Vec<S>,
 }
 
 /// One `[[camera]]` table.
@@ -217,6 +238,26 @@ impl TrackFiles {
     }
 }
 
+/// `[calibration]` with its paths resolved against the session's folder (checked to exist when
+/// the calibration is run, as the session's other files are).
+#[derive(Debug, Clone)]
+pub struct CalibrationFiles {
+    /// The calibration object's CSV.
+    pub object: PathBuf,
+    /// One digitised-points CSV per camera, in the DLT file's column order.
+    pub images: Vec<PathBuf>,
+}
+
+impl CalibrationFiles {
+    /// The files, for a run's list of inputs: the object, then the images in camera order.
+    pub fn paths(&self) -> Vec<PathBuf> {
+        std::iter::once(&self.object)
+            .chain(&self.images)
+            .cloned()
+            .collect()
+    }
+}
+
 /// Where the capture's 3D markers come from.
 #[derive(Debug, Clone)]
 pub enum Input {
@@ -270,6 +311,9 @@ pub struct Session {
     /// The bird's forward axis in the calibration frame (`[body] forward`), a unit vector: for a
     /// wind tunnel or hovering, where the direction of travel is noise.
     pub forward: Option<[f64; 3]>,
+    /// `[calibration]`: the calibration object and each camera's digitised view of it; only with
+    /// a 2D capture, which has cameras to calibrate.
+    pub calibration: Option<CalibrationFiles>,
 }
 
 /// An axis of the calibration frame (`+x`, `-x`, `+y`, `-y`, `+z`, `-z`; spaces around it
@@ -295,7 +339,10 @@ impl Session {
     /// Reads and checks the session file at `path`. Every relative path in it is resolved against
     /// the file's folder. Err when the file cannot be read, or a parse error naming the file, the
     /// line and the key: bad TOML, an unknown key, an out-of-range value, an unknown or repeated
-    /// landmark, a bad `[body] forward` or a bad `[[camera]]` table.
+    /// landmark, a bad `[body] forward`, a bad `[[camera]]` table, or a `[calibration]` that a 3D
+    /// capture cannot use or whose image files are fewer than two or not one per DeepLabCut file.
+    /// The files themselves are read, and their number checked against the DLT file's columns,
+    /// only by `calibration_report`, as every other file of a session is read when it is used.
     pub fn load(path: &Path) -> Result<Session> {
         let text = crate::formats::read_text(path)?;
         let raw: SessionFile = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
@@ -313,8 +360,13 @@ impl Session {
             Some(b) => Some(src.forward(b, up, &raw.up)?),
         };
         let cameras = src.cameras(raw.camera)?;
+        let calibration = match &raw.calibration {
+            None => None,
+            Some(t) => Some(src.calibration(t, &input)?),
+        };
         Ok(Session {
             cameras,
+            calibration,
             path: path.to_owned(),
             fps: raw.fps,
             units,
@@ -539,6 +591,54 @@ impl Source<'_> {
         Ok(v.map(|x| x / n))
     }
 
+    /// `[calibration]`: only with a 2D capture, and one image file per camera as far as the
+    /// session's own tracks tell the number (its DeepLabCut files). The `[[camera]]` tables are
+    /// not counted here: when they and the images disagree, the DLT file says which is wrong, so
+    /// both are checked against its columns when the session is run, and so are the files.
+    fn calibration(&self, t: &CalibrationTable, input: &Input) -> Result<CalibrationFiles> {
+        let path = self.path;
+        let images_line = || table_key_line(self.text, "calibration", "images");
+        let tracks = match input {
+            Input::TwoD { tracks, .. } => tracks,
+            Input::ThreeD { .. } => {
+                return Err(Error::parse(
+                    path,
+                    table_line(self.text, "calibration"),
+                    Some("calibration"),
+                    "the capture is 3D points (`xyzpts`), so it has no cameras or DLT coefficients to check a calibration against; [calibration] needs a 2D capture (`xypts` or `dlc`, with `dlt`)",
+                ));
+            }
+        };
+        let n = t.images.len();
+        if n < 2 {
+            return Err(Error::parse(
+                path,
+                images_line(),
+                Some("calibration.images"),
+                format!(
+                    "{n} image file(s): a 2D capture has two or more cameras; give one digitised-points CSV per camera, in the DLT file's column order"
+                ),
+            ));
+        }
+        if let TrackFiles::Dlc { files, .. } = tracks
+            && files.len() != n
+        {
+            return Err(Error::parse(
+                path,
+                images_line(),
+                Some("calibration.images"),
+                format!(
+                    "{n} image files, but the capture has {} DeepLabCut files (`dlc`), one per camera; give one image file per camera, in the DLT file's column order",
+                    files.len()
+                ),
+            ));
+        }
+        Ok(CalibrationFiles {
+            object: self.rel(t.object.get_ref()),
+            images: t.images.iter().map(|p| self.rel(p.get_ref())).collect(),
+        })
+    }
+
     /// The `[[camera]]` tables, in order.
     fn cameras(&self, raw: Vec<CameraTable>) -> Result<Vec<CameraSpec>> {
         let mut cameras = Vec::with_capacity(raw.len());
@@ -607,6 +707,31 @@ impl Source<'_> {
             calibration: c.calibration.as_deref().map(|p| self.rel(p)),
         })
     }
+}
+
+/// The line of the `[name]` table's header, or of `name = ...` when the table is written inline.
+fn table_line(text: &str, name: &str) -> Option<usize> {
+    let head = format!("[{name}]");
+    text.lines()
+        .position(|l| l.trim() == head)
+        .or_else(|| {
+            text.lines().position(|l| {
+                l.trim_start()
+                    .strip_prefix(name)
+                    .is_some_and(|r| r.trim_start().starts_with(['=', '.']))
+            })
+        })
+        .map(|i| i + 1)
+}
+
+/// The line of `key` in the `[name]` table (or the table's own line when the key is not written
+/// on a line of its own there), for errors in fields serde has already parsed.
+fn table_key_line(text: &str, name: &str, key: &str) -> Option<usize> {
+    Some(crate::formats::toml_lines::key_line_in_table(
+        text,
+        table_line(text, name)?,
+        key,
+    ))
 }
 
 impl SessionFile<String, toml::Value> {

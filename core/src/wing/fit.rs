@@ -18,7 +18,7 @@ use crate::wing::body::BodyFrame;
 use crate::wing::bones::{BoneReport, bone_lengths};
 use crate::wing::carry::carry;
 use crate::wing::feathers::{FeatherPlan, control_points, feather_tips, insertion};
-use crate::wing::kinematics::{Angles, WingbeatSummary, angles, wingbeats};
+use crate::wing::kinematics::{Angles, angles};
 use crate::wing::landmark::{ELBOW, HIP, S2_TIP, SHOULDER, WRIST, base_landmark};
 use crate::wing::lsq::{LsqOptions, solve_lsq};
 use crate::wing::marker_mesh::{VERTICES, area_and_span};
@@ -30,6 +30,7 @@ use crate::wing::pose::{
 use crate::wing::residuals::{MarkerResidual, marker_residuals};
 use crate::wing::rig::{BoneName, Placement, Rig, SHOULDER_POINT, Side};
 use crate::wing::shoulder::{ShoulderCheck, ShoulderOffset, shoulder_model, shoulder_offset};
+use crate::wing::wingbeat::{WingbeatSummary, cycle_statistics, wingbeats};
 
 /// How to fit a take: the solver, the wing's side and what the session adds. `FitOptions::new`
 /// gives the defaults for the rest.
@@ -263,7 +264,7 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
     let body = body_frame(rig, markers, up, fps, opts.forward, &mut warnings)?;
     let bones = bone_lengths(rig, markers);
     let lengths = pose_lengths(rig, &bones, &mut warnings)?;
-    let wingbeats = wrist_wingbeats(markers, &body, fps);
+    let mut wingbeats = wrist_wingbeats(markers, &body, fps);
     let (shoulder_offset, shoulder, shoulder_check) =
         place_shoulder(markers, &body, &bones, opts.side, lengths[0], &mut warnings)?;
     let take = Take {
@@ -291,6 +292,7 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
 
     let plan = feather_plan(rig, markers, &frames);
     let per_frame = per_frame_outputs(rig, markers, &body, opts.side, &frames, &plan)?;
+    wingbeats.angles = cycle_statistics(&wingbeats.cycles, &per_frame.angles, fps);
     let noise = |l: &str| opts.noise_m.get(l).copied();
     let (marker_residuals, w) = marker_residuals(
         rig,

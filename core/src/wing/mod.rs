@@ -25,6 +25,7 @@ pub(crate) mod pose;
 pub(crate) mod residuals;
 pub(crate) mod rig;
 pub(crate) mod shoulder;
+pub(crate) mod wingbeat;
 
 pub use body::BodyFrame;
 pub use bones::{BoneReport, BoneStats, MarkerReliability, UNSTABLE_SPREAD, bone_lengths};
@@ -34,7 +35,7 @@ pub use feathers::{FeatherPlan, control_points, feather_tips, insertion};
 pub use fit::{
     FeatherLength, FitOptions, FitResult, JointCounts, MarkerCoverage, Report, Unfitted, fit,
 };
-pub use kinematics::{Angles, Wingbeat, WingbeatSummary, angles, wingbeats};
+pub use kinematics::{Angles, angles};
 pub use lsq::{LsqFit, LsqOptions, solve_lsq};
 pub use markers::Markers;
 pub use nurbs::{Measured, Nurbs};
@@ -50,6 +51,10 @@ pub use rig::{
     Rig, SHOULDER_POINT, Side,
 };
 pub use shoulder::{ShoulderCheck, ShoulderOffset, shoulder_model, shoulder_offset};
+pub use wingbeat::{
+    AngleCycle, CycleStatistics, PHASE_STEPS, Wingbeat, WingbeatSummary, cycle_statistics,
+    wingbeats,
+};
 
 /// The fewest frames a statistic over time is taken from: a bone length, a body line, a shoulder
 /// centre. Fewer is not a measurement.

@@ -77,6 +77,11 @@ pub struct MarkerResidual {
     /// The marker's own reconstruction noise, metres, when the capture says it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub noise_m: Option<f64>,
+    /// Per frame, the fitted marker's distance from the measured one, metres (None where either
+    /// is missing or the joint was not fitted from markers): marker_residuals.csv, not
+    /// report.json, which holds the summaries above.
+    #[serde(skip)]
+    pub series_m: Vec<Option<f64>>,
 }
 
 /// The margin a joint marker's fitted RMS may exceed its own noise by before a warning: 2 mm,
@@ -151,6 +156,7 @@ impl Fit<'_> {
         let (markers, side) = (self.markers, self.side);
         let mut fitted = Vec::new();
         let mut joint = Vec::new();
+        let mut series = vec![None; self.frames.len()];
         for (f, fr) in self.frames.iter().enumerate() {
             let (Some(p), Some(m)) = (fr.pose, markers.get(l, f)) else {
                 continue;
@@ -165,10 +171,9 @@ impl Fit<'_> {
             }
             let Some(n) = dorsal(&p, side) else { continue };
             let prov = markers.provenance(l, f);
-            fitted.push((
-                (marker_position(&p, self.body, side, place, off, n) - m).norm(),
-                prov,
-            ));
+            let d = (marker_position(&p, self.body, side, place, off, n) - m).norm();
+            series[f] = Some(d);
+            fitted.push((d, prov));
             if prov != Provenance::Filled {
                 joint
                     .push((marker_position(&p, self.body, side, place, V3::zeros(), n) - m).norm());
@@ -203,6 +208,11 @@ impl Fit<'_> {
             joint_to_marker: Distances::of(joint),
             offset_m: Some(off.into()),
             noise_m: nz,
+            series_m: if place == Placement::Body {
+                Vec::new()
+            } else {
+                series
+            },
         };
         (r, warning)
     }
@@ -220,16 +230,16 @@ impl Fit<'_> {
         let markers = self.markers;
         let fe = &rig.feathers[k];
         let mut d = Vec::new();
+        let mut series = vec![None; self.frames.len()];
         for (f, fr) in self.frames.iter().enumerate() {
             let (Some(p), Some(tips), Some(mk)) = (fr.pose, &feathers[f], markers.get(l, f)) else {
                 continue;
             };
             let at = if l.ends_with("_mid") { 0.5 } else { 1.0 };
             let ins = crate::wing::feathers::insertion(&p, fe.bone, fe.at);
-            d.push((
-                (ins + (tips[k] - ins) * at - mk).norm(),
-                markers.provenance(l, f),
-            ));
+            let dist = (ins + (tips[k] - ins) * at - mk).norm();
+            series[f] = Some(dist);
+            d.push((dist, markers.provenance(l, f)));
         }
         let (measured, smoothed, filled) = by_provenance(d);
         MarkerResidual {
@@ -241,6 +251,7 @@ impl Fit<'_> {
             joint_to_marker: None,
             offset_m: None,
             noise_m: noise,
+            series_m: series,
         }
     }
 }

@@ -70,10 +70,10 @@ impl FitDir {
     /// Reads a fit directory after checking it against its manifest: a directory that an
     /// interrupted or concurrent run left mixed is refused, naming the file that differs.
     pub fn load(dir: &Path) -> Result<FitDir> {
-        // What this reads is hashed; the exports beside it (wing.glb, wing.usda) are checked for
-        // their size only.
+        // What this reads is hashed; the exports beside it (wing.glb, wing.usda, report.html)
+        // are checked for their size only.
         wingfit_core::formats::manifest::verify_fit_dir(dir, |name| {
-            !matches!(name, "wing.glb" | "wing.usda")
+            !matches!(name, "wing.glb" | "wing.usda" | "report.html")
         })?;
         FitDir::read(dir)
     }
