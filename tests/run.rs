@@ -131,11 +131,15 @@ fn run_on_the_sample_writes_a_documented_fit_directory() {
     assert!(markers.contains(",filled") || markers.contains(",smoothed"));
 }
 
-/// The starling's session: its four arm markers, and the wind tunnel's forward axis (the bird
-/// faces -y of the calibration frame, ../shared/data/starling-windtunnel/SOURCES.md).
+/// The starling's session: its four arm markers on the left wing (`mirror`: the blackbird rig is
+/// a right wing), and `body`, where the wind tunnel's forward axis goes. The data's SOURCES.md
+/// says the bird faces -y with its right wing, but then the humerus points straight back (its
+/// markers' median protraction is -91 degrees) and the wrist moves backward in the downstrokes;
+/// facing +x, the humerus stands out sideways and the wing sweeps forward and down in the
+/// downstroke and protracts there, as a flapping wing does.
 fn starling_session(d: &Path, dir: &Path, body: &str) -> std::path::PathBuf {
     let session = format!(
-        "fps = 250.0\nunits = \"m\"\nup = \"+z\"\nrig = \"{}\"\n[capture]\ndlt = \"{}\"\nxypts = \"{}\"\nmax_gap = 10\n[markers]\npt1 = \"wrist\"\npt2 = \"elbow\"\npt3 = \"shoulder\"\npt4 = \"manus\"\n{body}",
+        "fps = 250.0\nunits = \"m\"\nup = \"+z\"\nmirror = true\nrig = \"{}\"\n[capture]\ndlt = \"{}\"\nxypts = \"{}\"\nmax_gap = 10\n[markers]\npt1 = \"wrist\"\npt2 = \"elbow\"\npt3 = \"shoulder\"\npt4 = \"manus\"\n{body}",
         common::BLACKBIRD,
         d.join("calib_02_dltCoefs.csv").display(),
         d.join("r07_xypts.csv").display()
@@ -151,7 +155,7 @@ fn run_fits_the_real_starling_wing() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let sp = starling_session(&d, dir.path(), "[body]\nforward = \"-y\"\n");
+    let sp = starling_session(&d, dir.path(), "[body]\nforward = \"+x\"\n");
     let out = dir.path().join("fit");
     let o = run(&[
         "run",
@@ -196,7 +200,7 @@ fn run_fits_the_real_starling_wing() {
         if l != "shoulder" {
             assert!(fitted.unwrap() <= 0.004, "{l}: {fitted:?}");
         }
-        // The joints themselves sit several millimetres off these skin markers (measured 4.2 to
+        // The joints themselves sit several millimetres off these skin markers (measured 3.2 to
         // 6.2 mm RMS): the fit says so rather than pinning them there. The shoulder's estimated
         // offset is a constant 7.5 mm, deeper than the 6 mm (the shoulder marker rides
         // on the skin over the joint); it is bounded here, not claimed.
@@ -270,7 +274,7 @@ fn run_fits_the_real_starling_wing() {
         "starling: {at_limit} of {} fitted frames at a joint limit",
         fitted.len()
     );
-    // Measured: 13 of 323.
+    // Measured: 15 of 323.
     assert!((at_limit as f64) < 0.05 * fitted.len() as f64);
     let f = r["wingbeats"]["frequency_hz"].as_f64().unwrap();
     assert!((17.5..=18.5).contains(&f), "wingbeat {f} Hz");
@@ -299,7 +303,25 @@ fn run_fits_the_real_starling_wing() {
     );
     assert_eq!(r["body"]["travels"], false);
     assert!(r["body"].get("speed_m_s").is_none());
-    // No frame's arm plane turns over: the dorsal normal (right wing) between consecutive frames.
+    // The humerus stands out from the body: its median protraction is within 45 degrees of
+    // square (measured -19), and nothing warns of the axes.
+    let prot = kh
+        .iter()
+        .position(|c| c == "humerus_protraction_deg")
+        .unwrap();
+    let mut p: Vec<f64> = kin
+        .iter()
+        .map(|r| r[prot])
+        .filter(|v| v.is_finite())
+        .collect();
+    p.sort_by(f64::total_cmp);
+    println!(
+        "starling: median humerus protraction {:.1} deg",
+        p[p.len() / 2]
+    );
+    assert!(p[p.len() / 2].abs() < 45.0);
+    assert!(!text.contains("humerus points"), "{text}");
+    // No frame's arm plane turns over: its normal between consecutive frames.
     let p = |f: usize, k: usize| {
         V3::new(
             joints[f][2 + 3 * k],
@@ -322,6 +344,26 @@ fn run_fits_the_real_starling_wing() {
     println!("starling: the arm plane turns at most {worst:.1} deg between frames");
     assert!(worst < 90.0, "a roll flip of {worst:.1} deg");
     assert_eq!(jh.len(), 18, "joints.csv carries a status per joint");
+}
+
+#[test]
+fn a_forward_axis_that_turns_the_humerus_backward_is_warned_about() {
+    let Some(d) = data("starling-windtunnel") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    // SOURCES.md's reading of the axes: the humerus then points straight back.
+    let sp = starling_session(&d, dir.path(), "[body]\nforward = \"-y\"\n");
+    let text = std::fs::read_to_string(&sp)
+        .unwrap()
+        .replace("mirror = true\n", "");
+    std::fs::write(&sp, text).unwrap();
+    let out = dir.path().join("fit");
+    let o = run(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("humerus points backward"), "{text}");
+    assert!(text.contains("forward = \"+x\""), "{text}");
 }
 
 #[test]
