@@ -1,7 +1,7 @@
 //! Helpers shared by the end-to-end tests of the binary.
 #![allow(dead_code)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 pub fn bin() -> Command {
@@ -16,25 +16,10 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// A folder of ../shared/data (or $WINGFIT_DATA). When it is missing the test fails under CI=true
-/// and is skipped, with a notice, elsewhere.
-pub fn data(folder: &str) -> Option<PathBuf> {
-    let root = std::env::var_os("WINGFIT_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
-    let dir = root.join(folder);
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("real data {} is missing (set WINGFIT_DATA)", dir.display());
-    }
-    eprintln!(
-        "NOTICE: skipping, real data {} is missing (set WINGFIT_DATA)",
-        dir.display()
-    );
-    None
-}
+#[path = "data.rs"]
+mod data_dir;
+#[allow(unused_imports)]
+pub use data_dir::data;
 
 /// A numeric CSV with a header: (header, rows), NaN for `NaN`.
 pub fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
