@@ -284,19 +284,17 @@ fn damaged_c3d_and_trc_files_name_what_is_wrong() {
     let bytes = std::fs::read(&c3d).unwrap();
     let cut = d.join("cut.c3d");
     std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
-    let o = run(&[
-        "run",
-        session(d, "cut", &cut, None).to_str().unwrap(),
-        "--out",
-        d.join("f1").to_str().unwrap(),
-    ]);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(
-        err.contains("cut.c3d") && err.contains("the data section ends at frame"),
-        "{err}"
+    let f1 = d.join("f1");
+    common::refused(
+        &[
+            "run",
+            session(d, "cut", &cut, None).to_str().unwrap(),
+            "--out",
+            f1.to_str().unwrap(),
+        ],
+        &f1,
+        &["cut.c3d", "the data section ends at frame"],
     );
-    assert!(!d.join("f1").exists());
     // A TRC whose header says one more marker than its name line has.
     let trc = d.join("s.trc");
     ok(&[
@@ -314,19 +312,17 @@ fn damaged_c3d_and_trc_files_name_what_is_wrong() {
     lines[2] = v.join("\t");
     let bad = d.join("bad.trc");
     std::fs::write(&bad, lines.join("\n") + "\n").unwrap();
-    let o = run(&[
-        "run",
-        session(d, "bad", &bad, None).to_str().unwrap(),
-        "--out",
-        d.join("f2").to_str().unwrap(),
-    ]);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(
-        err.contains("bad.trc") && err.contains("NumMarkers"),
-        "{err}"
+    let f2 = d.join("f2");
+    common::refused(
+        &[
+            "run",
+            session(d, "bad", &bad, None).to_str().unwrap(),
+            "--out",
+            f2.to_str().unwrap(),
+        ],
+        &f2,
+        &["bad.trc", "NumMarkers"],
     );
-    assert!(!d.join("f2").exists());
 }
 
 #[test]
@@ -413,11 +409,11 @@ fn a_deeplabcut_capture_fits_as_the_same_capture_in_dltdv_layout() {
         let bad = d.join(format!("carpus{k}.toml"));
         std::fs::write(&bad, t).unwrap();
         let out = d.join(format!("fit_bad{k}"));
-        let o = run(&["run", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(1), "{err}");
-        assert!(err.contains("_carpus.csv") && err.contains(says), "{err}");
-        assert!(!out.exists());
+        common::refused(
+            &["run", bad.to_str().unwrap(), "--out", out.to_str().unwrap()],
+            &out,
+            &["_carpus.csv", says],
+        );
     }
 }
 
@@ -481,19 +477,16 @@ fn convert_refuses_to_invent_a_frame_rate() {
     let d = dir.path();
     let xyz = sample_points(d);
     let out = d.join("s.trc");
-    let o = run(&[
-        "convert",
-        xyz.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(
-        err.contains("states no frame rate") && err.contains("--fps"),
-        "{err}"
+    common::refused(
+        &[
+            "convert",
+            xyz.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &out,
+        &["states no frame rate", "--fps"],
     );
-    assert!(!out.exists());
     // Given, it is the file's.
     ok(&[
         "convert",

@@ -87,19 +87,28 @@ pub fn reseal(dir: &Path) {
     std::fs::write(path, m.to_json()).expect("manifest written");
 }
 
-/// `wingfit run` on the session `text` (written to a temporary folder) fails with exit code 1,
-/// no panic, a message holding every one of `expect`, and no fit directory left behind.
-pub fn run_fails_on(text: &str, expect: &[&str]) {
-    let dir = tempfile::tempdir().unwrap();
-    let sp = dir.path().join("bad_session.toml");
-    std::fs::write(&sp, text).unwrap();
-    let out = dir.path().join("fit");
-    let o = run(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+/// `wingfit ARGS` fails with exit code 1, no panic, a message holding every one of `expect`,
+/// and nothing at `out`.
+pub fn refused(args: &[&str], out: &Path, expect: &[&str]) {
+    let o = run(args);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(!err.contains("panicked"), "{err}");
     for e in expect {
         assert!(err.contains(e), "`{e}` not in: {err}");
     }
-    assert!(!out.exists(), "a fit directory was left behind");
+    assert!(!out.exists(), "{} was left behind", out.display());
+}
+
+/// `wingfit run` on the session `text` (written to a temporary folder) is `refused`.
+pub fn run_fails_on(text: &str, expect: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let sp = dir.path().join("bad_session.toml");
+    std::fs::write(&sp, text).unwrap();
+    let out = dir.path().join("fit");
+    refused(
+        &["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        &out,
+        expect,
+    );
 }
