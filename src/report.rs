@@ -124,11 +124,10 @@ fn draw_overlays(session: &Session, fit: &FitDir) -> Result<Vec<OverlayFrame>> {
     Ok(out)
 }
 
-/// The report of the fit directory `out` being built at `staging` (no manifest yet), for
+/// The report of `fit`, the fit directory being built at `staging` (no manifest yet), for
 /// `wingfit run`.
-pub fn render_staged(staging: &Path, out: &Path, session: &Session) -> Result<String> {
-    let mut data = ReportData::read(staging).context("reading back the fit directory")?;
-    data.fit.path = out.to_owned();
+pub fn render_staged(fit: FitDir, staging: &Path, session: &Session) -> Result<String> {
+    let data = ReportData::of_fit(fit, staging).context("reading back the fit directory")?;
     let (frames, note) = overlay_frames(Some(session), &data.fit);
     if let Some(n) = &note
         && !n.starts_with("no camera")

@@ -62,14 +62,14 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     };
     let mut fitted = session.run(&opts, progress)?;
     if a.bootstrap > 0 {
-        match fitted.bootstrap(a.bootstrap, a.seed, progress) {
-            Ok(u) => fitted.uncertainty = Some(u),
-            // A capture of 3D points has no 2D tracks to perturb: said, not fatal.
-            Err(e) => {
+        // A capture of 3D points has no 2D tracks to perturb: said, not fatal.
+        let outcome = fitted
+            .bootstrap(a.bootstrap, a.seed, progress)
+            .map_err(|e| {
                 eprintln!("warning: no bootstrap: {e}");
-                fitted.uncertainty_note = Some(e.to_string());
-            }
-        }
+                e.to_string()
+            });
+        fitted.uncertainty = Some(outcome);
     }
     for w in &fitted.warnings {
         eprintln!("warning: {w}");
@@ -107,7 +107,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         Ok(())
     })?;
     let html =
-        crate::report::render_staged(&staging, &a.out, &session).context("writing report.html")?;
+        crate::report::render_staged(fit_dir, &staging, &session).context("writing report.html")?;
     out.add(a.out.join("report.html"), |w| {
         w.extend_from_slice(html.as_bytes());
         Ok(())

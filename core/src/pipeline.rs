@@ -297,13 +297,10 @@ pub struct Run {
     /// the measured samples), None where it digitised no reconstructed point. Empty when the
     /// capture is 3D points.
     pub camera_residuals: Vec<Vec<Option<f64>>>,
-    /// The whole-fit bootstrap's bands, when `Run::bootstrap` has been run and its result put
-    /// here; report.json then has an `uncertainty` section. None after `Session::run`.
-    pub uncertainty: Option<Uncertainty>,
-    /// Why there are no bands when a bootstrap was asked for and could not be made (a capture
-    /// of 3D points, say): report.json then has `"uncertainty": {"note": ...}`. Ignored when
-    /// `uncertainty` is Some. None after `Session::run`.
-    pub uncertainty_note: Option<String>,
+    /// The whole-fit bootstrap, when `Run::bootstrap` has been run and its outcome put here:
+    /// its bands, or why there are none (a capture of 3D points, say). report.json then has an
+    /// `uncertainty` section, the bands or `{"note": ...}`. None after `Session::run`.
+    pub uncertainty: Option<std::result::Result<Uncertainty, String>>,
     /// The cameras recalibrated from the session's `[calibration]` files, with the leave-one-out
     /// diagnostic and how the DLT coefficients in use reproject them: report.json's
     /// `calibration`. None without `[calibration]`.
@@ -427,7 +424,6 @@ impl Session {
             cameras,
             camera_residuals,
             uncertainty: None,
-            uncertainty_note: None,
             redraw,
             fit_options: fit_opts,
         })
@@ -463,8 +459,7 @@ pub struct RunReport<'a> {
     /// The fit's report, its fields at the top level of report.json.
     #[serde(flatten)]
     pub fit: Report<'a>,
-    /// report.json's `uncertainty` section (`Run::uncertainty`, else `Run::uncertainty_note`),
-    /// left out when None.
+    /// report.json's `uncertainty` section (`Run::uncertainty`), left out when None.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub uncertainty: Option<UncertaintySection<'a>>,
     /// report.json's `calibration` section (`Run::calibration`), left out when None.
@@ -497,11 +492,10 @@ impl Run {
     pub fn report(&self) -> RunReport<'_> {
         RunReport {
             fit: self.result.report(&self.markers),
-            uncertainty: match (&self.uncertainty, &self.uncertainty_note) {
-                (Some(u), _) => Some(UncertaintySection::Bands(u)),
-                (None, Some(note)) => Some(UncertaintySection::Note { note }),
-                (None, None) => None,
-            },
+            uncertainty: self.uncertainty.as_ref().map(|u| match u {
+                Ok(u) => UncertaintySection::Bands(u),
+                Err(note) => UncertaintySection::Note { note },
+            }),
             calibration: self.calibration.as_ref(),
         }
     }
@@ -529,7 +523,7 @@ impl Run {
     /// let mut run = Session::load(path.as_ref())?.run(&RunOptions::default(), &Silent)?;
     /// let u = run.bootstrap(200, 1, &Silent)?;
     /// println!("elbow band {:?} deg wide", u.angles.elbow_deg.median_width_deg);
-    /// run.uncertainty = Some(u); // report.json now has its `uncertainty` section
+    /// run.uncertainty = Some(Ok(u)); // report.json now has its `uncertainty` section
     /// # Ok::<(), wingfit_core::Error>(())
     /// ```
     pub fn bootstrap(
@@ -667,7 +661,7 @@ impl Run {
             .filter(|m| !m.series_m.is_empty())
             .collect();
         let names: Vec<String> = judged.iter().map(|m| format!("{}_m", m.landmark)).collect();
-        let series: Vec<Vec<Option<f64>>> = judged.iter().map(|m| m.series_m.clone()).collect();
+        let series: Vec<&[Option<f64>]> = judged.iter().map(|m| m.series_m.as_slice()).collect();
         files.push((
             "marker_residuals.csv".into(),
             render(&|w| fit_dir::write_series(w, fps, r.frames.len(), &names, &series))?,

@@ -648,7 +648,7 @@ mod tests {
         let mut run = sample();
         let plain = serde_json::to_value(run.report()).unwrap();
         assert!(plain.get("uncertainty").is_none());
-        run.uncertainty = Some(run.bootstrap(8, 3, &Silent).unwrap());
+        run.uncertainty = Some(Ok(run.bootstrap(8, 3, &Silent).unwrap()));
         let files = run.fit_dir_files().unwrap();
         let (_, json) = files.iter().find(|(n, _)| n == "report.json").unwrap();
         let v: serde_json::Value = serde_json::from_slice(json).unwrap();
@@ -696,7 +696,7 @@ mod tests {
         assert!(e.contains("3D points") && e.contains("2D tracks"), "{e}");
         // The caller notes it, and report.json says why there are no bands.
         let mut run = run;
-        run.uncertainty_note = Some(e.clone());
+        run.uncertainty = Some(Err(e.clone()));
         let v = serde_json::to_value(run.report()).unwrap();
         assert_eq!(v["uncertainty"]["note"], e.as_str());
         let files = run.fit_dir_files().unwrap();

@@ -298,20 +298,16 @@ fn the_bands_cover_the_independent_birds_true_angles() {
 /// What the bands are for: a take's errors are drawn from its noise, one draw per take, and most
 /// of an lsq take's error is shared by its frames (the lengths and offsets it estimates once). So
 /// the bands are judged over many takes of one flight that differ only by fresh 0.5 px noise,
-/// each bootstrapped on its own: pooled, the truth should be inside them in about 95% of frames,
-/// and their width about 3.9x the RMS error (a 95% band of a Gaussian error).
-#[test]
-fn the_bands_match_the_spread_of_fresh_noise_on_one_flight() {
-    const TAKES: usize = 10;
-    let rig = Rig::load(&rig_path()).unwrap();
-    let mut bird = fly(&rig, &BirdOptions::default());
+/// each bootstrapped on its own: pooled, per angle, the share of frames whose truth is inside the
+/// band and the band's median width over the RMS error (3.9 for a 95% band of a Gaussian error).
+fn takes_of_one_flight(name: &str, bird: &mut Bird, takes: usize) -> [(f64, f64); 4] {
     let mut rng = ChaCha8Rng::seed_from_u64(15);
     let mut all = Vec::new();
-    for take in 0..TAKES {
-        refilm(&mut bird, 0.5, &mut rng);
-        all.push(measure(&format!("study bird, take {take}"), &bird, Noise::Residual).1);
+    for take in 0..takes {
+        refilm(bird, 0.5, &mut rng);
+        all.push(measure(&format!("{name}, take {take}"), bird, Noise::Residual).1);
     }
-    for k in 0..4 {
+    std::array::from_fn(|k| {
         let (inside, n, ss) = all.iter().fold((0, 0, 0.0), |(i, n, ss), f| {
             let f = f[k];
             (
@@ -325,18 +321,45 @@ fn the_bands_match_the_spread_of_fresh_noise_on_one_flight() {
         w.sort_by(f64::total_cmp);
         let (coverage, ratio) = (inside as f64 / n as f64, w[w.len() / 2] / rms);
         println!(
-            "{TAKES} takes of one flight, {:<24} coverage {:5.1}%, median width {:5.2} deg, RMS error {:5.2} deg, width/RMS {:4.2}",
+            "{takes} takes of the {name}, {:<24} coverage {:5.1}%, median width {:5.2} deg, RMS error {:5.2} deg, width/RMS {:4.2}",
             NAMES[k],
             100.0 * coverage,
             w[w.len() / 2],
             rms,
             ratio
         );
+        (coverage, ratio)
+    })
+}
+
+#[test]
+fn the_bands_match_the_spread_of_fresh_noise_on_one_flight() {
+    let rig = Rig::load(&rig_path()).unwrap();
+    // The study generator's bird: the fit's own model, so the bands' calibration with the model
+    // right, errors of the noise alone.
+    let mut bird = fly(&rig, &BirdOptions::default());
+    for (k, (coverage, ratio)) in takes_of_one_flight("study bird", &mut bird, 10)
+        .into_iter()
+        .enumerate()
+    {
         // Measured: width 3.4-3.8x the RMS error and 87-93% covered for elevation, protraction
         // and elbow; the wrist 6.2x and 99% (its hand is placed by fewer markers, and its error
         // over these takes is smaller than its spread). Elevation has a systematic part, about
         // -1 degree, that bands of noise cannot carry. Bounded with room for the draws' noise.
         assert!((2.5..7.0).contains(&ratio), "{}: {ratio}", NAMES[k]);
         assert!(coverage >= 0.8, "{}: {coverage}", NAMES[k]);
+    }
+    // A bird the model did not make: its markers sit off their joints, which no band of noise
+    // carries, so the truth falls outside more often.
+    let mut bird = independent::fly(&rig, &IndependentOptions::default()).bird;
+    for (k, (coverage, ratio)) in takes_of_one_flight("independent bird", &mut bird, 10)
+        .into_iter()
+        .enumerate()
+    {
+        // Measured: covered 58.6% (elevation), 81.2% (protraction), 90.3% (elbow), 95.3%
+        // (wrist), widths 2.3-3.5x the RMS error: narrower than the error, most for the humerus,
+        // whose markers' offsets move it most.
+        assert!(ratio > 1.5, "{}: {ratio}", NAMES[k]);
+        assert!(coverage >= 0.45, "{}: {coverage}", NAMES[k]);
     }
 }

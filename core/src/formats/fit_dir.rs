@@ -165,7 +165,7 @@ pub fn write_series(
     fps: f64,
     n_frames: usize,
     columns: &[String],
-    values: &[Vec<Option<f64>>],
+    values: &[impl AsRef<[Option<f64>]>],
 ) -> std::io::Result<()> {
     let mut h = vec!["frame".to_owned(), "time".to_owned()];
     h.extend(columns.iter().cloned());
@@ -175,7 +175,7 @@ pub fn write_series(
         row.extend((0..columns.len()).map(|c| {
             num(values
                 .get(c)
-                .and_then(|r| r.get(f).copied().flatten())
+                .and_then(|r| r.as_ref().get(f).copied().flatten())
                 .unwrap_or(f64::NAN))
         }));
         writeln!(w, "{}", row.join(","))?;

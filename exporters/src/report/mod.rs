@@ -53,42 +53,13 @@ impl ReportData {
     /// Reads a fit directory for its report, checking it against its manifest. Err names the
     /// file that is missing or from another wingfit (a report.json of another `report_version`).
     pub fn load(dir: &Path) -> Result<ReportData> {
-        ReportData::check_version(dir)?;
-        let fit = FitDir::load(dir)?;
-        ReportData::with(fit)
+        ReportData::of_fit(FitDir::load(dir)?, dir)
     }
 
-    /// Reads a fit directory without its manifest, as `FitDir::read` does (for `wingfit run`,
-    /// which reports on what it has just written).
-    pub fn read(dir: &Path) -> Result<ReportData> {
-        ReportData::check_version(dir)?;
-        let fit = FitDir::read(dir)?;
-        ReportData::with(fit)
-    }
-
-    fn check_version(dir: &Path) -> Result<()> {
-        let report_path = dir.join("report.json");
-        let head = report_path
-            .is_file()
-            .then(|| fit_dir::read_report_head(&report_path))
-            .transpose()?;
-        if let Some((h, _)) = &head
-            && h.report_version != fit_dir::REPORT_VERSION
-        {
-            return Err(Error::Input {
-                path: report_path,
-                message: format!(
-                    "report_version {} is not the version this wingfit reports on ({}): run `wingfit run` again to remake the fit directory",
-                    h.report_version,
-                    fit_dir::REPORT_VERSION
-                ),
-            });
-        }
-        Ok(())
-    }
-
-    fn with(fit: FitDir) -> Result<ReportData> {
-        let dir = fit.path.clone();
+    /// The report's data of `fit`, read from `dir`: report.json whole and the CSVs the figures
+    /// draw. `wingfit run` passes the fit directory it has just read back from its staging
+    /// folder, so that nothing is read twice.
+    pub fn of_fit(fit: FitDir, dir: &Path) -> Result<ReportData> {
         let report_path = dir.join("report.json");
         let text = std::fs::read_to_string(&report_path).map_err(|e| Error::Input {
             path: report_path.clone(),
@@ -98,6 +69,17 @@ impl ReportData {
             path: report_path.clone(),
             message: format!("not JSON: {e}"),
         })?;
+        // FitDir refuses a newer report; an older one lacks what the figures read.
+        let version = report["report_version"].as_u64().unwrap_or(0);
+        if version != u64::from(fit_dir::REPORT_VERSION) {
+            return Err(Error::Input {
+                path: report_path,
+                message: format!(
+                    "report_version {version} is not the version this wingfit reports on ({}): run `wingfit run` again to remake the fit directory",
+                    fit_dir::REPORT_VERSION
+                ),
+            });
+        }
         let optional = |name: &str| -> Result<Option<Table>> {
             let p: PathBuf = dir.join(name);
             if p.is_file() {
