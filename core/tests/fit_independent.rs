@@ -17,7 +17,7 @@ use wingfit_core::synth::independent::{IndependentBird, IndependentOptions, fly}
 use wingfit_core::wing::Markers;
 use wingfit_core::wing::{FitOptions, FitResult, fit};
 use wingfit_core::wing::{JointStatus, Pose, dorsal};
-use wingfit_core::wing::{Rig, Side};
+use wingfit_core::wing::{Offset, Rig, Side};
 
 fn rig() -> Rig {
     Rig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../rigs/red_winged_blackbird.toml"))
@@ -32,7 +32,17 @@ struct Case {
 }
 
 fn case(seed: u64, wind_tunnel: bool, solver: Solver) -> Case {
-    let rig = rig();
+    case_with(seed, wind_tunnel, solver, |_, _| {})
+}
+
+/// A case fitted with the rig as `adjust` leaves it, given what the seed drew.
+fn case_with(
+    seed: u64,
+    wind_tunnel: bool,
+    solver: Solver,
+    adjust: impl Fn(&mut Rig, &IndependentBird),
+) -> Case {
+    let mut rig = rig();
     let bird = fly(
         &rig,
         &IndependentOptions {
@@ -41,6 +51,7 @@ fn case(seed: u64, wind_tunnel: bool, solver: Solver) -> Case {
             ..Default::default()
         },
     );
+    adjust(&mut rig, &bird);
     let mut xy = bird.bird.xypts.clone();
     // As `wingfit synth` writes the session: gaps up to 30 frames filled, p = 0.5.
     let fill = FillOptions {
@@ -105,9 +116,11 @@ fn joint_errors(c: &Case, k: usize) -> (f64, f64, f64) {
     ((se / n as f64).sqrt(), max, (raw / nr.max(1) as f64).sqrt())
 }
 
-fn check(solver: Solver, max_rms_m: f64, max_max_m: f64) {
-    for c in cases(solver) {
-        let mut line = format!("{solver:?} {}:", c.name);
+/// Each case's shoulder, elbow and wrist: at most `max_rms_m` RMS and `max_max_m` in any frame
+/// from the truth, and at most `over_marker_m` RMS worse than the joint's own raw marker.
+fn check(cases: Vec<Case>, label: &str, max_rms_m: f64, max_max_m: f64, over_marker_m: f64) {
+    for c in cases {
+        let mut line = format!("{label} {}:", c.name);
         for k in 0..3 {
             let (rms, max, raw) = joint_errors(&c, k);
             line += &format!(
@@ -118,11 +131,12 @@ fn check(solver: Solver, max_rms_m: f64, max_max_m: f64) {
                 raw * 1e3
             );
             assert!(
-                rms <= max_rms_m && max <= max_max_m,
-                "{line}: the {} is {:.2} mm RMS, max {:.2} mm",
+                rms <= max_rms_m && max <= max_max_m && rms <= raw + over_marker_m,
+                "{line}: the {} is {:.2} mm RMS, max {:.2} mm, its marker {:.2} mm",
                 ["shoulder", "elbow", "wrist"][k],
                 rms * 1e3,
-                max * 1e3
+                max * 1e3,
+                raw * 1e3
             );
         }
         println!("{line}");
@@ -131,18 +145,54 @@ fn check(solver: Solver, max_rms_m: f64, max_max_m: f64) {
 
 #[test]
 fn lsq_places_the_joints_of_a_bird_it_did_not_make() {
-    // Measured: shoulder 0.7-2.5, elbow 0.9-2.4, wrist 1.1-4.5 mm RMS over the six takes; max
-    // 5.5 mm. The raw markers: 1.3-4.7 mm; lsq is closer than them for 12 of the 18. Out of the arm's plane, an elbow or wrist marker's
-    // offset trades with the humerus's long-axis rotation, and no marker of this set tells them
-    // apart: with the true offsets given, the same solve places all three joints within 0.8 mm.
-    check(Solver::Lsq, 0.005, 0.0065);
+    // Measured: shoulder 0.6-2.5, elbow 0.9-1.9, wrist 1.1-4.5 mm RMS over the six takes; max
+    // 5.4 mm. The raw markers: 1.3-4.7 mm; lsq is closer than them for 15 of the 18, and further
+    // by 0.03, 0.3 and 0.8 mm for the other three. What is left is the part of each marker's
+    // offset the data cannot see: along an elbow's or wrist's hinge axis (the arm plane's
+    // normal) a marker's offset moves no marker relative to another, so the fit keeps it at the
+    // rig's nominal one, 1 mm ventral; seed 2's wrist marker sits 2.8 mm dorsal, and its wrist
+    // stays 4.5 mm off (`the_joints_follow_when_the_offsets_are_known` gives the fit the offsets).
+    check(cases(Solver::Lsq), "Lsq", 0.005, 0.006, 0.001);
+}
+
+#[test]
+fn the_joints_follow_when_the_offsets_are_known() {
+    // The same birds, with the rig told each joint marker's true offset (SD 0.2 mm): the elbow
+    // and wrist come within 0.6-1.9 mm RMS (measured), and the misses above are the offsets'.
+    // The shoulder is the elbow marker's centre of rotation either way, so it is not bounded here.
+    let told = |rig: &mut Rig, bird: &IndependentBird| {
+        for m in rig.markers.iter_mut() {
+            if let Some(d) = bird
+                .drawn
+                .markers
+                .iter()
+                .find(|d| d.landmark == m.landmark && d.along.is_none())
+            {
+                m.offset = Offset::Vector(d.offset_m);
+                m.offset_sd = Some(0.0002);
+            }
+        }
+    };
+    for seed in 1..=3 {
+        for wind_tunnel in [false, true] {
+            let c = case_with(seed, wind_tunnel, Solver::Lsq, told);
+            let [(e, _, _), (w, _, _)] = [1, 2].map(|k| joint_errors(&c, k));
+            println!(
+                "offsets told, {}: elbow {:.2} wrist {:.2} mm RMS",
+                c.name,
+                e * 1e3,
+                w * 1e3
+            );
+            assert!(e <= 0.0025 && w <= 0.0025, "{}: {e} {w}", c.name);
+        }
+    }
 }
 
 #[test]
 fn analytic_places_the_joints_of_a_bird_it_did_not_make() {
     // Measured: shoulder 1.4-4.6, elbow 1.6-3.0, wrist 1.0-4.6 mm RMS; max 6.7 mm: one frame at a
     // time, with the rig's nominal offsets.
-    check(Solver::Analytic, 0.005, 0.0085);
+    check(cases(Solver::Analytic), "Analytic", 0.005, 0.0085, 0.002);
 }
 
 #[test]
@@ -216,11 +266,11 @@ fn the_arm_plane_never_flips_where_the_wing_passes_vertical() {
             "{}: the fitted arm plane turns at most {worst:.1} deg more than the truth's between frames",
             c.name
         );
-        // A sign flip turns the plane by about 180 degrees in one frame. Near full extension
-        // (the arm bent 15 degrees) the plane rests on the elbow's 2 mm off the shoulder-wrist
-        // line, and a millimetre of error drifts it by tens of degrees over a few frames: that
-        // is the data, not a flip.
-        assert!(worst < 90.0, "{}: a flip of {worst:.1} deg", c.name);
+        // Measured: at most 1.6 degrees. A sign flip turns the plane by about 180 degrees in one
+        // frame, or rolls it over in a few where the arm is nearly straight (53 degrees a frame
+        // on seed 2's wind tunnel before the lsq start took its arm from the markers and its
+        // side from the nearest bent frame).
+        assert!(worst < 10.0, "{}: the plane turned {worst:.1} deg", c.name);
     }
 }
 

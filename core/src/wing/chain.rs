@@ -15,6 +15,10 @@ use crate::wing::body::BodyFrame;
 use crate::wing::pose::Pose;
 use crate::wing::rig::Side;
 
+/// How near straight an elbow must be for `Arm::of` to read a bend against its hint as a little
+/// past straight, radians.
+pub const NEAR_STRAIGHT: f64 = 25.0 * std::f64::consts::PI / 180.0;
+
 /// One frame's arm, in right-wing body axes relative to the shoulder (a left wing mirrored).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Arm {
@@ -52,8 +56,9 @@ impl Arm {
         let lead = n.cross(&h);
         let bend = std::f64::consts::PI - self.elbow;
         let fd = h * bend.cos() + lead * bend.sin();
-        // The manus folds back the other way (the wing's Z-fold), then pronates about the forearm.
-        let back = perp_or(h, fd, -lead);
+        // The manus folds back the other way (the wing's Z-fold) in the arm plane, which `n`
+        // keeps defined when the elbow is straight, then pronates about the forearm.
+        let back = fd.cross(&n);
         let wb = std::f64::consts::PI - self.wrist;
         let md = rotate(fd * wb.cos() + back * wb.sin(), fd, self.pronation);
         let e = h * lengths[0];
@@ -62,22 +67,30 @@ impl Arm {
     }
 
     /// The arm of joint positions relative to the shoulder (right-wing body axes). `normal_hint`
-    /// orients a straight arm, whose plane the joints do not fix.
+    /// orients a straight arm, whose plane the joints do not fix, and an arm within
+    /// `NEAR_STRAIGHT` of straight that bends against it: an elbow does not bend backwards, so
+    /// such an arm is read as a little past straight on the hint's side (an elbow angle over
+    /// pi, which the solvers' limits then hold at straight) rather than as the arm plane turned
+    /// over. Marker offsets make a nearly straight elbow's bend that uncertain, and a solver
+    /// started from the plane turned over stays there.
     pub fn of(e: V3, w: V3, m: V3, normal_hint: V3) -> Arm {
         let h = e.normalize();
         let fd = (w - e).normalize();
         let c = h.cross(&fd);
-        let n = if c.norm() > 1e-9 {
-            c.normalize()
+        let straight = std::f64::consts::PI - h.dot(&fd).clamp(-1.0, 1.0).acos();
+        let hint = perp_or(normal_hint, h, perp_or(V3::z(), h, V3::y()));
+        let past_straight = c.dot(&hint) < 0.0 && straight > std::f64::consts::PI - NEAR_STRAIGHT;
+        let (n, elbow) = if c.norm() <= 1e-9 {
+            (hint, std::f64::consts::PI)
+        } else if past_straight {
+            (-c.normalize(), std::f64::consts::TAU - straight)
         } else {
-            perp_or(normal_hint, h, perp_or(V3::z(), h, V3::y()))
+            (c.normalize(), straight)
         };
         let frame = Rotation3::from_basis_unchecked(&[h, n.cross(&h), n]);
-        let elbow = std::f64::consts::PI - h.dot(&fd).clamp(-1.0, 1.0).acos();
         let md = (m - w).normalize();
         let wrist = std::f64::consts::PI - fd.dot(&md).clamp(-1.0, 1.0).acos();
-        let lead = n.cross(&h);
-        let back = perp_or(h, fd, -lead);
+        let back = fd.cross(&n);
         let q = perp_or(md, fd, back);
         let pronation = back.cross(&q).dot(&fd).atan2(back.dot(&q));
         Arm {
@@ -167,6 +180,25 @@ mod tests {
                 assert!((a - b).abs() < 1e-9, "{back:?} vs {arm:?}");
             }
         }
+    }
+
+    #[test]
+    fn a_nearly_straight_arm_bent_against_its_hint_is_read_past_straight_on_the_hint_side() {
+        let e = V3::new(0.0, -0.025, 0.0);
+        // Bent 10 degrees with the plane's normal down; the hint says up.
+        let a = 10f64.to_radians();
+        let w = e + V3::new(-a.sin(), -a.cos(), 0.0) * 0.027;
+        let m = w + V3::new(0.0, -0.027, 0.0);
+        let arm = Arm::of(e, w, m, V3::z());
+        assert!((arm.frame * V3::z()).z > 0.99, "{arm:?}");
+        assert!((arm.elbow - (std::f64::consts::PI + a)).abs() < 1e-9);
+        let ([e2, w2, m2], _) = arm.forward([0.025, 0.027, 0.027]);
+        assert!((e2 - e).norm() + (w2 - w).norm() + (m2 - m).norm() < 1e-12);
+        // Bent 40 degrees the same way, the joints' own plane stands: that is no noise.
+        let a = 40f64.to_radians();
+        let w = e + V3::new(-a.sin(), -a.cos(), 0.0) * 0.027;
+        let arm = Arm::of(e, w, m, V3::z());
+        assert!((arm.frame * V3::z()).z < -0.99, "{arm:?}");
     }
 
     #[test]

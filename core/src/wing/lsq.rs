@@ -29,8 +29,8 @@ use crate::band::Band;
 use crate::capture::tracks::Provenance;
 use crate::error::{Error, Result};
 use crate::wing::body::BodyFrame;
-use crate::wing::chain::{Arm, mirror};
-use crate::wing::landmark::{MANUS, SHOULDER, base_landmark};
+use crate::wing::chain::{Arm, NEAR_STRAIGHT, mirror};
+use crate::wing::landmark::{ELBOW, MANUS, SHOULDER, WRIST, base_landmark};
 use crate::wing::markers::Markers;
 use crate::wing::pose::{FramePose, JointStatus, Pose, ShoulderModel, shoulder_at};
 use crate::wing::rig::{BoneName, Placement, Rig, Side};
@@ -281,7 +281,7 @@ impl Problem<'_> {
         Some(FrameTerms::of(&r0, &jt, &jg, act))
     }
 
-    /// The Jacobians of a frame's residuals `r0`, row by row: in the arm's six unknowns, and in
+    /// The Jacobians of a frame's residuals `r0`, row by row: in the arm's `NP` unknowns, and in
     /// the global parameters `act`.
     fn jacobians(
         &self,
@@ -551,18 +551,50 @@ impl Take<'_> {
     /// with the pronation unwrapped across frames.
     fn start(&self, problem: &Problem, g0: &[f64], frames: &[usize], limits: &Limits) -> Vec<Arm> {
         let s0 = problem.model(&REST, g0).0[0];
+        // Each frame's elbow, wrist and manus tip about the shoulder. The directions come from
+        // the elbow and wrist markers where the frame has both: the analytic IK holds the bones
+        // at fixed lengths, and a wrist marker off its joint puts a nearly extended arm out of
+        // their reach, which the IK makes straight (a 160-degree elbow read as 180) with its
+        // plane the noise's. The hand's direction is the analytic pose's.
+        let joints: Vec<Option<[V3; 3]>> = frames
+            .iter()
+            .map(|&f| {
+                let p = self.init[f].pose?;
+                let o = self.origin_at(f)?;
+                let l = |q: V3| self.mirror(self.body.to_body(&(q - o))) - s0;
+                let hand = l(p.manus_tip) - l(p.wrist);
+                Some(
+                    match (self.markers.get(ELBOW, f), self.markers.get(WRIST, f)) {
+                        (Some(e), Some(w)) => [l(e), l(w), l(w) + hand],
+                        _ => [l(p.elbow), l(p.wrist), l(p.manus_tip)],
+                    },
+                )
+            })
+            .collect();
+        // A nearly straight arm's plane is the markers' noise: each frame takes its side from
+        // the nearest frame whose elbow is bent enough to say it, not from its predecessor, so
+        // that one frame read the wrong way does not turn over the frames after it.
+        let bent: Vec<Option<V3>> = joints
+            .iter()
+            .map(|j| {
+                let [e, w, _] = (*j)?;
+                let (h, fd) = (e.normalize(), (w - e).normalize());
+                let c = h.cross(&fd);
+                (c.norm() > 1e-9 && (c.norm() > NEAR_STRAIGHT.sin() || h.dot(&fd) < 0.0))
+                    .then(|| c.normalize())
+            })
+            .collect();
+        let hints = nearest(&bent);
         let mut arms: Vec<Arm> = Vec::with_capacity(frames.len());
-        for &f in frames {
+        for (j, hint) in joints.iter().zip(hints) {
             let prev = arms.last().copied();
-            let a = match (self.init[f].pose, self.origin_at(f)) {
-                (Some(p), Some(o)) => {
-                    let l = |q: V3| self.mirror(self.body.to_body(&(q - o))) - s0;
-                    let hint = prev.map_or(V3::z(), |a: Arm| a.frame * V3::z());
-                    let mut a = Arm::of(l(p.elbow), l(p.wrist), l(p.manus_tip), hint);
+            let a = match j {
+                Some([e, w, m]) => {
+                    let mut a = Arm::of(*e, *w, *m, hint.unwrap_or(V3::z()));
                     limits.clamp(&mut a);
                     a
                 }
-                _ => prev.unwrap_or(REST),
+                None => prev.unwrap_or(REST),
             };
             let finite = a
                 .frame
@@ -572,7 +604,7 @@ impl Take<'_> {
                 .all(|v| v.is_finite());
             let mut a = if finite { a } else { prev.unwrap_or(REST) };
             if let Some(q) = prev {
-                let tau = 2.0 * std::f64::consts::PI;
+                let tau = std::f64::consts::TAU;
                 a.pronation -= tau * ((a.pronation - q.pronation) / tau).round();
             }
             arms.push(a);
@@ -617,6 +649,33 @@ impl Take<'_> {
     }
 }
 
+/// How far short of straight the solve holds the elbow at most, radians (half a degree).
+const KEEP_BENT: f64 = 0.5 * std::f64::consts::PI / 180.0;
+
+/// Per index, the value at the nearest index that has one (the earlier on a tie).
+fn nearest(v: &[Option<V3>]) -> Vec<Option<V3>> {
+    let mut before: Vec<Option<(usize, V3)>> = Vec::with_capacity(v.len());
+    let mut last = None;
+    for (i, x) in v.iter().enumerate() {
+        if let Some(x) = x {
+            last = Some((i, *x));
+        }
+        before.push(last);
+    }
+    let mut next: Option<(usize, V3)> = None;
+    let mut out = vec![None; v.len()];
+    for i in (0..v.len()).rev() {
+        if let Some(x) = v[i] {
+            next = Some((i, x));
+        }
+        out[i] = match (before[i], next) {
+            (Some((a, x)), Some((b, y))) => Some(if i - a <= b - i { x } else { y }),
+            (a, b) => a.or(b).map(|(_, x)| x),
+        };
+    }
+    out
+}
+
 /// The rig's bounds on the elbow and the wrist, radians. The humerus is free (the arm frame is a
 /// rotation), and the pronation is unbounded and unwrapped across frames, so that a turn through
 /// +-180 degrees is no jump.
@@ -627,8 +686,11 @@ struct Limits {
 
 impl Limits {
     fn of(rig: &Rig) -> Limits {
+        let [lo, hi] = rig.limits.elbow.map(f64::to_radians);
         Limits {
-            elbow: rig.limits.elbow.map(f64::to_radians),
+            // The poses keep only the joints, and a straight arm's joints say nothing of the
+            // arm frame's side: held a little short of straight, the fit's side survives.
+            elbow: [lo, hi.min(std::f64::consts::PI - KEEP_BENT)],
             wrist: rig.limits.wrist.map(f64::to_radians),
         }
     }
@@ -942,7 +1004,7 @@ struct FrameTerms {
     ata: [[f64; NP]; NP],
     gt: [f64; NP],
     act: Vec<usize>,
-    /// Per active global, its column against the frame's six unknowns.
+    /// Per active global, its column against the frame's `NP` unknowns.
     border: Vec<[f64; NP]>,
     cc: Vec<f64>,
     gg: Vec<f64>,
@@ -1031,4 +1093,17 @@ fn second_difference(a: &[Arm]) -> [f64; NP] {
         a[0].wrist - 2.0 * a[1].wrist + a[2].wrist,
         a[0].pronation - 2.0 * a[1].pronation + a[2].pronation,
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearest_takes_the_closer_neighbour_and_the_earlier_on_a_tie() {
+        let (a, b) = (Some(V3::x()), Some(V3::y()));
+        let got = nearest(&[None, a, None, None, None, b, None]);
+        assert_eq!(got, vec![a, a, a, a, b, b, b]);
+        assert_eq!(nearest(&[None, None]), vec![None, None]);
+    }
 }
