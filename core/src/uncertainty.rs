@@ -4,9 +4,11 @@
 //! default as large as the reconstruction residuals say the noise is: see `Noise`), then
 //! gap-fills, reconstructs and fits the take again exactly as the run did, so that the noise is
 //! carried through every step (the splines, the body frame, the bone lengths, the solver's
-//! smoothness) rather than through the triangulation alone. It carries no model error: markers
-//! that sit off their joints other than the rig says, or a manus marker elsewhere than the rig
-//! puts it, bias the fit by more than its bands allow.
+//! smoothness) rather than through the triangulation alone. Each draw also takes each joint
+//! marker's nominal offset from the rig's own doubt of it (`offset_sd`, 1 mm per axis unless the
+//! rig says), since the part of an offset the markers cannot see stays at the nominal one in every
+//! fit. It carries no other model error: markers further off than the rig allows, or a manus
+//! marker elsewhere along the manus than the rig puts it, bias the fit beyond its bands.
 //!
 //! It owns the draws and their result, `Uncertainty` (report.json's `uncertainty` section):
 //! per-frame 95% bands of the four joint angles and 95% intervals of the bone lengths. It reads
@@ -29,8 +31,9 @@ use crate::capture::tracks::{LengthUnit, Provenance, Tracks2d};
 use crate::error::{Error, Result};
 use crate::progress::{Progress, Silent};
 use crate::wing::fit::{FitOptions, FitResult, fit};
+use crate::wing::lsq::OFFSET_PRIOR_SD_M;
 use crate::wing::markers::Markers;
-use crate::wing::rig::Rig;
+use crate::wing::rig::{Offset, Rig};
 
 /// The fraction of the successful draws that must fit a frame (or give an angle in it) for the
 /// frame to get a band: a band from a few draws would say more of which draws failed than of
@@ -284,7 +287,7 @@ fn method(opts: &BootstrapOptions, fill: &FillOptions) -> String {
         }
     };
     format!(
-        "Each of {} draws perturbed every digitised 2D sample by {noise}, then gap-filled (gaps of up to {} frames{}), reconstructed and fitted the take as the run did; bands are the 2.5th and 97.5th percentiles over the successful draws, in the frames at least 95% of them fitted.",
+        "Each of {} draws perturbed every digitised 2D sample by {noise}, drew each joint marker's nominal offset from N(rig's offset, rig's offset SD, 1 mm per axis unless the rig gives one), then gap-filled (gaps of up to {} frames{}), reconstructed and fitted the take as the run did; bands are the 2.5th and 97.5th percentiles over the successful draws, in the frames at least 95% of them fitted.",
         opts.draws,
         fill.max_gap,
         if fill.replace_measured {
@@ -342,15 +345,33 @@ fn draw(c: &Capture, sd: &[Vec<f64>], seed: u64, d: u64) -> Result<Draw> {
             }
         }
     }
+    let rig = with_drawn_offsets(c.rig, &mut rng);
     fill_gaps(&mut t, c.fill, &Silent)?;
     let mut recon = reconstruct(c.cameras, &t, &Silent)?;
     recon.units = c.units;
     let markers = Markers::from_tracks(&recon, c.map)?;
-    let r = fit(c.rig, &markers, c.up, c.fps, c.fit)?;
+    let r = fit(&rig, &markers, c.up, c.fps, c.fit)?;
     Ok(Draw {
         angles: r.angles.iter().map(|a| four(*a)).collect(),
         lengths: r.lengths,
     })
+}
+
+/// The rig with each joint marker's nominal offset drawn from the rig's own uncertainty of it
+/// (`offset_sd`, else the fit's default, per axis). The part of an offset that the markers cannot
+/// see (along an elbow's or wrist's hinge axis) stays where the rig puts it in every fit, so noise
+/// alone gives bands that never hold that doubt; drawn, each draw's fit keeps its own.
+fn with_drawn_offsets(rig: &Rig, rng: &mut ChaCha8Rng) -> Rig {
+    let mut out = rig.clone();
+    for m in out.markers.iter_mut().filter(|m| m.placement().is_some()) {
+        let sd = m.offset_sd.unwrap_or(OFFSET_PRIOR_SD_M);
+        let d = V3::from_fn(|_, _| {
+            let z: f64 = StandardNormal.sample(&mut *rng);
+            sd * z
+        });
+        m.offset = Offset::Vector((m.offset.vector() + d).into());
+    }
+    out
 }
 
 /// The four angles of a frame in kinematics.csv's order, NaN where unfitted.

@@ -231,8 +231,7 @@ fn the_bands_cover_the_study_birds_true_angles() {
         }
         for (k, f) in f.iter().enumerate() {
             assert!(f.frames >= 90, "{}: {f:?}", NAMES[k]);
-            // Per bird: the truth inside the band in 97-100% of the frames of seeds 1-3 (on
-            // seeds 4-9, 47-100%: a take's errors are one error shared by its frames).
+            // Per bird: the truth inside the band in 88-100% of the frames of seeds 1-3.
             assert!(f.coverage() >= 0.9, "{name} {}: {f:?}", NAMES[k]);
         }
         residual.push(f);
@@ -251,10 +250,11 @@ fn the_bands_cover_the_study_birds_true_angles() {
         assert!(r[k].0 >= 0.95, "{}: {:?}", NAMES[k], r[k]);
         // DLTdv's noise is about half the residuals': its bands are narrower and miss more.
         assert!(r[k].0 >= d[k].0 && r[k].1 > d[k].1, "{}", NAMES[k]);
-        // The issue asks for bands no wider than 4x the RMS error; they are 4.6-8.6x wide on
-        // these seeds, whose takes happen to have small errors (one take's error is mostly one
-        // error shared by its frames): the_bands_match_the_spread_of_fresh_noise_on_one_flight
-        // judges the width over many takes; this bounds what holds here.
+        // The issue asks for bands no wider than 4x the RMS error; they are 5.0-10.3x wide on
+        // these seeds (pooled 5.5-7.2x). This bird's markers sit exactly where the rig says, and
+        // each draw doubts that by the rig's own 1 mm (its offset SD), so the bands are wider
+        // than its error: the_bands_match_the_spread_of_fresh_noise_on_one_flight judges the
+        // width over many takes; this bounds what holds here.
         assert!(r[k].1 < 10.0, "{}: {:?}", NAMES[k], r[k]);
     }
 }
@@ -276,10 +276,10 @@ fn the_bands_cover_the_independent_birds_true_angles() {
         assert!(u.failed_draws <= DRAWS / 20, "{name}: {}", u.failed_draws);
         for (k, f) in f.iter().enumerate() {
             assert!(f.frames >= 100, "{}: {f:?}", NAMES[k]);
-            // The bootstrap carries the 2D noise, not the markers' unmodelled offsets from
-            // their joints (1-5 mm here) nor a manus marker anywhere on the distal manus: the
-            // truth falls outside more often than 5%. At least half the frames hold it.
-            assert!(f.coverage() >= 0.45, "{name} {}: {f:?}", NAMES[k]);
+            // Measured 82-100% per bird and angle. The draws doubt each marker's offset by the
+            // rig's 1 mm, where this bird's are 1-5 mm off their joints in random directions,
+            // and a manus marker anywhere on the distal manus is not drawn at all.
+            assert!(f.coverage() >= 0.75, "{name} {}: {f:?}", NAMES[k]);
         }
         all.push(f);
     }
@@ -291,7 +291,8 @@ fn the_bands_cover_the_independent_birds_true_angles() {
             100.0 * r[k].0,
             r[k].1
         );
-        assert!(r[k].0 >= 0.6, "{}: {:?}", NAMES[k], r[k]);
+        // Measured: 88.4% (elevation), 96.4%, 92.0%, 98.0%; widths 3.4, 6.0, 4.1, 2.7x.
+        assert!(r[k].0 >= 0.85, "{}: {:?}", NAMES[k], r[k]);
     }
 }
 
@@ -342,24 +343,25 @@ fn the_bands_match_the_spread_of_fresh_noise_on_one_flight() {
         .into_iter()
         .enumerate()
     {
-        // Measured: width 3.4-3.8x the RMS error and 87-93% covered for elevation, protraction
-        // and elbow; the wrist 6.2x and 99% (its hand is placed by fewer markers, and its error
-        // over these takes is smaller than its spread). Elevation has a systematic part, about
-        // -1 degree, that bands of noise cannot carry. Bounded with room for the draws' noise.
-        assert!((2.5..7.0).contains(&ratio), "{}: {ratio}", NAMES[k]);
-        assert!(coverage >= 0.8, "{}: {coverage}", NAMES[k]);
+        // Measured: width 4.0-4.2x the RMS error and 90.5-94.0% covered for elevation,
+        // protraction and elbow; the wrist 7.0x and 100% (its hand is placed by one marker,
+        // whose offset the draws doubt by the rig's 1 mm, and this bird's sits where the rig
+        // says). Bounded with room for the draws' noise.
+        assert!((3.0..9.0).contains(&ratio), "{}: {ratio}", NAMES[k]);
+        assert!(coverage >= 0.85, "{}: {coverage}", NAMES[k]);
     }
-    // A bird the model did not make: its markers sit off their joints, which no band of noise
-    // carries, so the truth falls outside more often.
+    // A bird the model did not make: its markers sit 1-5 mm off their joints in random
+    // directions, more than the rig's 1 mm the draws doubt them by, so the truth falls outside
+    // more often.
     let mut bird = independent::fly(&rig, &IndependentOptions::default()).bird;
     for (k, (coverage, ratio)) in takes_of_one_flight("independent bird", &mut bird, 10)
         .into_iter()
         .enumerate()
     {
-        // Measured: covered 58.6% (elevation), 81.2% (protraction), 90.3% (elbow), 95.3%
-        // (wrist), widths 2.3-3.5x the RMS error: narrower than the error, most for the humerus,
-        // whose markers' offsets move it most.
-        assert!(ratio > 1.5, "{}: {ratio}", NAMES[k]);
-        assert!(coverage >= 0.45, "{}: {coverage}", NAMES[k]);
+        // Measured: covered 67.2% (elevation), 88.6% (protraction), 87.7% (elbow), 98.5%
+        // (wrist), widths 2.4, 2.9, 3.7 and 5.5x the RMS error; without the offsets drawn,
+        // 51.4, 75.4, 85.2 and 93.2%. The humerus's bands are narrower than its error.
+        assert!(ratio > 1.8, "{}: {ratio}", NAMES[k]);
+        assert!(coverage >= 0.6, "{}: {coverage}", NAMES[k]);
     }
 }

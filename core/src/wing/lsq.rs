@@ -35,6 +35,9 @@ use crate::wing::markers::Markers;
 use crate::wing::pose::{FramePose, JointStatus, Pose, ShoulderModel, shoulder_at};
 use crate::wing::rig::{BoneName, Placement, Rig, Side};
 
+/// How sure a rig is of a joint marker's nominal offset when it does not say, metres per axis.
+pub const OFFSET_PRIOR_SD_M: f64 = 0.001;
+
 /// Weights of the least-squares terms.
 #[derive(Debug, Clone, Copy)]
 pub struct LsqOptions {
@@ -69,7 +72,7 @@ impl LsqOptions {
             marker_sd_m: 0.001,
             unreliable_sd_m: 0.004,
             feather_sd_m: 0.005,
-            offset_prior_sd_m: 0.001,
+            offset_prior_sd_m: OFFSET_PRIOR_SD_M,
             length_prior_fraction: 0.05,
             acceleration_sd: 2.0 * w * w,
             huber_k: 2.5,
