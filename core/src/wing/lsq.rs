@@ -550,8 +550,9 @@ impl Take<'_> {
         }
     }
 
-    /// The start: the analytic poses, expressed about the shoulder as the nominal offset puts it,
-    /// with the pronation unwrapped across frames.
+    /// The start, about the shoulder as the nominal offset puts it: each frame's arm along its
+    /// elbow and wrist markers (the analytic pose where it lacks one), its hand the analytic
+    /// pose's, with the pronation unwrapped across frames.
     fn start(&self, problem: &Problem, g0: &[f64], frames: &[usize], limits: &Limits) -> Vec<Arm> {
         let s0 = problem.model(&REST, g0).0[0];
         // Each frame's elbow, wrist and manus tip about the shoulder. The directions come from
