@@ -27,7 +27,8 @@ pub struct Reporter {
     task: Mutex<String>,
     total: AtomicU64,
     done: AtomicU64,
-    /// Last percentage emitted as JSON, so that a million small steps do not flood the add-on.
+    /// One more than the last percentage emitted as JSON (0: none yet), so that a million small
+    /// steps do not flood the add-on and a count never goes back.
     last_pct: AtomicU64,
 }
 
@@ -44,19 +45,22 @@ impl Reporter {
             task: Mutex::new(String::new()),
             total: AtomicU64::new(0),
             done: AtomicU64::new(0),
-            last_pct: AtomicU64::new(u64::MAX),
+            last_pct: AtomicU64::new(0),
         }
     }
 
     fn emit_json(&self, done: u64) {
         let total = self.total.load(Ordering::Relaxed);
         let pct = (done * 100).checked_div(total).unwrap_or(100);
-        if self.last_pct.swap(pct, Ordering::Relaxed) == pct {
+        // Workers advance in parallel: a count computed earlier may arrive later. Deciding and
+        // writing under stderr's lock keeps the lines in order, and a smaller count is dropped.
+        let mut err = std::io::stderr().lock();
+        if self.last_pct.load(Ordering::Relaxed) > pct {
             return;
         }
+        self.last_pct.store(pct + 1, Ordering::Relaxed);
         let task = self.task.lock().map(|t| t.clone()).unwrap_or_default();
         let line = serde_json::json!({ "task": task, "done": done, "total": total });
-        let mut err = std::io::stderr().lock();
         let _ = writeln!(err, "{line}");
     }
 }
@@ -65,7 +69,7 @@ impl Progress for Reporter {
     fn start(&self, label: &str, total: u64) {
         self.total.store(total, Ordering::Relaxed);
         self.done.store(0, Ordering::Relaxed);
-        self.last_pct.store(u64::MAX, Ordering::Relaxed);
+        self.last_pct.store(0, Ordering::Relaxed);
         if let Ok(mut t) = self.task.lock() {
             *t = label.to_owned();
         }
