@@ -34,7 +34,7 @@ fn rig_path() -> PathBuf {
 
 /// The bird as `wingfit synth` writes it: coefficients, 2D tracks, and a session that fills gaps
 /// of up to 30 frames and smooths with p = 0.5.
-fn write_session(dir: &Path, bird: &Bird) -> PathBuf {
+fn write_session(dir: &Path, bird: &Bird, rig: &Path) -> PathBuf {
     let mut coefs = Vec::new();
     let dlts: Vec<_> = bird.cameras.iter().map(|c| c.dlt).collect();
     dltdv::write_coefficients(&mut coefs, &dlts).unwrap();
@@ -46,7 +46,7 @@ fn write_session(dir: &Path, bird: &Bird) -> PathBuf {
     writeln!(
         s,
         "fps = 500\nunits = \"m\"\nup = \"+z\"\nrig = {:?}\n\n[capture]\ndlt = \"cal_dltCoefs.csv\"\nxypts = \"trial_xypts.csv\"\nmax_gap = 30\nsmooth = 0.5\n\n[markers]",
-        rig_path().display().to_string()
+        rig.display().to_string()
     )
     .unwrap();
     for n in &bird.xypts.point_names {
@@ -112,8 +112,13 @@ fn angle(a: &Angles, k: usize) -> f64 {
 
 /// Bootstraps the bird's session with `noise` and measures each angle's band against the truth.
 fn measure(name: &str, bird: &Bird, noise: Noise) -> (Uncertainty, [Figures; 4]) {
+    measure_on(&rig_path(), name, bird, noise)
+}
+
+/// `measure` with the session on the rig at `rig`.
+fn measure_on(rig: &Path, name: &str, bird: &Bird, noise: Noise) -> (Uncertainty, [Figures; 4]) {
     let dir = tempfile::tempdir().unwrap();
-    let session = write_session(dir.path(), bird);
+    let session = write_session(dir.path(), bird, rig);
     let run = Session::load(&session)
         .unwrap()
         .run(&RunOptions::default(), &Silent)
@@ -293,6 +298,72 @@ fn the_bands_cover_the_independent_birds_true_angles() {
         );
         // Measured: 88.4% (elevation), 96.4%, 92.0%, 98.0%; widths 3.4, 6.0, 4.1, 2.7x.
         assert!(r[k].0 >= 0.85, "{}: {:?}", NAMES[k], r[k]);
+    }
+}
+
+/// The default rig with its joint markers' nominal offsets and doubts replaced by what the
+/// independent generator draws: offsets 1-5 mm long in uniformly random directions, so each
+/// component has mean 0 and SD sqrt(E[r^2]/3) = sqrt((5^3 - 1^3) / (3 * 4 * 3)) mm = 1.86 mm
+/// (1.9 with the 0.5 mm skin slide), where the default rig says 1 mm ventral, SD 1 mm.
+fn rig_stating_the_independent_offsets(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(rig_path()).unwrap();
+    let mut out = String::new();
+    let mut joint_marker = false;
+    for line in text.lines() {
+        if line.starts_with("landmark = ") {
+            joint_marker = ["\"shoulder\"", "\"elbow\"", "\"wrist\"", "\"manus\""]
+                .iter()
+                .any(|l| line.ends_with(l));
+        }
+        if joint_marker && line.starts_with("offset = ") {
+            out.push_str("offset = [0.0, 0.0, 0.0]\noffset_sd = 0.0019\n");
+            continue;
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    assert_eq!(out.matches("offset_sd = 0.0019").count(), 4);
+    let path = dir.join("rig.toml");
+    std::fs::write(&path, out).unwrap();
+    path
+}
+
+#[test]
+fn the_bands_cover_the_independent_birds_when_the_rig_states_their_offsets() {
+    // What the bands assume: a marker's offset is as the rig doubts it. Stated right, the
+    // independent bird is covered as the study bird is.
+    let dir = tempfile::tempdir().unwrap();
+    let rig = rig_stating_the_independent_offsets(dir.path());
+    let mut all = Vec::new();
+    for seed in 1..=3 {
+        let bird = independent::fly(
+            &Rig::load(&rig).unwrap(),
+            &IndependentOptions {
+                seed,
+                ..Default::default()
+            },
+        );
+        let name = format!("independent bird on a rig stating its offsets, seed {seed}");
+        let (u, f) = measure_on(&rig, &name, &bird.bird, Noise::Residual);
+        assert!(u.failed_draws <= DRAWS / 20, "{name}: {}", u.failed_draws);
+        for (k, f) in f.iter().enumerate() {
+            // Measured 89.3-100% per bird and angle (on the default rig 82-100%).
+            assert!(f.coverage() >= 0.85, "{name} {}: {f:?}", NAMES[k]);
+        }
+        all.push(f);
+    }
+    let r = pooled(&all);
+    for k in 0..4 {
+        println!(
+            "independent birds on a rig stating their offsets, pooled, {:<24} coverage {:5.1}%, median width/RMS {:4.2}",
+            NAMES[k],
+            100.0 * r[k].0,
+            r[k].1
+        );
+        // Measured: 94.0% (elevation), 97.6%, 96.7%, 99.3% (on the default rig 88.4, 96.4,
+        // 92.0, 98.0%); widths 3.2, 4.1, 4.3 and 5.0x the RMS error (3.9x for a Gaussian's 95%).
+        assert!(r[k].0 >= 0.9, "{}: {:?}", NAMES[k], r[k]);
+        assert!(r[k].1 < 6.0, "{}: {:?}", NAMES[k], r[k]);
     }
 }
 
