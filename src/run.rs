@@ -203,12 +203,18 @@ fn print_residual(r: &wingfit_core::wing::MarkerResidual) {
     .into_iter()
     .flatten()
     .collect();
+    // Only the shoulder, elbow and wrist markers ride on joints; the rest on points along a bone.
+    let point = if ["shoulder", "elbow", "wrist"].contains(&r.landmark) {
+        "its joint"
+    } else {
+        "its point on the bone"
+    };
     let joint = r.joint_to_marker.map_or(String::new(), |d| {
-        format!("; its joint {:.2} mm RMS from it", d.rms_m * 1e3)
+        format!("; {point} {:.2} mm RMS from it", d.rms_m * 1e3)
     });
     if !parts.is_empty() {
         outln!(
-            "  {:<9} fitted {} to marker: {}{joint}",
+            "  {:<11} fitted {} to marker: {}{joint}",
             r.landmark,
             if r.kind == "joint" {
                 "marker"

@@ -402,7 +402,12 @@ fn unknown_keys_and_landmarks_give_the_line() {
     );
     run_fails(
         &full.replace("elbow = \"elbow\"", "elbow = \"elbo\""),
-        &["bad_session.toml", "line 11", "unknown landmark `elbo`"],
+        &[
+            "bad_session.toml",
+            "line 11",
+            "markers.elbow",
+            "declares no landmark `elbo`",
+        ],
     );
     run_fails(
         &full.replace("up = \"+z\"", "up = \"z\""),

@@ -352,6 +352,7 @@ impl Session {
             })?;
         let rig = Rig::load(&rig_path)
             .map_err(|e| context(e, format!("the rig of {}", self.path.display())))?;
+        self.check_landmarks(&rig, &rig_path)?;
         let side = if self.mirror {
             rig.side.mirrored()
         } else {
@@ -443,7 +444,7 @@ impl Session {
             let landmark = self
                 .markers
                 .get(&recon.point_names[p])
-                .and_then(|l| crate::wing::landmark::base_landmark(l));
+                .and_then(|l| crate::wing::landmark::landmark_key(l));
             if let (Some(l), true) = (landmark, v.is_finite()) {
                 noise.entry(l).or_insert(v * scale);
             }

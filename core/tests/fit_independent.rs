@@ -42,7 +42,17 @@ fn case_with(
     solver: Solver,
     adjust: impl Fn(&mut Rig, &IndependentBird),
 ) -> Case {
-    let mut rig = rig();
+    case_on(rig(), seed, wind_tunnel, solver, adjust)
+}
+
+/// A bird wearing `rig`'s markers, fitted with `rig` as `adjust` leaves it.
+fn case_on(
+    mut rig: Rig,
+    seed: u64,
+    wind_tunnel: bool,
+    solver: Solver,
+    adjust: impl Fn(&mut Rig, &IndependentBird),
+) -> Case {
     let bird = fly(
         &rig,
         &IndependentOptions {
@@ -68,11 +78,14 @@ fn case_with(
         .map(|n| (n.clone(), n.clone()))
         .collect();
     let markers = Markers::from_tracks(&recon, &map).unwrap();
-    let opts = FitOptions {
-        forward: wind_tunnel.then(V3::x),
-        ..FitOptions::new(solver, Side::Right)
-    };
-    let fit = fit(&rig, &markers, V3::z(), 500.0, &opts).unwrap();
+    let fit = fit(
+        &rig,
+        &markers,
+        V3::z(),
+        500.0,
+        &options(wind_tunnel, solver),
+    )
+    .unwrap();
     Case {
         name: format!(
             "seed {seed} {}",
@@ -88,6 +101,13 @@ fn case_with(
     }
 }
 
+fn options(wind_tunnel: bool, solver: Solver) -> FitOptions {
+    FitOptions {
+        forward: wind_tunnel.then(V3::x),
+        ..FitOptions::new(solver, Side::Right)
+    }
+}
+
 fn cases(solver: Solver) -> Vec<Case> {
     (1..=3)
         .flat_map(|seed| [case(seed, false, solver), case(seed, true, solver)])
@@ -96,11 +116,16 @@ fn cases(solver: Solver) -> Vec<Case> {
 
 /// RMS and max distance of the fitted joint `k` from the truth, and the raw marker's RMS from it.
 fn joint_errors(c: &Case, k: usize) -> (f64, f64, f64) {
+    errors_of(&c.fit, c, k)
+}
+
+/// `joint_errors` of another fit of the case's markers.
+fn errors_of(fit: &FitResult, c: &Case, k: usize) -> (f64, f64, f64) {
     let landmark = ["shoulder", "elbow", "wrist"][k];
     let truth = &c.bird.bird.truth.poses;
     let (mut se, mut max, mut n) = (0.0, 0.0f64, 0);
     let (mut raw, mut nr) = (0.0, 0);
-    for (f, fr) in c.fit.frames.iter().enumerate() {
+    for (f, fr) in fit.frames.iter().enumerate() {
         let t = truth[f].joints()[k];
         if let Some(p) = fr.pose {
             let d = (p.joints()[k] - t).norm();
@@ -185,6 +210,79 @@ fn the_joints_follow_when_the_offsets_are_known() {
             );
             assert!(e <= 0.0025 && w <= 0.0025, "{}: {e} {w}", c.name);
         }
+    }
+}
+
+#[test]
+fn markers_the_rig_declares_are_fitted_like_its_own() {
+    // A rig of one's own: a marker half-way along the forearm and one on the humerus, names the
+    // study never used, with offsets the rig does not know (SD 5 mm). The bird wears them 1-5 mm
+    // off the bone's axis, near (within 5% of the bone) where the rig says; the fit must find
+    // their offsets and place the joints no worse than without them. Measured, wind tunnel,
+    // seeds 1-3: fitted markers 0.6-0.8 mm RMS from the measured, offsets 0.2-0.9 mm off the
+    // drawn ones, joints 0.8-1.6 mm RMS (0.8-2.0 without the two markers).
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../rigs/red_winged_blackbird.toml"),
+    )
+    .unwrap()
+        + "\n[[markers]]\nlandmark = \"forearm_mid\"\non = \"forearm\"\nat = 0.5\noffset_sd = 0.005\n\
+           \n[[markers]]\nlandmark = \"humerus_mid\"\non = \"humerus\"\nat = 0.6\noffset_sd = 0.005\n";
+    let path = dir.path().join("own.toml");
+    std::fs::write(&path, text).unwrap();
+    let own = Rig::load(&path).unwrap();
+    assert!(own.knows("forearm_mid") && own.knows("humerus_mid_dorsal") && !own.knows("knee"));
+    for seed in 1..=3 {
+        let c = case_on(own.clone(), seed, true, Solver::Lsq, |_, _| {});
+        // The same bird and markers, fitted with the study's rig, which ignores the two.
+        let study = fit(
+            &rig(),
+            &c.markers,
+            V3::z(),
+            500.0,
+            &options(true, Solver::Lsq),
+        )
+        .unwrap();
+        let mut line = format!("own markers, {}:", c.name);
+        for l in ["forearm_mid", "humerus_mid"] {
+            let r = c
+                .fit
+                .marker_residuals
+                .iter()
+                .find(|r| r.landmark == l)
+                .unwrap_or_else(|| panic!("{l} has no residual"));
+            let fitted = r.smoothed.or(r.measured).unwrap().rms_m;
+            let drawn = c
+                .bird
+                .drawn
+                .markers
+                .iter()
+                .find(|d| d.landmark == l)
+                .unwrap();
+            let est = V3::from(r.offset_m.unwrap());
+            let truth = V3::from(drawn.offset_m);
+            // The bone's axis carries the draw's along-the-bone jitter, not the offset.
+            let square = |v: V3| V3::new(0.0, v.y, v.z);
+            let miss = (square(est) - square(truth)).norm();
+            line += &format!(
+                " {l}: fitted {:.2} mm RMS from its marker, offset {:.2} mm off the drawn {:.2};",
+                fitted * 1e3,
+                miss * 1e3,
+                truth.norm() * 1e3
+            );
+            assert!(fitted <= 0.002 && miss <= 0.0015, "{line}");
+        }
+        for k in 0..3 {
+            let (with, _, _) = joint_errors(&c, k);
+            let (without, _, _) = errors_of(&study, &c, k);
+            line += &format!(
+                " joint {k} {:.2} mm (without {:.2});",
+                with * 1e3,
+                without * 1e3
+            );
+            assert!(with <= without + 0.0005, "{line}");
+        }
+        println!("{line}");
     }
 }
 

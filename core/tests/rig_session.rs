@@ -41,13 +41,33 @@ fn rig_errors_name_the_line_or_field() {
         e.contains("bad_rig.toml") && e.contains(&format!("line {line}")) && e.contains("colour"),
         "{e}"
     );
+    // A name of the rig's own on a bone needs its place along the bone; a name must be one.
     let bad = text.replacen("landmark = \"elbow\"", "landmark = \"knee\"", 1);
     std::fs::write(&p, &bad).unwrap();
     let e = Rig::load(&p).unwrap_err().to_string();
     assert!(
-        e.contains("unknown landmark `knee`") && e.contains("markers["),
+        e.contains("`knee` on the humerus has no default place") && e.contains("markers["),
         "{e}"
     );
+    let bad = text.replacen("landmark = \"elbow\"", "landmark = \"Elbow 2\"", 1);
+    std::fs::write(&p, &bad).unwrap();
+    let e = Rig::load(&p).unwrap_err().to_string();
+    assert!(
+        e.contains("`Elbow 2` is not a landmark's name") && e.contains("markers["),
+        "{e}"
+    );
+    // The curve's control points are landmarks the rig knows.
+    let bad = text.replacen("\"p4_tip\"", "\"p7_tip\"", 1);
+    std::fs::write(&p, &bad).unwrap();
+    let e = Rig::load(&p).unwrap_err().to_string();
+    assert!(
+        e.contains("unknown landmark `p7_tip`") && e.contains("curve.control"),
+        "{e}"
+    );
+    let good = bad + "\n[[markers]]\nlandmark = \"p7_tip\"\non = \"feather:p7\"\n";
+    std::fs::write(&p, &good).unwrap();
+    let rig = Rig::load(&p).unwrap();
+    assert!(rig.knows("p7_tip") && rig.knows("hip") && !rig.knows("p6_tip"));
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -328,7 +328,7 @@ pub fn read_markers(path: &std::path::Path) -> crate::Result<Markers> {
         .chunks(4)
         .map(|c| {
             c[0].strip_suffix("_x")
-                .and_then(crate::wing::landmark::base_landmark)
+                .and_then(crate::wing::landmark::landmark_key)
                 .ok_or_else(|| bad(1, &format!("`{}` is not a landmark column", c[0])))
         })
         .collect::<crate::Result<_>>()?;

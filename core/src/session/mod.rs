@@ -19,7 +19,7 @@ use toml::Spanned;
 use crate::capture::tracks::LengthUnit;
 use crate::error::{Error, Result};
 use crate::formats::toml_lines::{line_of, toml_error};
-use crate::wing::landmark::{LANDMARKS, base_landmark};
+use crate::wing::landmark::{LANDMARKS, landmark_key};
 
 /// How the pose is fitted to the markers (`solver = ...` in the session, `--solver` on the command
 /// line).
@@ -306,6 +306,9 @@ pub struct Session {
     pub smooth: Option<f64>,
     /// Capture point name -> rig landmark.
     pub markers: BTreeMap<String, String>,
+    /// Capture point name -> the line of its `[markers]` entry, for errors found once the rig is
+    /// read.
+    pub marker_lines: BTreeMap<String, usize>,
     /// One per DLT column, in order; empty when the session has no `[[camera]]` tables.
     pub cameras: Vec<CameraSpec>,
     /// The bird's forward axis in the calibration frame (`[body] forward`), a unit vector: for a
@@ -354,7 +357,7 @@ impl Session {
         let (units, up) = src.frame(&raw)?;
         let c = &raw.capture;
         let input = src.input(c)?;
-        let markers = src.markers(raw.markers)?;
+        let (markers, marker_lines) = src.markers(raw.markers)?;
         let forward = match &raw.body {
             None => None,
             Some(b) => Some(src.forward(b, up, &raw.up)?),
@@ -378,10 +381,34 @@ impl Session {
             max_gap: c.max_gap,
             smooth: c.smooth,
             markers,
+            marker_lines,
             forward,
         })
     }
+
+    /// Errs, naming the session's file, line and entry, when `[markers]` maps a point to a
+    /// landmark the rig (read from `rig_path`) does not declare.
+    pub fn check_landmarks(&self, rig: &crate::wing::Rig, rig_path: &Path) -> Result<()> {
+        for (point, name) in &self.markers {
+            if !rig.knows(name) {
+                return Err(Error::parse(
+                    &self.path,
+                    self.marker_lines.get(point).copied(),
+                    Some(&format!("markers.{point}")),
+                    format!(
+                        "the rig {} declares no landmark `{name}`; it knows: {}",
+                        rig_path.display(),
+                        rig.landmarks().join(", ")
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
 }
+
+/// `[markers]` as read: capture point -> landmark, and capture point -> its line in the file.
+type MarkerMap = (BTreeMap<String, String>, BTreeMap<String, usize>);
 
 /// A session file being read: its path (for errors and relative paths) and its text (for lines).
 struct Source<'a> {
@@ -509,20 +536,23 @@ impl Source<'_> {
         })
     }
 
-    /// `[markers]`: every landmark known, and none given to two capture points.
-    fn markers(&self, raw: BTreeMap<String, Spanned<String>>) -> Result<BTreeMap<String, String>> {
+    /// `[markers]`: every landmark a name, none given to two capture points, with each entry's
+    /// line. Which landmarks exist is the rig's, checked when the run loads it
+    /// (`Session::check_landmarks`).
+    fn markers(&self, raw: BTreeMap<String, Spanned<String>>) -> Result<MarkerMap> {
         let path = self.path;
         let mut markers = BTreeMap::new();
+        let mut lines = BTreeMap::new();
         for (point, landmark) in raw {
             let line = line_of(self.text, landmark.span().start);
             let name = landmark.into_inner();
-            if base_landmark(&name).is_none() {
+            if landmark_key(&name).is_none() {
                 return Err(Error::parse(
                     path,
                     Some(line),
                     Some(&format!("markers.{point}")),
                     format!(
-                        "unknown landmark `{name}`; known: {} (a dorsal duplicate ends in _dorsal)",
+                        "`{name}` is not a landmark's name (lower-case letters, digits and _, from a letter); the study's are {} (a dorsal duplicate ends in _dorsal)",
                         LANDMARKS.join(", ")
                     ),
                 ));
@@ -539,9 +569,10 @@ impl Source<'_> {
                     ),
                 ));
             }
+            lines.insert(point.clone(), line);
             markers.insert(point, name);
         }
-        Ok(markers)
+        Ok((markers, lines))
     }
 
     /// `[body] forward` as a unit vector: an axis or a vector, horizontal for the `up` axis

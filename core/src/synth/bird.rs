@@ -19,8 +19,7 @@ use crate::wing::body::BodyFrame;
 use crate::wing::feathers::{FeatherPlan, control_points, feather_tips, insertion};
 use crate::wing::kinematics::{Angles, angles};
 use crate::wing::landmark::{
-    ANKLE, ELBOW, HIP, MANUS, P4_MID, P4_TIP, P9_MID, P9_TIP, S2_TIP, SHOULDER, WRIST,
-    base_landmark,
+    ANKLE, ELBOW, HIP, MANUS, P4_MID, P4_TIP, P9_MID, P9_TIP, S2_TIP, SHOULDER, WRIST, landmark_key,
 };
 use crate::wing::markers::Markers;
 use crate::wing::pose::{Chain, Pose, forward};
@@ -111,7 +110,7 @@ fn phase(t: f64, o: &BirdOptions, phase0: f64) -> f64 {
 fn marker_landmarks(rig: &Rig) -> Vec<(&'static str, f64)> {
     rig.markers
         .iter()
-        .filter_map(|m| base_landmark(&m.landmark).map(|l| (l, -m.offset.vector().z)))
+        .filter_map(|m| landmark_key(&m.landmark).map(|l| (l, -m.offset.vector().z)))
         .collect()
 }
 

@@ -23,7 +23,7 @@ use crate::synth::bird::{Bird, Truth};
 use crate::synth::{Filming, film, study_cameras};
 use crate::wing::body::BodyFrame;
 use crate::wing::kinematics::Angles;
-use crate::wing::landmark::{ANKLE, ELBOW, HIP, MANUS, SHOULDER, WRIST, base_landmark};
+use crate::wing::landmark::{ANKLE, ELBOW, HIP, MANUS, SHOULDER, WRIST, landmark_key};
 use crate::wing::pose::Pose;
 use crate::wing::rig::{BoneName, Rig, Side};
 
@@ -97,7 +97,8 @@ pub struct DrawnMarker {
     pub offset_m: [f64; 3],
     /// The length of `offset_m`, metres.
     pub distance_m: f64,
-    /// The manus marker's spot on the axis, as a fraction of the manus from the wrist.
+    /// A marker along a bone (the manus marker, or one of the rig's own): its spot on the axis, as a
+    /// fraction of the bone from its proximal joint.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub along: Option<f64>,
     /// Peak skin slide about the glued place, metres.
@@ -334,8 +335,9 @@ enum Glue {
         offset: V3,
         slide: Slide,
     },
-    /// On the manus: `along` of the way from the wrist, plus an offset square to its axis.
-    Manus {
+    /// On a bone: `along` of the way from its proximal joint, plus an offset square to its axis.
+    Along {
+        bone: BoneName,
         along: f64,
         offset: V3,
         slide: Slide,
@@ -373,7 +375,7 @@ fn glue_markers(
 ) -> Vec<(String, String, Glue)> {
     let mut out: Vec<(String, String, Glue)> = Vec::new();
     for m in &rig.markers {
-        let Some(l) = base_landmark(&m.landmark) else {
+        let Some(l) = landmark_key(&m.landmark) else {
             continue;
         };
         if l != m.landmark || out.iter().any(|(n, _, _)| n == l) {
@@ -415,7 +417,22 @@ fn glue_markers(
                 let along = rng.gen_range(MANUS_ALONG[0]..MANUS_ALONG[1]);
                 let offset = unit_perpendicular(rng, V3::x())
                     * rng.gen_range(JOINT_OFFSET_M[0]..JOINT_OFFSET_M[1]);
-                Glue::Manus {
+                Glue::Along {
+                    bone: BoneName::Manus,
+                    along,
+                    offset,
+                    slide,
+                }
+            }
+            // A marker of the rig's own on a bone: near where the rig says, off the bone's axis
+            // as the joint markers are.
+            _ if let Some(Frame::Bone(bone)) = frame => {
+                let at = m.at.unwrap_or(0.5);
+                let along = (at + rng.gen_range(-0.05..0.05)).clamp(0.0, 1.0);
+                let offset = unit_perpendicular(rng, V3::x())
+                    * rng.gen_range(JOINT_OFFSET_M[0]..JOINT_OFFSET_M[1]);
+                Glue::Along {
+                    bone,
                     along,
                     offset,
                     slide,
@@ -430,6 +447,8 @@ fn glue_markers(
                 at: V3::new(-0.02, 0.0, -0.015),
                 slide,
             },
+            // A body marker of the rig's own: this bird has no place for it.
+            _ if frame.is_some() => continue,
             _ => {
                 // A feather marker: `pN_tip` or `pN_mid`, on the feather `on` names.
                 let (name, part) = l.rsplit_once('_').unwrap_or((l, "tip"));
@@ -734,13 +753,22 @@ impl<'a> Placed<'a> {
                 };
                 self.to_world(at + bone_frame(frame) * (offset + slide.at(t)))
             }
-            Glue::Manus {
+            Glue::Along {
+                bone,
                 along,
                 offset,
                 slide,
-            } => self.to_world(
-                self.w_b + a.manus * (V3::x() * (along * self.lengths[2]) + offset + slide.at(t)),
-            ),
+            } => {
+                let (from, k) = match bone {
+                    BoneName::Humerus => (self.s_b, 0),
+                    BoneName::Forearm => (self.e_b, 1),
+                    BoneName::Manus => (self.w_b, 2),
+                };
+                let r = bone_frame(Frame::Bone(bone));
+                self.to_world(
+                    from + r * (V3::x() * (along * self.lengths[k]) + offset + slide.at(t)),
+                )
+            }
             Glue::Body { at, slide } => self.to_world(at + slide.at(t)),
             Glue::Feather { index, fraction } => {
                 let sh = &shafts[index];
@@ -765,10 +793,11 @@ fn drawn_markers(glue: &[(String, String, Glue)]) -> Vec<DrawnMarker> {
         .filter_map(|(l, on, g)| {
             let (offset, along, slide) = match *g {
                 Glue::Joint { offset, slide, .. } => (offset, None, slide),
-                Glue::Manus {
+                Glue::Along {
                     along,
                     offset,
                     slide,
+                    ..
                 } => (offset, Some(along), slide),
                 Glue::Body { at, slide } => (at, None, slide),
                 Glue::Feather { .. } => return None,

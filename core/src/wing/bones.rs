@@ -171,7 +171,7 @@ pub fn bone_lengths(rig: &Rig, markers: &Markers) -> BoneReport {
             )
         };
         out.push(MarkerReliability {
-            landmark: crate::wing::landmark::base_landmark(l).unwrap_or("?"),
+            landmark: crate::wing::landmark::landmark_key(l).unwrap_or("?"),
             reliable,
             reason,
         });

@@ -71,7 +71,7 @@ impl FeatherPlan {
             .iter()
             .filter_map(|m| {
                 let fname = m.on.strip_prefix("feather:")?;
-                let l = crate::wing::landmark::base_landmark(&m.landmark)?;
+                let l = crate::wing::landmark::landmark_key(&m.landmark)?;
                 if !l.ends_with("_tip") {
                     return None;
                 }

@@ -19,7 +19,7 @@ use crate::wing::bones::{BoneReport, bone_lengths};
 use crate::wing::carry::carry;
 use crate::wing::feathers::{FeatherPlan, control_points, feather_tips, insertion};
 use crate::wing::kinematics::{Angles, angles};
-use crate::wing::landmark::{ELBOW, HIP, S2_TIP, SHOULDER, WRIST, base_landmark};
+use crate::wing::landmark::{ELBOW, HIP, S2_TIP, SHOULDER, WRIST, landmark_key};
 use crate::wing::lsq::{LsqOptions, solve_lsq};
 use crate::wing::marker_mesh::{VERTICES, area_and_span};
 use crate::wing::markers::Markers;
@@ -507,7 +507,7 @@ fn nominal_offsets(take: &Take) -> Vec<(&'static str, Placement, V3)> {
         .markers
         .iter()
         .filter_map(|m| {
-            let l = base_landmark(&m.landmark)?;
+            let l = landmark_key(&m.landmark)?;
             let place = m.placement()?;
             (take.markers.count(l) > 0).then_some((l, place, m.offset.vector()))
         })

@@ -2,8 +2,9 @@
 //! landmark once and a typo is a compile error. The spellings are the session's and the rig's
 //! (`[markers]` keys and `landmark = "..."`), and a dorsal duplicate adds `_dorsal`. It owns names
 //! only; what a landmark sits on is the rig's (`rig`), where it was seen the markers' (`markers`).
-//! It imports nothing, so that every module, `session` included, can name landmarks without an
-//! import circle.
+//! A rig may declare landmarks of its own (`landmark_key` spells them); the study's eleven are
+//! the default rig's. It imports only `std`, so that every module, `session` included, can name
+//! landmarks without an import circle.
 
 /// The shoulder (the humerus's head), a joint marker on the body.
 pub const SHOULDER: &str = "shoulder";
@@ -33,8 +34,42 @@ pub const LANDMARKS: [&str; 11] = [
     P9_TIP, P9_MID, P4_TIP, P4_MID, S2_TIP, MANUS, WRIST, ELBOW, SHOULDER, HIP, ANKLE,
 ];
 
-/// The landmark a name refers to, with a dorsal duplicate folded onto its ventral twin.
-pub fn base_landmark(name: &str) -> Option<&'static str> {
+/// The study's landmarks and those the rigs loaded so far declared, so that a name is turned
+/// into a `&'static str` once. Every part of the fit keys its tables by `&'static str` (a
+/// landmark is a constant in the study's rig); a rig's own names are leaked here, once each, so
+/// they key the same tables. Which names a rig or session may use is the rig's (`Rig::knows`);
+/// this only spells them.
+static DECLARED: std::sync::Mutex<std::collections::BTreeSet<&'static str>> =
+    std::sync::Mutex::new(std::collections::BTreeSet::new());
+
+/// Whether `name` can be a landmark's name: lower-case ASCII letters, digits and underscores,
+/// starting with a letter, at most 40 characters (it becomes column names like `name_x`).
+pub fn is_name(name: &str) -> bool {
+    name.len() <= 40
+        && name.starts_with(|c: char| c.is_ascii_lowercase())
+        && name
+            .chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+}
+
+/// The landmark a name refers to, with a dorsal duplicate (`<name>_dorsal`) folded onto its
+/// ventral twin: one of the study's constants, or the rig-declared name spelled once for the
+/// process. None when it is not a landmark's name at all (see `is_name`).
+pub fn landmark_key(name: &str) -> Option<&'static str> {
     let base = name.strip_suffix("_dorsal").unwrap_or(name);
-    LANDMARKS.iter().copied().find(|l| *l == base)
+    if let Some(l) = LANDMARKS.iter().copied().find(|l| *l == base) {
+        return Some(l);
+    }
+    if !is_name(base) {
+        return None;
+    }
+    // A poisoned lock only means another thread panicked while inserting a name; the set is
+    // still a valid set of names.
+    let mut set = DECLARED.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(l) = set.get(base) {
+        return Some(l);
+    }
+    let l: &'static str = Box::leak(base.to_owned().into_boxed_str());
+    set.insert(l);
+    Some(l)
 }

@@ -30,7 +30,7 @@ use crate::capture::tracks::Provenance;
 use crate::error::{Error, Result};
 use crate::wing::body::BodyFrame;
 use crate::wing::chain::{Arm, NEAR_STRAIGHT, mirror};
-use crate::wing::landmark::{ELBOW, MANUS, SHOULDER, WRIST, base_landmark};
+use crate::wing::landmark::{ELBOW, MANUS, SHOULDER, WRIST, landmark_key};
 use crate::wing::markers::Markers;
 use crate::wing::pose::{FramePose, JointStatus, Pose, ShoulderModel, shoulder_at};
 use crate::wing::rig::{BoneName, Placement, Rig, Side};
@@ -440,7 +440,7 @@ impl Take<'_> {
         let mut joints: Vec<JointMarker> = Vec::new();
         let mut feathers: Vec<FeatherMarker> = Vec::new();
         for m in &self.rig.markers {
-            let Some(l) = base_landmark(&m.landmark) else {
+            let Some(l) = landmark_key(&m.landmark) else {
                 continue;
             };
             if self.markers.count(l) == 0 || joints.iter().any(|j| j.landmark == l) {

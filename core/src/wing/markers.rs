@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use crate::V3;
 use crate::capture::tracks::{Provenance, Tracks3d};
 use crate::error::{Error, Result};
-use crate::wing::landmark::base_landmark;
+use crate::wing::landmark::landmark_key;
 
 /// 3D markers by rig landmark, in metres. Dorsal duplicates are merged with their ventral twin.
 #[derive(Debug, Clone)]
@@ -47,7 +47,7 @@ impl Markers {
                         t.point_names.join(", ")
                     ))
                 })?;
-            let l = base_landmark(landmark)
+            let l = landmark_key(landmark)
                 .ok_or_else(|| Error::invalid(format!("unknown landmark `{landmark}`")))?;
             let a = acc
                 .entry(l)

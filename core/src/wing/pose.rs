@@ -17,7 +17,7 @@ use serde::Serialize;
 
 use crate::V3;
 use crate::wing::body::BodyFrame;
-use crate::wing::landmark::{ELBOW, MANUS, S2_TIP, SHOULDER, WRIST, base_landmark};
+use crate::wing::landmark::{ELBOW, MANUS, S2_TIP, SHOULDER, WRIST, landmark_key};
 use crate::wing::markers::Markers;
 use crate::wing::rig::{BoneName, Placement, Rig, Side};
 
@@ -636,7 +636,7 @@ pub fn correct_offsets(
 ) -> Markers {
     let mut out = markers.clone();
     for m in &rig.markers {
-        let (Some(l), Some(place)) = (base_landmark(&m.landmark), m.placement()) else {
+        let (Some(l), Some(place)) = (landmark_key(&m.landmark), m.placement()) else {
             continue;
         };
         let off = overrides

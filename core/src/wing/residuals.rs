@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::V3;
 use crate::capture::tracks::Provenance;
 use crate::wing::body::BodyFrame;
-use crate::wing::landmark::base_landmark;
+use crate::wing::landmark::landmark_key;
 use crate::wing::markers::Markers;
 use crate::wing::pose::{FramePose, JointStatus, dorsal, marker_position};
 use crate::wing::rig::{Placement, Rig, Side};
@@ -120,7 +120,7 @@ pub fn marker_residuals(
         out.push(r);
     }
     for m in &rig.markers {
-        let (Some(l), Some(fname)) = (base_landmark(&m.landmark), m.on.strip_prefix("feather:"))
+        let (Some(l), Some(fname)) = (landmark_key(&m.landmark), m.on.strip_prefix("feather:"))
         else {
             continue;
         };

@@ -11,7 +11,7 @@ use serde::Deserialize;
 
 use crate::error::{Error, Result};
 use crate::formats::toml_lines::{array_table_line, toml_error};
-use crate::wing::landmark::{ELBOW, LANDMARKS, MANUS, SHOULDER, WRIST, base_landmark};
+use crate::wing::landmark::{ELBOW, LANDMARKS, MANUS, SHOULDER, WRIST, landmark_key};
 
 /// Which wing: the bird's right or left (`right` / `left` in TOML and report.json).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
@@ -184,7 +184,9 @@ pub struct Curve {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Marker {
-    /// One of `LANDMARKS`, or one of them ending in `_dorsal` for a dorsal duplicate.
+    /// One of `LANDMARKS`, or a name of the rig's own (lower-case letters, digits and `_`) that
+    /// this declares; ending in `_dorsal` for a dorsal duplicate. A feather's tip marker ends in
+    /// `_tip`, a mid-vane one in `_mid`.
     pub landmark: String,
     /// What the marker is glued to: a bone name, `body`, or `feather:<name>`.
     pub on: String,
@@ -246,7 +248,7 @@ impl Marker {
     /// Where a marker on a bone or the body rides; None for feather markers and body markers that
     /// are not the shoulder (the hip and ankle place the body, not the wing).
     pub fn placement(&self) -> Option<Placement> {
-        let l = base_landmark(&self.landmark)?;
+        let l = landmark_key(&self.landmark)?;
         if self.on == "body" {
             return (l == SHOULDER).then_some(Placement::Body);
         }
@@ -399,13 +401,13 @@ impl Rig {
             ));
         }
         for name in &c.control {
-            if name != SHOULDER_POINT && base_landmark(name).is_none() {
+            if name != SHOULDER_POINT && !self.knows(name) {
                 return Err(bad_field(
                     path,
                     "curve.control",
                     format!(
                         "unknown landmark `{name}` (known: {}, {SHOULDER_POINT})",
-                        LANDMARKS.join(", ")
+                        self.landmarks().join(", ")
                     ),
                 ));
             }
@@ -443,11 +445,11 @@ impl Rig {
         let bad = |field: &str, msg: String| {
             Error::parse(path, line, Some(&format!("markers[{i}].{field}")), msg)
         };
-        if base_landmark(&m.landmark).is_none() {
+        if landmark_key(&m.landmark).is_none() {
             return Err(bad(
                 "landmark",
                 format!(
-                    "unknown landmark `{}` (known: {})",
+                    "`{}` is not a landmark's name: lower-case letters, digits and _, from a letter (the study's: {})",
                     m.landmark,
                     LANDMARKS.join(", ")
                 ),
@@ -501,6 +503,28 @@ impl Rig {
             ));
         }
         Ok(())
+    }
+
+    /// Whether a session may map a capture point to `name`: one of the study's landmarks (every
+    /// rig knows them, so the study's sessions run on any rig) or one of this rig's markers, with
+    /// a `_dorsal` twin folded onto its ventral one.
+    pub fn knows(&self, name: &str) -> bool {
+        self.landmarks().contains(&landmark_key(name).unwrap_or(""))
+    }
+
+    /// The landmarks `knows` accepts: the study's, then the rig's own in file order.
+    pub fn landmarks(&self) -> Vec<&'static str> {
+        let mut out = LANDMARKS.to_vec();
+        for l in self
+            .markers
+            .iter()
+            .filter_map(|m| landmark_key(&m.landmark))
+        {
+            if !out.contains(&l) {
+                out.push(l);
+            }
+        }
+        out
     }
 
     /// The feather of that name, or None when the rig has none.
