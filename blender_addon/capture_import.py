@@ -10,6 +10,7 @@ import pathlib
 import re
 
 import bpy
+from bpy_extras import anim_utils
 from bpy_extras.io_utils import ImportHelper
 from mathutils import Matrix, Vector
 
@@ -23,6 +24,9 @@ OBJECT_COLOURS = {
     "marker mesh": (0.9, 0.31, 0.9, 1.0),
 }
 MOVIE_EXTENSIONS = {".mp4", ".mov", ".avi", ".mkv", ".m4v", ".webm"}
+# Slotted actions keep their F-curves per slot (Blender 4.4 and later); bpy_extras's helper for
+# reading them is there from the same versions on, and before it an action's are `Action.fcurves`.
+SLOTTED_ACTIONS = hasattr(anim_utils, "action_get_channelbag_for_slot")
 
 
 def fit_dir_for(session_path):
@@ -274,17 +278,15 @@ def wingbeat_nla(scene, arm, name, cycles):
 
 
 def fcurves_of(obj):
-    """The object's F-curves: slotted actions (Blender 4.4 and later) keep them in a channel bag."""
+    """The F-curves of the object's action. From Blender 4.4 an action keeps them per slot, in a
+    channel bag (5.0 has no `Action.fcurves`); before, on the action itself."""
     ad = obj.animation_data
     if ad is None or ad.action is None:
         return []
-    try:
-        from bpy_extras import anim_utils
-
+    if SLOTTED_ACTIONS:
         bag = anim_utils.action_get_channelbag_for_slot(ad.action, ad.action_slot)
         return list(bag.fcurves) if bag else []
-    except (ImportError, AttributeError):
-        return list(ad.action.fcurves)
+    return list(ad.action.fcurves)
 
 
 def mark_provenance(obj, runs):

@@ -1,7 +1,7 @@
-"""Compositing the rendered wing over a camera's footage (a Blender 5.0 compositor node group:
-film transparent, the render alpha-over the footage sequence, scaled to the render's size), and
-"Render overlay", which renders a frame range from one camera to files, in the UI or headless,
-and leaves every scene setting it touched as it found it."""
+"""Compositing the rendered wing over a camera's footage (film transparent, the render
+alpha-over the footage sequence, scaled to the render's size), and "Render overlay", which renders
+a frame range from one camera to files, in the UI or headless. It renders a scene of its own that
+shares the animator's objects, so no setting of the animator's scene is touched."""
 
 import contextlib
 import pathlib
@@ -10,26 +10,30 @@ import bpy
 
 from .capture_import import apply_camera_resolution
 
+# Blender 5.0 gives the compositor a node group on the scene (`compositing_node_group`); 4.2 to 4.5
+# keep a node tree inside the scene, switched on by `use_nodes`.
+COMPOSITOR_GROUP = "compositing_node_group" in bpy.types.Scene.bl_rna.properties
+# Scale's mode and fit: node properties up to 4.5, input sockets from 5.0.
+SCALE_SOCKETS = "space" not in bpy.types.CompositorNodeScale.bl_rna.properties
+# EEVEE's engine name: 4.2 to 4.5 call the new EEVEE BLENDER_EEVEE_NEXT, 5.0 BLENDER_EEVEE again.
+EEVEE = "BLENDER_EEVEE_NEXT" if bpy.app.version < (5, 0, 0) else "BLENDER_EEVEE"
+
 
 def wingfit_cameras(scene):
     return [o for o in scene.objects if o.type == "CAMERA" and "wingfit_resolution" in o.data]
 
 
-def composite_group(camera):
-    """The node group putting the render over `camera`'s footage (or passing the render through
-    when the camera has none)."""
-    name = f"wingfit over {camera.data['wingfit_camera']}"
-    tree = bpy.data.node_groups.get(name)
-    if tree is not None:
-        return tree
-    tree = bpy.data.node_groups.new(name, "CompositorNodeTree")
-    tree.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
+def overlay_nodes(tree, scene, camera, output):
+    """Adds to `tree` the nodes putting `scene`'s render over `camera`'s footage, into `output`
+    (or passing the render through when the camera has none)."""
     layers = tree.nodes.new("CompositorNodeRLayers")
-    out = tree.nodes.new("NodeGroupOutput")
+    # Named outright: a new node takes the context's scene (on 4.2 and 5.0 alike), the
+    # animator's, and the compositor would render that one too.
+    layers.scene = scene
     footage = bpy.data.images.get(camera.data.get("wingfit_footage", ""))
     if footage is None:
-        tree.links.new(layers.outputs["Image"], out.inputs[0])
-        return tree
+        tree.links.new(layers.outputs["Image"], output)
+        return
     src = tree.nodes.new("CompositorNodeImage")
     src.image = footage
     src.frame_start = 0
@@ -38,75 +42,56 @@ def composite_group(camera):
     # The footage follows the render's size, so a preview at any resolution percentage (or a
     # camera resized by hand) composites the whole frame rather than a crop of its centre.
     scale = tree.nodes.new("CompositorNodeScale")
-    scale.inputs["Type"].default_value = "Render Size"
-    scale.inputs["Frame Type"].default_value = "Stretch"
+    if SCALE_SOCKETS:
+        scale.inputs["Type"].default_value = "Render Size"
+        scale.inputs["Frame Type"].default_value = "Stretch"
+    else:
+        scale.space = "RENDER_SIZE"
+        scale.frame_method = "STRETCH"
     tree.links.new(src.outputs["Image"], scale.inputs["Image"])
     over = tree.nodes.new("CompositorNodeAlphaOver")
-    tree.links.new(scale.outputs["Image"], over.inputs["Background"])
-    tree.links.new(layers.outputs["Image"], over.inputs["Foreground"])
-    tree.links.new(over.outputs["Image"], out.inputs[0])
-    return tree
+    # Up to 4.5 its inputs are Fac, Image (behind) and Image (in front): by position.
+    background, foreground = (over.inputs["Background"], over.inputs["Foreground"]) if "Background" in over.inputs else (over.inputs[1], over.inputs[2])
+    tree.links.new(scale.outputs["Image"], background)
+    tree.links.new(layers.outputs["Image"], foreground)
+    tree.links.new(over.outputs["Image"], output)
 
 
-# Every scene setting `prepare` and `render_frames` change, as attribute paths from the scene.
-TOUCHED = (
-    "camera",
-    "frame_current",
-    "render.resolution_x",
-    "render.resolution_y",
-    "render.pixel_aspect_x",
-    "render.pixel_aspect_y",
-    "render.engine",
-    "render.film_transparent",
-    "render.filepath",
-    "render.use_compositing",
-    "render.image_settings.file_format",
-    "render.image_settings.color_mode",
-    "view_settings.view_transform",
-    "view_settings.look",
-    "display.shading.light",
-    "display.shading.color_type",
-    "compositing_node_group",
-)
-
-
-def _resolve(scene, path):
-    *parents, name = path.split(".")
-    owner = scene
-    for p in parents:
-        owner = getattr(owner, p)
-    return owner, name
-
-
-def snapshot(scene):
-    """The scene's values of `TOUCHED`, by path."""
-    return {path: getattr(*_resolve(scene, path)) for path in TOUCHED}
+def use_overlay_compositor(scene, camera):
+    """Makes `scene`'s compositor put its render over `camera`'s footage."""
+    if COMPOSITOR_GROUP:
+        tree = bpy.data.node_groups.new(f"wingfit over {camera.data['wingfit_camera']}", "CompositorNodeTree")
+        tree.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
+        overlay_nodes(tree, scene, camera, tree.nodes.new("NodeGroupOutput").inputs[0])
+        scene.compositing_node_group = tree
+    else:
+        scene.use_nodes = True
+        tree = scene.node_tree
+        tree.nodes.clear()
+        overlay_nodes(tree, scene, camera, tree.nodes.new("CompositorNodeComposite").inputs["Image"])
+    scene.render.use_compositing = True
 
 
 @contextlib.contextmanager
-def scene_kept(scene):
-    """Restores every setting of `TOUCHED` on leaving, however the block ends."""
-    before = snapshot(scene)
-    applied = scene.get("wingfit_applied_camera")
+def overlay_scene(scene):
+    """A copy of `scene` that shares its objects (and so their animation), for the overlay to set
+    up as it needs; it is removed on leaving, however the block ends, with the node group made
+    for it. The animator's scene is then as it was, settings and compositor alike."""
+    overlay = scene.copy()
+    overlay.name = f"wingfit overlay of {scene.name}"
     try:
-        yield
+        yield overlay
     finally:
-        for path, value in before.items():
-            owner, name = _resolve(scene, path)
-            if getattr(owner, name) != value:
-                setattr(owner, name, value)
-        if applied is None:
-            scene.pop("wingfit_applied_camera", None)
-        else:
-            scene["wingfit_applied_camera"] = applied
-        # The frame is put back with frame_set so that the depsgraph shows that frame again.
-        scene.frame_set(before["frame_current"])
+        group = overlay.compositing_node_group if COMPOSITOR_GROUP else None
+        bpy.data.scenes.remove(overlay)
+        if group is not None and group.users == 0:
+            bpy.data.node_groups.remove(group)
 
 
 def prepare(scene, camera, engine="BLENDER_WORKBENCH", footage=True):
     """Makes `camera` the scene's, at its own resolution (at the scene's resolution percentage),
-    with a transparent film composited over its footage; the view transform is Standard so the
-    footage keeps its colours. It changes only settings listed in `TOUCHED`."""
+    with a transparent film composited over its footage; the view transform is Standard and there
+    is no dither, so the footage keeps its values (within a grey level). For the overlay's own scene (`overlay_scene`)."""
     scene.camera = camera
     apply_camera_resolution(scene, force=True)
     scene.render.engine = engine
@@ -115,28 +100,36 @@ def prepare(scene, camera, engine="BLENDER_WORKBENCH", footage=True):
     scene.view_settings.look = "None"
     scene.render.image_settings.file_format = "PNG"
     scene.render.image_settings.color_mode = "RGBA"
+    # No dither noise on the footage: 4.2's lifted the sample's dark background by 1.7 grey
+    # levels on average, two thirds of its pixels by more than one.
+    scene.render.dither_intensity = 0.0
     if engine == "BLENDER_WORKBENCH":
         shading = scene.display.shading
         shading.light = "FLAT"
         shading.color_type = "OBJECT"
-    # Blender 5.0's compositor: a node group on the scene (the manifest requires 5.0).
-    scene.compositing_node_group = composite_group(camera) if footage else None
-    scene.render.use_compositing = footage
+    if footage:
+        use_overlay_compositor(scene, camera)
+    else:
+        scene.render.use_compositing = False
 
 
 def render_frames(scene, camera, directory, frames, engine="BLENDER_WORKBENCH", footage=True):
     """Renders `frames` from `camera` into DIRECTORY/CAMERA_00000.png at the scene's resolution
-    percentage; returns the paths. The scene's settings are as before afterwards."""
+    percentage; returns the paths. The scene itself is left untouched."""
     directory = pathlib.Path(bpy.path.abspath(str(directory)))
     directory.mkdir(parents=True, exist_ok=True)
     paths = []
-    with scene_kept(scene):
-        prepare(scene, camera, engine, footage)
+    with overlay_scene(scene) as overlay:
+        prepare(overlay, camera, engine, footage)
         for f in frames:
-            scene.frame_set(f)
+            overlay.frame_set(f)
             path = directory / f"{camera.data['wingfit_camera']}_{f:05d}.png"
-            scene.render.filepath = str(path)
-            bpy.ops.render.render(write_still=True)
+            overlay.render.filepath = str(path)
+            # The overlay scene as the context's, not through render's `scene` argument: that one
+            # renders the context scene's frame (measured on 5.0.1: every frame came out as the
+            # animator's current one).
+            with bpy.context.temp_override(scene=overlay):
+                bpy.ops.render.render(write_still=True)
             paths.append(str(path))
     return paths
 
@@ -157,7 +150,7 @@ class WINGFIT_OT_render_overlay(bpy.types.Operator):
     frame_end: bpy.props.IntProperty(name="Last frame", default=-1, description="-1: the scene's last frame")
     engine: bpy.props.EnumProperty(
         name="Engine",
-        items=[("BLENDER_WORKBENCH", "Workbench", "Fast, flat colours"), ("BLENDER_EEVEE", "EEVEE", "Lit, slower")],
+        items=[("BLENDER_WORKBENCH", "Workbench", "Fast, flat colours"), (EEVEE, "EEVEE", "Lit, slower")],
         default="BLENDER_WORKBENCH",
     )
     footage: bpy.props.BoolProperty(name="Over footage", default=True)

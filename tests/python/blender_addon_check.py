@@ -1,4 +1,4 @@
-"""Run with Blender's Python (bpy 5.0.1): install the wingfit extension from its folder, import a
+"""Run with Blender's Python (bpy, any tested line): install the wingfit extension from its folder, import a
 session with it, and report, as JSON on a line starting "ADDON ", what the tests check.
 
     python blender_addon_check.py SESSION.toml WORK_DIR FRAME [FRAME ...]
@@ -12,7 +12,7 @@ import bpy
 from blender_install import BINARY, install_addon
 
 session, work, frames = sys.argv[1], pathlib.Path(sys.argv[2]), [int(f) for f in sys.argv[3:]]
-out = {}
+out = {"blender": ".".join(map(str, bpy.app.version))}
 
 bpy.ops.wm.read_factory_settings(use_empty=True)
 addon = install_addon(work)
@@ -78,17 +78,18 @@ layers = {
 }
 renders = {}
 # The overlay leaves the scene as it was: an animator's own settings, each unlike what the
-# overlay sets, are all still there after it renders.
+# overlay sets, are all still there after it renders, and no scene or node group of its own is
+# left behind.
 comp = addon.compositing
-imported = comp.snapshot(scene)
-rear = next(c for c in cams if c.data["wingfit_camera"] == "rear")
-scene.camera = rear
-bpy.context.view_layer.update()
+# The compositor's switch: a node group on the scene from 5.0, a tree in the scene before.
+compositor = {"compositing_node_group": None} if comp.COMPOSITOR_GROUP else {"use_nodes": False, "node_tree": None}
 mine = {
+    "camera": None,
     "frame_current": 7,
     "render.resolution_x": 1000,
     "render.resolution_y": 800,
-    "render.engine": "BLENDER_EEVEE",
+    "render.pixel_aspect_x": 2.0,
+    "render.engine": comp.EEVEE,
     "render.film_transparent": False,
     "render.filepath": "//mine_",
     "render.use_compositing": False,
@@ -97,20 +98,45 @@ mine = {
     "view_settings.view_transform": "AgX",
     "display.shading.light": "STUDIO",
     "display.shading.color_type": "MATERIAL",
-    "compositing_node_group": None,
+    **compositor,
 }
+
+
+def resolve(path):
+    *parents, name = path.split(".")
+    owner = scene
+    for p in parents:
+        owner = getattr(owner, p)
+    return owner, name
+
+
+def snapshot():
+    kept = {path: str(getattr(*resolve(path))) for path in mine}
+    kept["scenes"] = str(sorted(s.name for s in bpy.data.scenes))
+    kept["node groups"] = str(sorted(g.name for g in bpy.data.node_groups))
+    kept["wingfit_applied_camera"] = str(scene.get("wingfit_applied_camera"))
+    return kept
+
+
+imported = {path: getattr(*resolve(path)) for path in mine}
+rear = next(c for c in cams if c.data["wingfit_camera"] == "rear")
+scene.camera = rear
+bpy.context.view_layer.update()
+mine["camera"] = rear
 for path, value in mine.items():
-    setattr(*comp._resolve(scene, path), value)
+    # node_tree is read-only: None already, the scene never having had its compositor on.
+    if path != "node_tree":
+        setattr(*resolve(path), value)
 scene.frame_set(7)
-before = {k: str(v) for k, v in comp.snapshot(scene).items()}
+before = snapshot()
 # The composite, as the import left the scene but for those settings.
 renders["composite"] = comp.render_frames(scene, side, work / "composite", frames, footage=True)
-after = {k: str(v) for k, v in comp.snapshot(scene).items()}
-out["scene_kept"] = {"before": before, "after": after, "touched": list(comp.TOUCHED)}
+out["scene_kept"] = {"before": before, "after": snapshot()}
 bpy.context.view_layer.update()
 out["resolution_kept_after_update"] = [scene.render.resolution_x, scene.render.resolution_y]
 for path, value in imported.items():
-    setattr(*comp._resolve(scene, path), value)
+    if path != "node_tree":
+        setattr(*resolve(path), value)
 scene.frame_set(imported["frame_current"])
 # A preview at 25%: the footage is scaled to the render, not cropped.
 scene.render.resolution_percentage = 25
