@@ -1,8 +1,8 @@
 """Compare wingfit's glb with Blender's own glTF exporter writing the same animation.
 
-Run with Blender's Python (the suite's .venv-blender):
+Run with Blender's Python (the suite's .venv-blender-5.0):
 
-    .venv-blender/bin/python bench/blender_gltf.py FIT_DIR [--fps 500]
+    .venv-blender-5.0/bin/python bench/blender_gltf.py FIT_DIR [--fps 500]
 
 It times `wingfit export FIT_DIR` (the binary at target/release/wingfit), imports that glb into
 Blender, exports it again with Blender's glTF exporter (baking the animation at the capture rate),

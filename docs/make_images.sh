@@ -2,7 +2,7 @@
 # Remakes the README's pictures from the bundled sample: the Blender add-on's composite and
 # `wingfit overlay` for the same frame of camera 1, both cropped to the bird and enlarged 3x, and
 # the HTML report's angles and wingbeat sections as headless Chromium shows them.
-# Needs what tests/run_all.sh installs (.venv, .venv-blender, tests/node, Debian's chromium).
+# Needs what tests/run_all.sh installs (.venv, .venv-blender-5.0, tests/node, Debian's chromium).
 #   bash docs/make_images.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,7 +16,7 @@ bin=target/release/wingfit
 "$bin" run examples/sample/session.toml --out "$work/report_fit" --bootstrap 200 --progress none >/dev/null
 "$bin" overlay examples/sample/session.toml --fit "$work/fit" --camera side --out "$work/ov" \
   --frames "$frame..$frame" --progress none >/dev/null
-BLENDER_USER_RESOURCES="$work/blender_user" .venv-blender/bin/python docs/render_composite.py "$work" "$frame" >/dev/null
+BLENDER_USER_RESOURCES="$work/blender_user" .venv-blender-5.0/bin/python docs/render_composite.py "$work" "$frame" >/dev/null
 .venv/bin/python - "$work" "$frame" <<'PY'
 import sys
 from PIL import Image

@@ -1,7 +1,7 @@
 """Run with Blender's Python (bpy): the add-on imports the bundled sample and renders the
 composite (the wing from camera 1 over its footage) for one frame, cropped to the bird.
 
-    BLENDER_USER_RESOURCES=TMP .venv-blender/bin/python docs/render_composite.py WORK_DIR FRAME
+    BLENDER_USER_RESOURCES=TMP .venv-blender-5.0/bin/python docs/render_composite.py WORK_DIR FRAME
 """
 
 import pathlib

@@ -32,12 +32,27 @@ apt_ensure() {
     exit 1
   fi
 }
-# Blender as a module, in its own venv, and the system libraries it links.
+# Blender as a module, one venv per Blender line the add-on is tested on (.venv-blender-LINE from
+# tests/python/requirements-blender-LINE.txt), and the system libraries it links.
 apt_ensure "Blender's system libraries are" libx11-6 libxrender1 libxfixes3 libxi6 libxkbcommon0 libxext6 libsm6 libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri
-if [[ ! -x .venv-blender/bin/python ]]; then
-  python3 -m venv .venv-blender
-fi
-.venv-blender/bin/python -m pip install --quiet --disable-pip-version-check -r tests/python/requirements-blender.txt
+# The lines install side by side: each is a download of about 400 MB that the index serves at the
+# same pace one at a time or three at once (measured on a fresh venv: one alone 2.6 min, all three
+# together 2.0 min).
+installs=()
+for requirements in tests/python/requirements-blender-*.txt; do
+  line=${requirements#tests/python/requirements-blender-}
+  venv=.venv-blender-${line%.txt}
+  (
+    if [[ ! -x $venv/bin/python ]]; then
+      python3 -m venv "$venv"
+    fi
+    "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$requirements"
+  ) &
+  installs+=("$!:$venv")
+done
+for install in "${installs[@]}"; do
+  wait "${install%%:*}" || { echo "installing ${install#*:} failed" >&2; exit 1; }
+done
 # The Khronos glTF validator and playwright-core (npm), pinned in tests/node/package.json.
 npm install --prefix tests/node --no-audit --no-fund --no-package-lock --loglevel=error
 # Debian's Chromium for the HTML report's browser test (playwright-core drives /usr/bin/chromium;

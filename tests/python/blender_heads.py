@@ -20,7 +20,7 @@ if path.endswith(".glb"):
 else:
     bpy.ops.wm.usd_import(filepath=path)
 armatures = [o for o in bpy.data.objects if o.type == "ARMATURE"]
-out = {"armatures": [a.name for a in armatures], "heads": {}}
+out = {"blender": ".".join(map(str, bpy.app.version)), "armatures": [a.name for a in armatures], "heads": {}}
 arm = armatures[0]
 for f in frames:
     scene.frame_set(f)

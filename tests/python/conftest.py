@@ -42,6 +42,25 @@ def wingfit():
     return run
 
 
+# The Blender lines the add-on is tested on (the manifest's range runs from the first to the
+# last): the LTS lines 4.2 and 4.5, and 5.0. tests/run_all.sh installs each one's bpy (Blender as a
+# Python module) from tests/python/requirements-blender-LINE.txt into .venv-blender-LINE, a venv
+# of its own: bpy bundles its own USD, which must not meet usd-core's.
+BLENDER_LINES = ("4.2", "4.5", "5.0")
+
+
+def blender_python(line):
+    """The Python of the venv holding bpy for one Blender line. A missing venv fails under CI=true
+    (run_all.sh makes every line's); elsewhere it skips with the reason."""
+    py = ROOT / f".venv-blender-{line}" / "bin" / "python"
+    if py.exists():
+        return py
+    message = f"{py} is missing (Blender {line}): tests/run_all.sh makes it"
+    if os.environ.get("CI") == "true":
+        pytest.fail(message)
+    pytest.skip(f"NOTICE: {message}")
+
+
 def data_dir(folder):
     """A folder of ../shared/data (or $WINGFIT_DATA): fails under CI=true when missing, else skips."""
     root = pathlib.Path(os.environ.get("WINGFIT_DATA", ROOT.parent / "shared" / "data"))

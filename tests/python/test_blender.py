@@ -1,5 +1,7 @@
-"""Blender (bpy 5.0.1, headless) imports wing.glb and wing.usda as one armature whose bones follow
-joints.csv."""
+"""Blender (bpy, headless) imports wing.glb and wing.usda as one armature whose bones follow
+joints.csv, and its cameras made from `wingfit cameras` project like the DLT.
+Every case runs on every Blender line of the matrix (conftest.BLENDER_LINES: 4.2 LTS, 4.5 LTS,
+5.0): the glTF and USD importers are what changes between lines."""
 
 import csv
 import json
@@ -8,30 +10,28 @@ import subprocess
 
 import pytest
 
-from conftest import BONE_HEADS, ROOT, posed_frames, read_joints
+from conftest import BLENDER_LINES, BONE_HEADS, ROOT, blender_python, posed_frames, read_joints
 from test_gltf import run_capture
-
-BLENDER_PY = ROOT / ".venv-blender" / "bin" / "python"
-
 
 @pytest.mark.parametrize("seed", [None, 2])
 @pytest.mark.parametrize("name", ["wing.glb", "wing.usda"])
-def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, seed, name):
-    if not BLENDER_PY.exists():
-        pytest.fail(f"{BLENDER_PY} is missing: tests/run_all.sh makes it")
+@pytest.mark.parametrize("line", BLENDER_LINES)
+def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, line, seed, name):
+    py = blender_python(line)
     fit = run_capture(wingfit, tmp_path, seed)
     rows = read_joints(fit / "joints.csv")
     fitted = posed_frames(rows)
     frames = fitted[:: max(1, len(fitted) // 6)]
     p = subprocess.run(
-        [str(BLENDER_PY), str(ROOT / "tests" / "python" / "blender_heads.py"), str(fit / name), "500", *map(str, frames)],
+        [str(py), str(ROOT / "tests" / "python" / "blender_heads.py"), str(fit / name), "500", *map(str, frames)],
         capture_output=True,
         text=True,
         timeout=300,
     )
     assert p.returncode == 0, p.stderr[-2000:]
-    line = next(l for l in p.stdout.splitlines() if l.startswith("HEADS "))
-    out = json.loads(line[len("HEADS ") :])
+    heads = next(l for l in p.stdout.splitlines() if l.startswith("HEADS "))
+    out = json.loads(heads[len("HEADS ") :])
+    assert out["blender"].startswith(f"{line}."), f"{py} runs Blender {out['blender']}, not {line}"
     assert len(out["armatures"]) == 1, out["armatures"]
     worst = 0.0
     for f in frames:
@@ -57,26 +57,26 @@ def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, se
                 gaps.append(min(sum((a - b) ** 2 for a, b in zip(v, m)) ** 0.5 for m in measured))
         assert len(gaps) >= 3 * 21, f"only {len(gaps)} vertices had their markers"
         gaps.sort()
-        print(f"{name} seed {seed}: marker mesh vertices from their markers, median {gaps[len(gaps) // 2] * 1000:.2f} mm, worst {gaps[-1] * 1000:.1f} mm")
+        print(f"Blender {line}, {name} seed {seed}: marker mesh vertices from their markers, median {gaps[len(gaps) // 2] * 1000:.2f} mm, worst {gaps[-1] * 1000:.1f} mm")
         assert gaps[len(gaps) // 2] < 0.003 and gaps[-1] < 0.03, f"marker mesh vertices from their markers: median {gaps[len(gaps) // 2]} m, worst {gaps[-1]} m"
 
 
-def test_blender_cameras_project_like_the_dlt(wingfit, tmp_path):
+@pytest.mark.parametrize("line", BLENDER_LINES)
+def test_blender_cameras_project_like_the_dlt(wingfit, tmp_path, line):
     """Blender cameras made from `wingfit cameras` see the starling's calibration points where the
     DLT does."""
     import numpy as np
 
     from starling_cameras import coefficients_and_points, dlt_corner_pixels, write_session
 
-    if not BLENDER_PY.exists():
-        pytest.fail(f"{BLENDER_PY} is missing: tests/run_all.sh makes it")
+    py = blender_python(line)
     cams = json.loads(wingfit("cameras", write_session(tmp_path), "--json").stdout)
     coefs, pts = coefficients_and_points()
     (tmp_path / "pts.json").write_text(json.dumps(pts.tolist()))
     for k, c in enumerate(cams):
         (tmp_path / "cam.json").write_text(json.dumps(c))
         p = subprocess.run(
-            [str(BLENDER_PY), str(ROOT / "tests" / "python" / "blender_camera_project.py"), str(tmp_path / "cam.json"), str(tmp_path / "pts.json")],
+            [str(py), str(ROOT / "tests" / "python" / "blender_camera_project.py"), str(tmp_path / "cam.json"), str(tmp_path / "pts.json")],
             capture_output=True,
             text=True,
             timeout=300,

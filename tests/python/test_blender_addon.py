@@ -1,7 +1,11 @@
-"""The Blender extension, headless in bpy 5.0.1: installed from its folder, it imports the
+"""The Blender extension, headless in bpy: installed from a zip of its folder, it imports the
 bundled sample; the rig follows joints.csv, the renders from camera 1 land where the binary
 projects, the wing agrees with `wingfit overlay`'s mask, tracks round-trip through xypts, and user
-mistakes come back as the binary's message."""
+mistakes come back as the binary's message.
+
+Every test runs on every Blender line of the matrix (conftest.BLENDER_LINES: 4.2 LTS, 4.5 LTS,
+5.0). The checks come from one Blender process per line, so a subset on the older lines would
+save almost nothing: the whole set costs about a minute a line."""
 
 import csv
 import json
@@ -13,8 +17,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import BONE_HEADS, ROOT, read_joints
-from test_blender import BLENDER_PY
+from conftest import BLENDER_LINES, BONE_HEADS, ROOT, blender_python, read_joints
 from test_gltf import validate
 from test_overlay import xypts
 
@@ -22,15 +25,41 @@ SAMPLE = ROOT / "examples" / "sample"
 FRAMES = [10, 30, 42, 70]
 
 
-@pytest.fixture(scope="module")
-def addon(tmp_path_factory):
-    if not BLENDER_PY.exists():
-        pytest.fail(f"{BLENDER_PY} is missing: tests/run_all.sh makes it")
-    work = tmp_path_factory.mktemp("addon")
+def version(text):
+    return tuple(int(k) for k in text.split("."))
+
+
+def test_the_manifest_claims_the_lines_tested():
+    """The manifest's range runs from the oldest Blender line the suite installs to the end of the
+    newest (blender_version_max is exclusive): no untested line outside it, no tested one left out."""
+    import tomllib
+
+    m = tomllib.loads((ROOT / "blender_addon" / "blender_manifest.toml").read_text())
+    oldest, newest = version(BLENDER_LINES[0]), version(BLENDER_LINES[-1])
+    assert version(m["blender_version_min"]) == (*oldest, 0), (m["blender_version_min"], BLENDER_LINES)
+    assert version(m["blender_version_max"]) == (newest[0], newest[1] + 1, 0), (m["blender_version_max"], BLENDER_LINES)
+
+
+def test_each_line_has_its_exact_bpy():
+    """run_all.sh installs one venv per requirements-blender-LINE.txt: there is one per tested line,
+    and each pins that line's bpy exactly."""
+    files = {p.stem[len("requirements-blender-") :]: p for p in (ROOT / "tests" / "python").glob("requirements-blender-*.txt")}
+    assert sorted(files) == sorted(BLENDER_LINES)
+    for line, path in files.items():
+        pins = [l.strip() for l in path.read_text().splitlines() if l.startswith("bpy")]
+        assert len(pins) == 1 and pins[0].startswith(f"bpy=={line}."), (path.name, pins)
+
+
+@pytest.fixture(scope="module", params=BLENDER_LINES)
+def addon(request, tmp_path_factory):
+    """What blender_addon_check.py reports on one Blender line, run once per line."""
+    line = request.param
+    py = blender_python(line)
+    work = tmp_path_factory.mktemp(f"addon-{line}")
     # A Blender user folder of its own, so the test installs nothing into the user's.
     env = {**os.environ, "BLENDER_USER_RESOURCES": str(work / "blender_user")}
     p = subprocess.run(
-        [str(BLENDER_PY), str(ROOT / "tests" / "python" / "blender_addon_check.py"), str(SAMPLE / "session.toml"), str(work), *map(str, FRAMES)],
+        [str(py), str(ROOT / "tests" / "python" / "blender_addon_check.py"), str(SAMPLE / "session.toml"), str(work), *map(str, FRAMES)],
         capture_output=True,
         text=True,
         timeout=600,
@@ -38,6 +67,7 @@ def addon(tmp_path_factory):
     )
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
     out = json.loads(next(l for l in p.stdout.splitlines() if l.startswith("ADDON "))[6:])
+    assert out["blender"].startswith(f"{line}."), f"{py} runs Blender {out['blender']}, not {line}"
     return work, out
 
 
@@ -145,7 +175,7 @@ def test_rendered_markers_and_bones_land_on_the_binarys_projection(addon, wingfi
                 x, y = x0 + t * (x1 - x0), y0 + t * (y1 - y0)
                 if a[int(round(y)) - 1 : int(round(y)) + 2, int(round(x)) - 1 : int(round(x)) + 2].max() == 0:
                     along_misses += 1
-    print(f"Blender render vs wingfit projection: {len(dot_errors)} dots, worst {max(dot_errors):.3f} px; bone pixels within {bone_worst:.2f} px of the projected bones")
+    print(f"Blender {out['blender']} render vs wingfit projection: {len(dot_errors)} dots, worst {max(dot_errors):.3f} px; bone pixels within {bone_worst:.2f} px of the projected bones")
     assert len(dot_errors) >= 8 and max(dot_errors) < 1.0
     # The rods are 1.0 to 1.5 mm in radius, about a pixel at the side camera's distance.
     assert bone_worst < 1.0 + 1.5, bone_worst
@@ -159,21 +189,21 @@ def test_blender_and_wingfit_agree_on_the_wing(addon, wingfit):
         blender = alpha(work / "surface" / f"side_{fr:05d}.png")
         ours = np.asarray(Image.open(work / "binary" / f"side_mask_{fr:05d}.png"), dtype=np.float64) / 255
         iou = np.minimum(blender, ours).sum() / np.maximum(blender, ours).sum()
-        print(f"frame {fr}: Blender's wing surface vs wingfit's mask, IoU {iou:.3f}")
+        print(f"Blender {out['blender']}, frame {fr}: Blender's wing surface vs wingfit's mask, IoU {iou:.3f}")
         assert iou >= 0.9, (fr, iou)
 
 
 def test_the_composite_shows_the_footage_of_the_same_frame(addon):
     """Where nothing was drawn over it and the footage changes from frame to frame, the composite
     is the footage of its own frame, not of a neighbour."""
-    work, _ = addon
+    work, out = addon
     for fr in FRAMES:
         comp = np.asarray(Image.open(work / "composite" / f"side_{fr:05d}.png").convert("L"), dtype=np.float64)
         drawn = sum(alpha(work / layer / f"side_{fr:05d}.png") for layer in ("dots", "bones", "feathers"))
         footage = [np.asarray(Image.open(SAMPLE / "footage" / "side" / f"{k:05d}.png"), dtype=np.float64) for k in (fr - 1, fr, fr + 1)]
         moving = (drawn == 0) & ((np.abs(footage[0] - footage[1]) > 8) | (np.abs(footage[2] - footage[1]) > 8))
         same = [float((np.abs(comp - f)[moving] <= 1).mean()) for f in footage]
-        print(f"frame {fr}: {moving.sum()} undrawn pixels where the footage moves; the composite matches frames f-1, f, f+1 in {same[0]:.3f}, {same[1]:.3f}, {same[2]:.3f} of them")
+        print(f"Blender {out['blender']}, frame {fr}: {moving.sum()} undrawn pixels where the footage moves; the composite matches frames f-1, f, f+1 in {same[0]:.3f}, {same[1]:.3f}, {same[2]:.3f} of them")
         assert moving.sum() > 50 and same[1] > 0.99 and max(same[0], same[2]) < 0.7, (fr, moving.sum(), same)
 
 
@@ -229,14 +259,19 @@ def test_the_take_and_each_wingbeat_are_nla_strips_with_markers(addon):
 
 
 def test_the_overlay_render_leaves_the_scene_as_it_was(addon):
-    """The animator's engine, view transform, film, camera, output path, frame, compositing and
-    image size are all theirs again after the overlay render, and the next scene update keeps
-    their image size (the camera's own size is applied only when the camera changes)."""
+    """The animator's engine, view transform, film, camera, output path, frame, compositor
+    (5.0's node group, or 4.x's tree in the scene) and image size are all theirs again after the
+    overlay render, no scene or node group of the overlay's is left, and the next scene update
+    keeps their image size (the camera's own size is applied only when the camera changes)."""
     _, out = addon
     kept = out["scene_kept"]
+    assert set(kept["before"]) == set(kept["after"])
     changed = {k: (kept["before"][k], kept["after"][k]) for k in kept["before"] if kept["before"][k] != kept["after"][k]}
     assert not changed, changed
-    assert kept["before"]["render.engine"] == "BLENDER_EEVEE" and 'Object("camera rear")' in kept["before"]["camera"]
+    # The settings were the animator's, not the overlay's: EEVEE (BLENDER_EEVEE_NEXT up to 4.5),
+    # the rear camera where the overlay renders from the side.
+    assert kept["before"]["render.engine"].startswith("BLENDER_EEVEE") and 'Object("camera rear")' in kept["before"]["camera"]
+    assert kept["before"]["render.use_compositing"] == "False"
     assert out["resolution_kept_after_update"] == [1000, 800]
 
 
@@ -256,7 +291,7 @@ def test_a_preview_at_a_quarter_size_scales_the_footage(addon):
     background = np.median(b)
     shown = (a > background + 8) | (b > background + 8)
     diff = np.abs(a - b)[shown]
-    print(f"25% preview against the full composite shrunk: {shown.sum()} pixels show the bird or the wing, mean difference {diff.mean():.2f} grey levels")
+    print(f"Blender {out['blender']}: 25% preview against the full composite shrunk: {shown.sum()} pixels show the bird or the wing, mean difference {diff.mean():.2f} grey levels")
     assert shown.sum() > 100 and diff.mean() < 40, (shown.sum(), diff.mean())
 
 
