@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use wingfit_core::formats::PointsFile;
-use wingfit_export::interchange::clip::ClipOptions;
+use wingfit_export::interchange::clip::{ClipOptions, Interpolation};
 use wingfit_export::interchange::{bvh, gltf, mocap, usd};
 use wingfit_export::scene::fitdir::FitDir;
 use wingfit_export::scene::skeleton;
@@ -31,6 +31,14 @@ pub enum Format {
     C3d,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum InterpolationArg {
+    /// glTF LINEAR: lerp and slerp between keys.
+    Linear,
+    /// glTF CUBICSPLINE (Hermite) where it is smaller than LINEAR.
+    Cubic,
+}
+
 #[derive(clap::Args)]
 pub struct Args {
     /// A fit directory written by `wingfit run`.
@@ -43,10 +51,19 @@ pub struct Args {
     /// Resample the animation at this rate (frames per second); default: the capture's.
     #[arg(long)]
     fps: Option<f64>,
-    /// Keyframe reduction: drop keys while the played-back pose stays within this many
-    /// millimetres (positions) and degrees (rotations) of every full-rate sample.
+    /// Keyframe reduction: the fewest keys per channel (fitted, not just picked) whose played-back
+    /// curve stays within this many millimetres (positions) and degrees (rotations) of every
+    /// full-rate sample, for each joint (relative to its parent); reduced LINEAR rotation keys
+    /// are stored as normalized 16-bit integers. The measured markers keep every sample.
     #[arg(long, value_name = "MM_AND_DEG")]
     max_error: Option<f64>,
+    /// How reduced keys are played: `linear` (glTF LINEAR, which every importer plays as
+    /// written), or `cubic` (CUBICSPLINE keys with fitted tangents, on the channels where they take
+    /// fewer bytes). Blender 5.0's glTF importer drops CUBICSPLINE tangents (its bones then stray
+    /// up to 15 mm from the fit on a 500 fps wingbeat), so `cubic` is for players that follow the
+    /// spec. Needs --max-error.
+    #[arg(long, value_enum, default_value = "linear")]
+    interpolation: InterpolationArg,
     /// Export one seamless, looping wingbeat (the Nth full cycle of report.json, from 1).
     #[arg(long, value_name = "CYCLE", num_args = 0..=1, default_missing_value = "1")]
     r#loop: Option<usize>,
@@ -118,6 +135,9 @@ fn clip_options(a: &Args, fit: &FitDir) -> Result<ClipOptions> {
     {
         bail!("--max-error must be a positive number of millimetres and degrees");
     }
+    if a.interpolation == InterpolationArg::Cubic && a.max_error.is_none() {
+        bail!("--interpolation cubic applies to reduced keys: give --max-error too");
+    }
     let looping = match a.r#loop {
         None => None,
         Some(n) => {
@@ -155,6 +175,10 @@ fn clip_options(a: &Args, fit: &FitDir) -> Result<ClipOptions> {
         fps: a.fps,
         time_scale: a.time_scale,
         max_error: a.max_error,
+        interpolation: match a.interpolation {
+            InterpolationArg::Linear => Interpolation::Linear,
+            InterpolationArg::Cubic => Interpolation::Cubic,
+        },
         looping,
         clip_only: a.clip_only,
         in_place: a.in_place,
@@ -167,13 +191,14 @@ pub fn run(a: Args) -> Result<()> {
     if !matches!(a.format, Format::Glb | Format::Gltf)
         && (opts.fps.is_some()
             || opts.max_error.is_some()
+            || a.interpolation != InterpolationArg::Linear
             || opts.looping.is_some()
             || opts.time_scale.is_some()
             || opts.clip_only
             || opts.in_place)
     {
         bail!(
-            "--fps, --max-error, --loop, --time-scale, --clip-only and --in-place apply to glb and gltf exports"
+            "--fps, --max-error, --interpolation, --loop, --time-scale, --clip-only and --in-place apply to glb and gltf exports"
         );
     }
     let (bytes, left_out) = match points_file(a.format) {

@@ -9,7 +9,7 @@ import subprocess
 import pytest
 
 from conftest import BONE_HEADS, ROOT, posed_frames, read_joints
-from test_gltf import run_capture
+from test_gltf import joint_heads, read_glb, run_capture
 
 BLENDER_PY = ROOT / ".venv-blender" / "bin" / "python"
 
@@ -86,3 +86,36 @@ def test_blender_cameras_project_like_the_dlt(wingfit, tmp_path):
         h = c["image_size"][1]
         worst = max(float(np.hypot(u - uc, v - vc)) for x, (u, v) in zip(pts, got) for uc, vc in [dlt_corner_pixels(coefs[:, k], x, h)])
         assert worst < 0.05, f"camera {k + 1}: Blender camera {worst} px from the DLT"
+
+
+def test_blender_plays_reduced_keys_as_the_spec_does(wingfit, tmp_path):
+    """--max-error stores the reduced rotation keys as normalized 16-bit integers; Blender's importer
+    must decode them (c / 32767) and play the keys left as the glTF spec does."""
+    if not BLENDER_PY.exists():
+        pytest.fail(f"{BLENDER_PY} is missing: tests/run_all.sh makes it")
+    fit = run_capture(wingfit, tmp_path, None)
+    glb = tmp_path / "reduced.glb"
+    wingfit("export", fit, "--out", glb, "--max-error", 0.5)
+    doc, binary = read_glb(glb)
+    assert any(a.get("normalized") and a["componentType"] == 5122 for a in doc["accessors"])
+    frames = posed_frames(read_joints(fit / "joints.csv"))
+    p = subprocess.run(
+        [str(BLENDER_PY), str(ROOT / "tests" / "python" / "blender_bones.py"), str(glb), "500", str(frames[0]), str(frames[-1])],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
+    line = next(l for l in p.stdout.splitlines() if l.startswith("BONES "))
+    bones = json.loads(line[len("BONES ") :])
+    worst = 0.0
+    for f in frames:
+        for name, (x, y, z) in joint_heads(doc, binary, f / 500).items():
+            # Blender turns glTF's Y up into its Z up: (x, y, z) -> (x, -z, y).
+            head = (x, -z, y)
+            worst = max(worst, max(abs(bones[str(f)][name][0][k] - head[k]) for k in range(3)))
+    print(f"reduced glb in Blender: bone heads {worst * 1e3:.4f} mm from the spec's playback")
+    # Blender interpolates a quaternion's components and normalises (nlerp) where the spec slerps:
+    # 0.043 mm at most on the sample (the same check on the full-rate glb: 0.0001 mm). Keys read as
+    # integers rather than c / 32767 would be centimetres off.
+    assert worst < 1e-4, f"bone heads off by {worst * 1e3} mm"

@@ -36,9 +36,12 @@ def accessor(doc, binary, i):
     a = doc["accessors"][i]
     view = doc["bufferViews"][a["bufferView"]]
     width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[a["type"]]
-    dtype = {5126: np.float32, 5123: np.uint16}[a["componentType"]]
+    dtype = {5126: np.float32, 5123: np.uint16, 5122: np.int16}[a["componentType"]]
     start = view.get("byteOffset", 0) + a.get("byteOffset", 0)
     arr = np.frombuffer(binary, dtype=dtype, count=a["count"] * width, offset=start)
+    if a.get("normalized"):
+        # Reduced LINEAR rotation keys are normalized shorts: glTF reads max(c / 32767, -1).
+        arr = np.maximum(arr.astype(np.float64) / 32767.0, -1.0)
     return arr.reshape(a["count"], width) if width > 1 else arr
 
 
@@ -62,6 +65,9 @@ def play(times, values, t, rotation):
     s = float(np.clip((t - times[i - 1]) / (times[i] - times[i - 1]), 0.0, 1.0))
     if not rotation:
         return a + (b - a) * s
+    # Normalized 16-bit keys decode unit only to 1/32767: slerp the unit quaternions they stand
+    # for (a dot product of two nearby keys a little over 1 would otherwise read as no turn).
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
     if np.dot(a, b) < 0:
         b = -b
     theta = np.arccos(np.clip(np.dot(a, b), -1.0, 1.0))

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from test_gltf import ROOT, accessor, play, read_glb, validate
+from test_gltf import RIG, ROOT, accessor, play, read_glb, validate
 
 SESSION = ROOT / "examples" / "sample" / "session.toml"
 
@@ -27,7 +27,10 @@ def test_keyframe_reduction_stays_within_its_bound(wingfit, tmp_path):
     wingfit("export", fit, "--out", reduced, "--max-error", 0.5)
     # The same options apply to the JSON form.
     wingfit("export", fit, "--format", "gltf", "--out", tmp_path / "reduced.gltf", "--max-error", 0.5)
-    for f in (full, reduced, tmp_path / "reduced.gltf"):
+    # CUBICSPLINE keys (their bound is checked in tests/keyframe_reduction.rs) are valid glTF too.
+    cubic = tmp_path / "cubic.glb"
+    wingfit("export", fit, "--out", cubic, "--max-error", 0.5, "--interpolation", "cubic")
+    for f in (full, reduced, tmp_path / "reduced.gltf", cubic):
         issues = validate(f)["issues"]
         assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
     _, a = channels(full)
@@ -46,13 +49,30 @@ def test_keyframe_reduction_stays_within_its_bound(wingfit, tmp_path):
             worst[key[1]] = max(worst[key[1]], err)
     # f32 storage adds a few micro-units to the bound.
     assert worst["translation"] <= 0.5 + 1e-3 and worst["rotation"] <= 0.5 + 1e-2, worst
-    # The issue asks for 3x. The full-rate file already keeps one key for channels that never
-    # change; a 13 Hz wingbeat at 500 fps, whose humerus needs a key about every second frame at
-    # 0.5 degrees, and measured marker channels kept whole, leave about 1.13x on the sample
-    # (1.19x when lsq's smoothness term was tuned at 13 Hz and held the angles stiffer).
+    # The whole file: most of the sample's 100 frames are meshes, binds and the measured markers
+    # (kept whole); the 3x of the skeleton's animation data on a 2,000-frame take is
+    # tests/keyframe_reduction.rs's.
     ratio = full.stat().st_size / reduced.stat().st_size
     print(f"keyframe reduction: {full.stat().st_size} -> {reduced.stat().st_size} bytes ({ratio:.2f}x)")
     assert ratio > 1.1
+
+
+def test_reduced_keys_of_a_long_take_are_valid_gltf(wingfit, tmp_path):
+    """On a 2,000-frame take (the one tests/keyframe_reduction.rs measures) the reduced glb holds
+    16-bit rotation keys and, with --interpolation cubic, CUBICSPLINE samplers: the Khronos
+    validator accepts both without an error or a warning."""
+    take, fit = tmp_path / "take", tmp_path / "fit"
+    wingfit("synth", "--rig", RIG, "--generator", "independent", "--wind-tunnel", "--frames", 2000, "--no-footage", "--out", take)
+    wingfit("run", take / "session.toml", "--out", fit)
+    for name, extra, wanted in (("linear.glb", (), "LINEAR"), ("cubic.glb", ("--interpolation", "cubic"), "CUBICSPLINE")):
+        glb = tmp_path / name
+        wingfit("export", fit, "--out", glb, "--max-error", 0.5, *extra)
+        issues = validate(glb)["issues"]
+        assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
+        doc, _ = read_glb(glb)
+        kinds = {s["interpolation"] for s in doc["animations"][0]["samplers"]}
+        assert wanted in kinds, (name, kinds)
+        assert any(a.get("normalized") and a["componentType"] == 5122 for a in doc["accessors"]), name
 
 
 def test_resampling_and_a_seamless_loop(wingfit, tmp_path):
@@ -76,10 +96,22 @@ def test_resampling_and_a_seamless_loop(wingfit, tmp_path):
             continue  # markers are data; a one-key channel holds still, and loops trivially
         assert abs(t[0]) < 1e-6 and abs(t[-1] - (end - start) / 500) < 1e-6
         assert np.allclose(v[0], v[-1], atol=1e-6), (name, path)
+
+    # Reduced, the loop still closes exactly: its first and last keys are held at its samples.
+    reduced = tmp_path / "loop-reduced.glb"
+    wingfit("export", fit, "--out", reduced, "--loop", "--max-error", 0.5)
+    issues = validate(reduced)["issues"]
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
+    _, red = channels(reduced)
+    for (name, path), (t, v) in red.items():
+        if name.startswith("marker ") or len(t) == 1:
+            continue
+        assert abs(t[0]) < 1e-6 and abs(t[-1] - (end - start) / 500) < 1e-6
+        assert np.array_equal(v[0], v[-1]), (name, path, v[0], v[-1])
     # Every rotation key in the hemisphere of the one before, in the take and in the loop: an
     # importer that interpolates quaternion components (Blender's f-curves) would otherwise swing
     # the bone through every orientation between q and -q.
-    for f in (fit / "wing.glb", loop):
+    for f in (fit / "wing.glb", loop, reduced):
         for (name, path), (t, v) in channels(f)[1].items():
             if path == "rotation" and len(t) > 1:
                 v = np.asarray(v)

@@ -4,9 +4,9 @@
 //!
 //! - `fps`: resample the fitted frames at another rate (linear in position, spherical in rotation,
 //!   as glTF's LINEAR interpolation plays them back).
-//! - `max_error`: drop keys of the skeleton while the curve a player interpolates between the
-//!   remaining keys stays within the bound of every full-rate sample: millimetres for positions,
-//!   degrees for rotations. Marker channels are measured data and keep every sample.
+//! - `max_error`: the fewest keys per skeleton channel whose curve, as a player interpolates it,
+//!   stays within the bound of every full-rate sample: millimetres for positions, degrees for
+//!   rotations (`reduce`). Marker channels are measured data and keep every sample.
 //! - `looping`: one wingbeat, start to end, with the drift between its first and last pose spread
 //!   linearly over the cycle so that the last key equals the first.
 //!
@@ -14,9 +14,11 @@
 //! it, and it imports nothing of `raster`.
 
 use glam::DQuat;
-use nalgebra::{Quaternion, UnitQuaternion};
+use nalgebra::{Quaternion, UnitQuaternion, Vector4};
 use wingfit_core::V3;
 
+use crate::interchange::reduce;
+pub use crate::interchange::reduce::Interpolation;
 use crate::scene::skeleton::{ROOT, Skeleton};
 
 /// What to export of a take: its key rate, speed, keyframe reduction, one looping wingbeat, and
@@ -31,6 +33,8 @@ pub struct ClipOptions {
     /// Keyframe reduction's bound: millimetres for positions and degrees for rotations, against
     /// every full-rate sample. None keeps every key.
     pub max_error: Option<f64>,
+    /// How reduced channels are played between keys: LINEAR, or CUBICSPLINE where it is smaller.
+    pub interpolation: Interpolation,
     /// (first frame, last frame) of the wingbeat to loop, capture frames, both included; the
     /// clip's time 0 is the first.
     pub looping: Option<(usize, usize)>,
@@ -69,6 +73,31 @@ pub struct Channel {
     pub times: Vec<f64>,
     /// The values at `times`, as many.
     pub values: Values,
+    /// CUBICSPLINE in- and out-tangents per key, as many; None: LINEAR.
+    pub tangents: Option<Tangents>,
+    /// Rotation keys to be stored as normalized 16-bit integers: their values are already on
+    /// that grid (keyframe reduction checked its bound on them).
+    pub short: bool,
+}
+
+/// A cubic channel's tangents, per second of the clip's time (a player multiplies them by the
+/// key interval); the first in-tangent and the last out-tangent are unused.
+#[derive(Debug, Clone)]
+pub enum Tangents {
+    /// Metres per second.
+    Translation {
+        /// Each key's in-tangent.
+        ins: Vec<V3>,
+        /// Each key's out-tangent.
+        outs: Vec<V3>,
+    },
+    /// Quaternion components (x, y, z, w) per second.
+    Rotation {
+        /// Each key's in-tangent.
+        ins: Vec<Vector4<f64>>,
+        /// Each key's out-tangent.
+        outs: Vec<Vector4<f64>>,
+    },
 }
 
 /// What a channel animates.
@@ -111,49 +140,6 @@ fn sample(times: &[f64], v: &Values, t: f64) -> Values {
     }
 }
 
-/// The error of key k of `v` if it were interpolated between keys a and b.
-fn error(times: &[f64], v: &Values, a: usize, b: usize, k: usize) -> f64 {
-    let s = (times[k] - times[a]) / (times[b] - times[a]);
-    match v {
-        Values::Translation(p) => (p[a] + (p[b] - p[a]) * s - p[k]).norm() * 1e3,
-        Values::Rotation(q) => slerp(&q[a], &q[b], s).angle_to(&q[k]).to_degrees(),
-    }
-}
-
-/// Keys to keep so that every dropped one is within `tol` of the interpolation (Douglas-Peucker).
-/// A channel that never leaves `tol` of its first value keeps one key: a sampler holds it.
-fn reduce(times: &[f64], v: &Values, tol: f64) -> Vec<usize> {
-    let n = times.len();
-    if n <= 2 {
-        return (0..n).collect();
-    }
-    let constant = match v {
-        Values::Translation(p) => p.iter().all(|x| (x - p[0]).norm() * 1e3 <= tol),
-        Values::Rotation(q) => q.iter().all(|x| x.angle_to(&q[0]).to_degrees() <= tol),
-    };
-    if constant {
-        return vec![0];
-    }
-    let mut keep = vec![false; n];
-    keep[0] = true;
-    keep[n - 1] = true;
-    let mut stack = vec![(0, n - 1)];
-    while let Some((a, b)) = stack.pop() {
-        if b <= a + 1 {
-            continue;
-        }
-        let (k, e) = (a + 1..b)
-            .map(|k| (k, error(times, v, a, b, k)))
-            .fold((a, -1.0), |m, x| if x.1 > m.1 { x } else { m });
-        if e > tol {
-            keep[k] = true;
-            stack.push((a, k));
-            stack.push((k, b));
-        }
-    }
-    (0..n).filter(|&i| keep[i]).collect()
-}
-
 /// Builds the clip's channels from the skeleton's fitted frames and the markers: per joint a
 /// translation and a rotation channel (relative to its parent), then one translation channel per
 /// marker that is present in the clip. `markers` are tracks over the take's frames in the
@@ -186,6 +172,8 @@ pub fn channels(
             target: Target::Marker(m),
             times: present.iter().map(|&f| f as f64 / fps - t0).collect(),
             values: Values::Translation(present.iter().filter_map(|&f| track[f]).collect()),
+            tangents: None,
+            short: false,
         });
     }
     if opts.in_place {
@@ -223,13 +211,14 @@ pub fn channels(
     }
     if let Some(tol) = opts.max_error {
         // Markers are measured data: they keep every sample; only the fitted skeleton is reduced.
+        // (Reduced within 0.5 mm, the markers of a 2,000-frame take, reconstructed from points
+        // digitised with 0.5 px of noise, kept 71% of their keys and, with their own key times
+        // instead of the take's shared ones, were 5% smaller: not worth a measured sample.)
         for c in out
             .iter_mut()
             .filter(|c| matches!(c.target, Target::Joint(_)))
         {
-            let keep = reduce(&c.times, &c.values, tol);
-            c.values = c.values.pick(&keep);
-            c.times = keep.iter().map(|&i| c.times[i]).collect();
+            reduce::reduce(c, tol, opts.interpolation);
         }
     }
     out
@@ -294,11 +283,15 @@ fn joint_channels(sk: &Skeleton, j: usize, frames: &[usize], times: &[f64]) -> [
             target: Target::Joint(j),
             times: times.to_vec(),
             values: Values::Translation(locals.iter().map(|l| l.translation.vector).collect()),
+            tangents: None,
+            short: false,
         },
         Channel {
             target: Target::Joint(j),
             times: times.to_vec(),
             values: Values::Rotation(rotations),
+            tangents: None,
+            short: false,
         },
     ]
 }
@@ -373,58 +366,4 @@ fn resample(c: &mut Channel, rate: f64, looping: bool) {
     };
     c.times = times;
     c.values = values;
-}
-
-/// The largest error of `reduced` against `full` at the full channel's times: millimetres or
-/// degrees. For tests and reports.
-pub fn max_deviation(full: &Channel, reduced: &Channel) -> f64 {
-    full.times
-        .iter()
-        .enumerate()
-        .map(
-            |(k, &t)| match (sample(&reduced.times, &reduced.values, t), &full.values) {
-                (Values::Translation(v), Values::Translation(p)) => (v[0] - p[k]).norm() * 1e3,
-                (Values::Rotation(v), Values::Rotation(q)) => v[0].angle_to(&q[k]).to_degrees(),
-                _ => f64::INFINITY,
-            },
-        )
-        .fold(0.0, f64::max)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn reduction_keeps_the_bound_and_drops_straight_runs() {
-        let times: Vec<f64> = (0..200).map(|i| i as f64 / 500.0).collect();
-        let p: Vec<V3> = times
-            .iter()
-            .map(|t| V3::new(0.02 * (80.0 * t).sin(), 0.3 * t, 0.0))
-            .collect();
-        let q: Vec<UnitQuaternion<f64>> = times
-            .iter()
-            .map(|t| UnitQuaternion::from_euler_angles((50.0 * t).sin(), 0.3 * t, 0.0))
-            .collect();
-        for values in [Values::Translation(p), Values::Rotation(q)] {
-            let full = Channel {
-                target: Target::Joint(0),
-                times: times.clone(),
-                values,
-            };
-            let keep = reduce(&full.times, &full.values, 0.5);
-            let reduced = Channel {
-                target: full.target,
-                times: keep.iter().map(|&i| times[i]).collect(),
-                values: full.values.pick(&keep),
-            };
-            assert!(max_deviation(&full, &reduced) <= 0.5 + 1e-9);
-            assert!(
-                keep.len() * 2 < times.len(),
-                "kept {} of {}",
-                keep.len(),
-                times.len()
-            );
-        }
-    }
 }

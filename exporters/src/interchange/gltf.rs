@@ -469,8 +469,9 @@ fn provenance_runs(
     runs
 }
 
-/// The animation of the joints and the marker empties, one LINEAR sampler per channel of the
-/// clip; channels that share key times share one input accessor.
+/// The animation of the joints and the marker empties, one sampler per channel of the clip
+/// (LINEAR, or CUBICSPLINE where keyframe reduction chose it); channels that share key times
+/// share one input accessor.
 fn animation(
     b: &mut Builder,
     fit: &FitDir,
@@ -502,12 +503,16 @@ fn animation(
                 None => continue,
             },
         };
-        let (path, output) = channel_output(b, &c.values);
+        let (path, output) = channel_output(b, &c);
+        let interpolation = match c.tangents {
+            Some(_) => json::animation::Interpolation::CubicSpline,
+            None => json::animation::Interpolation::Linear,
+        };
         samplers.push(json::animation::Sampler {
             extensions: None,
             extras: Default::default(),
             input,
-            interpolation: Valid(json::animation::Interpolation::Linear),
+            interpolation: Valid(interpolation),
             output,
         });
         channels.push(json::animation::Channel {
@@ -536,28 +541,72 @@ fn animation(
     }
 }
 
-/// A channel's values as a sampler's output accessor, and the property they animate.
+/// A channel's values as a sampler's output accessor, and the property they animate. With
+/// tangents (CUBICSPLINE) each key is its in-tangent, value and out-tangent, as glTF lays them out.
 fn channel_output(
     b: &mut Builder,
-    values: &clip::Values,
+    c: &clip::Channel,
 ) -> (json::animation::Property, Index<Accessor>) {
     use json::accessor::Type as T;
-    match values {
-        clip::Values::Translation(v) => {
-            let data: Vec<f32> = v.iter().flat_map(|p| f3(*p)).collect();
+    match (&c.values, c.tangents.as_ref()) {
+        (clip::Values::Rotation(q), None) if c.short => {
+            // Normalized shorts (glTF allows them for rotations): keyframe reduction put the
+            // keys on their grid and checked its bound there.
+            let data: Vec<i16> = q
+                .iter()
+                .flat_map(|q| {
+                    let v = q.coords;
+                    [v.x, v.y, v.z, v.w].map(crate::interchange::reduce::to_i16)
+                })
+                .collect();
+            let r = b.bin.push(&data, i16::to_le_bytes);
+            let view = b.view(r, None);
+            let a = b.accessor(
+                view,
+                q.len(),
+                json::accessor::ComponentType::I16,
+                T::Vec4,
+                None,
+                None,
+                "",
+            );
+            if let Some(acc) = b.root.accessors.get_mut(a.value()) {
+                acc.normalized = true;
+            }
+            (json::animation::Property::Rotation, a)
+        }
+        (clip::Values::Translation(v), t) => {
+            let data: Vec<f32> = match t {
+                Some(clip::Tangents::Translation { ins, outs }) => (0..v.len())
+                    .flat_map(|k| [f3(ins[k]), f3(v[k]), f3(outs[k])])
+                    .flatten()
+                    .collect(),
+                _ => v.iter().flat_map(|p| f3(*p)).collect(),
+            };
             (
                 json::animation::Property::Translation,
                 b.floats(&data, T::Vec3, None, false, ""),
             )
         }
-        clip::Values::Rotation(q) => {
-            let data: Vec<f32> = q.iter().flat_map(quat).collect();
+        (clip::Values::Rotation(q), t) => {
+            let data: Vec<f32> = match t {
+                Some(clip::Tangents::Rotation { ins, outs }) => (0..q.len())
+                    .flat_map(|k| [f4(&ins[k]), quat(&q[k]), f4(&outs[k])])
+                    .flatten()
+                    .collect(),
+                _ => q.iter().flat_map(quat).collect(),
+            };
             (
                 json::animation::Property::Rotation,
                 b.floats(&data, T::Vec4, None, false, ""),
             )
         }
     }
+}
+
+/// A rotation's tangent (quaternion components per second) in f32.
+fn f4(v: &nalgebra::Vector4<f64>) -> [f32; 4] {
+    [v.x as f32, v.y as f32, v.z as f32, v.w as f32]
 }
 
 /// The session's calibrated cameras and their nodes (none for a clip of the wing only). glTF's
@@ -618,7 +667,7 @@ fn scene_extras(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> json::Extras
         "side": crate::scene::fitdir::side_name(fit.side),
         "solver": fit.solver,
         "fps": fit.fps,
-        "clip": { "fps": opts.fps, "time_scale": opts.time_scale.unwrap_or(1.0), "clip_only": opts.clip_only, "in_place": opts.in_place, "max_error_mm_deg": opts.max_error, "loop_frames": opts.looping },
+        "clip": { "fps": opts.fps, "time_scale": opts.time_scale.unwrap_or(1.0), "clip_only": opts.clip_only, "in_place": opts.in_place, "max_error_mm_deg": opts.max_error, "interpolation": match opts.interpolation { clip::Interpolation::Linear => "linear", clip::Interpolation::Cubic => "cubic" }, "loop_frames": opts.looping },
         "fitted": fitted_flags,
         "joint_status": joint_status,
     }))

@@ -8,4 +8,5 @@ pub mod bvh;
 pub mod clip;
 pub mod gltf;
 pub mod mocap;
+pub mod reduce;
 pub mod usd;
