@@ -264,38 +264,51 @@ fn the_bands_cover_the_study_birds_true_angles() {
     }
 }
 
-#[test]
-fn the_bands_cover_the_independent_birds_true_angles() {
-    let rig = Rig::load(&rig_path()).unwrap();
+/// Independent birds of seeds 1-3 flown on the rig at `rig` and bootstrapped on it: each bird's
+/// per-angle figures, checked for frames and failed draws, and the birds pooled (printed).
+fn independent_birds(rig: &Path, label: &str) -> (Vec<[Figures; 4]>, [(f64, f64); 4]) {
+    let loaded = Rig::load(rig).unwrap();
     let mut all = Vec::new();
     for seed in 1..=3 {
         let bird = independent::fly(
-            &rig,
+            &loaded,
             &IndependentOptions {
                 seed,
                 ..Default::default()
             },
         );
-        let name = format!("independent bird, seed {seed}");
-        let (u, f) = measure(&name, &bird.bird, Noise::Residual);
+        let name = format!("{label}, seed {seed}");
+        let (u, f) = measure_on(rig, &name, &bird.bird, Noise::Residual);
         assert!(u.failed_draws <= DRAWS / 20, "{name}: {}", u.failed_draws);
         for (k, f) in f.iter().enumerate() {
-            assert!(f.frames >= 100, "{}: {f:?}", NAMES[k]);
-            // Measured 82-100% per bird and angle. The draws doubt each marker's offset by the
-            // rig's 1 mm, where this bird's are 1-5 mm off their joints in random directions,
-            // and a manus marker anywhere on the distal manus is not drawn at all.
-            assert!(f.coverage() >= 0.75, "{name} {}: {f:?}", NAMES[k]);
+            assert!(f.frames >= 100, "{name} {}: {f:?}", NAMES[k]);
         }
         all.push(f);
     }
     let r = pooled(&all);
     for k in 0..4 {
         println!(
-            "independent birds pooled, {:<24} coverage {:5.1}%, median width/RMS {:4.2}",
+            "{label}s pooled, {:<24} coverage {:5.1}%, median width/RMS {:4.2}",
             NAMES[k],
             100.0 * r[k].0,
             r[k].1
         );
+    }
+    (all, r)
+}
+
+#[test]
+fn the_bands_cover_the_independent_birds_true_angles() {
+    let (birds, r) = independent_birds(&rig_path(), "independent bird");
+    for (bird, f) in birds.iter().enumerate() {
+        for (k, f) in f.iter().enumerate() {
+            // Measured 82-100% per bird and angle. The draws doubt each marker's offset by the
+            // rig's 1 mm, where this bird's are 1-5 mm off their joints in random directions,
+            // and a manus marker anywhere on the distal manus is not drawn at all.
+            assert!(f.coverage() >= 0.75, "bird {bird} {}: {f:?}", NAMES[k]);
+        }
+    }
+    for k in 0..4 {
         // Measured: 88.4% (elevation), 96.4%, 92.0%, 98.0%; widths 3.4, 6.0, 4.1, 2.7x.
         assert!(r[k].0 >= 0.85, "{}: {:?}", NAMES[k], r[k]);
     }
@@ -334,32 +347,14 @@ fn the_bands_cover_the_independent_birds_when_the_rig_states_their_offsets() {
     // independent bird is covered as the study bird is.
     let dir = tempfile::tempdir().unwrap();
     let rig = rig_stating_the_independent_offsets(dir.path());
-    let mut all = Vec::new();
-    for seed in 1..=3 {
-        let bird = independent::fly(
-            &Rig::load(&rig).unwrap(),
-            &IndependentOptions {
-                seed,
-                ..Default::default()
-            },
-        );
-        let name = format!("independent bird on a rig stating its offsets, seed {seed}");
-        let (u, f) = measure_on(&rig, &name, &bird.bird, Noise::Residual);
-        assert!(u.failed_draws <= DRAWS / 20, "{name}: {}", u.failed_draws);
+    let (birds, r) = independent_birds(&rig, "independent bird on a rig stating its offsets");
+    for (bird, f) in birds.iter().enumerate() {
         for (k, f) in f.iter().enumerate() {
             // Measured 89.3-100% per bird and angle (on the default rig 82-100%).
-            assert!(f.coverage() >= 0.85, "{name} {}: {f:?}", NAMES[k]);
+            assert!(f.coverage() >= 0.85, "bird {bird} {}: {f:?}", NAMES[k]);
         }
-        all.push(f);
     }
-    let r = pooled(&all);
     for k in 0..4 {
-        println!(
-            "independent birds on a rig stating their offsets, pooled, {:<24} coverage {:5.1}%, median width/RMS {:4.2}",
-            NAMES[k],
-            100.0 * r[k].0,
-            r[k].1
-        );
         // Measured: 94.0% (elevation), 97.6%, 96.7%, 99.3% (on the default rig 88.4, 96.4,
         // 92.0, 98.0%); widths 3.2, 4.1, 4.3 and 5.0x the RMS error (3.9x for a Gaussian's 95%).
         assert!(r[k].0 >= 0.9, "{}: {:?}", NAMES[k], r[k]);

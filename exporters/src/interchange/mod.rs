@@ -5,6 +5,7 @@
 //! bytes or text for the binary to write.
 
 pub mod bvh;
+pub mod channel;
 pub mod clip;
 pub mod gltf;
 pub mod mocap;

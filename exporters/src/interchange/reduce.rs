@@ -17,7 +17,7 @@ use glam::DQuat;
 use nalgebra::{Quaternion, UnitQuaternion, Vector4};
 use wingfit_core::V3;
 
-use crate::interchange::clip::{Channel, Tangents, Values};
+use crate::interchange::channel::{Channel, Tangents, Values};
 
 /// How a reduced channel is played between its keys.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -551,7 +551,7 @@ fn values(kind: &Values, rows: &[Row]) -> Values {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::interchange::clip::Target;
+    use crate::interchange::channel::Target;
 
     /// What a player plays of channel c at t: lerp / slerp, or the Hermite curve (normalised for
     /// a rotation), written apart from `Samples::play`.
