@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
-bin=$PWD/target/release/wingfit
+bin=${CARGO_TARGET_DIR:-$PWD/target}/release/wingfit
 venv=bench/.venv
 if [[ ! -x $venv/bin/python ]] || ! "$venv/bin/python" -c 'import pandas, csaps, numpy' 2>/dev/null; then
   python3 -m venv "$venv"

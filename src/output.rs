@@ -22,9 +22,27 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use wingfit_core::formats::manifest::{Entry, FIT_MANIFEST, Manifest};
+use std::io::Write as _;
+
+use wingfit_core::formats::manifest::{Entry, FIT_MANIFEST, Hashing, Manifest};
 
 use crate::claim::{self, Claim, Journal, folder_of, temp_name};
+
+/// What an output is rendered into: its file, buffered, hashed on the way.
+pub type Sink = Hashing<std::io::BufWriter<std::fs::File>>;
+
+/// Writes `file` as `f` renders it, flushed, and gives its manifest entry under `name`.
+fn stream(
+    file: std::fs::File,
+    name: &str,
+    f: impl FnOnce(&mut Sink) -> std::io::Result<()>,
+) -> std::io::Result<Entry> {
+    let mut w = Hashing::new(std::io::BufWriter::with_capacity(1 << 20, file));
+    f(&mut w)?;
+    let (buffered, entry) = w.finish(name);
+    buffered.into_inner().map_err(|e| e.into_error())?;
+    Ok(entry)
+}
 
 /// One output written, waiting to be made visible.
 pub struct Staged {
@@ -351,17 +369,29 @@ impl Outputs {
 
     /// Writes one output; it becomes visible at `commit`. Safe to call from worker threads.
     pub fn write(&self, path: PathBuf, bytes: &[u8]) -> Result<Staged> {
+        self.write_with(path, |w| w.write_all(bytes))
+    }
+
+    /// Writes one output as `f` renders it, hashing as it goes (a 60 MB table is never held
+    /// whole); it becomes visible at `commit`. Safe to call from worker threads.
+    pub fn write_with(
+        &self,
+        path: PathBuf,
+        f: impl FnOnce(&mut Sink) -> std::io::Result<()>,
+    ) -> Result<Staged> {
         self.check(&path)?;
-        let (name, tmp) = match &self.mode {
+        let writing = || format!("writing {}", path.display());
+        let (name, tmp, entry) = match &self.mode {
             Mode::Folder { out, staging } => {
                 let rel = path.strip_prefix(out).unwrap_or(&path).to_path_buf();
                 let at = staging.join(&rel);
                 let dir = folder_of(&at);
                 std::fs::create_dir_all(&dir)
                     .with_context(|| format!("creating the folder {}", dir.display()))?;
-                std::fs::write(&at, bytes)
-                    .with_context(|| format!("writing {}", path.display()))?;
-                (rel.to_string_lossy().replace('\\', "/"), None)
+                let file = std::fs::File::create(&at).with_context(writing)?;
+                let name = rel.to_string_lossy().replace('\\', "/");
+                let entry = stream(file, &name, f).with_context(writing)?;
+                (name, None, entry)
             }
             Mode::Files | Mode::Prefix { .. } => {
                 let name = path
@@ -369,25 +399,25 @@ impl Outputs {
                     .map(|n| n.to_string_lossy().into_owned())
                     .with_context(|| format!("{}: not a file name", path.display()))?;
                 let dir = folder_of(&path);
-                let mut tmp = tempfile::Builder::new()
+                let tmp = tempfile::Builder::new()
                     .prefix(&format!("{}-", temp_name(&name, "new")))
                     .permissions(std::os::unix::fs::PermissionsExt::from_mode(0o644))
                     .tempfile_in(&dir)
                     .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
                 claim::register(tmp.path());
-                std::io::Write::write_all(&mut tmp, bytes)
-                    .with_context(|| format!("writing {}", path.display()))?;
-                (name, Some(tmp.into_temp_path()))
+                let (file, tmp) = tmp.into_parts();
+                let entry = stream(file, &name, f).with_context(writing)?;
+                (name, Some(tmp), entry)
             }
         };
         // Only a folder or a prefix output has a manifest to list the file in.
         let entry = match self.mode {
             Mode::Files => Entry {
                 name,
-                bytes: bytes.len() as u64,
+                bytes: entry.bytes,
                 sha256: String::new(),
             },
-            _ => Entry::of(name, bytes),
+            _ => entry,
         };
         Ok(Staged { entry, path, tmp })
     }
@@ -406,6 +436,22 @@ impl Outputs {
             self.make_dir(&folder_of(&path))?;
         }
         let s = self.write(path, &buf)?;
+        self.files.push(s);
+        Ok(())
+    }
+
+    /// Writes one file as `f` renders it, without holding it in memory (`write_with`).
+    pub fn add_streamed(
+        &mut self,
+        path: impl Into<PathBuf>,
+        f: impl FnOnce(&mut Sink) -> std::io::Result<()>,
+    ) -> Result<()> {
+        let path = path.into();
+        self.check(&path)?;
+        if !matches!(self.mode, Mode::Folder { .. }) {
+            self.make_dir(&folder_of(&path))?;
+        }
+        let s = self.write_with(path, f)?;
         self.files.push(s);
         Ok(())
     }

@@ -133,10 +133,10 @@ pub struct FillArgs {
 
 fn add_xypts(out: &mut Outputs, prefix: &str, t: &Tracks2d) -> Result<()> {
     let style = dltdv::HeaderStyle::for_names(&t.point_names);
-    out.add(format!("{prefix}xypts.csv"), |w| {
+    out.add_streamed(format!("{prefix}xypts.csv"), |w| {
         dltdv::write_xypts(w, t, style)
     })?;
-    out.add(format!("{prefix}xyprovenance.csv"), |w| {
+    out.add_streamed(format!("{prefix}xyprovenance.csv"), |w| {
         provenance::write_2d(w, t)
     })
 }
@@ -281,17 +281,17 @@ fn add_outputs(
         .flatten()
         .map(|p| p.as_path()),
     )?;
-    out.add(format!("{}xyzpts.csv", a.out), |w| {
+    out.add_streamed(format!("{}xyzpts.csv", a.out), |w| {
         dltdv::write_xyzpts(w, recon, style)
     })?;
-    out.add(format!("{}xyzres.csv", a.out), |w| {
+    out.add_streamed(format!("{}xyzres.csv", a.out), |w| {
         dltdv::write_xyzres(w, recon, style)
     })?;
-    out.add(format!("{}provenance.csv", a.out), |w| {
+    out.add_streamed(format!("{}provenance.csv", a.out), |w| {
         provenance::write_3d(w, recon)
     })?;
     if a.ci {
-        out.add(format!("{}xyzCI.csv", a.out), |w| {
+        out.add_streamed(format!("{}xyzCI.csv", a.out), |w| {
             dltdv::write_xyzci(w, recon, style)
         })?;
     } else {

@@ -133,12 +133,17 @@ fn context(e: Error, what: impl std::fmt::Display) -> Error {
 /// have fewer than two cameras or another number than the coefficients, a point lies outside its
 /// image with `strict` set, or no point is seen by two cameras in any frame.
 pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
-    prepare_keeping(i, progress).map(|(p, _)| p)
+    prepare_keeping(i, false, progress).map(|(p, _)| p)
 }
 
-/// `prepare`, also returning the 2D tracks as read, offsets applied, before gap filling: what
-/// the bootstrap perturbs and the camera residuals are measured against.
-fn prepare_keeping(i: &Sources, progress: &dyn Progress) -> Result<(Prepared, Tracks2d)> {
+/// `prepare`, also returning (with `keep`) the 2D tracks as read, offsets applied, before gap
+/// filling: what the bootstrap perturbs and the camera residuals are measured against. Without
+/// `keep` they are not copied: a copy of a million point-frames costs more than its reading.
+fn prepare_keeping(
+    i: &Sources,
+    keep: bool,
+    progress: &dyn Progress,
+) -> Result<(Prepared, Option<Tracks2d>)> {
     let dlts = dltdv::read_coefficients(i.dlt)?;
     let mut warnings = Vec::new();
     let mut tracks = match i.tracks {
@@ -211,7 +216,7 @@ fn prepare_keeping(i: &Sources, progress: &dyn Progress) -> Result<(Prepared, Tr
         tracks = apply_offsets(&tracks, &offsets, rows)
             .map_err(|e| context(e, format!("applying {}", o.display())))?;
     }
-    let read = tracks.clone();
+    let read = keep.then(|| tracks.clone());
     let fill = match &i.fill {
         Some(opts) => Some(fill(&mut tracks, opts, progress)?),
         None => None,
@@ -382,8 +387,11 @@ impl Session {
                         fps: Some(self.fps),
                         strict: opts.strict,
                     },
+                    true,
                     progress,
                 )?;
+                let read =
+                    read.ok_or_else(|| Error::invalid("the tracks as read were not kept"))?;
                 // Against the clicks, not the splines: the filled and smoothed tracks would
                 // measure the spline's fit, not the camera's.
                 let residuals = camera_residuals(&p.cameras, &read, &p.recon);

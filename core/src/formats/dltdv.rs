@@ -7,6 +7,7 @@
 use std::io::Write;
 use std::path::Path;
 
+use super::number::{push_num, write_rows};
 use super::{num, table};
 use crate::capture::camera::Dlt;
 use crate::capture::reconstruct::Offsets;
@@ -185,19 +186,43 @@ pub fn write_xypts(w: &mut impl Write, t: &Tracks2d, style: HeaderStyle) -> std:
         }
     }
     writeln!(w, "{}", header.join(","))?;
-    let mut row = Vec::with_capacity(header.len());
-    for f in 0..t.n_frames {
-        row.clear();
+    write_rows(w, t.n_frames, |f, out| {
         for p in 0..t.n_points() {
             for c in 0..t.n_cameras {
                 let uv = t.get(p, c, f).unwrap_or([f64::NAN; 2]);
-                row.push(num(uv[0]));
-                row.push(num(uv[1]));
+                push_num(out, uv[0]);
+                out.push(b',');
+                push_num(out, uv[1]);
+                out.push(b',');
             }
         }
-        writeln!(w, "{}", row.join(","))?;
+        end_row(out);
+    })
+}
+
+/// Ends a row rendered with a comma after every cell: the last comma becomes the newline.
+fn end_row(out: &mut Vec<u8>) {
+    if out.last() == Some(&b',') {
+        out.pop();
     }
-    Ok(())
+    out.push(b'\n');
+}
+
+/// Writes one row per frame of N values per point, as `values(point, frame)` gives them.
+fn write_point_rows<const N: usize>(
+    w: &mut impl Write,
+    t: &Tracks3d,
+    values: impl Fn(usize, usize) -> [f64; N] + Sync,
+) -> std::io::Result<()> {
+    write_rows(w, t.n_frames, |f, out| {
+        for p in 0..t.n_points() {
+            for v in values(p, f) {
+                push_num(out, v);
+                out.push(b',');
+            }
+        }
+        end_row(out);
+    })
 }
 
 /// Splits `<name>_<suffix>` at the last underscore.
@@ -356,37 +381,19 @@ fn xyz_header(t: &Tracks3d, style: HeaderStyle, suffixes: &[&str]) -> String {
 /// Writes 3D tracks as a DLTdv xyzpts file (in the tracks' units), NaN where a sample is missing.
 pub fn write_xyzpts(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std::io::Result<()> {
     writeln!(w, "{}", xyz_header(t, style, &["X", "Y", "Z"]))?;
-    for f in 0..t.n_frames {
-        let row: Vec<String> = (0..t.n_points())
-            .flat_map(|p| t.get(p, f).xyz.map(num))
-            .collect();
-        writeln!(w, "{}", row.join(","))?;
-    }
-    Ok(())
+    write_point_rows(w, t, |p, f| t.get(p, f).xyz)
 }
 
 /// Writes each sample's reconstruction residual (pixels) as a DLTdv xyzres file.
 pub fn write_xyzres(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std::io::Result<()> {
     writeln!(w, "{}", xyz_header(t, style, &["dltres"]))?;
-    for f in 0..t.n_frames {
-        let row: Vec<String> = (0..t.n_points())
-            .map(|p| num(t.get(p, f).residual))
-            .collect();
-        writeln!(w, "{}", row.join(","))?;
-    }
-    Ok(())
+    write_point_rows(w, t, |p, f| [t.get(p, f).residual])
 }
 
 /// DLTdv's xyzCI: the half-width of the 95% interval per axis. Writes NaN where none was computed.
 pub fn write_xyzci(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std::io::Result<()> {
     writeln!(w, "{}", xyz_header(t, style, &["X+-CI", "Y+-CI", "Z+-CI"]))?;
-    for f in 0..t.n_frames {
-        let row: Vec<String> = (0..t.n_points())
-            .flat_map(|p| t.ci(p, f).unwrap_or([f64::NAN; 3]).map(num))
-            .collect();
-        writeln!(w, "{}", row.join(","))?;
-    }
-    Ok(())
+    write_point_rows(w, t, |p, f| t.ci(p, f).unwrap_or([f64::NAN; 3]))
 }
 
 /// Reads an xyzCI file: the point names and the half-widths per axis.

@@ -57,6 +57,53 @@ impl Entry {
     }
 }
 
+/// A writer that hashes and counts what passes through it, so that a file's entry is known when
+/// it has been written, without holding the file in memory or reading it back.
+pub struct Hashing<W> {
+    inner: W,
+    sha: Sha256,
+    bytes: u64,
+}
+
+impl<W: std::io::Write> Hashing<W> {
+    /// Hashes what is written to `inner`.
+    pub fn new(inner: W) -> Self {
+        Hashing {
+            inner,
+            sha: Sha256::new(),
+            bytes: 0,
+        }
+    }
+
+    /// The writer back, and the entry of the file `name` that it was given.
+    pub fn finish(self, name: impl Into<String>) -> (W, Entry) {
+        let entry = Entry {
+            name: name.into(),
+            bytes: self.bytes,
+            sha256: self
+                .sha
+                .finalize()
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect(),
+        };
+        (self.inner, entry)
+    }
+}
+
+impl<W: std::io::Write> std::io::Write for Hashing<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.sha.update(&buf[..n]);
+        self.bytes += n as u64;
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
 impl Manifest {
     /// The manifest as pretty-printed JSON, ending in a newline.
     pub fn to_json(&self) -> String {
@@ -196,6 +243,9 @@ mod tests {
         let e = verify_fit_dir(&dir, |_| true).unwrap_err().to_string();
         assert!(e.contains("a.csv") && e.contains("cannot be read"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
+        let mut h = Hashing::new(Vec::new());
+        std::io::Write::write_all(&mut h, b"1,2\n").unwrap();
+        assert_eq!(h.finish("a.csv").1, Entry::of("a.csv", b"1,2\n"));
         assert!(
             !is_plain_name("../x") && !is_plain_name("/etc/passwd") && is_plain_name("m/a.obj")
         );

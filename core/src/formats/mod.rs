@@ -11,6 +11,7 @@ pub mod dltdv;
 pub mod fit_dir;
 pub mod manifest;
 pub mod mocap;
+pub(crate) mod number;
 pub mod profile;
 pub mod provenance;
 mod table;
@@ -148,7 +149,9 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
     if file.metadata().is_ok_and(|m| m.is_dir()) {
         return Err(Error::parse(path, None, None, "is a folder, not a file"));
     }
-    let mut bytes = Vec::new();
+    // Sized once from the file's length: growing by doubling would copy a large file twice.
+    let size = file.metadata().map_or(0, |m| m.len()).min(limit + 1);
+    let mut bytes = Vec::with_capacity(usize::try_from(size).unwrap_or(0).saturating_add(1));
     let mut file = file.take(limit + 1);
     // The first block tells a binary file (or /dev/zero) from text before the rest is read.
     (&mut file)
@@ -248,27 +251,54 @@ fn refuse_other(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// `bytes` as UTF-8 text, a leading byte-order mark dropped.
 fn decode(path: &Path, bytes: Vec<u8>) -> Result<String> {
-    let text = String::from_utf8(bytes).map_err(|e| {
-        let at = e.utf8_error().valid_up_to();
-        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
-        Error::parse(
-            path,
-            Some(line),
-            None,
-            "the file is not UTF-8 text (save it as UTF-8; Latin-1 or UTF-16 files are not read)",
-        )
-    })?;
+    let text = String::from_utf8(bytes).map_err(|e| not_utf8(path, e.as_bytes()))?;
     Ok(text
         .strip_prefix('\u{feff}')
         .map(str::to_owned)
         .unwrap_or(text))
 }
 
-/// Formats a number for CSV: NaN as DLTdv writes it, otherwise the shortest exact representation.
-pub(crate) fn num(v: f64) -> String {
-    if v.is_nan() {
-        "NaN".to_owned()
+/// `bytes` checked to be UTF-8 text (in parallel blocks for a large file), a leading byte-order
+/// mark dropped: `decode` without the copy into a `String`, for the table parser.
+fn utf8_text<'a>(path: &Path, bytes: &'a [u8]) -> Result<&'a [u8]> {
+    const BLOCK: usize = 4 << 20;
+    let valid = if bytes.len() < 2 * BLOCK {
+        std::str::from_utf8(bytes).is_ok()
     } else {
-        format!("{v}")
+        // Blocks start where a character does (never on a continuation byte 0b10xx_xxxx), so
+        // that the text is valid exactly when every block is.
+        let mut starts = vec![0];
+        let mut at = BLOCK;
+        while at < bytes.len() {
+            while at < bytes.len() && bytes[at] & 0xc0 == 0x80 {
+                at += 1;
+            }
+            starts.push(at);
+            at += BLOCK;
+        }
+        starts.push(bytes.len());
+        use rayon::prelude::*;
+        starts
+            .par_windows(2)
+            .all(|w| std::str::from_utf8(&bytes[w[0]..w[1].max(w[0])]).is_ok())
+    };
+    if !valid {
+        return Err(not_utf8(path, bytes));
     }
+    Ok(bytes.strip_prefix("\u{feff}".as_bytes()).unwrap_or(bytes))
 }
+
+/// The error of text that is not UTF-8, naming the line where it stops being so.
+#[cold]
+fn not_utf8(path: &Path, bytes: &[u8]) -> Error {
+    let at = std::str::from_utf8(bytes).map_or_else(|e| e.valid_up_to(), |_| bytes.len());
+    let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+    Error::parse(
+        path,
+        Some(line),
+        None,
+        "the file is not UTF-8 text (save it as UTF-8; Latin-1 or UTF-16 files are not read)",
+    )
+}
+
+pub(crate) use number::num;

@@ -10,6 +10,7 @@
 
 use std::io::Write;
 
+use super::number::write_rows;
 use crate::capture::tracks::{Tracks2d, Tracks3d};
 
 /// Writes the 3D provenance file of `t`: per point its provenance and the cameras used.
@@ -20,20 +21,25 @@ pub fn write_3d(w: &mut impl Write, t: &Tracks3d) -> std::io::Result<()> {
         .flat_map(|n| [format!("{n}_provenance"), format!("{n}_cameras")])
         .collect();
     writeln!(w, "{}", h.join(","))?;
-    for f in 0..t.n_frames {
-        let row: Vec<String> = (0..t.n_points())
-            .flat_map(|p| {
-                let s = t.get(p, f);
-                let cams: Vec<String> = (0..64)
-                    .filter(|c| s.cameras & (1u64 << c) != 0)
-                    .map(|c| (c + 1).to_string())
-                    .collect();
-                [s.provenance.as_str().to_owned(), cams.join("+")]
-            })
-            .collect();
-        writeln!(w, "{}", row.join(","))?;
-    }
-    Ok(())
+    write_rows(w, t.n_frames, |f, out| {
+        for p in 0..t.n_points() {
+            let s = t.get(p, f);
+            if p > 0 {
+                out.push(b',');
+            }
+            out.extend_from_slice(s.provenance.as_str().as_bytes());
+            out.push(b',');
+            let mut first = true;
+            for c in (0..64).filter(|c| s.cameras & (1u64 << c) != 0) {
+                if !first {
+                    out.push(b'+');
+                }
+                first = false;
+                let _ = write!(out, "{}", c + 1);
+            }
+        }
+        out.push(b'\n');
+    })
 }
 
 /// Writes the 2D provenance file of `t`: per point and camera its provenance.
@@ -44,12 +50,15 @@ pub fn write_2d(w: &mut impl Write, t: &Tracks2d) -> std::io::Result<()> {
         .flat_map(|n| (1..=t.n_cameras).map(move |c| format!("{n}_cam{c}")))
         .collect();
     writeln!(w, "{}", h.join(","))?;
-    for f in 0..t.n_frames {
-        let row: Vec<&str> = (0..t.n_points())
-            .flat_map(|p| (0..t.n_cameras).map(move |c| (p, c)))
-            .map(|(p, c)| t.provenance(p, c, f).as_str())
-            .collect();
-        writeln!(w, "{}", row.join(","))?;
-    }
-    Ok(())
+    write_rows(w, t.n_frames, |f, out| {
+        for p in 0..t.n_points() {
+            for c in 0..t.n_cameras {
+                if p + c > 0 {
+                    out.push(b',');
+                }
+                out.extend_from_slice(t.provenance(p, c, f).as_str().as_bytes());
+            }
+        }
+        out.push(b'\n');
+    })
 }

@@ -1,0 +1,232 @@
+//! Numbers in CSV text at disk speed: a cell parsed without allocating, a float written as the
+//! same text as Rust's `{}` (the shortest that reads back bit for bit), and rows of a large file
+//! rendered in parallel. Every CSV reader and writer of `formats` goes through here, so that the
+//! text wingfit writes does not depend on which file it is in.
+
+use std::io::Write;
+
+use rayon::prelude::*;
+
+/// `v` as CSV text: `NaN` as DLTdv writes it, otherwise exactly what `format!("{v}")` gives.
+pub(crate) fn num(v: f64) -> String {
+    let mut out = Vec::with_capacity(24);
+    push_num(&mut out, v);
+    // push_num writes only ASCII.
+    String::from_utf8(out).unwrap_or_default()
+}
+
+/// Appends `num(v)` to `out`.
+///
+/// Ryū finds the same digits as std's Display (the shortest that read back to `v`, and of those
+/// the closest to it) several times faster, but spells some of them differently: `1.0` for `1`,
+/// and an exponent (`1e-7`) where Display writes every digit. The first is trimmed; the second
+/// falls back to Display. The two also break a tie differently, when `v` lies exactly halfway
+/// between two shortest strings (-1691902596416528.25: Ryū `.2`, Display `.3`), so a value that
+/// can be such a tie goes to Display too (`may_tie`). The text is then byte for byte what `{}`
+/// writes (tested below on random bits). zmij, faster than Ryū, breaks ties as Ryū does.
+#[inline]
+pub(crate) fn push_num(out: &mut Vec<u8>, v: f64) {
+    if v.is_nan() {
+        out.extend_from_slice(b"NaN");
+        return;
+    }
+    if !v.is_finite() || may_tie(v) {
+        let _ = write!(out, "{v}");
+        return;
+    }
+    let mut buf = ryu::Buffer::new();
+    let s = buf.format_finite(v).as_bytes();
+    if s.contains(&b'e') {
+        let _ = write!(out, "{v}");
+    } else {
+        out.extend_from_slice(s.strip_suffix(b".0").unwrap_or(s));
+    }
+}
+
+/// False when `v` cannot lie halfway between two shortest decimal strings. A tie needs the
+/// exact decimal value of `v` to have one digit more than the shortest string, so at most 18
+/// significant digits; a double with k binary digits after the point has k decimal ones, of
+/// which at most 0.302 k + 1 are leading zeros, so its exact value has more than 18 significant
+/// digits when k > 27. Measured values (a pixel coordinate with noise, a position in metres) use
+/// every bit of the mantissa, k >= 40; an integer (k = 0) is written exactly, with no tie.
+#[inline]
+fn may_tie(v: f64) -> bool {
+    let bits = v.to_bits();
+    let exp = ((bits >> 52) & 0x7ff) as i64;
+    let mantissa = bits & ((1 << 52) - 1);
+    let (m, e) = if exp == 0 {
+        (mantissa, -1074)
+    } else {
+        (mantissa | (1 << 52), exp - 1075)
+    };
+    if m == 0 {
+        return false;
+    }
+    let k = -(e + i64::from(m.trailing_zeros()));
+    (1..=27).contains(&k)
+}
+
+/// A trimmed cell's value: NaN for an empty or `NaN` (any case) cell, None when it is not a
+/// number. Values are what `str::parse::<f64>` gives: both parsers round correctly, and a cell
+/// fast-float2 refuses is handed to std, so that what reads as a number is unchanged.
+#[inline]
+pub(crate) fn cell_value(cell: &[u8]) -> Option<f64> {
+    if cell.is_empty() || cell.eq_ignore_ascii_case(b"nan") {
+        return Some(f64::NAN);
+    }
+    match fast_float2::parse::<f64, _>(cell) {
+        Ok(v) => Some(v),
+        Err(_) => std::str::from_utf8(cell).ok()?.parse().ok(),
+    }
+}
+
+/// Rows below this are rendered on the calling thread: a thread pool costs more than they do.
+const PARALLEL_ROWS: usize = 256;
+/// Rows rendered per task.
+const ROWS_PER_TASK: usize = 64;
+/// Tasks rendered before their text is written: bounds the memory held at once (about 64 x 64
+/// rows of the widest table, a few MB) while keeping both cores busy.
+const TASKS_PER_ROUND: usize = 64;
+
+/// Writes `n_rows` rows, each rendered by `row` into an empty buffer (its text and newline), in
+/// row order; rows are rendered in parallel for a large table.
+pub(crate) fn write_rows(
+    w: &mut impl Write,
+    n_rows: usize,
+    row: impl Fn(usize, &mut Vec<u8>) + Sync,
+) -> std::io::Result<()> {
+    if n_rows < PARALLEL_ROWS {
+        let mut buf = Vec::new();
+        for r in 0..n_rows {
+            buf.clear();
+            row(r, &mut buf);
+            w.write_all(&buf)?;
+        }
+        return Ok(());
+    }
+    let per_round = ROWS_PER_TASK * TASKS_PER_ROUND;
+    for round in (0..n_rows).step_by(per_round) {
+        let end = (round + per_round).min(n_rows);
+        let parts: Vec<Vec<u8>> = (round..end)
+            .step_by(ROWS_PER_TASK)
+            .collect::<Vec<_>>()
+            .into_par_iter()
+            .map(|start| {
+                let mut buf = Vec::new();
+                for r in start..(start + ROWS_PER_TASK).min(end) {
+                    row(r, &mut buf);
+                }
+                buf
+            })
+            .collect();
+        for p in parts {
+            w.write_all(&p)?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn numbers_are_written_as_display_writes_them() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(14);
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.1,
+            1e-7,
+            1e-5,
+            1e15,
+            1e16,
+            1e17,
+            1e21,
+            1e22,
+            123456789012345680.0,
+            -1691902596416528.25,
+            0.3,
+            2.5,
+            640.125,
+            1e-300,
+            f64::MIN_POSITIVE,
+            f64::MAX,
+            f64::MIN,
+            5e-324,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let random = (0..2_000_000).map(|k| match k % 5 {
+            // Any bit pattern, so every exponent is tried.
+            0 => f64::from_bits(rng.r#gen::<u64>()),
+            // Pixel coordinates and metres, as the captures hold them.
+            1 => rng.gen_range(-2000.0..2000.0),
+            2 => rng.gen_range(-1.0..1.0) * 10f64.powi(rng.gen_range(-12..12)),
+            3 => (rng.gen_range(-1e6..1e6) as f64).round() / 1e3,
+            // Few bits after the point: where ties can be.
+            _ => f64::from_bits(rng.r#gen::<u64>() & !((1 << rng.gen_range(0..52)) - 1)),
+        });
+        for v in special.into_iter().chain(random) {
+            let want = if v.is_nan() {
+                "NaN".to_owned()
+            } else {
+                format!("{v}")
+            };
+            assert_eq!(num(v), want, "bits {:#x}", v.to_bits());
+        }
+    }
+
+    #[test]
+    fn cells_parse_as_std_parses_them() {
+        for cell in [
+            "1",
+            "-1.5",
+            "+2",
+            ".5",
+            "5.",
+            "1e3",
+            "1E-3",
+            "-0",
+            "1e400",
+            "inf",
+            "-Infinity",
+            "0x10",
+            "1,5",
+            "1.2.3",
+            "e5",
+            "+",
+            "-",
+            "1e",
+            "١",
+            "12abc",
+        ] {
+            let std = cell.parse::<f64>().ok();
+            let got = cell_value(cell.as_bytes());
+            assert_eq!(
+                got.map(f64::to_bits),
+                std.map(f64::to_bits),
+                "cell `{cell}`"
+            );
+        }
+        assert!(cell_value(b"").is_some_and(f64::is_nan));
+        assert!(cell_value(b"nAn").is_some_and(f64::is_nan));
+    }
+
+    #[test]
+    fn rows_come_out_in_order() {
+        for n in [0, 1, 255, 256, 5000] {
+            let mut par = Vec::new();
+            write_rows(&mut par, n, |r, b| {
+                let _ = writeln!(b, "{r}");
+            })
+            .unwrap();
+            let want: String = (0..n).map(|r| format!("{r}\n")).collect();
+            assert_eq!(String::from_utf8(par).unwrap(), want);
+        }
+    }
+}
