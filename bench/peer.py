@@ -11,6 +11,7 @@ Run through bench/peer.sh, which builds wingfit and the Python environment first
 
 import argparse
 import math
+import os
 import subprocess
 import sys
 import time
@@ -165,6 +166,9 @@ def fill(xy_path, max_gap, smooth, prefix):
 def best_of(cmd, repeat):
     times = []
     for _ in range(repeat):
+        # Written data reaches the disk before a run starts: otherwise the kernel's write-back
+        # of the data set, or of an earlier run's outputs, lands on whichever run is timed then.
+        os.sync()
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
         times.append(time.perf_counter() - t0)

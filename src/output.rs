@@ -37,7 +37,9 @@ fn stream(
     name: &str,
     f: impl FnOnce(&mut Sink) -> std::io::Result<()>,
 ) -> std::io::Result<Entry> {
-    let mut w = Hashing::new(std::io::BufWriter::with_capacity(1 << 20, file));
+    // Small: the large tables arrive in parts of many rows, which a buffer no larger than them
+    // passes straight to the file instead of copying; it gathers only the small writes.
+    let mut w = Hashing::new(std::io::BufWriter::with_capacity(64 << 10, file));
     f(&mut w)?;
     let (buffered, entry) = w.finish(name);
     buffered.into_inner().map_err(|e| e.into_error())?;

@@ -67,6 +67,15 @@ impl Band {
 
     /// Solves A x = b in place, overwriting b (length n) with x. Only valid after `factor`.
     pub fn solve(&self, b: &mut [f64]) {
+        if self.bw == 2 {
+            self.solve_2(b)
+        } else {
+            self.solve_any(b)
+        }
+    }
+
+    /// `solve` for any band width.
+    fn solve_any(&self, b: &mut [f64]) {
         let (n, bw, s) = (self.n, self.bw, self.bw + 1);
         for i in 0..n {
             for k in i.saturating_sub(bw)..i {
@@ -80,6 +89,70 @@ impl Band {
             for j in i + 1..=(i + bw).min(n - 1) {
                 b[i] -= self.a[i * s + (j - i)] * b[j];
             }
+        }
+    }
+
+    /// `solve` for two diagonals above the main one (the cubic smoothing spline's system, one
+    /// solve per series that `wingfit fill` fills): the same operations in the same order, so
+    /// the same bits, with the two previous values carried in registers and the division done
+    /// in the forward pass, instead of the general loops' index arithmetic and bounds checks.
+    fn solve_2(&self, b: &mut [f64]) {
+        let n = self.n;
+        let (a, b) = (&self.a[..3 * n], &mut b[..n]);
+        // The forward pass: b[i] -= U[i-2][i] b[i-2], then -= U[i-1][i] b[i-1], with the
+        // values before their division by D.
+        let (mut b2, mut b1) = (0.0, 0.0);
+        for (i, (bi, row)) in b.iter_mut().zip(a.chunks_exact(3)).enumerate() {
+            let mut x = *bi;
+            if i >= 2 {
+                x -= a[(i - 2) * 3 + 2] * b2;
+            }
+            if i >= 1 {
+                x -= a[(i - 1) * 3 + 1] * b1;
+            }
+            (b2, b1) = (b1, x);
+            *bi = x / row[0];
+        }
+        // The backward pass: b[i] -= U[i][i+1] b[i+1], then -= U[i][i+2] b[i+2].
+        let (mut x1, mut x2) = (0.0, 0.0);
+        for (i, (bi, row)) in b.iter_mut().zip(a.chunks_exact(3)).enumerate().rev() {
+            let mut x = *bi;
+            if i + 1 < n {
+                x -= row[1] * x1;
+            }
+            if i + 2 < n {
+                x -= row[2] * x2;
+            }
+            (x2, x1) = (x1, x);
+            *bi = x;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn the_two_diagonal_solve_gives_the_general_ones_bits() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(14);
+        for n in [1, 2, 3, 4, 7, 500] {
+            let mut band = Band::new(n, 2);
+            for i in 0..n {
+                // Diagonally dominant, so positive definite.
+                band.set(i, i, 5.0 + rng.r#gen::<f64>());
+                for d in 1..=2.min(n - 1 - i) {
+                    band.set(i, i + d, rng.r#gen::<f64>() - 0.5);
+                }
+            }
+            let band = band.factor().unwrap();
+            let b: Vec<f64> = (0..n).map(|_| rng.r#gen::<f64>() * 100.0 - 50.0).collect();
+            let (mut x2, mut x) = (b.clone(), b);
+            band.solve_2(&mut x2);
+            band.solve_any(&mut x);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&x2), bits(&x), "n = {n}");
         }
     }
 }

@@ -7,6 +7,8 @@
 use std::io::Write;
 use std::path::Path;
 
+use rayon::prelude::*;
+
 use super::number::{push_num, write_rows};
 use super::{num, table};
 use crate::capture::camera::Dlt;
@@ -154,22 +156,41 @@ pub(crate) fn tracks_from_columns(
         slot.push(k);
     }
     let mut tracks = Tracks2d::new(names, n_cams, t.rows.len());
-    for (f, row) in t.rows.iter().enumerate() {
-        for p in 0..tracks.n_points() {
-            for c in 0..n_cams {
-                let i = (p * n_cams + c) * 2;
-                let uv = [row[slot[i]], row[slot[i + 1]]];
-                if uv[0].is_finite() && uv[1].is_finite() {
-                    tracks.set(p, c, f, uv, Provenance::Measured);
+    // Series k (point k / n_cams, camera k % n_cams) is columns slot[2k] and slot[2k + 1]. A
+    // task takes a run of series down every row, so that it reads a stretch of each row (a few
+    // hundred cells, which the prefetcher follows) rather than two cells 16 KB apart, and there
+    // are a few tasks per core.
+    let mut series: Vec<_> = tracks.series_mut().collect();
+    let per_task = series
+        .len()
+        .div_ceil(4 * rayon::current_num_threads().max(1))
+        .max(32);
+    series
+        .par_chunks_mut(per_task)
+        .enumerate()
+        .for_each(|(task, chunk)| {
+            let first = task * per_task;
+            for (f, row) in t.rows.iter().enumerate() {
+                for (j, (uv, prov)) in chunk.iter_mut().enumerate() {
+                    let k = first + j;
+                    let v = [row[slot[2 * k]], row[slot[2 * k + 1]]];
+                    // As `Tracks2d::set` would: only a finite pair is a sample.
+                    if v[0].is_finite() && v[1].is_finite() {
+                        uv[f] = v;
+                        prov[f] = Provenance::Measured;
+                    }
                 }
             }
-        }
-    }
+        });
     Ok(tracks)
 }
 
 /// Writes 2D tracks as a DLTdv xypts file, NaN where a sample is missing.
-pub fn write_xypts(w: &mut impl Write, t: &Tracks2d, style: HeaderStyle) -> std::io::Result<()> {
+pub fn write_xypts(
+    w: &mut (impl Write + Send),
+    t: &Tracks2d,
+    style: HeaderStyle,
+) -> std::io::Result<()> {
     let mut header = Vec::new();
     for (p, name) in t.point_names.iter().enumerate() {
         for c in 1..=t.n_cameras {
@@ -210,7 +231,7 @@ fn end_row(out: &mut Vec<u8>) {
 
 /// Writes one row per frame of N values per point, as `values(point, frame)` gives them.
 fn write_point_rows<const N: usize>(
-    w: &mut impl Write,
+    w: &mut (impl Write + Send),
     t: &Tracks3d,
     values: impl Fn(usize, usize) -> [f64; N] + Sync,
 ) -> std::io::Result<()> {
@@ -379,19 +400,31 @@ fn xyz_header(t: &Tracks3d, style: HeaderStyle, suffixes: &[&str]) -> String {
 }
 
 /// Writes 3D tracks as a DLTdv xyzpts file (in the tracks' units), NaN where a sample is missing.
-pub fn write_xyzpts(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std::io::Result<()> {
+pub fn write_xyzpts(
+    w: &mut (impl Write + Send),
+    t: &Tracks3d,
+    style: HeaderStyle,
+) -> std::io::Result<()> {
     writeln!(w, "{}", xyz_header(t, style, &["X", "Y", "Z"]))?;
     write_point_rows(w, t, |p, f| t.get(p, f).xyz)
 }
 
 /// Writes each sample's reconstruction residual (pixels) as a DLTdv xyzres file.
-pub fn write_xyzres(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std::io::Result<()> {
+pub fn write_xyzres(
+    w: &mut (impl Write + Send),
+    t: &Tracks3d,
+    style: HeaderStyle,
+) -> std::io::Result<()> {
     writeln!(w, "{}", xyz_header(t, style, &["dltres"]))?;
     write_point_rows(w, t, |p, f| [t.get(p, f).residual])
 }
 
 /// DLTdv's xyzCI: the half-width of the 95% interval per axis. Writes NaN where none was computed.
-pub fn write_xyzci(w: &mut impl Write, t: &Tracks3d, style: HeaderStyle) -> std::io::Result<()> {
+pub fn write_xyzci(
+    w: &mut (impl Write + Send),
+    t: &Tracks3d,
+    style: HeaderStyle,
+) -> std::io::Result<()> {
     writeln!(w, "{}", xyz_header(t, style, &["X+-CI", "Y+-CI", "Z+-CI"]))?;
     write_point_rows(w, t, |p, f| t.ci(p, f).unwrap_or([f64::NAN; 3]))
 }

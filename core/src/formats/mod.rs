@@ -150,20 +150,33 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
         return Err(Error::parse(path, None, None, "is a folder, not a file"));
     }
     // Sized once from the file's length: growing by doubling would copy a large file twice.
-    let size = file.metadata().map_or(0, |m| m.len()).min(limit + 1);
-    let mut bytes = Vec::with_capacity(usize::try_from(size).unwrap_or(0).saturating_add(1));
-    let mut file = file.take(limit + 1);
+    let meta = file.metadata().ok();
+    let size = meta.as_ref().map_or(0, |m| m.len()).min(limit + 1);
+    let in_pieces =
+        meta.is_some_and(|m| m.is_file()) && size >= PARALLEL_READ_FROM && size <= limit;
+    let capacity = if in_pieces {
+        64 << 10
+    } else {
+        size.saturating_add(1)
+    };
+    let mut bytes = Vec::with_capacity(usize::try_from(capacity).unwrap_or(0));
     // The first block tells a binary file (or /dev/zero) from text before the rest is read.
-    (&mut file)
-        .take(64 << 10)
-        .read_to_end(&mut bytes)
-        .map_err(io)?;
+    (&file).take(64 << 10).read_to_end(&mut bytes).map_err(io)?;
     // A file wingfit reads none of (an image, an archive) is named from its first block; C3D
     // and TRC files are read whole.
     if sniff(&bytes).is_some() && !c3d::is_c3d(&bytes) && !bytes.starts_with(TRC_MAGIC) {
         return Ok(bytes);
     }
-    file.read_to_end(&mut bytes).map_err(io)?;
+    if in_pieces {
+        bytes = read_in_pieces(&file, bytes, size).map_err(io)?;
+    }
+    // The rest (all of a small file or a pipe; what a large file gained since its length was
+    // taken), up to the limit.
+    let read = bytes.len() as u64;
+    (&file)
+        .take((limit + 1).saturating_sub(read))
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
     if bytes.len() as u64 > limit {
         return Err(Error::parse(
             path,
@@ -175,6 +188,36 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
             ),
         ));
     }
+    Ok(bytes)
+}
+
+/// Files from this size on are read in pieces on every core.
+const PARALLEL_READ_FROM: u64 = 32 << 20;
+/// About how much of a file one piece is.
+const READ_PIECE: usize = 4 << 20;
+
+/// A regular file of `size` bytes whose first bytes are `head`, read to `size` in pieces on
+/// every core, each at its own offset: the kernel's copy into memory (and the faulting-in of
+/// the fresh pages it copies to) is most of the time of reading a file from the page cache,
+/// and one thread does it at a few GB/s. The buffer is allocated zeroed, which for this size is
+/// pages the system zeroes only when first written, here by the copy. The file position is left
+/// at `size`.
+fn read_in_pieces(file: &std::fs::File, head: Vec<u8>, size: u64) -> std::io::Result<Vec<u8>> {
+    use rayon::prelude::*;
+    use std::io::{Seek, SeekFrom};
+    use std::os::unix::fs::FileExt;
+    let total = usize::try_from(size).map_err(std::io::Error::other)?;
+    let mut bytes = vec![0u8; total];
+    let at = head.len().min(total);
+    bytes[..at].copy_from_slice(&head[..at]);
+    bytes[at..]
+        .par_chunks_mut(READ_PIECE)
+        .enumerate()
+        .try_for_each(|(k, piece)| file.read_exact_at(piece, (at + k * READ_PIECE) as u64))?;
+    // `head` may hold more than `size` bytes of a file that grew between the two looks.
+    bytes.extend_from_slice(&head[at..]);
+    let mut f = file;
+    f.seek(SeekFrom::Start(bytes.len() as u64))?;
     Ok(bytes)
 }
 

@@ -17,13 +17,13 @@ pub(crate) fn num(v: f64) -> String {
 
 /// Appends `num(v)` to `out`.
 ///
-/// Ryū finds the same digits as std's Display (the shortest that read back to `v`, and of those
+/// zmij finds the same digits as std's Display (the shortest that read back to `v`, and of those
 /// the closest to it) several times faster, but spells some of them differently: `1.0` for `1`,
 /// and an exponent (`1e-7`) where Display writes every digit. The first is trimmed; the second
 /// falls back to Display. The two also break a tie differently, when `v` lies exactly halfway
-/// between two shortest strings (-1691902596416528.25: Ryū `.2`, Display `.3`), so a value that
-/// can be such a tie goes to Display too (`may_tie`). The text is then byte for byte what `{}`
-/// writes (tested below on random bits). zmij, faster than Ryū, breaks ties as Ryū does.
+/// between two shortest strings (-1691902596416528.25: zmij and Ryū `.2`, Display `.3`), so a
+/// value that can be such a tie goes to Display too (`may_tie`). The text is then byte for byte
+/// what `{}` writes (tested below on random bits).
 #[inline]
 pub(crate) fn push_num(out: &mut Vec<u8>, v: f64) {
     if v.is_nan() {
@@ -34,9 +34,11 @@ pub(crate) fn push_num(out: &mut Vec<u8>, v: f64) {
         let _ = write!(out, "{v}");
         return;
     }
-    let mut buf = ryu::Buffer::new();
+    let mut buf = zmij::Buffer::new();
     let s = buf.format_finite(v).as_bytes();
-    if s.contains(&b'e') {
+    // An exponent is `e`, a sign and at most three digits, so its `e` is among the last five
+    // bytes: five compares rather than a scan of every digit.
+    if s[s.len().saturating_sub(5)..].contains(&b'e') {
         let _ = write!(out, "{v}");
     } else {
         out.extend_from_slice(s.strip_suffix(b".0").unwrap_or(s));
@@ -82,16 +84,16 @@ pub(crate) fn cell_value(cell: &[u8]) -> Option<f64> {
 
 /// Rows below this are rendered on the calling thread: a thread pool costs more than they do.
 const PARALLEL_ROWS: usize = 256;
-/// Rows rendered per task.
-const ROWS_PER_TASK: usize = 64;
-/// Tasks rendered before their text is written: bounds the memory held at once (about 64 x 64
-/// rows of the widest table, a few MB) while keeping both cores busy.
-const TASKS_PER_ROUND: usize = 64;
+/// About how much text one task renders: enough that a task costs far more than handing it to
+/// a thread, little enough that a round of them stays in the cache until it is written.
+const TASK_BYTES: usize = 128 << 10;
+/// Tasks per round, per thread.
+const TASKS_PER_THREAD: usize = 2;
 
 /// Writes `n_rows` rows, each rendered by `row` into an empty buffer (its text and newline), in
 /// row order; rows are rendered in parallel for a large table.
-pub(crate) fn write_rows(
-    w: &mut impl Write,
+pub(crate) fn write_rows<W: Write + Send>(
+    w: &mut W,
     n_rows: usize,
     row: impl Fn(usize, &mut Vec<u8>) + Sync,
 ) -> std::io::Result<()> {
@@ -104,26 +106,39 @@ pub(crate) fn write_rows(
         }
         return Ok(());
     }
-    let per_round = ROWS_PER_TASK * TASKS_PER_ROUND;
-    for round in (0..n_rows).step_by(per_round) {
+    // The first row's length sizes the tasks, whether a row is 20 bytes or 20 KB.
+    let mut first = Vec::new();
+    row(0, &mut first);
+    w.write_all(&first)?;
+    let row_bytes = first.len().max(1);
+    let rows_per_task = (TASK_BYTES / row_bytes).clamp(1, 4096);
+    let per_round = rows_per_task * TASKS_PER_THREAD * rayon::current_num_threads().max(1);
+    // Each task renders into a buffer kept from the round before last, so that after the first
+    // two rounds no buffer grows, and no page is faulted in or handed back to the system again.
+    let render = |round: usize, bufs: &mut Vec<Vec<u8>>| {
         let end = (round + per_round).min(n_rows);
-        let parts: Vec<Vec<u8>> = (round..end)
-            .step_by(ROWS_PER_TASK)
-            .collect::<Vec<_>>()
-            .into_par_iter()
-            .map(|start| {
-                let mut buf = Vec::new();
-                for r in start..(start + ROWS_PER_TASK).min(end) {
-                    row(r, &mut buf);
-                }
-                buf
-            })
-            .collect();
-        for p in parts {
-            w.write_all(&p)?;
-        }
+        bufs.resize_with((end - round).div_ceil(rows_per_task), || {
+            // Room for rows a little longer than the first.
+            Vec::with_capacity(rows_per_task * row_bytes * 5 / 4)
+        });
+        bufs.par_iter_mut().enumerate().for_each(|(task, buf)| {
+            buf.clear();
+            let start = round + task * rows_per_task;
+            for r in start..(start + rows_per_task).min(end) {
+                row(r, buf);
+            }
+        });
+    };
+    let write = |w: &mut W, bufs: &[Vec<u8>]| bufs.iter().try_for_each(|b| w.write_all(b));
+    // A round is written (and hashed, by an output's writer) while the next one renders.
+    let mut pending = Vec::new();
+    let mut next = Vec::new();
+    for round in (1..n_rows).step_by(per_round) {
+        let (written, ()) = rayon::join(|| write(w, &pending), || render(round, &mut next));
+        written?;
+        std::mem::swap(&mut pending, &mut next);
     }
-    Ok(())
+    write(w, &pending)
 }
 
 #[cfg(test)]
@@ -228,5 +243,15 @@ mod tests {
             let want: String = (0..n).map(|r| format!("{r}\n")).collect();
             assert_eq!(String::from_utf8(par).unwrap(), want);
         }
+        // Rows of a kilobyte and more, some longer than the first: many rounds, with the
+        // buffers of one round reused two rounds later.
+        let row = |r: usize| format!("{r:>w$}\n", w = 1000 + r % 300);
+        let mut par = Vec::new();
+        write_rows(&mut par, 5000, |r, b| {
+            b.extend_from_slice(row(r).as_bytes())
+        })
+        .unwrap();
+        let want: String = (0..5000).map(row).collect();
+        assert!(par == want.as_bytes());
     }
 }

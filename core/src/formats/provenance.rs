@@ -14,7 +14,7 @@ use super::number::write_rows;
 use crate::capture::tracks::{Tracks2d, Tracks3d};
 
 /// Writes the 3D provenance file of `t`: per point its provenance and the cameras used.
-pub fn write_3d(w: &mut impl Write, t: &Tracks3d) -> std::io::Result<()> {
+pub fn write_3d(w: &mut (impl Write + Send), t: &Tracks3d) -> std::io::Result<()> {
     let h: Vec<String> = t
         .point_names
         .iter()
@@ -29,13 +29,15 @@ pub fn write_3d(w: &mut impl Write, t: &Tracks3d) -> std::io::Result<()> {
             }
             out.extend_from_slice(s.provenance.as_str().as_bytes());
             out.push(b',');
-            let mut first = true;
-            for c in (0..64).filter(|c| s.cameras & (1u64 << c) != 0) {
-                if !first {
+            // The set bits of the mask, lowest first, rather than a test of all 64.
+            let mut cams = s.cameras;
+            while cams != 0 {
+                let c = cams.trailing_zeros() + 1;
+                out.extend_from_slice(itoa::Buffer::new().format(c).as_bytes());
+                cams &= cams - 1;
+                if cams != 0 {
                     out.push(b'+');
                 }
-                first = false;
-                let _ = write!(out, "{}", c + 1);
             }
         }
         out.push(b'\n');
@@ -43,7 +45,7 @@ pub fn write_3d(w: &mut impl Write, t: &Tracks3d) -> std::io::Result<()> {
 }
 
 /// Writes the 2D provenance file of `t`: per point and camera its provenance.
-pub fn write_2d(w: &mut impl Write, t: &Tracks2d) -> std::io::Result<()> {
+pub fn write_2d(w: &mut (impl Write + Send), t: &Tracks2d) -> std::io::Result<()> {
     let h: Vec<String> = t
         .point_names
         .iter()

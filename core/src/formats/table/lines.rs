@@ -10,7 +10,7 @@ use std::path::Path;
 use memchr::{memchr, memchr2_iter};
 use rayon::prelude::*;
 
-use super::{RowError, Table, read_cells, read_header, refuse_other_separators};
+use super::{MAX_MAGNITUDE, RowError, Table, read_cells, read_header, refuse_other_separators};
 use crate::error::Result;
 
 /// Files from this size on are parsed in parallel blocks; below it one thread is quicker.
@@ -172,6 +172,14 @@ fn parse_block(
         rest = after;
         b.n_lines += 1;
         let mut row = Vec::with_capacity(width);
+        // A row of plain numbers (all but a few rows of any file) in one pass; a row with
+        // anything else, or with every value missing (perhaps a blank line), is read again below.
+        if plain_row(record, width, &mut row) && !row.iter().all(|v| v.is_nan()) {
+            b.rows.push(row);
+            b.lines.push(at);
+            continue;
+        }
+        row.clear();
         let parsed = read_cells(fields(record), header, &mut row);
         // A row of empty cells (a blank line among them) is skipped; only a row whose every
         // value is missing can be one.
@@ -202,4 +210,38 @@ fn parse_block(
     // A block ends in `\n`, so the line after it starts the next block; the last block may
     // end without one, and then no block follows.
     Ok(b)
+}
+
+/// Reads `record` into `row` when it is `width` cells, each a number fast-float2 reads whole
+/// (within `MAX_MAGNITUDE`), `NaN` or empty, with nothing around them; false (and `row` holding
+/// part of it) otherwise. Each number is parsed where it starts, up to the comma, so the line
+/// is scanned once rather than split first. A value is what `read_cells` gives for the cell:
+/// fast-float2's `parse` is `parse_partial` over the whole cell, and the cell here ends where
+/// the number does.
+#[inline]
+fn plain_row(record: &[u8], width: usize, row: &mut Vec<f64>) -> bool {
+    let mut rest = record;
+    loop {
+        let v = match rest.first() {
+            None | Some(b',') => f64::NAN,
+            Some(b'N') if rest.starts_with(b"NaN") => {
+                rest = &rest[3..];
+                f64::NAN
+            }
+            Some(_) => match fast_float2::parse_partial::<f64, _>(rest) {
+                // NaN and infinities fail the bound: `read_cells` decides about them.
+                Ok((v, n)) if v.abs() <= MAX_MAGNITUDE => {
+                    rest = &rest[n..];
+                    v
+                }
+                _ => return false,
+            },
+        };
+        row.push(v);
+        match rest.split_first() {
+            None => return row.len() == width,
+            Some((b',', after)) if row.len() < width => rest = after,
+            _ => return false,
+        }
+    }
 }

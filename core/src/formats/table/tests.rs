@@ -51,6 +51,21 @@ fn the_line_parser_reads_what_the_csv_crate_reads() {
         ("\n\n", true),
         ("\n\n", false),
         ("a,b\n", true),
+        // Cells the one-pass reader of plain rows hands back to `read_cells`.
+        ("a,b\n1,NaNx\n", true),
+        ("a,b\n-nan,1.5e3\n", true),
+        ("a,b\nnan,INF\n", true),
+        ("a,b\n1e,2\n", true),
+        ("a,b\n1,2,\n", true),
+        ("a,b\n1,2,3\n", true),
+        ("a,b\n 1,2 \n", true),
+        ("a,b\n.5,+1\n", true),
+        ("a,b\n1e12,-1e12\n", true),
+        ("a,b\n1,-1.0000001e12\n", true),
+        ("a,b\nNaN,NaN\n,\n", true),
+        ("a\nNaN\n\n1\n", true),
+        ("a\n\n", true),
+        ("1\n\n2\n", false),
     ] {
         match both(text, has_header) {
             (Ok(a), Ok(b)) => same(&a, &b),
@@ -143,10 +158,14 @@ fn a_large_file_parses_in_blocks_to_the_same_table() {
 
 #[test]
 fn a_bad_cell_deep_in_a_large_file_names_its_line() {
-    for r in [5, 12_345, 29_998] {
-        let text = big(30_000, |k| {
+    // Beyond the first block, after blank lines, with either line ending.
+    for (r, crlf) in [(5, false), (12_345, false), (29_998, false), (23_456, true)] {
+        let mut text = big(30_000, |k| {
             (k == r).then(|| "1,".repeat(20) + "oops" + &",2".repeat(19))
         });
+        if crlf {
+            text = text.replace('\n', "\r\n");
+        }
         assert!(text.len() > 8 << 20);
         let e = parse(Path::new("big.csv"), text.as_bytes(), true)
             .err()
@@ -182,6 +201,31 @@ fn the_first_bad_row_of_a_large_file_is_the_one_named() {
         format!(
             "big.csv, line {}: 2 fields where the header has 40",
             line_of(20_000)
+        )
+    );
+}
+
+#[test]
+fn a_file_read_in_pieces_is_the_file_and_its_bad_cell_keeps_its_line() {
+    // Over 32 MB, so that the file is read in pieces on every core; CRLF and blank lines, and
+    // the bad cell near the end, far past the first piece and the first block.
+    let r = 77_000;
+    let text = big(80_000, |k| {
+        (k == r).then(|| "1,".repeat(20) + "oops" + &",2".repeat(19))
+    })
+    .replace('\n', "\r\n");
+    assert!(text.len() as u64 > 32 << 20);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("big_xypts.csv");
+    std::fs::write(&path, &text).unwrap();
+    assert!(crate::formats::read_bytes(&path).unwrap() == text.as_bytes());
+    let e = read(&path, true).err().unwrap().to_string();
+    assert_eq!(
+        e,
+        format!(
+            "{}, line {}, field `c20`: `oops` is not a number",
+            path.display(),
+            line_of(r)
         )
     );
 }
