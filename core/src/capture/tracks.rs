@@ -124,6 +124,53 @@ impl Tracks2d {
         }
     }
 
+    /// Tracks whose sample of series k (point k / n_cameras, camera k % n_cameras) in frame f
+    /// is `sample(k, f)`, measured where both coordinates are finite and missing elsewhere, as
+    /// `set` would make them. Built on every core, each task taking a run of series frame by
+    /// frame (a reader of rows then reads a stretch of each row), into memory the system zeroes
+    /// as it is first written: `new`'s fill with NaN is one thread writing every byte before
+    /// the samples are written again.
+    pub fn measured(
+        point_names: Vec<String>,
+        n_cameras: usize,
+        n_frames: usize,
+        sample: impl Fn(usize, usize) -> [f64; 2] + Sync,
+    ) -> Self {
+        use rayon::prelude::*;
+        let n_series = point_names.len() * n_cameras;
+        let n = n_series * n_frames;
+        let mut t = Tracks2d {
+            point_names,
+            n_cameras,
+            n_frames,
+            fps: None,
+            uv: vec![[0.0; 2]; n],
+            provenance: vec![Provenance::Missing; n],
+        };
+        let mut series: Vec<_> = t.series_mut().collect();
+        let per_task = n_series
+            .div_ceil(4 * rayon::current_num_threads().max(1))
+            .max(32);
+        series
+            .par_chunks_mut(per_task)
+            .enumerate()
+            .for_each(|(task, chunk)| {
+                let first = task * per_task;
+                for f in 0..n_frames {
+                    for (j, (uv, prov)) in chunk.iter_mut().enumerate() {
+                        let v = sample(first + j, f);
+                        if v[0].is_finite() && v[1].is_finite() {
+                            uv[f] = v;
+                            prov[f] = Provenance::Measured;
+                        } else {
+                            uv[f] = [f64::NAN; 2];
+                        }
+                    }
+                }
+            });
+        t
+    }
+
     /// Number of points (`point_names.len()`).
     pub fn n_points(&self) -> usize {
         self.point_names.len()
@@ -356,5 +403,39 @@ impl Tracks3d {
         }
         self.units = to;
         self
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn measured_tracks_are_the_tracks_set_sample_by_sample() {
+        // More series than one task takes, NaN and infinite halves among them.
+        let (names, n_cams, n_frames) =
+            ((0..70).map(|p| format!("p{p}")).collect::<Vec<_>>(), 3, 9);
+        let value = |k: usize, f: usize| match (k + f) % 7 {
+            0 => [f64::NAN, 1.0],
+            1 => [2.0, f64::INFINITY],
+            _ => [k as f64, f as f64 + 0.5],
+        };
+        let fast = Tracks2d::measured(names.clone(), n_cams, n_frames, value);
+        let mut slow = Tracks2d::new(names, n_cams, n_frames);
+        for p in 0..slow.n_points() {
+            for c in 0..n_cams {
+                for f in 0..n_frames {
+                    slow.set(p, c, f, value(p * n_cams + c, f), Provenance::Measured);
+                }
+            }
+        }
+        // NaN != NaN, so compare the bits.
+        let bits = |t: &Tracks2d| -> Vec<[u64; 2]> {
+            t.uv.iter()
+                .map(|v| [v[0].to_bits(), v[1].to_bits()])
+                .collect()
+        };
+        assert_eq!(bits(&fast), bits(&slow));
+        assert_eq!(fast.provenance, slow.provenance);
     }
 }

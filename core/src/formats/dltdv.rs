@@ -7,8 +7,6 @@
 use std::io::Write;
 use std::path::Path;
 
-use rayon::prelude::*;
-
 use super::number::{push_num, write_rows};
 use super::{num, table};
 use crate::capture::camera::Dlt;
@@ -155,34 +153,11 @@ pub(crate) fn tracks_from_columns(
         };
         slot.push(k);
     }
-    let mut tracks = Tracks2d::new(names, n_cams, t.rows.len());
-    // Series k (point k / n_cams, camera k % n_cams) is columns slot[2k] and slot[2k + 1]. A
-    // task takes a run of series down every row, so that it reads a stretch of each row (a few
-    // hundred cells, which the prefetcher follows) rather than two cells 16 KB apart, and there
-    // are a few tasks per core.
-    let mut series: Vec<_> = tracks.series_mut().collect();
-    let per_task = series
-        .len()
-        .div_ceil(4 * rayon::current_num_threads().max(1))
-        .max(32);
-    series
-        .par_chunks_mut(per_task)
-        .enumerate()
-        .for_each(|(task, chunk)| {
-            let first = task * per_task;
-            for (f, row) in t.rows.iter().enumerate() {
-                for (j, (uv, prov)) in chunk.iter_mut().enumerate() {
-                    let k = first + j;
-                    let v = [row[slot[2 * k]], row[slot[2 * k + 1]]];
-                    // As `Tracks2d::set` would: only a finite pair is a sample.
-                    if v[0].is_finite() && v[1].is_finite() {
-                        uv[f] = v;
-                        prov[f] = Provenance::Measured;
-                    }
-                }
-            }
-        });
-    Ok(tracks)
+    // Series k (point k / n_cams, camera k % n_cams) is columns slot[2k] and slot[2k + 1].
+    Ok(Tracks2d::measured(names, n_cams, t.rows.len(), |k, f| {
+        let row = &t.rows[f];
+        [row[slot[2 * k]], row[slot[2 * k + 1]]]
+    }))
 }
 
 /// Writes 2D tracks as a DLTdv xypts file, NaN where a sample is missing.

@@ -28,11 +28,28 @@ use crate::error::{Error, Result};
 /// the header, with the file read once.
 pub fn read_2d(path: &Path) -> Result<crate::capture::tracks::Tracks2d> {
     let t = table::read(path, true)?;
-    if t.header.first().is_some_and(|h| h.contains("_cam_")) {
+    let tracks = if t.header.first().is_some_and(|h| h.contains("_cam_")) {
         argus::xypts_from_table(path, &t)
     } else {
         dltdv::xypts_from_table(path, &t)
+    };
+    let size = t.rows.len() * t.header.len() * std::mem::size_of::<f64>();
+    drop_aside(t, size);
+    tracks
+}
+
+/// Frees `v` on a thread of its own when it is large, so that giving a large file's buffers
+/// back to the system (a few tens of ms per hundred MB, on one core) overlaps the work after
+/// the read instead of preceding it.
+/// `size` is about how many bytes `v` holds; below 8 MB a thread costs more than it saves.
+fn drop_aside<T: Send + 'static>(v: T, size: usize) {
+    if size < 8 << 20 {
+        return;
     }
+    // A thread that cannot be started drops `v` here, with the closure that holds it.
+    let _ = std::thread::Builder::new()
+        .name("wingfit-drop".into())
+        .spawn(move || drop(v));
 }
 
 /// A numeric CSV with a header (a fit directory's kinematics.csv, mesh.csv, residuals.csv):

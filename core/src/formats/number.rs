@@ -31,18 +31,28 @@ pub(crate) fn push_num(out: &mut Vec<u8>, v: f64) {
         return;
     }
     if !v.is_finite() || may_tie(v) {
-        let _ = write!(out, "{v}");
-        return;
+        return push_display(out, v);
     }
     let mut buf = zmij::Buffer::new();
     let s = buf.format_finite(v).as_bytes();
+    // `1.0` is an integer; an exponent ends in digits, so never in `.0`.
+    if let Some(int) = s.strip_suffix(b".0") {
+        return out.extend_from_slice(int);
+    }
     // An exponent is `e`, a sign and at most three digits, so its `e` is among the last five
     // bytes: five compares rather than a scan of every digit.
     if s[s.len().saturating_sub(5)..].contains(&b'e') {
-        let _ = write!(out, "{v}");
-    } else {
-        out.extend_from_slice(s.strip_suffix(b".0").unwrap_or(s));
+        return push_display(out, v);
     }
+    out.extend_from_slice(s);
+}
+
+/// `v` as Display writes it: kept out of line, so that the formatter's code does not crowd the
+/// common path (with the `.0` test first, 36 to 31 ns a number, zmij's own share being 27).
+#[cold]
+#[inline(never)]
+fn push_display(out: &mut Vec<u8>, v: f64) {
+    let _ = write!(out, "{v}");
 }
 
 /// False when `v` cannot lie halfway between two shortest decimal strings. A tie needs the

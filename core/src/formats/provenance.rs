@@ -21,6 +21,15 @@ pub fn write_3d(w: &mut (impl Write + Send), t: &Tracks3d) -> std::io::Result<()
         .flat_map(|n| [format!("{n}_provenance"), format!("{n}_cameras")])
         .collect();
     writeln!(w, "{}", h.join(","))?;
+    // The lists of the first eight cameras' masks, made once: most captures have two to four
+    // cameras, and a sample's list is then a copy rather than a loop over its bits.
+    let lists: Vec<Vec<u8>> = (0..256u64)
+        .map(|m| {
+            let mut l = Vec::new();
+            push_cameras(&mut l, m);
+            l
+        })
+        .collect();
     write_rows(w, t.n_frames, |f, out| {
         for p in 0..t.n_points() {
             let s = t.get(p, f);
@@ -29,19 +38,27 @@ pub fn write_3d(w: &mut (impl Write + Send), t: &Tracks3d) -> std::io::Result<()
             }
             out.extend_from_slice(s.provenance.as_str().as_bytes());
             out.push(b',');
-            // The set bits of the mask, lowest first, rather than a test of all 64.
-            let mut cams = s.cameras;
-            while cams != 0 {
-                let c = cams.trailing_zeros() + 1;
-                out.extend_from_slice(itoa::Buffer::new().format(c).as_bytes());
-                cams &= cams - 1;
-                if cams != 0 {
-                    out.push(b'+');
-                }
+            match usize::try_from(s.cameras).ok().and_then(|m| lists.get(m)) {
+                Some(l) => out.extend_from_slice(l),
+                None => push_cameras(out, s.cameras),
             }
         }
         out.push(b'\n');
     })
+}
+
+/// Appends the 1-based numbers of the cameras in `mask`, joined by `+`.
+fn push_cameras(out: &mut Vec<u8>, mask: u64) {
+    // The set bits, lowest first, rather than a test of all 64.
+    let mut cams = mask;
+    while cams != 0 {
+        let c = cams.trailing_zeros() + 1;
+        out.extend_from_slice(itoa::Buffer::new().format(c).as_bytes());
+        cams &= cams - 1;
+        if cams != 0 {
+            out.push(b'+');
+        }
+    }
 }
 
 /// Writes the 2D provenance file of `t`: per point and camera its provenance.

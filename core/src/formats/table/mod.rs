@@ -33,7 +33,10 @@ pub(crate) fn read(path: &Path, has_header: bool) -> Result<Table> {
     let bytes = super::read_bytes(path)?;
     super::refuse_other(path, &bytes)?;
     let text = super::utf8_text(path, &bytes)?;
-    parse(path, text, has_header)
+    let t = parse(path, text, has_header);
+    let size = bytes.len();
+    super::drop_aside(bytes, size);
+    t
 }
 
 /// Parses `text` (read from `path`, which errors name; UTF-8, its byte-order mark dropped) as
