@@ -12,6 +12,7 @@ Run through bench/peer.sh, which builds wingfit and the Python environment first
 import argparse
 import math
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -164,14 +165,19 @@ def fill(xy_path, max_gap, smooth, prefix):
 
 
 def best_of(cmd, repeat):
+    """The shortest wall time of `repeat` runs, and the CPU time (user + system) of that run."""
     times = []
     for _ in range(repeat):
         # Written data reaches the disk before a run starts: otherwise the kernel's write-back
         # of the data set, or of an earlier run's outputs, lands on whichever run is timed then.
         os.sync()
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-        times.append(time.perf_counter() - t0)
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        times.append((wall, cpu))
     return min(times)
 
 
@@ -213,13 +219,17 @@ def bench(args):
     }
     peer_name = {"reconstruct": "pandas+numpy", "fill": "pandas+csaps"}
     ratios = {}
+    # The machine's load before the runs: on a shared machine, other work takes cores from
+    # wingfit's threads more than from the single-threaded peers, and the CPU times show it.
+    print(f"load average before the runs: {os.getloadavg()[0]:.2f} ({args.cores} cores)")
     for task, (wcmd, pcmd) in runs.items():
-        tw = best_of(wcmd, args.repeat)
-        tp = best_of(pcmd, args.repeat)
+        tw, cw = best_of(wcmd, args.repeat)
+        tp, cp = best_of(pcmd, args.repeat)
         ratios[task] = tp / tw
         print(
             f"{task:12s} wingfit {tw:7.3f} s   {peer_name[task]} {tp:7.3f} s   "
-            f"wingfit is {tp / tw:5.1f}x faster (best of {args.repeat}, {args.cores} cores)"
+            f"wingfit is {tp / tw:5.1f}x faster (best of {args.repeat}, {args.cores} cores); "
+            f"CPU time {cw:.3f} s against {cp:.3f} s"
         )
     worst = {}
     for label, a, b in [

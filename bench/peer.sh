@@ -2,7 +2,10 @@
 # Times `wingfit reconstruct` and `wingfit fill` against Python peers written as a capable user
 # would (pandas read_csv and to_csv; numpy batched normal equations for the DLT; csaps for the
 # gaps), on a 4-camera DLTdv set of 250 points x 4000 frames (a million point-frames, ~8% of 2D
-# samples missing) made in a temporary folder, best of 3 each, and checks that the outputs agree.
+# samples missing) made in a temporary folder, best of 3 each (each run after a sync), and checks
+# that the outputs agree. It prints the load average first and each side's CPU time: on a shared
+# machine the wall-time ratio moves with the other work, since that takes cores from wingfit's
+# threads more than from the single-threaded peers.
 #   bash bench/peer.sh [--points N --frames N --max-gap N --smooth P|auto --repeat N --tolerance T]
 # The Python side runs in bench/.venv (numpy<2, csaps and pandas), made here on first use.
 set -euo pipefail
