@@ -11,6 +11,7 @@ pub mod dltdv;
 pub mod fit_dir;
 pub mod manifest;
 pub mod mocap;
+pub(crate) mod number;
 pub mod profile;
 pub mod provenance;
 mod table;
@@ -27,11 +28,28 @@ use crate::error::{Error, Result};
 /// the header, with the file read once.
 pub fn read_2d(path: &Path) -> Result<crate::capture::tracks::Tracks2d> {
     let t = table::read(path, true)?;
-    if t.header.first().is_some_and(|h| h.contains("_cam_")) {
+    let tracks = if t.header.first().is_some_and(|h| h.contains("_cam_")) {
         argus::xypts_from_table(path, &t)
     } else {
         dltdv::xypts_from_table(path, &t)
+    };
+    let size = t.rows.len() * t.header.len() * std::mem::size_of::<f64>();
+    drop_aside(t, size);
+    tracks
+}
+
+/// Frees `v` on a thread of its own when it is large, so that giving a large file's buffers
+/// back to the system (a few tens of ms per hundred MB, on one core) overlaps the work after
+/// the read instead of preceding it.
+/// `size` is about how many bytes `v` holds; below 8 MB a thread costs more than it saves.
+fn drop_aside<T: Send + 'static>(v: T, size: usize) {
+    if size < 8 << 20 {
+        return;
     }
+    // A thread that cannot be started drops `v` here, with the closure that holds it.
+    let _ = std::thread::Builder::new()
+        .name("wingfit-drop".into())
+        .spawn(move || drop(v));
 }
 
 /// A numeric CSV with a header (a fit directory's kinematics.csv, mesh.csv, residuals.csv):
@@ -148,19 +166,34 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
     if file.metadata().is_ok_and(|m| m.is_dir()) {
         return Err(Error::parse(path, None, None, "is a folder, not a file"));
     }
-    let mut bytes = Vec::new();
-    let mut file = file.take(limit + 1);
+    // Sized once from the file's length: growing by doubling would copy a large file twice.
+    let meta = file.metadata().ok();
+    let size = meta.as_ref().map_or(0, |m| m.len()).min(limit + 1);
+    let in_pieces =
+        meta.is_some_and(|m| m.is_file()) && size >= PARALLEL_READ_FROM && size <= limit;
+    let capacity = if in_pieces {
+        64 << 10
+    } else {
+        size.saturating_add(1)
+    };
+    let mut bytes = Vec::with_capacity(usize::try_from(capacity).unwrap_or(0));
     // The first block tells a binary file (or /dev/zero) from text before the rest is read.
-    (&mut file)
-        .take(64 << 10)
-        .read_to_end(&mut bytes)
-        .map_err(io)?;
+    (&file).take(64 << 10).read_to_end(&mut bytes).map_err(io)?;
     // A file wingfit reads none of (an image, an archive) is named from its first block; C3D
     // and TRC files are read whole.
     if sniff(&bytes).is_some() && !c3d::is_c3d(&bytes) && !bytes.starts_with(TRC_MAGIC) {
         return Ok(bytes);
     }
-    file.read_to_end(&mut bytes).map_err(io)?;
+    if in_pieces {
+        bytes = read_in_pieces(&file, bytes, size).map_err(io)?;
+    }
+    // The rest (all of a small file or a pipe; what a large file gained since its length was
+    // taken), up to the limit.
+    let read = bytes.len() as u64;
+    (&file)
+        .take((limit + 1).saturating_sub(read))
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
     if bytes.len() as u64 > limit {
         return Err(Error::parse(
             path,
@@ -172,6 +205,36 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
             ),
         ));
     }
+    Ok(bytes)
+}
+
+/// Files from this size on are read in pieces on every core.
+const PARALLEL_READ_FROM: u64 = 32 << 20;
+/// About how much of a file one piece is.
+const READ_PIECE: usize = 4 << 20;
+
+/// A regular file of `size` bytes whose first bytes are `head`, read to `size` in pieces on
+/// every core, each at its own offset: the kernel's copy into memory (and the faulting-in of
+/// the fresh pages it copies to) is most of the time of reading a file from the page cache,
+/// and one thread does it at a few GB/s. The buffer is allocated zeroed, which for this size is
+/// pages the system zeroes only when first written, here by the copy. The file position is left
+/// at `size`.
+fn read_in_pieces(file: &std::fs::File, head: Vec<u8>, size: u64) -> std::io::Result<Vec<u8>> {
+    use rayon::prelude::*;
+    use std::io::{Seek, SeekFrom};
+    use std::os::unix::fs::FileExt;
+    let total = usize::try_from(size).map_err(std::io::Error::other)?;
+    let mut bytes = vec![0u8; total];
+    let at = head.len().min(total);
+    bytes[..at].copy_from_slice(&head[..at]);
+    bytes[at..]
+        .par_chunks_mut(READ_PIECE)
+        .enumerate()
+        .try_for_each(|(k, piece)| file.read_exact_at(piece, (at + k * READ_PIECE) as u64))?;
+    // `head` may hold more than `size` bytes of a file that grew between the two looks.
+    bytes.extend_from_slice(&head[at..]);
+    let mut f = file;
+    f.seek(SeekFrom::Start(bytes.len() as u64))?;
     Ok(bytes)
 }
 
@@ -248,27 +311,54 @@ fn refuse_other(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// `bytes` as UTF-8 text, a leading byte-order mark dropped.
 fn decode(path: &Path, bytes: Vec<u8>) -> Result<String> {
-    let text = String::from_utf8(bytes).map_err(|e| {
-        let at = e.utf8_error().valid_up_to();
-        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
-        Error::parse(
-            path,
-            Some(line),
-            None,
-            "the file is not UTF-8 text (save it as UTF-8; Latin-1 or UTF-16 files are not read)",
-        )
-    })?;
+    let text = String::from_utf8(bytes).map_err(|e| not_utf8(path, e.as_bytes()))?;
     Ok(text
         .strip_prefix('\u{feff}')
         .map(str::to_owned)
         .unwrap_or(text))
 }
 
-/// Formats a number for CSV: NaN as DLTdv writes it, otherwise the shortest exact representation.
-pub(crate) fn num(v: f64) -> String {
-    if v.is_nan() {
-        "NaN".to_owned()
+/// `bytes` checked to be UTF-8 text (in parallel blocks for a large file), a leading byte-order
+/// mark dropped: `decode` without the copy into a `String`, for the table parser.
+fn utf8_text<'a>(path: &Path, bytes: &'a [u8]) -> Result<&'a [u8]> {
+    const BLOCK: usize = 4 << 20;
+    let valid = if bytes.len() < 2 * BLOCK {
+        std::str::from_utf8(bytes).is_ok()
     } else {
-        format!("{v}")
+        // Blocks start where a character does (never on a continuation byte 0b10xx_xxxx), so
+        // that the text is valid exactly when every block is.
+        let mut starts = vec![0];
+        let mut at = BLOCK;
+        while at < bytes.len() {
+            while at < bytes.len() && bytes[at] & 0xc0 == 0x80 {
+                at += 1;
+            }
+            starts.push(at);
+            at += BLOCK;
+        }
+        starts.push(bytes.len());
+        use rayon::prelude::*;
+        starts
+            .par_windows(2)
+            .all(|w| std::str::from_utf8(&bytes[w[0]..w[1].max(w[0])]).is_ok())
+    };
+    if !valid {
+        return Err(not_utf8(path, bytes));
     }
+    Ok(bytes.strip_prefix("\u{feff}".as_bytes()).unwrap_or(bytes))
 }
+
+/// The error of text that is not UTF-8, naming the line where it stops being so.
+#[cold]
+fn not_utf8(path: &Path, bytes: &[u8]) -> Error {
+    let at = std::str::from_utf8(bytes).map_or_else(|e| e.valid_up_to(), |_| bytes.len());
+    let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+    Error::parse(
+        path,
+        Some(line),
+        None,
+        "the file is not UTF-8 text (save it as UTF-8; Latin-1 or UTF-16 files are not read)",
+    )
+}
+
+pub(crate) use number::num;
