@@ -173,6 +173,9 @@ mod tests {
             1e21,
             1e22,
             123456789012345680.0,
+            // Exactly representable (a multiple of its ulp, 0.25), and a tie for the shortest
+            // digits: written out whole on purpose.
+            #[allow(clippy::excessive_precision)]
             -1691902596416528.25,
             0.3,
             2.5,
@@ -192,7 +195,7 @@ mod tests {
             // Pixel coordinates and metres, as the captures hold them.
             1 => rng.gen_range(-2000.0..2000.0),
             2 => rng.gen_range(-1.0..1.0) * 10f64.powi(rng.gen_range(-12..12)),
-            3 => (rng.gen_range(-1e6..1e6) as f64).round() / 1e3,
+            3 => rng.gen_range(-1e6f64..1e6).round() / 1e3,
             // Few bits after the point: where ties can be.
             _ => f64::from_bits(rng.r#gen::<u64>() & !((1 << rng.gen_range(0..52)) - 1)),
         });
