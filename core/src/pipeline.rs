@@ -133,17 +133,18 @@ fn context(e: Error, what: impl std::fmt::Display) -> Error {
 /// have fewer than two cameras or another number than the coefficients, a point lies outside its
 /// image with `strict` set, or no point is seen by two cameras in any frame.
 pub fn prepare(i: &Sources, progress: &dyn Progress) -> Result<Prepared> {
-    prepare_keeping(i, false, progress).map(|(p, _)| p)
+    prepare_keeping(i, |_| (), progress).map(|(p, _)| p)
 }
 
-/// `prepare`, also returning (with `keep`) the 2D tracks as read, offsets applied, before gap
-/// filling: what the bootstrap perturbs and the camera residuals are measured against. Without
-/// `keep` they are not copied: a copy of a million point-frames costs more than its reading.
-fn prepare_keeping(
+/// `prepare`, also returning what `keep` takes of the 2D tracks as read, offsets applied, before
+/// gap filling (the run keeps a copy: what the bootstrap perturbs and the camera residuals are
+/// measured against). `prepare` keeps nothing: a copy of a million point-frames costs more than
+/// its reading.
+fn prepare_keeping<T>(
     i: &Sources,
-    keep: bool,
+    keep: impl FnOnce(&Tracks2d) -> T,
     progress: &dyn Progress,
-) -> Result<(Prepared, Option<Tracks2d>)> {
+) -> Result<(Prepared, T)> {
     let dlts = dltdv::read_coefficients(i.dlt)?;
     let mut warnings = Vec::new();
     let mut tracks = match i.tracks {
@@ -216,7 +217,7 @@ fn prepare_keeping(
         tracks = apply_offsets(&tracks, &offsets, rows)
             .map_err(|e| context(e, format!("applying {}", o.display())))?;
     }
-    let read = keep.then(|| tracks.clone());
+    let read = keep(&tracks);
     let fill = match &i.fill {
         Some(opts) => Some(fill(&mut tracks, opts, progress)?),
         None => None,
@@ -357,7 +358,7 @@ impl Session {
             })?;
         let rig = Rig::load(&rig_path)
             .map_err(|e| context(e, format!("the rig of {}", self.path.display())))?;
-        self.check_landmarks(&rig, &rig_path)?;
+        self.check_marker_names(&rig, &rig_path)?;
         let side = if self.mirror {
             rig.side.mirrored()
         } else {
@@ -388,11 +389,9 @@ impl Session {
                         fps: Some(self.fps),
                         strict: opts.strict,
                     },
-                    true,
+                    Tracks2d::clone,
                     progress,
                 )?;
-                let read =
-                    read.ok_or_else(|| Error::invalid("the tracks as read were not kept"))?;
                 // Against the clicks, not the splines: the filled and smoothed tracks would
                 // measure the spline's fit, not the camera's.
                 let residuals = camera_residuals(&p.cameras, &read, &p.recon);

@@ -388,7 +388,7 @@ impl Session {
 
     /// Errs, naming the session's file, line and entry, when `[markers]` maps a point to a
     /// landmark the rig (read from `rig_path`) does not declare.
-    pub fn check_landmarks(&self, rig: &crate::wing::Rig, rig_path: &Path) -> Result<()> {
+    pub fn check_marker_names(&self, rig: &crate::wing::Rig, rig_path: &Path) -> Result<()> {
         for (point, name) in &self.markers {
             if !rig.knows(name) {
                 return Err(Error::parse(
@@ -538,7 +538,7 @@ impl Source<'_> {
 
     /// `[markers]`: every landmark a name, none given to two capture points, with each entry's
     /// line. Which landmarks exist is the rig's, checked when the run loads it
-    /// (`Session::check_landmarks`).
+    /// (`Session::check_marker_names`).
     fn markers(&self, raw: BTreeMap<String, Spanned<String>>) -> Result<MarkerMap> {
         let path = self.path;
         let mut markers = BTreeMap::new();
