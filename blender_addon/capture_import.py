@@ -176,14 +176,22 @@ def bone_status_runs(joints_csv):
     return out
 
 
+def rig_bones(arm):
+    """{rig name: armature bone name}: the exporter names bones with the wing's side (`humerus.R`,
+    `p1.L`) and keeps the rig's own name in each node's extras (`bone`), which the glTF importer
+    keeps as a custom property on the bone."""
+    return {b.get("bone", b.name): b.name for b in arm.data.bones}
+
+
 def mark_bone_status(arm, runs):
     """Each bone's runs as a JSON custom property on its pose bone, and `wingfit_status` keyed
     (constant) over the take: 0 where the markers placed both its ends, 1 where one was carried
     across a gap, 2 where one was not placed (the glb has no key for such a frame, which plays
     interpolated, and an unplaced manus tip is held on the forearm)."""
     arm["wingfit_status_codes"] = json.dumps(STATUS_CODES)
+    names = rig_bones(arm)
     for bone, bone_runs in runs.items():
-        pb = arm.pose.bones.get(bone)
+        pb = arm.pose.bones.get(names.get(bone, bone))
         if pb is None:
             continue
         pb["wingfit_status_runs"] = json.dumps(bone_runs)
@@ -204,10 +212,11 @@ def true_lengths(context, arm):
     lengths = {b.name: b["length_m"] for b in arm.data.bones if "length_m" in b}
     if not lengths:
         return
-    # The root stands for the body at the shoulder and has no length of its own: drawn as long as
-    # the humerus, it no longer dwarfs the wing (the importer made it 415 mm).
+    # The body bone has no length of its own: drawn as long as the humerus, it no longer dwarfs
+    # the wing (the importer made the old root 415 mm).
+    humerus = lengths.get(rig_bones(arm).get("humerus"), 0.0)
     for b in arm.data.bones:
-        lengths.setdefault(b.name, lengths.get("humerus", 0.0))
+        lengths.setdefault(b.name, humerus)
     active = context.view_layer.objects.active
     context.view_layer.objects.active = arm
     bpy.ops.object.mode_set(mode="EDIT")
@@ -219,15 +228,16 @@ def true_lengths(context, arm):
 
 
 def bone_collections(arm, rig_feathers):
-    """The armature's bone collections: `body` (the root), `arm` (humerus, forearm, manus),
+    """The armature's bone collections: `body` (the body bone), `arm` (humerus, forearm, manus),
     `primaries` and `secondaries` (the rig's feathers on the manus and on the forearm)."""
-    groups = {"body": ["root"], "arm": ["humerus", "forearm", "manus"], "primaries": [], "secondaries": []}
+    groups = {"body": ["body"], "arm": ["humerus", "forearm", "manus"], "primaries": [], "secondaries": []}
     for name, bone in rig_feathers:
         groups["primaries" if bone == "manus" else "secondaries"].append(name)
-    for group, names in groups.items():
+    names = rig_bones(arm)
+    for group, members in groups.items():
         coll = arm.data.collections.get(group) or arm.data.collections.new(group)
-        for n in names:
-            b = arm.data.bones.get(n)
+        for n in members:
+            b = arm.data.bones.get(names.get(n, n))
             if b is not None:
                 coll.assign(b)
 

@@ -189,6 +189,12 @@ fn fit_directory_csvs_and_manifest() {
         |p| fit_dir::read_joints(p).map(drop).map_err(err),
     );
     in_memory(
+        "body.csv",
+        "body.csv",
+        &[lines(&fit.join("body.csv"), 8)],
+        |p| fit_dir::read_body(p).map(drop).map_err(err),
+    );
+    in_memory(
         "feathers.csv",
         "feathers.csv",
         &[lines(&fit.join("feathers.csv"), 8)],

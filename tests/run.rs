@@ -28,6 +28,7 @@ fn run_on_the_sample_writes_a_documented_fit_directory() {
     assert_eq!(
         files_in(&dir),
         [
+            "body.csv",
             "cameras.json",
             "feathers.csv",
             "frozen.csv",

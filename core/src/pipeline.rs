@@ -646,6 +646,10 @@ impl Run {
                 render(&|w| fit_dir::write_frozen(w, fps, &self.markers, &r.body))?,
             ),
             (
+                "body.csv".into(),
+                render(&|w| fit_dir::write_body(w, fps, r.frames.len(), &r.body))?,
+            ),
+            (
                 "mesh.csv".into(),
                 render(&|w| fit_dir::write_mesh(w, fps, &r.mesh))?,
             ),

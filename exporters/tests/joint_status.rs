@@ -7,7 +7,7 @@ use wingfit_core::V3;
 use wingfit_core::capture::Provenance;
 use wingfit_core::formats::fit_dir;
 use wingfit_core::wing::Markers;
-use wingfit_core::wing::{FramePose, JointStatus};
+use wingfit_core::wing::{BodyFrame, FramePose, JointStatus};
 use wingfit_export::interchange::clip::{self, ClipOptions};
 use wingfit_export::interchange::{gltf, usd};
 use wingfit_export::scene::fitdir::FitDir;
@@ -61,6 +61,15 @@ fn write_fit(dir: &Path, side: &str) {
         std::fs::write(dir.join(name), buf).expect("write");
     };
     write("joints.csv", &|w| fit_dir::write_joints(w, 500.0, &frames));
+    // A body flying along +x under the shoulder, as the poses do.
+    let body = BodyFrame::from_line(
+        "shoulder",
+        pose.shoulder,
+        V3::new(0.5, 0.0, 0.0),
+        V3::new(0.0, 0.0, 1.0),
+        500.0,
+    );
+    write("body.csv", &|w| fit_dir::write_body(w, 500.0, N, &body));
     write("feathers.csv", &|w| {
         fit_dir::write_feathers(w, 500.0, &rig, &vec![None; N])
     });

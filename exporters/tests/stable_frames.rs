@@ -4,8 +4,8 @@
 
 use nalgebra::{Rotation3, Unit, UnitQuaternion};
 use wingfit_core::V3;
-use wingfit_core::wing::Markers;
 use wingfit_core::wing::Side;
+use wingfit_core::wing::{BodyPose, Markers};
 use wingfit_core::wing::{JointStatus, Pose};
 use wingfit_export::scene::fitdir::FitDir;
 use wingfit_export::scene::mesh::MeshSet;
@@ -80,6 +80,15 @@ fn fit_dir(side: Side) -> FitDir {
         joint_status: vec![[JointStatus::Fitted; 4]; N],
         feathers,
         markers: Markers::new(N),
+        body: vec![
+            BodyPose {
+                origin: offset,
+                forward: V3::x(),
+                left: V3::y(),
+                up: V3::z(),
+            };
+            N
+        ],
         cycles: Vec::new(),
         meshes: MeshSet::default(),
         cameras: Vec::new(),

@@ -30,18 +30,28 @@ out["cameras"] = {c.data["wingfit_camera"]: list(c.data["wingfit_resolution"]) f
 markers = [o for o in scene.objects if o.type == "EMPTY" and "wingfit_provenance_runs" in o]
 out["markers"] = {m.name: json.loads(m["wingfit_provenance_runs"]) for m in markers}
 arm = armatures[0]
+# Bones by the rig's name (the exporter's names carry the side, `humerus.R`).
+rig = addon.capture_import.rig_bones(arm)
+ARM = ("humerus", "forearm", "manus")
 heads = {}
 filled = {}
 status = {}
 for f in frames:
     scene.frame_set(f)
-    heads[f] = {b: list(arm.matrix_world @ arm.pose.bones[b].head) for b in ("humerus", "forearm", "manus")}
+    heads[f] = {b: list(arm.matrix_world @ arm.pose.bones[rig[b]].head) for b in ARM}
     filled[f] = {m.name: m["wingfit_filled"] for m in markers}
-    status[f] = {b: arm.pose.bones[b]["wingfit_status"] for b in ("humerus", "forearm", "manus")}
+    status[f] = {b: arm.pose.bones[rig[b]]["wingfit_status"] for b in ARM}
 out["heads"] = heads
 out["filled"] = filled
 out["bone_status"] = status
-out["bone_status_runs"] = {b: json.loads(arm.pose.bones[b]["wingfit_status_runs"]) for b in ("humerus", "forearm", "manus")}
+out["bone_status_runs"] = {b: json.loads(arm.pose.bones[rig[b]]["wingfit_status_runs"]) for b in ARM}
+out["rig_bones"] = rig
+# The rest pose in the scene's axes: each bone's head, tail and +Z (roll) direction.
+rest = {}
+for b in arm.data.bones:
+    m = arm.matrix_world @ b.matrix_local
+    rest[b.name] = {"head": list(m.translation), "y": list(m.to_3x3().col[1].normalized()), "z": list(m.to_3x3().col[2].normalized()), "parent": b.parent.name if b.parent else None}
+out["rest"] = rest
 out["status_codes"] = json.loads(arm["wingfit_status_codes"])
 out["bone_lengths"] = {b.name: b.length for b in arm.data.bones}
 out["bone_collections"] = {c.name: sorted(b.name for b in c.bones) for c in arm.data.collections}

@@ -13,6 +13,12 @@ JOINTS = ("shoulder", "elbow", "wrist", "manus_tip")
 BONE_HEADS = [("humerus", "shoulder"), ("forearm", "elbow"), ("manus", "wrist")]
 
 
+def exported(bone, side="R", sep="."):
+    """The name the exports give a rig bone or feather of one wing: `humerus.R` in glTF, BVH and
+    Blender, `humerus_R` in USD (a joint path has no dots). The body bone has no side."""
+    return bone if bone == "body" else f"{bone}{sep}{side}"
+
+
 def read_joints(path):
     """joints.csv by header name: one dict per frame with each joint's [x, y, z] (NaN where the
     joint was not placed) and, under "status", each joint's fitted, carried or unfitted."""

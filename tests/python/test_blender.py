@@ -1,5 +1,5 @@
-"""Blender (bpy, headless) imports wing.glb and wing.usda as one armature whose bones follow
-joints.csv, and its cameras made from `wingfit cameras` project like the DLT.
+"""Blender (bpy, headless) imports wing.glb, wing.usda and the BVH export as one armature whose
+bones follow joints.csv, and its cameras made from `wingfit cameras` project like the DLT.
 Every case runs on every Blender line of the matrix (conftest.BLENDER_LINES: 4.2 LTS, 4.5 LTS,
 5.0): the glTF and USD importers are what changes between lines."""
 
@@ -14,7 +14,7 @@ from conftest import BLENDER_LINES, BONE_HEADS, ROOT, blender_python, posed_fram
 from test_gltf import joint_heads, read_glb, run_capture
 
 @pytest.mark.parametrize("seed", [None, 2])
-@pytest.mark.parametrize("name", ["wing.glb", "wing.usda"])
+@pytest.mark.parametrize("name", ["wing.glb", "wing.usda", "wing.bvh"])
 @pytest.mark.parametrize("line", BLENDER_LINES)
 def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, line, seed, name):
     py = blender_python(line)
@@ -22,8 +22,10 @@ def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, li
     rows = read_joints(fit / "joints.csv")
     fitted = posed_frames(rows)
     frames = fitted[:: max(1, len(fitted) // 6)]
+    if name == "wing.bvh":
+        wingfit("export", fit, "--format", "bvh", "--out", fit / name)
     p = subprocess.run(
-        [str(py), str(ROOT / "tests" / "python" / "blender_heads.py"), str(fit / name), "500", *map(str, frames)],
+        [str(py), str(ROOT / "tests" / "python" / "blender_heads.py"), str(fit / name), "500", str(fitted[0]), *map(str, frames)],
         capture_output=True,
         text=True,
         timeout=300,
@@ -39,6 +41,19 @@ def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, li
         for bone, joint in BONE_HEADS:
             worst = max(worst, max(abs(heads[bone][k] - rows[f][joint][k]) for k in range(3)))
     assert worst < 1e-4, f"{name}: bone heads off by {worst} m"
+    # The same skeleton in every format: the body, the arm and 18 feathers, with the side in the
+    # name (USD's joint names have `_R`), each bone as long as the fit's.
+    sep = "_" if name == "wing.usda" else "."
+    assert len(out["names"]) == 22 and "body" in out["names"], out["names"]
+    assert all(n == "body" or n.endswith(f"{sep}R") for n in out["names"]), out["names"]
+    if name == "wing.bvh":
+        # glTF and USD have no bone tails (the add-on sets the glb's lengths from its extras);
+        # a BVH's End Sites are the tails.
+        report = json.loads((fit / "report.json").read_text())
+        for bone, want in zip(("humerus", "forearm"), report["lengths_m"]):
+            assert abs(out["lengths"][f"{bone}.R"] - want) < 1e-4, (bone, out["lengths"][f"{bone}.R"], want)
+        for f in report["feather_lengths"]:
+            assert abs(out["lengths"][f"{f['feather']}.R"] - f["used_m"]) < 1e-4, f
     if name == "wing.glb":
         # The marker mesh rides on the armature: its vertices stay near the markers they stand for,
         # where a mesh left at its rest pose would be centimetres away in mid-stroke. Feather markers

@@ -214,21 +214,56 @@ def test_bones_are_as_long_as_their_limbs_and_feathers(addon):
     work, out = addon
     report = json.loads((work / "fit" / "report.json").read_text())
     lengths = out["bone_lengths"]
-    bones = dict(zip(("humerus", "forearm", "manus"), report["lengths_m"]))
-    for bone in ("humerus", "forearm"):
+    bones = dict(zip(("humerus.R", "forearm.R", "manus.R"), report["lengths_m"]))
+    for bone in ("humerus.R", "forearm.R"):
         assert abs(lengths[bone] - bones[bone]) < 1e-4, (bone, lengths[bone], bones[bone])
-    feathers = {f["feather"]: f["used_m"] for f in report["feather_lengths"]}
+    feathers = {f"{f['feather']}.R": f["used_m"] for f in report["feather_lengths"]}
     assert len(feathers) == 18
     worst = max(abs(lengths[name] - used) for name, used in feathers.items())
     assert worst < 1e-4, worst
-    # The root has no length of its own: it is drawn as long as the humerus.
-    assert abs(lengths["root"] - bones["humerus"]) < 1e-4, lengths["root"]
+    # The body bone has no length of its own: it is drawn as long as the humerus.
+    assert abs(lengths["body"] - bones["humerus.R"]) < 1e-4, lengths["body"]
     assert out["custom_shapes"] == [] and "glTF_not_exported" not in out["collections"]
-    # Bone collections an animator can show and hide: the body, the arm and each feather tract.
+    # Bone collections an animator can show and hide: the body, the arm and each feather tract,
+    # with the side in every wing bone's name for Blender's mirror tools.
     c = out["bone_collections"]
-    assert c["body"] == ["root"] and c["arm"] == ["forearm", "humerus", "manus"], c
-    assert c["primaries"] == sorted(f"p{k}" for k in range(1, 10)), c
-    assert c["secondaries"] == sorted(f"s{k}" for k in range(1, 10)), c
+    assert c["body"] == ["body"] and c["arm"] == ["forearm.R", "humerus.R", "manus.R"], c
+    assert c["primaries"] == sorted(f"p{k}.R" for k in range(1, 10)), c
+    assert c["secondaries"] == sorted(f"s{k}.R" for k in range(1, 10)), c
+    assert out["rig_bones"]["humerus"] == "humerus.R" and out["rig_bones"]["p1"] == "p1.R"
+
+
+def test_the_rest_pose_is_a_spread_wing_at_the_origin_in_body_axes(addon):
+    """Not a frame of the take out in the capture volume: the body bone's head at the origin
+    pointing forward (+X) with +Z up, the right wing's arm straight out along -Y (the body's
+    right) with its dorsal +Z up, each feather on its bone pointing back (-X) more than out, and
+    the body bone the root of every other."""
+    work, out = addon
+    rest = out["rest"]
+    body = rest["body"]
+    assert body["parent"] is None and all(b["parent"] is not None for n, b in rest.items() if n != "body")
+    assert np.allclose(body["head"], 0, atol=1e-7), body["head"]
+    # Blender keeps bone matrices in float32.
+    assert np.allclose(body["y"], [1, 0, 0], atol=1e-6) and np.allclose(body["z"], [0, 0, 1], atol=1e-6), body
+    for bone in ("humerus.R", "forearm.R", "manus.R"):
+        assert np.allclose(rest[bone]["y"], [0, -1, 0], atol=1e-6), (bone, rest[bone])
+        assert np.allclose(rest[bone]["z"], [0, 0, 1], atol=1e-6), (bone, rest[bone])
+    # The shoulder stands where it sits on the body, within a few centimetres of the origin, on the
+    # right; the elbow one humerus further out.
+    shoulder, elbow = np.array(rest["humerus.R"]["head"]), np.array(rest["forearm.R"]["head"])
+    assert np.linalg.norm(shoulder) < 0.05 and shoulder[1] <= 0, shoulder
+    report = json.loads((work / "fit" / "report.json").read_text())
+    assert abs(np.linalg.norm(elbow - shoulder) - report["lengths_m"][0]) < 1e-4
+    # The feathers fan in the wing's plane from straight back (s9, the innermost) to 75 degrees
+    # out (p9), in the order they insert along the arm.
+    order = [f"s{k}.R" for k in range(9, 0, -1)] + [f"p{k}.R" for k in range(1, 10)]
+    turns = []
+    for f in order:
+        y = np.array(rest[f]["y"])
+        assert abs(y[2]) < 1e-6 and np.allclose(rest[f]["z"], [0, 0, 1], atol=1e-6), (f, rest[f])
+        turns.append(math.degrees(math.atan2(-y[1], -y[0])))
+    print(f"Blender {out['blender']}: at rest the feathers turn out from straight back by " + " ".join(f"{t:.0f}" for t in turns) + " degrees (s9 .. s1, p1 .. p9)")
+    assert abs(turns[0]) < 1e-3 and abs(turns[-1] - 75) < 1e-3 and all(b > a for a, b in zip(turns, turns[1:])), turns
 
 
 def test_the_take_and_each_wingbeat_are_nla_strips_with_markers(addon):

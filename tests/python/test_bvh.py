@@ -1,5 +1,7 @@
 """The BVH export, played back by forward kinematics, against joints.csv."""
 
+import csv
+
 import numpy as np
 
 from conftest import BONE_HEADS, ROOT, read_joints
@@ -15,6 +17,8 @@ def rot(axis, deg):
 
 
 def parse_bvh(path):
+    """(joints, frames): each joint's name, parent index, rest offset, channels and, where it has
+    one, its End Site's offset; and the MOTION rows."""
     lines = [l.strip() for l in open(path)]
     joints, stack, i = [], [], 0
     while lines[i] != "MOTION":
@@ -29,6 +33,9 @@ def parse_bvh(path):
             stack.pop()
         elif w[0] == "OFFSET" and stack[-1] is not None:
             joints[stack[-1]]["offset"] = np.array([float(v) for v in w[1:]])
+        elif w[0] == "OFFSET":
+            owner = next(k for k in reversed(stack) if k is not None)
+            joints[owner]["end"] = np.array([float(v) for v in w[1:]])
         elif w[0] == "CHANNELS":
             joints[stack[-1]]["channels"] = w[2:]
         i += 1
@@ -36,39 +43,67 @@ def parse_bvh(path):
     return joints, frames
 
 
-def positions(joints, row):
+def pose(joints, row):
+    """Each joint's global (rotation, position). A position channel holds the joint's whole offset
+    from its parent (it replaces OFFSET), as Blender's BVH importer reads it."""
     out, k = [], 0
     for j in joints:
-        pos, r = np.zeros(3), np.eye(3)
+        pos, r, moved = np.zeros(3), np.eye(3), False
         for ch in j["channels"]:
             v = row[k]
             k += 1
             if ch.endswith("position"):
                 pos["XYZ".index(ch[0])] = v
+                moved = True
             else:
                 r = r @ rot(ch[0], v)
+        local = pos if moved else j["offset"]
         if j["parent"] is None:
-            g_r, g_t = r, j["offset"] + pos
+            out.append((r, local))
         else:
             p_r, p_t = out[j["parent"]]
-            g_r, g_t = p_r @ r, p_t + p_r @ j["offset"]
-        out.append((g_r, g_t))
-    return [t for _, t in out]
+            out.append((p_r @ r, p_t + p_r @ local))
+    return out
 
 
-def test_bvh_plays_back_the_fitted_joints(wingfit, tmp_path):
+def y_up(p):
+    x, y, z = p
+    return np.array([x, z, -y])
+
+
+def test_bvh_plays_back_the_fitted_joints_and_feathers(wingfit, tmp_path):
+    """The same skeleton as the glb's: the body, the arm and all 18 feathers, named with the
+    wing's side; played back, the arm's heads are joints.csv's and each feather's End Site is its
+    fitted tip in feathers.csv."""
     fit = tmp_path / "fit"
     wingfit("run", ROOT / "examples" / "sample" / "session.toml", "--out", fit)
     wingfit("export", fit, "--format", "bvh", "--out", tmp_path / "wing.bvh")
     joints, frames = parse_bvh(tmp_path / "wing.bvh")
-    assert [j["name"] for j in joints] == ["root", "humerus", "forearm", "manus"]
+    names = [j["name"] for j in joints]
+    feathers = [f"p{k}" for k in range(1, 10)] + [f"s{k}" for k in range(1, 10)]
+    assert names[:4] == ["body", "humerus.R", "forearm.R", "manus.R"], names
+    assert sorted(names[4:]) == sorted(f"{f}.R" for f in feathers), names
+    assert all(j["parent"] == 0 for j in joints[1:2]) and joints[2]["parent"] == 1 and joints[3]["parent"] == 2
+    assert all("end" in joints[names.index(f"{f}.R")] for f in feathers)
     rows = read_joints(fit / "joints.csv")
-    assert len(frames) == len(rows)
-    worst = 0.0
+    with open(fit / "feathers.csv") as f:
+        header, *tips = list(csv.reader(f))
+    assert len(frames) == len(rows) == len(tips)
+    worst, worst_tip, checked = 0.0, 0.0, 0
     for k in range(0, len(rows), 9):
-        p = positions(joints, frames[k])
+        g = pose(joints, frames[k])
         for j, (_, joint) in enumerate(BONE_HEADS, start=1):
-            x, y, z = rows[k][joint]
-            worst = max(worst, float(np.max(np.abs(p[j] - np.array([x, z, -y])))))
+            worst = max(worst, float(np.max(np.abs(g[j][1] - y_up(rows[k][joint])))))
+        if tips[k][2] == "nan":
+            continue
+        checked += 1
+        for f in feathers:
+            c = header.index(f"{f}_tip_x")
+            tip = y_up([float(v) for v in tips[k][c : c + 3]])
+            j = names.index(f"{f}.R")
+            r, t = g[j]
+            worst_tip = max(worst_tip, float(np.max(np.abs(t + r @ joints[j]["end"] - tip))))
+    print(f"BVH: arm heads within {worst:.1e} m of joints.csv, feather tips within {worst_tip:.1e} m of feathers.csv over {checked} frames")
     # BVH is written with 6 decimals.
     assert worst < 1e-5, worst
+    assert checked >= 8 and worst_tip < 1e-5, (checked, worst_tip)

@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import BONE_HEADS, JOINTS, ROOT, posed_frames, read_joints, reseal
+from conftest import BONE_HEADS, JOINTS, ROOT, exported, posed_frames, read_joints, reseal
 
 NODE_TOOLS = ROOT / "tests" / "node"
 RIG = ROOT / "rigs" / "red_winged_blackbird.toml"
@@ -207,7 +207,7 @@ def test_glb_is_valid_and_follows_the_fit(wingfit, tmp_path, seed):
         for name, joint in BONE_HEADS:
             x, y, z = rows[frame][joint]
             want = np.array([x, z, -y])  # the capture's Z-up in glTF's Y-up
-            worst = max(worst, float(np.max(np.abs(heads[name] - want))))
+            worst = max(worst, float(np.max(np.abs(heads[exported(name)] - want))))
     assert worst < 1e-5, f"joint heads off by {worst} m"
     # One glTF camera per session camera, placed where the DLT's camera centre is.
     cams = json.loads((fit / "cameras.json").read_text())

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from test_gltf import RIG, ROOT, accessor, play, read_glb, validate
+from test_gltf import RIG, ROOT, accessor, joint_heads, play, read_glb, validate
 
 SESSION = ROOT / "examples" / "sample" / "session.toml"
 
@@ -81,7 +81,7 @@ def test_resampling_and_a_seamless_loop(wingfit, tmp_path):
     half = tmp_path / "half.glb"
     wingfit("export", fit, "--out", half, "--fps", 250)
     _, ch = channels(half)
-    times = ch[("humerus", "rotation")][0]
+    times = ch[("humerus.R", "rotation")][0]
     assert np.allclose(np.diff(times), 1 / 250, atol=1e-6)
 
     loop = tmp_path / "loop.glb"
@@ -133,7 +133,7 @@ def test_a_loop_at_any_rate_and_time_scale_closes_on_its_period(wingfit, tmp_pat
         doc, ch = channels(out)
         start, end = doc["scenes"][0]["extras"]["clip"]["loop_frames"]
         period = (end - start) / 500 * scale
-        t, v = ch[("humerus", "rotation")]
+        t, v = ch[("humerus.R", "rotation")]
         # The last key is the period's end and repeats the first pose; the keys are evenly spaced
         # at the nearest rate that fits a whole number of them in the period.
         assert abs(t[0]) < 1e-6 and abs(t[-1] - period) < 1e-5, (name, t[-1], period)
@@ -149,7 +149,7 @@ def test_a_resampled_take_keeps_its_tail(wingfit, tmp_path):
     out = tmp_path / "take.glb"
     wingfit("export", fit, "--out", out, "--fps", 30)
     _, ch = channels(out)
-    t, _ = ch[("humerus", "rotation")]
+    t, _ = ch[("humerus.R", "rotation")]
     # 100 frames at 500 fps end at 0.198 s; keys every 1/30 s reach it.
     assert np.allclose(np.diff(t), 1 / 30, atol=1e-6) and t[-1] >= 0.198 - 1e-6, t
 
@@ -205,6 +205,9 @@ def test_a_clip_for_engines_has_the_take_and_each_wingbeat(wingfit, tmp_path):
 
 
 def test_in_place_takes_the_travel_out_and_keeps_the_bob(wingfit, tmp_path):
+    """The body bone carries the flight (the sample's body follows its fitted straight path);
+    in place it stands still, and the shoulder keeps its bob on it: each world joint head is the
+    take's less the straight line, the bob being what the shoulder does off that line."""
     fit = tmp_path / "fit"
     wingfit("run", SESSION, "--out", fit)
     full, still = tmp_path / "full.glb", tmp_path / "in_place.glb"
@@ -214,15 +217,21 @@ def test_in_place_takes_the_travel_out_and_keeps_the_bob(wingfit, tmp_path):
     assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
     _, a = channels(full)
     _, b = channels(still)
-    (ta, pa), (tb, pb) = a[("root", "translation")], b[("root", "translation")]
-    slope = lambda t, p: np.polyfit(t, p, 1)[0]
-    speed_full = np.linalg.norm([slope(ta, pa[:, k]) for k in range(3)])
-    speed_still = np.linalg.norm([slope(tb, pb[:, k]) for k in range(3)])
-    print(f"root travel: {speed_full:.3f} m/s in the take, {speed_still:.2e} m/s in place")
-    assert speed_full > 3 and speed_still < 1e-3
-    # What is left is the bob: the take's path less its straight line.
-    detrended = pa - np.outer(ta - ta[0], [slope(ta, pa[:, k]) for k in range(3)])
-    assert np.allclose(detrended, pb, atol=1e-5)
+    (ta, pa), (tb, pb) = a[("body", "translation")], b[("body", "translation")]
+    velocity = np.array([np.polyfit(ta, pa[:, k], 1)[0] for k in range(3)])
+    print(f"body travel: {np.linalg.norm(velocity):.3f} m/s in the take, in place within {np.abs(pb - pb[0]).max():.1e} m of its start")
+    assert np.linalg.norm(velocity) > 3 and np.abs(pb - pb[0]).max() < 1e-5
+    doc_a, bin_a = read_glb(full)
+    doc_b, bin_b = read_glb(still)
+    worst, bob = 0.0, []
+    for t in ta[::7]:
+        ha, hb = joint_heads(doc_a, bin_a, t), joint_heads(doc_b, bin_b, t)
+        for name in ("humerus.R", "forearm.R", "manus.R", "p9.R"):
+            worst = max(worst, float(np.abs(ha[name] - velocity * (t - ta[0]) - hb[name]).max()))
+        bob.append(hb["humerus.R"])
+    bob = np.array(bob)
+    print(f"in place: joint heads within {worst:.1e} m of the take less its line; the shoulder's bob spans {1e3 * np.ptp(bob, axis=0).max():.1f} mm")
+    assert worst < 1e-5 and np.ptp(bob, axis=0).max() > 0.001
     # The markers move with the root: relative to it, nothing changed.
     marker = next(k for k in a if k[0].startswith("marker ") and k[1] == "translation")
     (tm, pm), (_, qm) = a[marker], b[marker]

@@ -8,7 +8,7 @@ import pytest
 import numpy as np
 from pxr import Gf, Usd, UsdGeom, UsdSkel, UsdValidation, Vt
 
-from conftest import BONE_HEADS, JOINTS, ROOT, posed_frames, read_joints
+from conftest import BONE_HEADS, JOINTS, ROOT, exported, posed_frames, read_joints
 from test_gltf import run_capture, with_gaps
 
 
@@ -49,7 +49,7 @@ def test_usda_opens_validates_and_follows_the_fit(wingfit, tmp_path, seed):
     for frame in fitted[:: max(1, len(fitted) // 7)]:
         xf = query.ComputeJointWorldTransforms(UsdGeom.XformCache(Usd.TimeCode(frame)))
         for name, joint in BONE_HEADS:
-            t = xf[names.index(name)].ExtractTranslation()
+            t = xf[names.index(exported(name, sep="_"))].ExtractTranslation()
             worst = max(worst, max(abs(t[k] - rows[frame][joint][k]) for k in range(3)))
     assert worst < 1e-5, f"joint world positions off by {worst} m"
 

@@ -7,7 +7,7 @@ use std::io::Write;
 
 use super::num;
 use crate::V3;
-use crate::wing::body::BodyFrame;
+use crate::wing::body::{BodyFrame, BodyPose};
 use crate::wing::kinematics::Angles;
 use crate::wing::markers::Markers;
 use crate::wing::pose::{FramePose, JOINTS, JointStatus, Pose};
@@ -134,6 +134,80 @@ pub fn write_frozen(
         writeln!(w, "{}", row.join(","))?;
     }
     Ok(())
+}
+
+/// body.csv's columns after `frame,time`: the reference's position, then the forward, left and
+/// up axes, each `_x,_y,_z` in calibration axes.
+const BODY_COLUMNS: [&str; 4] = ["reference", "forward", "left", "up"];
+
+/// body.csv: the body per frame (`BodyPose`), for the exports' body bone: the moving reference
+/// (metres) and the body axes (unit vectors), calibration axes. Every frame has one: the
+/// reference is on its line, or on its smoothed path held past the marker's ends.
+pub fn write_body(
+    w: &mut impl Write,
+    fps: f64,
+    n_frames: usize,
+    body: &BodyFrame,
+) -> std::io::Result<()> {
+    let mut h = vec!["frame".to_owned(), "time".to_owned()];
+    for c in BODY_COLUMNS {
+        h.extend(["x", "y", "z"].map(|a| format!("{c}_{a}")));
+    }
+    writeln!(w, "{}", h.join(","))?;
+    for f in 0..n_frames {
+        let b = body.pose_at(f);
+        let mut row = vec![f.to_string(), time(fps, f)];
+        for v in [b.origin, b.forward, b.left, b.up] {
+            row.extend(xyz(Some(v)));
+        }
+        writeln!(w, "{}", row.join(","))?;
+    }
+    Ok(())
+}
+
+/// Reads body.csv back: one body pose per frame. Err names the line whose values are not finite
+/// or whose axes are not unit length and at right angles.
+pub fn read_body(path: &std::path::Path) -> crate::Result<Vec<BodyPose>> {
+    let t = super::table::read(path, true)?;
+    let mut want = vec!["frame".to_owned(), "time".to_owned()];
+    for c in BODY_COLUMNS {
+        want.extend(["x", "y", "z"].map(|a| format!("{c}_{a}")));
+    }
+    if t.header != want {
+        return Err(crate::Error::parse(
+            path,
+            Some(1),
+            None,
+            format!("expected the body.csv header `{}`", want.join(",")),
+        ));
+    }
+    t.rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let v = |k: usize| V3::new(r[2 + 3 * k], r[3 + 3 * k], r[4 + 3 * k]);
+            let b = BodyPose {
+                origin: v(0),
+                forward: v(1),
+                left: v(2),
+                up: v(3),
+            };
+            let axes = [b.forward, b.left, b.up];
+            let orthonormal = axes.iter().all(|a| (a.norm() - 1.0).abs() < 1e-6)
+                && b.forward.dot(&b.left).abs() < 1e-6
+                && b.forward.dot(&b.up).abs() < 1e-6
+                && b.left.dot(&b.up).abs() < 1e-6;
+            if !b.origin.iter().all(|x| x.is_finite()) || !orthonormal {
+                return Err(crate::Error::parse(
+                    path,
+                    t.lines.get(i).copied(),
+                    None,
+                    "the body's reference must be finite and its forward, left and up axes unit length and at right angles",
+                ));
+            }
+            Ok(b)
+        })
+        .collect()
 }
 
 /// The study's marker mesh per frame: area (m^2) and semi-span (m).

@@ -309,6 +309,46 @@ impl BodyFrame {
     pub fn frozen(&self, p: &V3, frame: usize) -> V3 {
         self.to_body(&(p - self.reference_at(frame)))
     }
+
+    /// The body in a frame: the moving reference and the body axes, for the exporters' body bone.
+    pub fn pose_at(&self, frame: usize) -> BodyPose {
+        BodyPose {
+            origin: self.reference_at(frame),
+            forward: self.forward.into(),
+            left: self.left.into(),
+            up: self.up.into(),
+        }
+    }
+}
+
+/// The body in one frame, calibration axes, metres: where its moving reference is and which way
+/// its axes point. body.csv holds one per frame; the exports' body bone follows it. The axes are
+/// the take's (a heading and the calibration's up) until a rig measures the body's own pitch and
+/// roll, which is why they are written per frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyPose {
+    /// The moving reference (`BodyFrame::reference_at`).
+    pub origin: V3,
+    /// The bird's forward axis, unit length.
+    pub forward: V3,
+    /// The bird's left axis, unit length.
+    pub left: V3,
+    /// The bird's up axis, unit length.
+    pub up: V3,
+}
+
+impl BodyPose {
+    /// A point given in body axes (forward, left, up components) relative to the reference, in
+    /// calibration axes.
+    pub fn from_body(&self, b: &V3) -> V3 {
+        self.origin + self.forward * b.x + self.left * b.y + self.up * b.z
+    }
+
+    /// A point of the calibration axes in body axes relative to the reference.
+    pub fn to_body(&self, p: &V3) -> V3 {
+        let d = p - self.origin;
+        V3::new(d.dot(&self.forward), d.dot(&self.left), d.dot(&self.up))
+    }
 }
 
 #[cfg(test)]

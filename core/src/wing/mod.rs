@@ -27,7 +27,7 @@ pub(crate) mod rig;
 pub(crate) mod shoulder;
 pub(crate) mod wingbeat;
 
-pub use body::BodyFrame;
+pub use body::{BodyFrame, BodyPose};
 pub use bones::{BoneReport, BoneStats, MarkerReliability, UNSTABLE_SPREAD, bone_lengths};
 pub use carry::carry;
 pub use chain::{Arm, mirror};

@@ -1,10 +1,16 @@
-//! BVH of the bone chain (root, humerus, forearm, manus), the lowest common denominator of
-//! animators' tools. Y up, metres. BVH joints have no rest rotation, so the rest pose is the fit's
-//! first fitted frame with every joint's axes aligned to the world, and each frame's rotations
-//! take that rest pose to the fitted one. BVH needs a row for every frame and has no place for
-//! provenance or joint status (the format has no comments and no metadata): frames that were not
-//! fitted are interpolated between their fitted neighbours (the glb and usda exports mark them,
-//! and which joints were carried or not placed).
+//! BVH of the whole skeleton (the body, the humerus, forearm and manus, and every feather), the
+//! lowest common denominator of animators' tools. Y up, metres. BVH joints have no rest
+//! rotation, so the rest pose is the skeleton's (the spread wing at the origin) with every
+//! joint's axes aligned to the world, and each frame's rotations take that rest pose to the
+//! fitted one. The body and the humerus carry position channels (the shoulder moves on the
+//! body); every other joint sits at a fixed place on its parent's bone. A position channel holds
+//! the joint's whole offset from its parent, as Blender's importer reads it. Every bone and
+//! feather ends in an End Site at its tail (a joint with several children gets one too, so that
+//! importers that put a tail at its children's mean do not shorten the forearm and manus).
+//! BVH needs a row for every frame and has no place for provenance or joint status (the format
+//! has no comments and no metadata): frames that were not fitted are interpolated between their
+//! fitted neighbours (the glb and usda exports mark them, and which joints were carried or not
+//! placed).
 //! It owns the BVH text; the skeleton is the `scene`'s. It returns a `String` for the binary to
 //! write and imports nothing of `raster`.
 
@@ -14,12 +20,15 @@ use glam::DQuat;
 use nalgebra::{Quaternion, UnitQuaternion};
 
 use crate::scene::fitdir::FitDir;
-use crate::scene::skeleton::{Iso, MANUS, Skeleton};
+use crate::scene::skeleton::{HUMERUS, Iso, ROOT, Skeleton};
 use crate::{Error, Result};
 use wingfit_core::V3;
 
-/// The joints BVH carries: the root and the arm's three bones, the skeleton's first four.
-const CHAIN: usize = 4;
+/// The joints whose head moves on its parent and so has position channels: the body (the root)
+/// and the humerus (the shoulder on the body).
+fn has_position(j: usize) -> bool {
+    j == ROOT || j == HUMERUS
+}
 
 /// Each joint's global transform between two fitted frames: linear in position, glam's slerp
 /// (the short way round) in rotation, at `s` from `a` (0) to `b` (1).
@@ -39,7 +48,7 @@ fn interpolate(a: &[Iso], b: &[Iso], s: f64) -> Vec<Iso> {
         .collect()
 }
 
-/// The fit's bone chain as BVH text: the hierarchy at rest (the first fitted frame), then one row
+/// The fit's skeleton as BVH text: the hierarchy at rest, then one row
 /// per frame from the first fitted frame to the last, at the capture rate, frames that were not
 /// fitted interpolated. Y up when `sk` is built with `Axes::YUp` (as `wingfit export` does),
 /// metres, rotations in degrees. Err when no frame was fitted.
@@ -63,21 +72,17 @@ pub fn to_bvh(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         let g: Vec<Iso> = match &sk.frames[f] {
             Some(g) => {
                 prev = f;
-                g[..CHAIN].to_vec()
+                g.clone()
             }
             None => {
                 let next = fitted.iter().copied().find(|&k| k > f).unwrap_or(last);
                 let (Some(a), Some(b)) = (&sk.frames[prev], &sk.frames[next]) else {
                     continue;
                 };
-                interpolate(
-                    &a[..CHAIN],
-                    &b[..CHAIN],
-                    (f - prev) as f64 / (next - prev) as f64,
-                )
+                interpolate(a, b, (f - prev) as f64 / (next - prev) as f64)
             }
         };
-        written(writeln!(s, "{}", motion_row(&g, &sk.bind)))?;
+        written(writeln!(s, "{}", motion_row(sk, &g)))?;
     }
     Ok(s)
 }
@@ -87,75 +92,83 @@ fn written(r: std::fmt::Result) -> Result<()> {
     r.map_err(|_| Error::Invalid("formatting BVH".into()))
 }
 
-/// The HIERARCHY section: the chain's joints with their rest offsets and channels, and the manus
-/// tip as the end site.
+/// The HIERARCHY section: every joint with its rest offset from its parent and its channels, in
+/// the skeleton's order (a parent before its children, which BVH's nesting keeps).
 fn hierarchy(s: &mut String, sk: &Skeleton) -> Result<()> {
     written(writeln!(s, "HIERARCHY"))?;
-    let bind = &sk.bind;
-    let names = ["root", "humerus", "forearm", "manus"];
-    let mut indent = String::new();
-    for (j, name) in names.iter().enumerate() {
-        // The root's place comes from its position channels alone.
-        let off: V3 = if j == 0 {
-            V3::zeros()
-        } else {
-            bind[j].translation.vector - bind[j - 1].translation.vector
-        };
-        written(writeln!(
-            s,
-            "{indent}{} {name}\n{indent}{{",
-            if j == 0 { "ROOT" } else { "JOINT" }
-        ))?;
-        written(writeln!(
-            s,
-            "{indent}\tOFFSET {} {} {}",
-            off.x, off.y, off.z
-        ))?;
-        if j == 0 {
-            written(writeln!(
-                s,
-                "{indent}\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation"
-            ))?;
-        } else {
-            written(writeln!(
-                s,
-                "{indent}\tCHANNELS 3 Zrotation Yrotation Xrotation"
-            ))?;
-        }
-        indent.push('\t');
-    }
-    // The end site: the manus tip at rest, in world-aligned axes.
-    let end = bind[MANUS].rotation * V3::new(0.0, sk.joints[MANUS].length, 0.0);
-    written(writeln!(
-        s,
-        "{indent}End Site\n{indent}{{\n{indent}\tOFFSET {} {} {}\n{indent}}}",
-        end.x, end.y, end.z
-    ))?;
-    for _ in 0..CHAIN {
-        indent.pop();
-        written(writeln!(s, "{indent}}}"))?;
-    }
-    Ok(())
+    joint(s, sk, ROOT, 0)
 }
 
-/// One MOTION row for the chain's global transforms `g`: the root's position, then each joint's
-/// Z, Y and X rotation (degrees) away from its rest orientation in `bind`, relative to its
-/// parent's.
-fn motion_row(g: &[Iso], bind: &[Iso]) -> String {
-    // Rotation of each joint away from its rest orientation, then relative to its parent's.
-    let rel: Vec<UnitQuaternion<f64>> = (0..CHAIN)
-        .map(|j| g[j].rotation * bind[j].rotation.inverse())
+/// One joint's block, its children's inside it.
+fn joint(s: &mut String, sk: &Skeleton, j: usize, depth: usize) -> Result<()> {
+    let bind = &sk.bind;
+    let indent = "\t".repeat(depth);
+    let (kind, off) = match sk.joints[j].parent {
+        None => ("ROOT", V3::zeros()),
+        Some(p) => (
+            "JOINT",
+            bind[j].translation.vector - bind[p].translation.vector,
+        ),
+    };
+    written(writeln!(
+        s,
+        "{indent}{kind} {}\n{indent}{{\n{indent}\tOFFSET {}",
+        sk.joints[j].name,
+        offset(off)
+    ))?;
+    let channels = if has_position(j) {
+        "CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation"
+    } else {
+        "CHANNELS 3 Zrotation Yrotation Xrotation"
+    };
+    written(writeln!(s, "{indent}\t{channels}"))?;
+    let children: Vec<usize> = (0..sk.joints.len())
+        .filter(|&c| sk.joints[c].parent == Some(j))
         .collect();
-    let mut row = vec![
-        g[0].translation.vector.x,
-        g[0].translation.vector.y,
-        g[0].translation.vector.z,
-    ];
-    for j in 0..CHAIN {
-        let local = if j == 0 {
-            rel[0]
-        } else {
-            rel[j - 1].inverse() * rel[j]
+    let length = sk.joints[j].length;
+    if length > 0.0 && children.len() != 1 {
+        // The tail at rest, in world-aligned axes.
+        let end = bind[j].rotation * V3::new(0.0, length, 0.0);
+        written(writeln!(
+            s,
+            "{indent}\tEnd Site\n{indent}\t{{\n{indent}\t\tOFFSET {}\n{indent}\t}}",
+            offset(end)
+        ))?;
+    }
+    for c in children {
+        joint(s, sk, c, depth + 1)?;
+    }
+    written(writeln!(s, "{indent}}}"))
+}
+
+/// An OFFSET's three numbers, to the nanometre: rounding noise (1e-18 m where a bone runs along
+/// an axis) would otherwise be written out in full.
+fn offset(v: V3) -> String {
+    format!("{:.9} {:.9} {:.9}", v.x, v.y, v.z)
+}
+
+/// One MOTION row for the skeleton's global transforms `g`: per joint in order, its position
+/// channels where it has them (its offset from its parent in the parent's rest-aligned axes),
+/// then its Z, Y and X rotation (degrees) away from its rest orientation, relative to its
+/// parent's.
+fn motion_row(sk: &Skeleton, g: &[Iso]) -> String {
+    // Rotation of each joint away from its rest orientation.
+    let rel: Vec<UnitQuaternion<f64>> = (0..g.len())
+        .map(|j| g[j].rotation * sk.bind[j].rotation.inverse())
+        .collect();
+    let mut row = Vec::with_capacity(3 * g.len() + 6);
+    for j in 0..g.len() {
+        let parent = sk.joints[j].parent;
+        if has_position(j) {
+            let p = match parent {
+                None => g[j].translation.vector,
+                Some(p) => rel[p].inverse() * (g[j].translation.vector - g[p].translation.vector),
+            };
+            row.extend([p.x, p.y, p.z]);
+        }
+        let local = match parent {
+            None => rel[j],
+            Some(p) => rel[p].inverse() * rel[j],
         };
         let (rx, ry, rz) = local.euler_angles();
         row.extend([rz.to_degrees(), ry.to_degrees(), rx.to_degrees()]);

@@ -301,12 +301,13 @@ fn joint_nodes(b: &mut Builder, sk: &Skeleton) {
                 rotation: Some(json::scene::UnitQuaternion(quat(&l.rotation))),
                 // glTF joints have no length; importers guess one (Blender made the forearm
                 // 4 mm). The bone runs along its +Y for this long: a limb to its child joint, a
-                // feather to its tip.
-                extras: if sk.joints[j].length > 0.0 {
-                    extras(json!({ "length_m": sk.joints[j].length }))
+                // feather to its tip. `bone` is the rig's name for it, which importers keep as
+                // a property, so that scripts need not parse the side out of the name.
+                extras: extras(if sk.joints[j].length > 0.0 {
+                    json!({ "bone": sk.joints[j].bone, "length_m": sk.joints[j].length })
                 } else {
-                    None
-                },
+                    json!({ "bone": sk.joints[j].bone })
+                }),
                 ..Default::default()
             }
         })

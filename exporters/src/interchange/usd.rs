@@ -37,13 +37,15 @@ fn v3(v: V3) -> String {
     format!("({}, {}, {})", v.x as f32, v.y as f32, v.z as f32)
 }
 
-/// USD joint paths: each joint's name under its parent's path.
+/// USD joint paths: each joint's name under its parent's path. A path's names are identifiers,
+/// so the side's `.R` is written `_R` (Blender reads either as the side).
 fn joint_paths(sk: &Skeleton) -> Vec<String> {
     let mut out: Vec<String> = Vec::with_capacity(sk.joints.len());
     for j in &sk.joints {
+        let name = j.name.replace('.', "_");
         let p = match j.parent {
-            Some(p) => format!("{}/{}", out[p], j.name),
-            None => j.name.clone(),
+            Some(p) => format!("{}/{name}", out[p]),
+            None => name,
         };
         out.push(p);
     }

@@ -41,6 +41,8 @@ pub struct FitDir {
     pub feathers: Vec<Option<Vec<V3>>>,
     /// The 3D markers (measured, smoothed or filled, with their provenance), from markers.csv.
     pub markers: Markers,
+    /// The body per frame (body.csv): its moving reference and axes, every frame of the take.
+    pub body: Vec<wingfit_core::wing::BodyPose>,
     /// Wingbeat cycles from report.json: (start frame, end frame).
     pub cycles: Vec<(usize, usize)>,
     /// The rig's bone and feather meshes, if it names any.
@@ -49,12 +51,13 @@ pub struct FitDir {
     pub cameras: Vec<wingfit_core::capture::CameraReport>,
 }
 
-const FILES: [&str; 5] = [
+const FILES: [&str; 6] = [
     "report.json",
     "rig.toml",
     "joints.csv",
     "feathers.csv",
     "markers.csv",
+    "body.csv",
 ];
 
 impl FitDir {
@@ -101,6 +104,7 @@ impl FitDir {
         } = fit_dir::read_joints(&dir.join("joints.csv"))?;
         let (feather_names, feathers) = fit_dir::read_feathers(&dir.join("feathers.csv"))?;
         let markers = fit_dir::read_markers(&dir.join("markers.csv"))?;
+        let body = fit_dir::read_body(&dir.join("body.csv"))?;
         let fit = FitDir {
             path: dir.to_owned(),
             fps,
@@ -112,6 +116,7 @@ impl FitDir {
             feather_names,
             feathers,
             markers,
+            body,
             cycles,
             meshes,
             cameras,
@@ -125,13 +130,14 @@ impl FitDir {
     fn check_consistent(&self) -> Result<()> {
         let dir = &self.path;
         let n = self.joints.len();
-        if self.feathers.len() != n || self.markers.n_frames != n {
+        if self.feathers.len() != n || self.markers.n_frames != n || self.body.len() != n {
             return Err(Error::Input {
                 path: dir.to_owned(),
                 message: format!(
-                    "joints.csv has {n} frames, feathers.csv {}, markers.csv {}",
+                    "joints.csv has {n} frames, feathers.csv {}, markers.csv {}, body.csv {}",
                     self.feathers.len(),
-                    self.markers.n_frames
+                    self.markers.n_frames,
+                    self.body.len()
                 ),
             });
         }

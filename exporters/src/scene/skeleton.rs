@@ -1,8 +1,20 @@
-//! The fitted wing as an animated skeleton for graphics tools: a root at the shoulder, the
-//! humerus, forearm and manus, and one joint per feather, each with its +Y axis along the bone
-//! (Blender's bone convention) and +Z towards the dorsal side of the arm's plane. Transforms are
-//! global, in the capture's Z-up axes (USD) or in a Y-up frame (glTF), where the capture's axes
-//! map as (x, y, z) -> (x, z, -y).
+//! The fitted wing as an animated skeleton for graphics tools: a body bone, the humerus, forearm
+//! and manus, and one joint per feather, each with its +Y axis along the bone (Blender's bone
+//! convention) and +Z towards the dorsal side of the arm's plane. Transforms are global, in the
+//! capture's Z-up axes (USD) or in a Y-up frame (glTF), where the capture's axes map as
+//! (x, y, z) -> (x, z, -y).
+//!
+//! The body bone carries the bird's travel and attitude (body.csv: the moving reference and the
+//! body axes), apart from the shoulder, which moves on it. Its +Y points forward and +Z up.
+//!
+//! The rest pose is not a frame of the take: it is a neutral spread wing at the origin in body
+//! axes (forward, left, up standing where the capture's x, y, z do), the arm straight out to its
+//! side with its dorsal side up, the feathers fanned in the wing's plane from straight back
+//! (the innermost) to 75 degrees out (the outermost; see `rest_pose`). An
+//! animator's rig starts from such a pose, and meshes bound in it do not inherit one frame's
+//! accident of posture or its place in the capture volume.
+//!
+//! Names carry the side Blender's mirror tools read (`humerus.R`, `p1.L`); the body has none.
 //!
 //! Dorsal is anatomical, not "towards world up": a wing rolled past vertical (in a turn, or at
 //! the top of an upstroke) still has its dorsal side where it was, and a normal flipped to face up
@@ -17,7 +29,7 @@ use wingfit_core::V3;
 use wingfit_core::capture::Provenance;
 use wingfit_core::wing::Pose;
 use wingfit_core::wing::insertion;
-use wingfit_core::wing::{BoneName, Rig, Side};
+use wingfit_core::wing::{BodyPose, BoneName, Rig, Side};
 
 use crate::scene::fitdir::FitDir;
 use crate::{Error, Result};
@@ -26,11 +38,11 @@ use crate::{Error, Result};
 /// joint's frame expressed in the skeleton's axes (global), or in its parent's (`Skeleton::local`).
 pub type Iso = Isometry3<f64>;
 
-/// Index of the root joint: the body, at the shoulder, with the skeleton's axes (no rotation).
-/// The skeleton's joints are in order: the root, the arm's three bones, then one joint per
+/// Index of the root joint: the body bone, at the body's moving reference, +Y forward, +Z up.
+/// The skeleton's joints are in order: the body, the arm's three bones, then one joint per
 /// feather in the rig's order; every parent comes before its children.
 pub const ROOT: usize = 0;
-/// Index of the humerus joint: from the shoulder to the elbow, child of the root.
+/// Index of the humerus joint: from the shoulder to the elbow, child of the body.
 pub const HUMERUS: usize = 1;
 /// Index of the forearm joint: from the elbow to the wrist, child of the humerus.
 pub const FOREARM: usize = 2;
@@ -76,13 +88,16 @@ impl Axes {
 /// One joint of the skeleton: a bone or a feather, drawn as a rod along its +Y.
 #[derive(Debug, Clone)]
 pub struct Joint {
-    /// `root`, `humerus`, `forearm`, `manus`, or the feather's name in the rig.
+    /// The name the exports give it: `body`, or the bone's or feather's with the wing's side
+    /// (`humerus.R`, `p1.L`; see `exported_name`).
     pub name: String,
+    /// What the rig calls it: `body`, `humerus`, `forearm`, `manus`, or the feather's name.
+    pub bone: String,
     /// Index of the parent joint; None for the root only.
     pub parent: Option<usize>,
     /// Whether the joint is a feather rather than the root or a bone.
     pub feather: bool,
-    /// Length of the rod drawn along +Y, metres (0 for the root).
+    /// Length of the rod drawn along +Y, metres (0 for the body, which draws none).
     pub length: f64,
     /// Half-width of the default square rod, metres (0 for the root).
     pub radius: f64,
@@ -96,7 +111,7 @@ pub struct Skeleton {
     /// Global transforms per frame of the take (indexed as joints.csv), one per joint; None where
     /// the frame was not fitted (its shoulder, elbow and wrist were not all placed).
     pub frames: Vec<Option<Vec<Iso>>>,
-    /// The rest pose: the first fitted frame's global transforms.
+    /// The rest pose's global transforms: the neutral spread wing at the origin (module docs).
     pub bind: Vec<Iso>,
     /// The axes `frames` and `bind` are in.
     pub axes: Axes,
@@ -238,17 +253,31 @@ fn frame(head: DVec3, tail: DVec3, normal: DVec3) -> Rigid {
     }
 }
 
-/// The root, the arm's bones and one joint per feather of the rig, lengths not yet known.
-fn joint_list(rig: &Rig) -> Vec<Joint> {
-    let joint = |name: &str, parent, radius| Joint {
-        name: name.into(),
+/// The suffix a wing's bones carry in the exports: `.R` or `.L`, which Blender's mirror and flip
+/// tools read as the side (USD spells it `_R`, `_L`: its names cannot hold a dot).
+pub fn side_suffix(side: Side) -> &'static str {
+    match side {
+        Side::Right => ".R",
+        Side::Left => ".L",
+    }
+}
+
+/// The body, the arm's bones and one joint per feather of the rig, lengths not yet known.
+fn joint_list(rig: &Rig, side: Side) -> Vec<Joint> {
+    let suffix = side_suffix(side);
+    let joint = |bone: &str, parent, radius| Joint {
+        name: format!("{bone}{suffix}"),
+        bone: bone.into(),
         parent,
         feather: false,
         length: 0.0,
         radius,
     };
     let mut joints = vec![
-        joint("root", None, 0.0),
+        Joint {
+            name: "body".into(),
+            ..joint("body", None, 0.0)
+        },
         joint("humerus", Some(ROOT), 0.0015),
         joint("forearm", Some(HUMERUS), 0.0012),
         joint("manus", Some(FOREARM), 0.001),
@@ -260,11 +289,10 @@ fn joint_list(rig: &Rig) -> Vec<Joint> {
             FOREARM
         };
         joints.push(Joint {
-            name: f.name.clone(),
-            parent: Some(parent),
             feather: true,
             length: f.length,
             radius: 0.0006,
+            ..joint(&f.name, Some(parent), 0.0)
         });
     }
     joints
@@ -280,54 +308,59 @@ fn converted(axes: Axes, p: &Pose) -> Pose {
     }
 }
 
-/// Every joint's global frame in one fitted frame: `q` is its pose and `tips` its fitted feather
-/// tips, both in the skeleton's axes, `normal` the dorsal normal it is posed with and `bind` the
-/// rest pose, once the first fitted frame has set it.
+/// The body bone's frame for a body pose: at its reference, +Y forward, +Z up and so +X to the
+/// bird's right, in the skeleton's axes.
+fn body_frame(axes: Axes, b: &BodyPose) -> Rigid {
+    let c = |v: V3| dvec(axes.convert(v));
+    Rigid {
+        rotation: rotation_of_axes(c(-b.left), c(b.forward), c(b.up)),
+        translation: c(b.origin),
+    }
+}
+
+/// The body at rest: at the origin, its axes the capture's x, y and z.
+const REST_BODY: BodyPose = BodyPose {
+    origin: V3::new(0.0, 0.0, 0.0),
+    forward: V3::new(1.0, 0.0, 0.0),
+    left: V3::new(0.0, 1.0, 0.0),
+    up: V3::new(0.0, 0.0, 1.0),
+};
+
+/// The body and arm frames of one fitted frame, then each feather's where its tip was fitted
+/// (None where it was not: `pose` carries it on its bone at rest). `q` and `tips` are in the
+/// skeleton's axes, `normal` is the dorsal normal the arm is posed with.
 fn pose_frame(
     rig: &Rig,
-    joints: &[Joint],
+    body: Rigid,
     q: &Pose,
     tips: Option<&[DVec3]>,
     normal: DVec3,
-    bind: Option<&[Rigid]>,
-) -> Vec<Rigid> {
+) -> (Vec<Rigid>, Vec<Option<Rigid>>) {
     let (shoulder, elbow, wrist) = (dvec(q.shoulder), dvec(q.elbow), dvec(q.wrist));
-    let mut g = vec![
-        Rigid {
-            rotation: DQuat::IDENTITY,
-            translation: shoulder,
-        },
+    let arm = vec![
+        body,
         frame(shoulder, elbow, normal),
         frame(elbow, wrist, normal),
         frame(wrist, dvec(q.manus_tip), normal),
     ];
-    for (i, fe) in rig.feathers.iter().enumerate() {
-        let parent = joints[FIRST_FEATHER + i].parent.unwrap_or(0);
-        let ins = dvec(insertion(q, fe.bone, fe.at));
-        let placed = match tips {
-            Some(tips) => frame(ins, tips[i], normal),
-            // Feathers not fitted in this frame (no curve markers): they ride on their bone
-            // as in the rest pose.
-            None => match bind {
-                Some(b) => g[parent].then(b[parent].inverse().then(b[FIRST_FEATHER + i])),
-                None => frame(
-                    ins,
-                    ins + g[parent].rotation * DVec3::new(0.0, 0.0, -1.0),
-                    normal,
-                ),
-            },
-        };
-        g.push(placed);
-    }
-    g
+    let feathers = rig
+        .feathers
+        .iter()
+        .enumerate()
+        .map(|(i, fe)| {
+            let tips = tips?;
+            Some(frame(dvec(insertion(q, fe.bone, fe.at)), tips[i], normal))
+        })
+        .collect();
+    (arm, feathers)
 }
-/// Poses every fitted frame: the global frames per frame (None where not fitted) and the rest
-/// pose, the first fitted frame's. The dorsal normal is carried through straight-arm frames.
-fn pose_frames(
-    fit: &FitDir,
-    axes: Axes,
-    joints: &[Joint],
-) -> (Vec<Option<Vec<Rigid>>>, Option<Vec<Rigid>>) {
+
+/// Each fitted frame's body and arm frames and its fitted feathers (None per feather not
+/// fitted), None for a frame that was not fitted. The dorsal normal is carried through
+/// straight-arm frames.
+type Posed = Vec<Option<(Vec<Rigid>, Vec<Option<Rigid>>)>>;
+
+fn pose_frames(fit: &FitDir, axes: Axes) -> Posed {
     // Until the first bent arm, the plane of the first one (a take that starts straight); world up
     // only when no frame has a plane at all.
     let mut normal = fit
@@ -336,7 +369,6 @@ fn pose_frames(
         .flatten()
         .find_map(|p| dorsal(fit.side, &converted(axes, p)))
         .unwrap_or_else(|| dvec(axes.up()));
-    let mut bind: Option<Vec<Rigid>> = None;
     let mut frames = Vec::with_capacity(fit.joints.len());
     for (k, pose) in fit.joints.iter().enumerate() {
         let Some(p) = pose else {
@@ -351,40 +383,26 @@ fn pose_frames(
         let tips: Option<Vec<DVec3>> = fit.feathers[k]
             .as_ref()
             .map(|t| t.iter().map(|p| dvec(axes.convert(*p))).collect());
-        let g = pose_frame(
+        let body = body_frame(axes, &fit.body[k]);
+        frames.push(Some(pose_frame(
             &fit.rig,
-            joints,
+            body,
             &q,
             tips.as_deref(),
             normal,
-            bind.as_deref(),
-        );
-        if bind.is_none() {
-            bind = Some(g.clone());
-        }
-        frames.push(Some(g));
+        )));
     }
-    (frames, bind)
+    frames
 }
 
-/// Sets the bones' lengths from the rest pose (the manus to its tip in the first fitted frame),
-/// and the feathers' from the first frame whose feathers were fitted.
-fn set_lengths(joints: &mut [Joint], fit: &FitDir, axes: Axes, bind: &[Rigid]) {
-    for (j, joint) in joints.iter_mut().enumerate().take(4).skip(1) {
-        let tail = if j < 3 {
-            bind[j + 1].translation
-        } else {
-            dvec(
-                axes.convert(
-                    fit.joints
-                        .iter()
-                        .flatten()
-                        .next()
-                        .map_or(V3::zeros(), |p| p.manus_tip),
-                ),
-            )
-        };
-        joint.length = (tail - bind[j].translation).length();
+/// Sets the bones' lengths from the first fitted frame (the fit's lengths, which it holds over
+/// the take; the manus to its tip), and the feathers' from the first frame whose feathers were
+/// fitted.
+fn set_lengths(joints: &mut [Joint], fit: &FitDir) {
+    if let Some(p) = fit.joints.iter().flatten().next() {
+        joints[HUMERUS].length = (p.elbow - p.shoulder).norm();
+        joints[FOREARM].length = (p.wrist - p.elbow).norm();
+        joints[MANUS].length = (p.manus_tip - p.wrist).norm();
     }
     // A feather is as long as the fit made it (a marked feather's length is measured from its
     // marker), which feathers.csv says: its distance from insertion to tip in a fitted frame.
@@ -400,23 +418,130 @@ fn set_lengths(joints: &mut [Joint], fit: &FitDir, axes: Axes, bind: &[Rigid]) {
     }
 }
 
+/// The mean of rigid transforms: their translations averaged, their rotations averaged as
+/// quaternions turned to one hemisphere (exact enough for rotations a few tens of degrees
+/// apart, which is how far a feather turns on its bone). None for none.
+fn mean_rigid(rs: impl Iterator<Item = Rigid>) -> Option<Rigid> {
+    let (mut t, mut q, mut n) = (DVec3::ZERO, DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0), 0usize);
+    let mut first: Option<DQuat> = None;
+    for r in rs {
+        let lead = *first.get_or_insert(r.rotation);
+        let r_q = if lead.dot(r.rotation) < 0.0 {
+            -r.rotation
+        } else {
+            r.rotation
+        };
+        t += r.translation;
+        q += r_q;
+        n += 1;
+    }
+    (n > 0 && q.length() > 0.0).then(|| Rigid {
+        rotation: q.normalize(),
+        translation: t / n as f64,
+    })
+}
+
+/// How far out the outermost feather turns at rest, degrees from straight back: the tip of a
+/// spread wing, where the innermost secondary points straight back.
+const REST_FAN_DEG: f64 = 75.0;
+
+/// The rest pose (module docs): the body at the origin; the shoulder where it sits on the body
+/// on average over the take; the humerus, forearm and manus in a straight line out to the wing's
+/// side, dorsal side up; the feathers at their insertions on the straight arm, in the wing's
+/// plane, fanned in the order they insert along the arm from straight back (the innermost) to
+/// `REST_FAN_DEG` out (the outermost). A fan by design, not the take's mean: on the flexed arm
+/// of flight the innermost secondary aims at the curve's point near the shoulder, and kept on a
+/// straightened arm (on its bone or on the body) it would point into the body.
+///
+/// Also each feather's mean place on its bone over the frames whose feathers were fitted, on
+/// which it rides in frames whose feathers were not (its rest place when it was never fitted).
+fn rest_pose(
+    fit: &FitDir,
+    axes: Axes,
+    joints: &[Joint],
+    posed: &Posed,
+) -> (Vec<Rigid>, Vec<Rigid>) {
+    let c = |v: V3| dvec(axes.convert(v));
+    let (mut sum, mut n) = (V3::zeros(), 0usize);
+    for (k, p) in fit.joints.iter().enumerate() {
+        if let Some(p) = p {
+            sum += fit.body[k].to_body(&p.shoulder);
+            n += 1;
+        }
+    }
+    let shoulder = c(sum / n.max(1) as f64);
+    // Out to the wing's side: the body's left axis times the side's sign.
+    let out = c(REST_BODY.left * fit.side.lateral_sign());
+    let (back, up) = (-c(REST_BODY.forward), c(REST_BODY.up));
+    let mut rest = vec![body_frame(axes, &REST_BODY)];
+    let mut head = shoulder;
+    for j in [HUMERUS, FOREARM, MANUS] {
+        let tail = head + out * joints[j].length;
+        rest.push(frame(head, tail, up));
+        head = tail;
+    }
+    let feathers = &fit.rig.feathers;
+    let mut inner_to_outer: Vec<usize> = (0..feathers.len()).collect();
+    inner_to_outer.sort_by(|&a, &b| {
+        let key = |i: usize| (feathers[i].bone == BoneName::Manus, feathers[i].at);
+        let (ka, kb) = (key(a), key(b));
+        ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+    });
+    let mut ride = Vec::with_capacity(feathers.len());
+    for (i, fe) in feathers.iter().enumerate() {
+        let j = FIRST_FEATHER + i;
+        let parent = joints[j].parent.unwrap_or(ROOT);
+        let ins = rest[parent].transform_point(DVec3::new(0.0, fe.at * joints[parent].length, 0.0));
+        let rank = inner_to_outer.iter().position(|&k| k == i).unwrap_or(0);
+        let turn = REST_FAN_DEG.to_radians() * rank as f64 / (feathers.len().max(2) - 1) as f64;
+        let g = frame(
+            ins,
+            ins + (back * turn.cos() + out * turn.sin()) * joints[j].length,
+            up,
+        );
+        rest.push(g);
+        let on_bone = mean_rigid(
+            posed
+                .iter()
+                .flatten()
+                .filter_map(|(arm, feathers)| Some(arm[parent].inverse().then(feathers[i]?))),
+        );
+        ride.push(on_bone.unwrap_or_else(|| rest[parent].inverse().then(g)));
+    }
+    (rest, ride)
+}
+
 /// The skeleton of a fit directory in the given axes: every fitted frame posed, the rest pose, and
 /// each joint's length. Err when no frame was fitted (nothing to export).
 pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
-    let mut joints = joint_list(&fit.rig);
-    let (frames, bind) = pose_frames(fit, axes, &joints);
-    let bind = bind.ok_or_else(|| {
-        Error::Invalid(format!(
+    if fit.joints.iter().all(Option::is_none) {
+        return Err(Error::Invalid(format!(
             "{}: no frame was fitted, so there is nothing to export",
             fit.path.display()
-        ))
-    })?;
-    set_lengths(&mut joints, fit, axes, &bind);
+        )));
+    }
+    let mut joints = joint_list(&fit.rig, fit.side);
+    set_lengths(&mut joints, fit);
+    let posed = pose_frames(fit, axes);
+    let (rest, ride) = rest_pose(fit, axes, &joints, &posed);
     let isos = |g: &[Rigid]| g.iter().map(|r| r.to_iso()).collect::<Vec<Iso>>();
+    let frames = posed
+        .iter()
+        .map(|f| {
+            let (arm, feathers) = f.as_ref()?;
+            let mut g = arm.clone();
+            for (i, fe) in feathers.iter().enumerate() {
+                let j = FIRST_FEATHER + i;
+                let parent = joints[j].parent.unwrap_or(ROOT);
+                g.push(fe.unwrap_or_else(|| g[parent].then(ride[i])));
+            }
+            Some(isos(&g))
+        })
+        .collect();
     Ok(Skeleton {
         joints,
-        frames: frames.iter().map(|g| g.as_deref().map(isos)).collect(),
-        bind: isos(&bind),
+        frames,
+        bind: isos(&rest),
         axes,
     })
 }
@@ -438,11 +563,8 @@ pub fn surface_vertex(sk: &Skeleton, v: crate::scene::surface::Vertex) -> (usize
 /// The rig's markers as the fit places them; markers never measured in a fitted frame are left out.
 pub fn fitted_markers(fit: &FitDir, sk: &Skeleton) -> Vec<FittedMarker> {
     let joint_of = |on: &str| {
-        let name = match on {
-            "body" => "root",
-            _ => on.strip_prefix("feather:").unwrap_or(on),
-        };
-        sk.joints.iter().position(|j| j.name == name)
+        let bone = on.strip_prefix("feather:").unwrap_or(on);
+        sk.joints.iter().position(|j| j.bone == bone)
     };
     let mut out = Vec::new();
     for m in &fit.rig.markers {
