@@ -49,6 +49,27 @@ def set_frame_rate(scene, fps):
     scene.render.fps_base = scene.render.fps / fps
 
 
+# Playback presets: the rate the take plays at, one scene frame per capture frame (0: the capture's).
+PLAYBACK_RATES = {"REAL": 0.0, "SLOW24": 24.0, "SLOW25": 25.0, "SLOW30": 30.0}
+
+
+def time_note(capture_fps, rate=0.0):
+    note = f"scene frame f is capture frame f, at f / {capture_fps:g} s"
+    if rate:
+        note += f"; played at {rate:g} fps, {capture_fps / rate:.3g} times slower than life"
+    return note
+
+
+def set_playback(scene, rate):
+    """Plays the take at `rate` frames a second (0: in real time): slow motion by capture fps /
+    rate, each captured frame shown once. Only the scene's rate changes: keys, markers, footage
+    and frame numbers stay, so frame f is still capture frame f."""
+    fps = scene["wingfit_capture_fps"]
+    set_frame_rate(scene, rate or fps)
+    scene["wingfit_time"] = time_note(fps, rate)
+    scene["wingfit_playback_fps"] = rate or fps
+
+
 def apply_camera_resolution(scene, force=False):
     """Each wingfit camera keeps its own image size, applied when it becomes the scene's camera
     (or when `force`). Only then: a size or a resolution percentage the user sets afterwards is
@@ -345,7 +366,7 @@ def build_scene(context, session, fit_dir, cameras):
     scene["wingfit_session"] = str(session)
     scene["wingfit_fit"] = str(fit_dir)
     scene["wingfit_capture_fps"] = fps
-    scene["wingfit_time"] = f"scene frame f is capture frame f, at f / {fps:g} s"
+    scene["wingfit_time"] = time_note(fps)
     # The importer places time t at frame t x the scene's rate, which was just set.
     root = bpy.data.collections.new(f"wingfit {pathlib.Path(session).stem}")
     scene.collection.children.link(root)
@@ -499,13 +520,48 @@ class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
         context.workspace.status_text_set(None)
 
 
+class WINGFIT_OT_playback(bpy.types.Operator):
+    """Play the imported take in real time or in slow motion (each captured frame shown once at the chosen rate)"""
+
+    bl_idname = "scene.wingfit_playback"
+    bl_label = "Wing Take Playback"
+    bl_options = {"REGISTER", "UNDO"}
+
+    speed: bpy.props.EnumProperty(
+        name="Speed",
+        items=[
+            ("REAL", "Real time", "The capture's own rate"),
+            ("SLOW24", "Slow motion at 24 fps", "One captured frame per frame at 24 fps"),
+            ("SLOW25", "Slow motion at 25 fps", "One captured frame per frame at 25 fps"),
+            ("SLOW30", "Slow motion at 30 fps", "One captured frame per frame at 30 fps"),
+        ],
+        default="SLOW24",
+    )
+
+    @classmethod
+    def poll(cls, context):
+        return "wingfit_capture_fps" in context.scene
+
+    def execute(self, context):
+        set_playback(context.scene, PLAYBACK_RATES[self.speed])
+        self.report({"INFO"}, "wingfit: " + context.scene["wingfit_time"])
+        return {"FINISHED"}
+
+
+def draw_playback(self, context):
+    if "wingfit_capture_fps" in context.scene:
+        self.layout.operator_menu_enum(WINGFIT_OT_playback.bl_idname, "speed", text="Wing take speed")
+
+
 def menu_import(self, context):
     self.layout.operator(WINGFIT_OT_import_session.bl_idname, text="Wing capture (session .toml)")
 
 
 def register():
     bpy.utils.register_class(WINGFIT_OT_import_session)
+    bpy.utils.register_class(WINGFIT_OT_playback)
     bpy.types.TOPBAR_MT_file_import.append(menu_import)
+    bpy.types.TIME_PT_playback.append(draw_playback)
     bpy.app.handlers.depsgraph_update_post.append(_on_update)
     bpy.app.handlers.frame_change_pre.append(_on_update)
 
@@ -514,5 +570,7 @@ def unregister():
     for handlers in (bpy.app.handlers.depsgraph_update_post, bpy.app.handlers.frame_change_pre):
         if _on_update in handlers:
             handlers.remove(_on_update)
+    bpy.types.TIME_PT_playback.remove(draw_playback)
     bpy.types.TOPBAR_MT_file_import.remove(menu_import)
+    bpy.utils.unregister_class(WINGFIT_OT_playback)
     bpy.utils.unregister_class(WINGFIT_OT_import_session)
