@@ -10,7 +10,7 @@ use wingfit_core::formats::PointsFile;
 use wingfit_export::interchange::clip::{ClipOptions, Interpolation};
 use wingfit_export::interchange::{bvh, gltf, mocap, usd};
 use wingfit_export::scene::fitdir::FitDir;
-use wingfit_export::scene::skeleton;
+use wingfit_export::scene::{bird, skeleton};
 
 use crate::output::Outputs;
 
@@ -22,7 +22,7 @@ pub enum Format {
     Gltf,
     /// USD text: SkelRoot, Skeleton, SkelAnimation, bound rods, marker points.
     Usda,
-    /// BVH of the bone chain.
+    /// BVH of the whole skeleton: the body, the arm and the feathers.
     Bvh,
     /// TRC (OpenSim), millimetres: the measured markers and the fitted joints as virtual
     /// markers (`fit_shoulder`, ...); filled marker samples are gaps, as TRC cannot flag them.
@@ -37,6 +37,16 @@ pub enum InterpolationArg {
     Linear,
     /// glTF CUBICSPLINE (Hermite) where it is smaller than LINEAR.
     Cubic,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Bilateral {
+    /// The fitted wing alone.
+    #[default]
+    None,
+    /// The full bird: the other wing as the fitted one's mirror image in the body's sagittal
+    /// plane (in phase), a body and a tail, all flagged as not measured.
+    Mirror,
 }
 
 #[derive(clap::Args)]
@@ -82,6 +92,10 @@ pub struct Args {
     /// taken out of the root and the markers; it beats its wings in place, its bob kept.
     #[arg(long)]
     in_place: bool,
+    /// `mirror`: the full bird (the other wing mirrored, a body and a tail); glb, glTF, USDA and
+    /// BVH.
+    #[arg(long, value_enum, default_value = "none")]
+    bilateral: Bilateral,
 }
 
 /// The wingbeat frequency from report.json's cycles: the capture's rate over the mean cycle.
@@ -101,7 +115,12 @@ fn points_file(format: Format) -> Option<PointsFile> {
     }
 }
 
-pub fn render(fit: &FitDir, format: Format, opts: &ClipOptions) -> Result<Vec<u8>> {
+pub fn render(
+    fit: &FitDir,
+    format: Format,
+    opts: &ClipOptions,
+    bilateral: Bilateral,
+) -> Result<Vec<u8>> {
     // Markers and joints as points: no skeleton.
     if let Some(kind) = points_file(format) {
         return Ok(mocap::to_points_file(fit, kind)?.0);
@@ -111,6 +130,10 @@ pub fn render(fit: &FitDir, format: Format, opts: &ClipOptions) -> Result<Vec<u8
         _ => skeleton::Axes::YUp,
     };
     let sk = skeleton::build(fit, axes)?;
+    let sk = match bilateral {
+        Bilateral::None => sk,
+        Bilateral::Mirror => bird::full_bird(fit, sk),
+    };
     Ok(match format {
         Format::Glb => gltf::to_glb(fit, &sk, opts)?,
         Format::Gltf => gltf::to_gltf(fit, &sk, opts)?.into_bytes(),
@@ -201,9 +224,14 @@ pub fn run(a: Args) -> Result<()> {
             "--fps, --max-error, --interpolation, --loop, --time-scale, --clip-only and --in-place apply to glb and gltf exports"
         );
     }
+    if a.bilateral != Bilateral::None && points_file(a.format).is_some() {
+        bail!(
+            "--bilateral mirror applies to glb, gltf, usda and bvh exports: a TRC or C3D holds measured and fitted points, and the mirrored wing is neither"
+        );
+    }
     let (bytes, left_out) = match points_file(a.format) {
         Some(kind) => mocap::to_points_file(&fit, kind)?,
-        None => (render(&fit, a.format, &opts)?, 0),
+        None => (render(&fit, a.format, &opts, a.bilateral)?, 0),
     };
     let mut out = Outputs::reading(fit.inputs().iter().map(|p| p.as_path()));
     out.add(&a.out, |w| {

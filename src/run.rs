@@ -10,7 +10,7 @@ use wingfit_core::pipeline::RunOptions;
 use wingfit_core::progress::Progress;
 use wingfit_core::session::{Session, Solver};
 
-use crate::export::{Format, render};
+use crate::export::{Bilateral, Format, render};
 use crate::output::Outputs;
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -95,9 +95,10 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     let mut fit_dir = wingfit_export::scene::fitdir::FitDir::read(&staging)
         .context("reading back the fit directory")?;
     fit_dir.path = a.out.clone();
-    let glb = render(&fit_dir, Format::Glb, &Default::default()).context("exporting wing.glb")?;
-    let usda =
-        render(&fit_dir, Format::Usda, &Default::default()).context("exporting wing.usda")?;
+    let glb = render(&fit_dir, Format::Glb, &Default::default(), Bilateral::None)
+        .context("exporting wing.glb")?;
+    let usda = render(&fit_dir, Format::Usda, &Default::default(), Bilateral::None)
+        .context("exporting wing.usda")?;
     out.add(a.out.join("wing.glb"), |w| {
         w.extend_from_slice(&glb);
         Ok(())

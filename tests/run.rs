@@ -345,6 +345,47 @@ fn run_fits_the_real_starling_wing() {
     println!("starling: the arm plane turns at most {worst:.1} deg between frames");
     assert!(worst < 90.0, "a roll flip of {worst:.1} deg");
     assert_eq!(jh.len(), 18, "joints.csv carries a status per joint");
+    full_bird_of_a_left_wing(&out, dir.path());
+}
+
+/// The starling's fitted wing is its left: the full bird's mirrored wing is the right one, flagged,
+/// and the midline (from the rig's shoulder offset: the capture has no hip marker) lies to the
+/// shoulder's right.
+fn full_bird_of_a_left_wing(fit: &Path, dir: &Path) {
+    let glb = dir.join("bird.glb");
+    let o = run(&[
+        "export",
+        fit.to_str().unwrap(),
+        "--bilateral",
+        "mirror",
+        "--out",
+        glb.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&glb).unwrap();
+    let len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&bytes[20..20 + len]).unwrap();
+    let node = |name: &str| {
+        doc["nodes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|n| n["name"] == name)
+            .unwrap_or_else(|| panic!("no node {name}"))
+            .clone()
+    };
+    assert!(node("humerus.L")["extras"].get("estimated").is_none());
+    assert_eq!(node("humerus.R")["extras"]["estimated"], "mirrored");
+    assert_eq!(node("p9.R")["extras"]["estimated"], "mirrored");
+    assert_eq!(node("tail")["extras"]["estimated"], "drawn");
+    let bird = &doc["scenes"][0]["extras"]["full_bird"];
+    assert_eq!(bird["midline_from"], "rig shoulder_from_hip");
+    let midline = bird["midline_left_m"].as_f64().unwrap();
+    println!(
+        "starling full bird: midline {:.1} mm along the body's left axis from the reference",
+        midline * 1e3
+    );
+    assert!((-0.03..-0.005).contains(&midline), "{midline}");
 }
 
 #[test]

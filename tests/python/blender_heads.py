@@ -40,12 +40,18 @@ def rig_name(bone):
     return bone.name[:-2] if bone.name[-2:] in ("_R", "_L", ".R", ".L") else bone.name
 
 
-bones = {rig_name(b): b for b in arm.pose.bones}
+# The fitted wing's bones by rig name; a full bird's mirrored wing (flagged `estimated` in the
+# glb, listed after the fitted wing in the BVH and USD) does not take their place.
+bones = {}
+for b in arm.pose.bones:
+    if "estimated" not in b.bone:
+        bones.setdefault(rig_name(b), b)
 out["names"] = sorted(b.name for b in arm.pose.bones)
 out["lengths"] = {b.name: b.length for b in arm.data.bones}
 for f in frames:
     scene.frame_set(f + late)
     out["heads"][f] = {b: list(arm.matrix_world @ bones[b].head) for b in ("humerus", "forearm", "manus")}
+    out.setdefault("all_heads", {})[f] = {b.name: list(arm.matrix_world @ b.head) for b in arm.pose.bones}
     mesh = bpy.data.objects.get("marker mesh")
     if mesh is not None:
         ev = mesh.evaluated_get(bpy.context.evaluated_depsgraph_get())

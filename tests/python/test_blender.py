@@ -76,6 +76,51 @@ def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, li
         assert gaps[len(gaps) // 2] < 0.003 and gaps[-1] < 0.03, f"marker mesh vertices from their markers: median {gaps[len(gaps) // 2]} m, worst {gaps[-1]} m"
 
 
+@pytest.mark.parametrize("name", ["bird.glb", "bird.bvh"])
+@pytest.mark.parametrize("line", BLENDER_LINES)
+def test_blender_imports_the_full_bird_as_one_armature(wingfit, tmp_path, line, name):
+    """`--bilateral mirror`: both wings, the body and the tail in one armature; the fitted wing
+    still on joints.csv, the other its reflection in the sagittal plane (float32 in Blender)."""
+    py = blender_python(line)
+    fit = run_capture(wingfit, tmp_path, None)
+    wingfit("export", fit, "--format", name.split(".")[1], "--bilateral", "mirror", "--out", fit / name)
+    wingfit("export", fit, "--bilateral", "mirror", "--out", tmp_path / "extras.glb")
+    midline = read_glb(tmp_path / "extras.glb")[0]["scenes"][0]["extras"]["full_bird"]["midline_left_m"]
+    rows = read_joints(fit / "joints.csv")
+    fitted = posed_frames(rows)
+    frames = fitted[:: max(1, len(fitted) // 6)]
+    p = subprocess.run(
+        [str(py), str(ROOT / "tests" / "python" / "blender_heads.py"), str(fit / name), "500", str(fitted[0]), *map(str, frames)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
+    out = json.loads(next(l for l in p.stdout.splitlines() if l.startswith("HEADS "))[len("HEADS ") :])
+    assert len(out["armatures"]) == 1, out["armatures"]
+    names = out["names"]
+    assert len(names) == 44 and "body" in names and "tail" in names, names
+    wing = [n for n in names if n.endswith(".R")]
+    assert len(wing) == 21 and all(n[:-2] + ".L" in names for n in wing), names
+    with open(fit / "body.csv", newline="") as f:
+        body = list(csv.DictReader(f))
+    worst_fit, worst_mirror = 0.0, 0.0
+    for fr in frames:
+        heads = out["heads"][str(fr)]
+        for bone, joint in BONE_HEADS:
+            worst_fit = max(worst_fit, max(abs(heads[bone][k] - rows[fr][joint][k]) for k in range(3)))
+        b = body[fr]
+        left = [float(b[f"left_{a}"]) for a in "xyz"]
+        o = [float(b[f"reference_{a}"]) + midline * left[k] for k, a in enumerate("xyz")]
+        every = out["all_heads"][str(fr)]
+        for n in wing:
+            r, l = every[n], every[n[:-2] + ".L"]
+            d = sum((r[k] - o[k]) * left[k] for k in range(3))
+            worst_mirror = max(worst_mirror, max(abs(r[k] - 2 * d * left[k] - l[k]) for k in range(3)))
+    print(f"Blender {out['blender']}, {name}: fitted heads within {worst_fit:.1e} m of joints.csv, mirrored heads within {worst_mirror:.1e} m of the reflection")
+    assert worst_fit < 1e-4 and worst_mirror < 1e-5, (worst_fit, worst_mirror)
+
+
 @pytest.mark.parametrize("line", BLENDER_LINES)
 def test_blender_cameras_project_like_the_dlt(wingfit, tmp_path, line):
     """Blender cameras made from `wingfit cameras` see the starling's calibration points where the

@@ -233,3 +233,49 @@ def test_glb_is_valid_and_follows_the_fit(wingfit, tmp_path, seed):
         want = {i: r[col] for i, r in enumerate(body) if r[col] != "missing"}
         got = {f: p for a, b, p in n["extras"]["provenance_runs"] for f in range(a, b + 1)}
         assert got == want, landmark
+
+
+def read_body(path):
+    """body.csv: per frame the body reference and its forward, left and up axes, on the capture's axes."""
+    with open(path, newline="") as f:
+        return [{k: np.array([float(r[f"{k}_{a}"]) for a in "xyz"]) for k in ("reference", "forward", "left", "up")} for r in csv.DictReader(f)]
+
+
+@pytest.mark.parametrize("seed", [None, 2])
+def test_the_full_bird_mirrors_the_fitted_wing_in_the_sagittal_plane(wingfit, tmp_path, seed):
+    """`--bilateral mirror`: the other wing is the fitted one reflected in the body's sagittal
+    plane (through body.csv's reference, moved along its left axis to the midline the extras
+    state), joint for joint and frame for frame; the body bone follows body.csv; the mirrored
+    joints and the tail say they were not measured."""
+    fit = run_capture(wingfit, tmp_path, seed)
+    out = tmp_path / "bird.glb"
+    wingfit("export", fit, "--bilateral", "mirror", "--out", out)
+    issues = validate(out)["issues"]
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:10]
+    doc, binary = read_glb(out)
+    bird = doc["scenes"][0]["extras"]["full_bird"]
+    nodes = {n["name"]: n for n in doc["nodes"]}
+    right = [n for n in nodes if n.endswith(".R")]
+    assert len(right) == 21 and sorted(bird["mirrored_joints"]) == sorted(n[:-2] + ".L" for n in right)
+    assert all(nodes[n[:-2] + ".L"]["extras"]["estimated"] == "mirrored" for n in right)
+    assert nodes["tail"]["extras"]["estimated"] == "drawn" and "estimated" not in nodes["humerus.R"]["extras"]
+    assert any(n.get("name") == "bird body" and "mesh" in n for n in doc["nodes"])
+    body = read_body(fit / "body.csv")
+    rows = read_joints(fit / "joints.csv")
+    worst, worst_body, checked = 0.0, 0.0, 0
+    for frame in posed_frames(rows)[::7]:
+        heads = joint_heads(doc, binary, frame / 500)
+        b = body[frame]
+        o = b["reference"] + bird["midline_left_m"] * b["left"]
+        n = b["left"]
+        for name in right:
+            p = heads[name]
+            p = np.array([p[0], -p[2], p[1]])  # glTF's Y up back to the capture's Z up
+            want = p - 2 * np.dot(p - o, n) * n
+            q = heads[name[:-2] + ".L"]
+            worst = max(worst, float(np.abs(np.array([q[0], -q[2], q[1]]) - want).max()))
+        r = b["reference"]
+        worst_body = max(worst_body, float(np.abs(heads["body"] - np.array([r[0], r[2], -r[1]])).max()))
+        checked += 1
+    print(f"full bird, seed {seed}: mirrored joints within {worst:.1e} m of the fitted ones reflected over {checked} frames (midline {1e3 * bird['midline_left_m']:.1f} mm from the reference, from the {bird['midline_from']}); body bone within {worst_body:.1e} m of body.csv")
+    assert checked >= 8 and worst < 1e-6 and worst_body < 1e-6, (worst, worst_body)

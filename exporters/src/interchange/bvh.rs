@@ -1,10 +1,11 @@
-//! BVH of the whole skeleton (the body, the humerus, forearm and manus, and every feather), the
-//! lowest common denominator of animators' tools. Y up, metres. BVH joints have no rest
-//! rotation, so the rest pose is the skeleton's (the spread wing at the origin) with every
-//! joint's axes aligned to the world, and each frame's rotations take that rest pose to the
-//! fitted one. The body and the humerus carry position channels (the shoulder moves on the
-//! body); every other joint sits at a fixed place on its parent's bone. A position channel holds
-//! the joint's whole offset from its parent, as Blender's importer reads it. Every bone and
+//! BVH of the whole skeleton (the body, the humerus, forearm and manus, and every feather; the
+//! full bird's too), the lowest common denominator of animators' tools. Y up, metres. BVH joints
+//! have no rest rotation, so the rest pose is the skeleton's (the spread wing at the origin) with
+//! every joint's axes aligned to the world, and each frame's rotations take that rest pose to the
+//! fitted one. The body and every joint whose head moves on its parent (the shoulders, on the
+//! body) carry position channels; every other joint sits at a fixed place on its parent's bone.
+//! A position channel holds the joint's whole offset from its parent, as Blender's importer
+//! reads it. Every bone and
 //! feather ends in an End Site at its tail (a joint with several children gets one too, so that
 //! importers that put a tail at its children's mean do not shorten the forearm and manus).
 //! BVH needs a row for every frame and has no place for provenance or joint status (the format
@@ -20,14 +21,25 @@ use glam::DQuat;
 use nalgebra::{Quaternion, UnitQuaternion};
 
 use crate::scene::fitdir::FitDir;
-use crate::scene::skeleton::{HUMERUS, Iso, ROOT, Skeleton};
+use crate::scene::skeleton::{Iso, ROOT, Skeleton};
 use crate::{Error, Result};
 use wingfit_core::V3;
 
-/// The joints whose head moves on its parent and so has position channels: the body (the root)
-/// and the humerus (the shoulder on the body).
-fn has_position(j: usize) -> bool {
-    j == ROOT || j == HUMERUS
+/// Which joints get position channels: the root, and every joint whose head moves on its parent
+/// over the take (the shoulders on the body); the others sit at a fixed place on their parent's
+/// bone, which OFFSET holds.
+fn moving(sk: &Skeleton) -> Vec<bool> {
+    (0..sk.joints.len())
+        .map(|j| {
+            let rest = sk.local(&sk.bind, j).translation.vector;
+            j == ROOT
+                || sk
+                    .frames
+                    .iter()
+                    .flatten()
+                    .any(|g| (sk.local(g, j).translation.vector - rest).norm() > 1e-9)
+        })
+        .collect()
 }
 
 /// Each joint's global transform between two fitted frames: linear in position, glam's slerp
@@ -60,7 +72,8 @@ pub fn to_bvh(fit: &FitDir, sk: &Skeleton) -> Result<String> {
         return Err(Error::Invalid("no frame was fitted".into()));
     };
     let mut s = String::new();
-    hierarchy(&mut s, sk)?;
+    let moving = moving(sk);
+    hierarchy(&mut s, sk, &moving)?;
     written(writeln!(
         s,
         "MOTION\nFrames: {}\nFrame Time: {}",
@@ -82,7 +95,7 @@ pub fn to_bvh(fit: &FitDir, sk: &Skeleton) -> Result<String> {
                 interpolate(a, b, (f - prev) as f64 / (next - prev) as f64)
             }
         };
-        written(writeln!(s, "{}", motion_row(sk, &g)))?;
+        written(writeln!(s, "{}", motion_row(sk, &moving, &g)))?;
     }
     Ok(s)
 }
@@ -94,13 +107,13 @@ fn written(r: std::fmt::Result) -> Result<()> {
 
 /// The HIERARCHY section: every joint with its rest offset from its parent and its channels, in
 /// the skeleton's order (a parent before its children, which BVH's nesting keeps).
-fn hierarchy(s: &mut String, sk: &Skeleton) -> Result<()> {
+fn hierarchy(s: &mut String, sk: &Skeleton, moving: &[bool]) -> Result<()> {
     written(writeln!(s, "HIERARCHY"))?;
-    joint(s, sk, ROOT, 0)
+    joint(s, sk, moving, ROOT, 0)
 }
 
 /// One joint's block, its children's inside it.
-fn joint(s: &mut String, sk: &Skeleton, j: usize, depth: usize) -> Result<()> {
+fn joint(s: &mut String, sk: &Skeleton, moving: &[bool], j: usize, depth: usize) -> Result<()> {
     let bind = &sk.bind;
     let indent = "\t".repeat(depth);
     let (kind, off) = match sk.joints[j].parent {
@@ -116,7 +129,7 @@ fn joint(s: &mut String, sk: &Skeleton, j: usize, depth: usize) -> Result<()> {
         sk.joints[j].name,
         offset(off)
     ))?;
-    let channels = if has_position(j) {
+    let channels = if moving[j] {
         "CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation"
     } else {
         "CHANNELS 3 Zrotation Yrotation Xrotation"
@@ -136,7 +149,7 @@ fn joint(s: &mut String, sk: &Skeleton, j: usize, depth: usize) -> Result<()> {
         ))?;
     }
     for c in children {
-        joint(s, sk, c, depth + 1)?;
+        joint(s, sk, moving, c, depth + 1)?;
     }
     written(writeln!(s, "{indent}}}"))
 }
@@ -151,7 +164,7 @@ fn offset(v: V3) -> String {
 /// channels where it has them (its offset from its parent in the parent's rest-aligned axes),
 /// then its Z, Y and X rotation (degrees) away from its rest orientation, relative to its
 /// parent's.
-fn motion_row(sk: &Skeleton, g: &[Iso]) -> String {
+fn motion_row(sk: &Skeleton, moving: &[bool], g: &[Iso]) -> String {
     // Rotation of each joint away from its rest orientation.
     let rel: Vec<UnitQuaternion<f64>> = (0..g.len())
         .map(|j| g[j].rotation * sk.bind[j].rotation.inverse())
@@ -159,7 +172,7 @@ fn motion_row(sk: &Skeleton, g: &[Iso]) -> String {
     let mut row = Vec::with_capacity(3 * g.len() + 6);
     for j in 0..g.len() {
         let parent = sk.joints[j].parent;
-        if has_position(j) {
+        if moving[j] {
             let p = match parent {
                 None => g[j].translation.vector,
                 Some(p) => rel[p].inverse() * (g[j].translation.vector - g[p].translation.vector),

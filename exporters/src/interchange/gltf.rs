@@ -303,10 +303,18 @@ fn joint_nodes(b: &mut Builder, sk: &Skeleton) {
                 // 4 mm). The bone runs along its +Y for this long: a limb to its child joint, a
                 // feather to its tip. `bone` is the rig's name for it, which importers keep as
                 // a property, so that scripts need not parse the side out of the name.
-                extras: extras(if sk.joints[j].length > 0.0 {
-                    json!({ "bone": sk.joints[j].bone, "length_m": sk.joints[j].length })
-                } else {
-                    json!({ "bone": sk.joints[j].bone })
+                // `estimated`: the full bird's joints, which no marker placed (`mirrored`: the
+                // other wing; `drawn`: the tail).
+                extras: extras({
+                    let jt = &sk.joints[j];
+                    let mut e = json!({ "bone": jt.bone });
+                    if jt.length > 0.0 {
+                        e["length_m"] = json!(jt.length);
+                    }
+                    if let Some(how) = jt.estimated {
+                        e["estimated"] = json!(how);
+                    }
+                    e
                 }),
                 ..Default::default()
             }
@@ -349,8 +357,10 @@ fn skinned_meshes(
         (!markers.is_empty() && !opts.clip_only).then(|| skinned_mesh(b, "marker mesh", &markers));
     // The wing's surface, each vertex rigid on its joint: the surface the overlays draw as the
     // wing's silhouette, flat-shaded.
-    let surface = RigidMesh::surface(fit, sk).unshared();
+    let surface = RigidMesh::surfaces(fit, sk).unshared();
     let surface_mesh = skinned_mesh(b, "wing surface", &surface);
+    let body = RigidMesh::bird_body(sk);
+    let body_mesh = (!body.is_empty()).then(|| skinned_mesh(b, "bird body", &body));
     let skin = skin(b, sk);
     let mesh_node = |b: &mut Builder, name: &str, mesh, extras| {
         b.root.push(Node {
@@ -371,6 +381,10 @@ fn skinned_meshes(
         surface_mesh,
         Default::default(),
     ));
+    if let Some(m) = body_mesh {
+        let e = extras(json!({ "estimated": "drawn: sized from the arm, not measured" }));
+        nodes.push(mesh_node(b, "bird body", m, e));
+    }
     if let Some(m) = marker_mesh {
         let e = extras(json!({ "vertices": marker_mesh::VERTICES, "placement": "fitted" }));
         nodes.push(mesh_node(b, "marker mesh", m, e));
@@ -671,6 +685,12 @@ fn scene_extras(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> json::Extras
         "clip": { "fps": opts.fps, "time_scale": opts.time_scale.unwrap_or(1.0), "clip_only": opts.clip_only, "in_place": opts.in_place, "max_error_mm_deg": opts.max_error, "interpolation": match opts.interpolation { clip::Interpolation::Linear => "linear", clip::Interpolation::Cubic => "cubic" }, "loop_frames": opts.looping },
         "fitted": fitted_flags,
         "joint_status": joint_status,
+        "full_bird": sk.bird.map(|b| json!({
+            "bilateral": "mirror",
+            "mirrored_joints": sk.joints.iter().filter(|j| j.estimated == Some("mirrored")).map(|j| j.name.clone()).collect::<Vec<_>>(),
+            "midline_left_m": b.midline_left,
+            "midline_from": b.midline_from,
+        })),
     }))
 }
 

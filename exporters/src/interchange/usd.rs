@@ -128,7 +128,11 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
     // Rods, bound rigidly: one joint per vertex with weight 1; the wing's surface (as the glTF and
     // the overlays have it), its vertices rigid on their joints.
     bound_mesh(w, "Rods", &RigidMesh::rods(fit, sk, |_| true))?;
-    bound_mesh(w, "WingSurface", &RigidMesh::surface(fit, sk))?;
+    bound_mesh(w, "WingSurface", &RigidMesh::surfaces(fit, sk))?;
+    let body = RigidMesh::bird_body(sk);
+    if !body.is_empty() {
+        bound_mesh(w, "BirdBody", &body)?;
+    }
     marker_mesh(w, fit)?;
     cameras(w, fit)?;
     markers(w, fit)?;
@@ -167,9 +171,24 @@ fn stage(w: &mut String, fit: &FitDir, sk: &Skeleton, (start, end): (usize, usiz
         .collect();
     written(writeln!(
         w,
-        "    custom int[] wingfit:fitted = [{}]\n",
+        "    custom int[] wingfit:fitted = [{}]",
         fitted_flags.join(", ")
-    ))
+    ))?;
+    // The full bird's joints that no marker placed: the mirrored wing's and the drawn tail's.
+    let estimated: Vec<String> = sk
+        .joints
+        .iter()
+        .filter_map(|j| Some(format!("\"{}:{}\"", j.name.replace('.', "_"), j.estimated?)))
+        .collect();
+    if let Some(b) = sk.bird {
+        written(writeln!(
+            w,
+            "    custom string[] wingfit:estimatedJoints = [{}]\n    custom double wingfit:midlineLeft = {}",
+            estimated.join(", "),
+            b.midline_left
+        ))?;
+    }
+    written(writeln!(w))
 }
 
 /// The Skeleton prim and, inside it, its SkelAnimation.

@@ -9,7 +9,7 @@ use wingfit_core::V3;
 use wingfit_core::wing::marker_mesh;
 
 use crate::scene::fitdir::FitDir;
-use crate::scene::skeleton::{self, Skeleton};
+use crate::scene::skeleton::{self, ROOT, Skeleton};
 use crate::scene::surface::{self, Vertex};
 
 /// A triangle mesh whose every vertex follows one skeleton joint with weight 1, its points placed
@@ -39,7 +39,14 @@ impl RigidMesh {
     /// The rods of the joints `which` keeps (bones, feathers or both), from the rig's meshes.
     pub fn rods(fit: &FitDir, sk: &Skeleton, which: impl Fn(&skeleton::Joint) -> bool) -> Self {
         let mut m = RigidMesh::default();
-        for (j, joint) in sk.joints.iter().enumerate().filter(|(_, jt)| which(jt)) {
+        // Joints without a rod radius (the body, the full bird's tail) draw none: `bird_body`
+        // draws them.
+        for (j, joint) in sk
+            .joints
+            .iter()
+            .enumerate()
+            .filter(|(_, jt)| which(jt) && jt.radius > 0.0)
+        {
             let Some(e) = fit
                 .meshes
                 .for_joint(joint.length, joint.radius, joint.feather)
@@ -72,6 +79,87 @@ impl RigidMesh {
                 k
             });
             m.triangles.push(t);
+        }
+        m
+    }
+
+    /// The wing's surface, and the mirrored wing's when the skeleton is the full bird (its
+    /// triangles wound the other way, as a reflection turns them).
+    pub fn surfaces(fit: &FitDir, sk: &Skeleton) -> Self {
+        let mut m = RigidMesh::surface(fit, sk);
+        if let Some(bird) = &sk.bird {
+            let n = m.points.len();
+            for k in 0..n {
+                let (j, p) = (m.joints[k], m.points[k]);
+                m.point(bird.mirror_of(j), bird.reflect_rest(sk, p));
+            }
+            let mirrored: Vec<[usize; 3]> = m
+                .triangles
+                .iter()
+                .map(|t| [t[0] + n, t[2] + n, t[1] + n])
+                .collect();
+            m.triangles.extend(mirrored);
+        }
+        m
+    }
+
+    /// The full bird's body (an ellipsoid on the body bone) and tail (a flat fan on the tail
+    /// bone); empty for the wing alone. Drawn, not measured: sized from the arm.
+    pub fn bird_body(sk: &Skeleton) -> Self {
+        let mut m = RigidMesh::default();
+        let Some(bird) = &sk.bird else {
+            return m;
+        };
+        // A UV ellipsoid: rings from the tail end (-Y) to the head end (+Y).
+        let (rings, around) = (10usize, 16usize);
+        let (c, r) = (bird.body_centre, bird.body_radii);
+        let back = m.point(
+            ROOT,
+            (sk.bind[ROOT] * Point3::from(c - V3::new(0.0, r.y, 0.0))).coords,
+        );
+        let mut ring_start = Vec::with_capacity(rings - 1);
+        for i in 1..rings {
+            let a = std::f64::consts::PI * i as f64 / rings as f64;
+            ring_start.push(m.points.len());
+            for k in 0..around {
+                let b = std::f64::consts::TAU * k as f64 / around as f64;
+                let local = c + V3::new(
+                    r.x * a.sin() * b.cos(),
+                    -r.y * a.cos(),
+                    r.z * a.sin() * b.sin(),
+                );
+                m.point(ROOT, (sk.bind[ROOT] * Point3::from(local)).coords);
+            }
+        }
+        let front = m.point(
+            ROOT,
+            (sk.bind[ROOT] * Point3::from(c + V3::new(0.0, r.y, 0.0))).coords,
+        );
+        let at = |ring: usize, k: usize| ring_start[ring] + k % around;
+        for k in 0..around {
+            m.triangles.push([back, at(0, k + 1), at(0, k)]);
+            m.triangles
+                .push([front, at(rings - 2, k), at(rings - 2, k + 1)]);
+        }
+        for i in 0..rings - 2 {
+            for k in 0..around {
+                m.triangles.push([at(i, k), at(i, k + 1), at(i + 1, k + 1)]);
+                m.triangles.push([at(i, k), at(i + 1, k + 1), at(i + 1, k)]);
+            }
+        }
+        // The tail: a fan 40 degrees wide along the tail bone's +Y, in its XY plane.
+        let t = bird.tail;
+        let length = sk.joints[t].length;
+        let head = m.point(t, (sk.bind[t] * Point3::origin()).coords);
+        let rim: Vec<usize> = (0..=8)
+            .map(|k| {
+                let a = (-20.0 + 40.0 * k as f64 / 8.0_f64).to_radians();
+                let local = V3::new(length * a.sin(), length * a.cos(), 0.0);
+                m.point(t, (sk.bind[t] * Point3::from(local)).coords)
+            })
+            .collect();
+        for w in rim.windows(2) {
+            m.triangles.push([head, w[1], w[0]]);
         }
         m
     }

@@ -101,6 +101,9 @@ pub struct Joint {
     pub length: f64,
     /// Half-width of the default square rod, metres (0 for the root).
     pub radius: f64,
+    /// None for the fit's own joints; for the full bird's (`bird`), how they were made:
+    /// `mirrored` (the other wing) or `drawn` (the tail, not measured at all).
+    pub estimated: Option<&'static str>,
 }
 
 /// The fitted wing as an animated skeleton: its joints and each joint's global transform per
@@ -115,6 +118,28 @@ pub struct Skeleton {
     pub bind: Vec<Iso>,
     /// The axes `frames` and `bind` are in.
     pub axes: Axes,
+    /// What `bird::full_bird` added (the other wing and the tail), None for the fitted wing alone.
+    pub bird: Option<FullBird>,
+}
+
+/// What the full bird (`bird::full_bird`) adds to a skeleton, for the meshes and the exports'
+/// notes. Its methods are `bird`'s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FullBird {
+    /// The midline's place on the body's left axis, metres from the body reference.
+    pub midline_left: f64,
+    /// Where the hip-to-midline figure came from: `hip marker` or `rig shoulder_from_hip`.
+    pub midline_from: &'static str,
+    /// Index of the first mirrored joint; the mirror of joint j (j >= 1, a joint of the fitted
+    /// wing) is `first_mirrored + j - 1`.
+    pub first_mirrored: usize,
+    /// Index of the tail joint (child of the body).
+    pub tail: usize,
+    /// The body's ellipsoid in the body bone's axes (+X right, +Y forward, +Z up): its centre and
+    /// semi-axes, metres.
+    pub body_centre: V3,
+    /// Semi-axes of the body's ellipsoid along +X, +Y and +Z, metres.
+    pub body_radii: V3,
 }
 
 /// A marker where the fit puts it: rigid on the joint the rig glues it to, at its mean offset in
@@ -272,6 +297,7 @@ fn joint_list(rig: &Rig, side: Side) -> Vec<Joint> {
         feather: false,
         length: 0.0,
         radius,
+        estimated: None,
     };
     let mut joints = vec![
         Joint {
@@ -543,6 +569,7 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
         frames,
         bind: isos(&rest),
         axes,
+        bird: None,
     })
 }
 

@@ -1,0 +1,172 @@
+//! The full bird from a one-wing fit (`--bilateral mirror`): the other wing as the mirror image of
+//! the fitted one in the body's sagittal plane, in phase, and a tail on the body. Neither is
+//! measured: every joint added here says so (`Joint::estimated`), and the exports flag them.
+//!
+//! The sagittal plane is the body's midline: through the body reference shifted along the body's
+//! left axis by `midline_left` (the hip marker's mean place on the body when the capture has one,
+//! else the rig's shoulder-from-hip offset), with the left axis as its normal.
+//!
+//! A reflection is not a rotation: a mirrored bone keeps its +Y along the mirrored bone and its +Z
+//! dorsal, and its +X is the mirrored +X reversed, so its frame stays right-handed (Blender's
+//! `.L`/`.R` convention, in which mirrored bones have opposite rolls).
+//!
+//! It owns the added joints and their poses; the fitted wing is `skeleton`'s, the meshes `rigid`'s.
+
+use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use wingfit_core::V3;
+use wingfit_core::wing::Side;
+
+use crate::scene::fitdir::FitDir;
+use crate::scene::skeleton::{FullBird, Iso, Joint, ROOT, Skeleton, side_suffix};
+
+/// The tail's length over the arm's (humerus, forearm and manus). A passerine's tail is about as
+/// long as its arm bones (red-winged blackbird: tail about 90 mm, arm 80 mm); nothing measures
+/// it here, so it is drawn a little short rather than a little long.
+const TAIL_OVER_ARM: f64 = 0.8;
+
+/// The reflection in the plane through `o` with unit normal `n`, of a joint's global transform.
+fn reflect(g: &Iso, o: V3, n: V3) -> Iso {
+    let m = Matrix3::identity() - 2.0 * n * n.transpose();
+    let t = g.translation.vector;
+    let t = t - 2.0 * (t - o).dot(&n) * n;
+    let r = m
+        * g.rotation.to_rotation_matrix().matrix()
+        * Matrix3::from_diagonal(&Vector3::new(-1.0, 1.0, 1.0));
+    Iso::from_parts(
+        Translation3::from(t),
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r)),
+    )
+}
+
+/// The midline's place on the body's left axis relative to the body reference, and its source.
+fn midline(fit: &FitDir, sk: &Skeleton) -> (f64, &'static str) {
+    let on_body = |name: &str| {
+        let (pos, _) = fit.markers.series(name);
+        let (mut sum, mut n) = (0.0, 0usize);
+        for (k, p) in pos.iter().enumerate() {
+            if let (Some(p), Some(_)) = (p, sk.frames.get(k).and_then(Option::as_ref)) {
+                sum += fit.body[k].to_body(p).y;
+                n += 1;
+            }
+        }
+        (n > 0).then(|| sum / n as f64)
+    };
+    if let Some(left) = on_body("hip") {
+        return (left, "hip marker");
+    }
+    let mut shoulder = (0.0, 0usize);
+    for (k, p) in fit.joints.iter().enumerate() {
+        if let Some(p) = p {
+            shoulder.0 += fit.body[k].to_body(&p.shoulder).y;
+            shoulder.1 += 1;
+        }
+    }
+    let shoulder_left = shoulder.0 / shoulder.1.max(1) as f64;
+    // The wing's shoulder sits off the midline towards its side by the rig's offset.
+    let off = fit.rig.shoulder_from_hip[1].abs();
+    (
+        shoulder_left - fit.side.lateral_sign() * off,
+        "rig shoulder_from_hip",
+    )
+}
+
+/// The sagittal plane of one frame: a point on it and its unit normal (the body's left axis), in
+/// the skeleton's axes, from the body bone's global transform (+X right).
+fn plane(body: &Iso, midline_left: f64) -> (V3, V3) {
+    let left = -(body.rotation * V3::x());
+    (body.translation.vector + left * midline_left, left)
+}
+
+/// The skeleton with the other wing, mirrored, and a tail: the full bird (`Skeleton::bird` says
+/// what was added).
+pub fn full_bird(fit: &FitDir, mut sk: Skeleton) -> Skeleton {
+    let (midline_left, midline_from) = midline(fit, &sk);
+    let n_wing = sk.joints.len();
+    let first_mirrored = n_wing;
+    let other = match fit.side {
+        Side::Right => Side::Left,
+        Side::Left => Side::Right,
+    };
+    let mirror_of = |j: usize| {
+        if j == ROOT {
+            ROOT
+        } else {
+            first_mirrored + j - 1
+        }
+    };
+    for j in 1..n_wing {
+        let own = sk.joints[j].clone();
+        sk.joints.push(Joint {
+            name: format!("{}{}", own.bone, side_suffix(other)),
+            parent: own.parent.map(mirror_of),
+            estimated: Some("mirrored"),
+            ..own
+        });
+    }
+    // The body and tail, drawn from the arm's length: the shoulder at the front of the body.
+    let arm: f64 = sk.joints[1..4].iter().map(|j| j.length).sum();
+    let bind_body = sk.bind[ROOT];
+    let shoulder = bind_body.inverse_transform_point(&sk.bind[1].translation.vector.into());
+    // +X is the bird's right, so the midline, at `midline_left` on the left axis, is at -that.
+    let body_centre = V3::new(
+        -midline_left,
+        shoulder.y - 0.35 * arm,
+        shoulder.z - 0.12 * arm,
+    );
+    let body_radii = V3::new(0.22 * arm, 0.6 * arm, 0.22 * arm);
+    let tail_head = body_centre + V3::new(0.0, -0.9 * body_radii.y, 0.3 * body_radii.z);
+    let tail = sk.joints.len();
+    sk.joints.push(Joint {
+        name: "tail".into(),
+        bone: "tail".into(),
+        parent: Some(ROOT),
+        feather: false,
+        length: TAIL_OVER_ARM * arm,
+        radius: 0.0,
+        estimated: Some("drawn"),
+    });
+    // The tail points straight back from the body, dorsal up: in the body bone's frame its +Y is
+    // the body's -Y, so a half turn about +Z.
+    let tail_local = Iso::from_parts(
+        Translation3::from(tail_head),
+        UnitQuaternion::from_axis_angle(&V3::z_axis(), std::f64::consts::PI),
+    );
+    let grow = |g: &mut Vec<Iso>| {
+        let (o, n) = plane(&g[ROOT], midline_left);
+        for j in 1..n_wing {
+            let r = reflect(&g[j], o, n);
+            g.push(r);
+        }
+        g.push(g[ROOT] * tail_local);
+    };
+    grow(&mut sk.bind);
+    for g in sk.frames.iter_mut().flatten() {
+        grow(g);
+    }
+    sk.bird = Some(FullBird {
+        midline_left,
+        midline_from,
+        first_mirrored,
+        tail,
+        body_centre,
+        body_radii,
+    });
+    sk
+}
+
+impl FullBird {
+    /// The joint that mirrors joint `j` of the fitted wing (`j` itself for the body).
+    pub fn mirror_of(&self, j: usize) -> usize {
+        if j == ROOT {
+            ROOT
+        } else {
+            self.first_mirrored + j - 1
+        }
+    }
+
+    /// A point of the rest pose reflected in the sagittal plane.
+    pub fn reflect_rest(&self, sk: &Skeleton, p: V3) -> V3 {
+        let (o, n) = plane(&sk.bind[ROOT], self.midline_left);
+        p - 2.0 * (p - o).dot(&n) * n
+    }
+}
