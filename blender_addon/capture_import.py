@@ -2,7 +2,9 @@
 polls it and shows its progress), then the fitted wing (wing.glb, through Blender's glTF
 importer), one camera per calibrated camera with its own resolution, each camera's footage, the
 capture's frame range and rate, the measured markers with their provenance, and on each arm bone
-whether the markers placed it (joints.csv's status columns)."""
+whether the markers placed it (joints.csv's status columns). Importing a session the scene already
+holds updates its objects in place: the new fit's take replaces the base action under the
+animator's own NLA layers, which stay as they are."""
 
 import csv
 import json
@@ -24,6 +26,13 @@ OBJECT_COLOURS = {
     "marker mesh": (0.9, 0.31, 0.9, 1.0),
 }
 MOVIE_EXTENSIONS = {".mp4", ".mov", ".avi", ".mkv", ".m4v", ".webm"}
+# The sphere every marker dot shares: how a marker's dot is told from an object of the animator's
+# parented to it.
+DOT_MESH = "wingfit marker dot"
+# The import's NLA tracks on the armature: the take, and a muted one with each wingbeat. Any other
+# track is the animator's, and a re-import leaves it alone.
+TAKE_TRACK = "wingfit take"
+CYCLES_TRACK = "wingfit cycles"
 # Slotted actions keep their F-curves per slot (Blender 4.4 and later); bpy_extras's helper for
 # reading them is there from the same versions on, and before it an action's are `Action.fcurves`.
 SLOTTED_ACTIONS = hasattr(anim_utils, "action_get_channelbag_for_slot")
@@ -129,9 +138,15 @@ def load_footage(spec, n_frames):
     return img
 
 
-def make_camera(spec, collection):
+def place_camera(spec, collection):
+    """The session camera `spec` as a camera object in `collection`: the one an earlier import of
+    the session made, brought up to date, else a new one."""
+    obj = next((o for o in collection.objects if o.type == "CAMERA" and o.data.get("wingfit_camera") == spec["name"]), None)
+    if obj is None:
+        obj = bpy.data.objects.new(f"camera {spec['name']}", bpy.data.cameras.new(spec["name"]))
+        collection.objects.link(obj)
     b = spec["blender"]
-    data = bpy.data.cameras.new(spec["name"])
+    data = obj.data
     data.sensor_fit = b["sensor_fit"]
     data.sensor_width = b["sensor_width_mm"]
     data.lens = b["lens_mm"]
@@ -141,9 +156,7 @@ def make_camera(spec, collection):
     data["wingfit_resolution"] = b["resolution"]
     data["wingfit_pixel_aspect"] = b["pixel_aspect"]
     data["wingfit_pinhole_max_px"] = spec["pinhole_max_px"]
-    obj = bpy.data.objects.new(f"camera {spec['name']}", data)
     obj.matrix_world = Matrix.Translation(Vector(b["location"])) @ Matrix(b["rotation"]).to_4x4()
-    collection.objects.link(obj)
     return obj
 
 
@@ -277,29 +290,43 @@ def take_name(session):
     return p.parent.name if p.stem == "session" and p.parent.name else p.stem
 
 
-def wingbeat_nla(scene, arm, name, cycles):
-    """The take as an NLA strip named after the session (the armature's own action slot is left
-    empty for the animator's layers), one strip per wingbeat cycle on a muted track below it (to
-    solo, loop or copy), and timeline markers at each cycle's start, downstroke end and end."""
-    ad = arm.animation_data
-    if ad is None or ad.action is None:
-        return
-    action = ad.action
+def take_strip(obj):
+    """The take's strip on an armature the import made, else None."""
+    ad = obj.animation_data
+    track = ad.nla_tracks.get(TAKE_TRACK) if ad else None
+    return track.strips[0] if track and len(track.strips) else None
+
+
+def wingbeat_nla(scene, arm, name, cycles, action, slot=None):
+    """The take `action` (its `slot` from Blender 4.4) as an NLA strip named after the session,
+    one strip per wingbeat cycle on a muted track below it (to solo, loop or copy), and timeline
+    markers at each cycle's start, downstroke end and end. The armature's own action slot and its
+    other tracks are the animator's layers: a re-import refills the two tracks where they are, so
+    the layers above them still play over the new take."""
+    ad = arm.animation_data_create()
     action.name = name
-    # The glTF importer leaves a muted track of its own, holding the same action.
-    for track in list(ad.nla_tracks):
-        ad.nla_tracks.remove(track)
     first, last = (int(round(v)) for v in action.frame_range)
-    cycle_track = ad.nla_tracks.new()
-    cycle_track.name = "wingfit cycles"
+    cycle_track = ad.nla_tracks.get(CYCLES_TRACK)
+    if cycle_track is None:
+        cycle_track = ad.nla_tracks.new()
+        cycle_track.name = CYCLES_TRACK
+    take = ad.nla_tracks.get(TAKE_TRACK)
+    if take is None:
+        take = ad.nla_tracks.new(prev=cycle_track)
+        take.name = TAKE_TRACK
+    for track in (cycle_track, take):
+        for strip in list(track.strips):
+            track.strips.remove(strip)
+    strips = [take.strips.new(name, first, action)]
     for c in cycles:
         strip = cycle_track.strips.new(f"{name} cycle {c['cycle']}", c["start_frame"], action)
         strip.action_frame_start, strip.action_frame_end = c["start_frame"], c["end_frame"]
+        strips.append(strip)
+    # A new strip picks its slot by the object's name, which the animator may have changed.
+    if slot is not None:
+        for strip in strips:
+            strip.action_slot = slot
     cycle_track.mute = True
-    take = ad.nla_tracks.new(prev=cycle_track)
-    take.name = "wingfit take"
-    take.strips.new(name, first, action)
-    ad.action = None
     for m in [m for m in scene.timeline_markers if m.name.startswith("wingfit ")]:
         scene.timeline_markers.remove(m)
     for c in cycles:
@@ -308,16 +335,23 @@ def wingbeat_nla(scene, arm, name, cycles):
             scene.timeline_markers.new(f"wingfit cycle {k} {label}", frame=frame)
 
 
-def fcurves_of(obj):
-    """The F-curves of the object's action. From Blender 4.4 an action keeps them per slot, in a
+def action_fcurves(action, slot=None):
+    """An action's F-curves for one slot. From Blender 4.4 an action keeps them per slot, in a
     channel bag (5.0 has no `Action.fcurves`); before, on the action itself."""
-    ad = obj.animation_data
-    if ad is None or ad.action is None:
+    if action is None:
         return []
     if SLOTTED_ACTIONS:
-        bag = anim_utils.action_get_channelbag_for_slot(ad.action, ad.action_slot)
+        bag = anim_utils.action_get_channelbag_for_slot(action, slot)
         return list(bag.fcurves) if bag else []
-    return list(ad.action.fcurves)
+    return list(action.fcurves)
+
+
+def fcurves_of(obj):
+    """The F-curves of the object's active action."""
+    ad = obj.animation_data
+    if ad is None:
+        return []
+    return action_fcurves(ad.action, ad.action_slot if SLOTTED_ACTIONS else None)
 
 
 def mark_provenance(obj, runs):
@@ -336,25 +370,117 @@ def mark_provenance(obj, runs):
 
 
 def marker_dots(markers, collection, radius=0.0015):
-    """A small sphere on each marker empty, so that renders show where the markers are."""
-    mesh = bpy.data.meshes.get("wingfit marker dot")
+    """A small sphere on each marker empty that has none yet, so that renders show where the
+    markers are."""
+    mesh = bpy.data.meshes.get(DOT_MESH)
     if mesh is None:
         import bmesh
 
-        mesh = bpy.data.meshes.new("wingfit marker dot")
+        mesh = bpy.data.meshes.new(DOT_MESH)
         bm = bmesh.new()
         bmesh.ops.create_uvsphere(bm, u_segments=12, v_segments=8, radius=radius)
         bm.to_mesh(mesh)
         bm.free()
     for m in markers:
+        if any(c.data == mesh for c in m.children):
+            continue
         dot = bpy.data.objects.new(f"dot {m.name}", mesh)
         dot.parent = m
         dot.color = (0.2, 0.9, 0.35, 1.0)
         collection.objects.link(dot)
 
 
+def base_name(name):
+    """A name without the ".001" Blender gives a second ID of the same name."""
+    return re.sub(r"\.\d{3}$", "", name)
+
+
+def session_collection(scene, session):
+    """The collection an earlier import of `session` made in the scene, or None."""
+    wanted = pathlib.Path(session).resolve()
+    for c in scene.collection.children_recursive:
+        if "wingfit_session" in c and pathlib.Path(c["wingfit_session"]).resolve() == wanted:
+            return c
+    return None
+
+
+def claim_slot(slot, obj):
+    """The slot, named after `obj`: the importer named it after the object it made (`OBwing.001`
+    on a re-import), which Blender's slot matching and its slot menus go by."""
+    if slot is not None and slot.name_display != obj.name:
+        slot.name_display = obj.name
+    return slot
+
+
+def adopt(keeper, new, replaced):
+    """Moves one re-imported object's transform, custom properties, data and animation onto its
+    counterpart from the earlier import, and adds what the counterpart no longer uses to
+    `replaced` as (old, new)."""
+    keeper.matrix_parent_inverse = new.matrix_parent_inverse.copy()
+    keeper.matrix_basis = new.matrix_basis.copy()
+    for k in new.keys():
+        keeper[k] = new[k]
+    if new.data is not None and keeper.data != new.data:
+        replaced.append((keeper.data, new.data))
+        keeper.data = new.data
+    if new.type == "ARMATURE":
+        # Pose bones belong to the object, not to its data: their status comes across by hand.
+        for pb in new.pose.bones:
+            target = keeper.pose.bones.get(pb.name)
+            if target is not None:
+                for k in pb.keys():
+                    target[k] = pb[k]
+    elif new.animation_data and new.animation_data.action:
+        ad = keeper.animation_data_create()
+        replaced.append((ad.action, new.animation_data.action))
+        ad.action = new.animation_data.action
+        if SLOTTED_ACTIONS:
+            ad.action_slot = claim_slot(new.animation_data.action_slot, keeper)
+    keeper.update_tag()
+
+
+def update_in_place(root, imported, replaced):
+    """A re-import of the session in `root`: each imported object's counterpart (the same glTF
+    node) takes what it brings and the imported one is deleted, so that the session's objects
+    keep their names and whatever refers to them (the animator's layers, modifiers, parents)
+    stays. An object new in this fit stays, hung on the session's objects; one the fit no longer
+    has goes, with its marker dot. Returns the session's objects, one for each imported."""
+    old = {o["wingfit_node"]: o for o in root.all_objects if "wingfit_node" in o}
+    keepers = {o: old.pop(o["wingfit_node"], o) for o in imported}
+    for o, keeper in keepers.items():
+        if keeper is not o:
+            adopt(keeper, o, replaced)
+            continue
+        if o.parent in keepers:
+            o.parent = keepers[o.parent]
+        for m in o.modifiers:
+            if getattr(m, "object", None) in keepers:
+                m.object = keepers[m.object]
+    for o in old.values():
+        for gone in [*(c for c in o.children if c.data and c.data.name == DOT_MESH), o]:
+            bpy.data.objects.remove(gone)
+    for o, keeper in keepers.items():
+        if keeper is not o:
+            bpy.data.objects.remove(o)
+    return list(keepers.values())
+
+
+def retire(replaced):
+    """Deletes each old datablock or action a re-import replaced, once nothing uses it, and gives
+    its name to the new one (no ".001"). One the animator still uses (a strip of the old take on
+    a track of their own) stays, under its name."""
+    for old, new in dict.fromkeys(replaced):
+        if old is None or old == new or old.users:
+            continue
+        name = old.name
+        bpy.data.batch_remove([old])
+        new.name = name
+
+
 def build_scene(context, session, fit_dir, cameras):
-    """Everything but the fit itself, which `wingfit run` made in `fit_dir`."""
+    """Everything but the fit itself, which `wingfit run` made in `fit_dir`. A session the scene
+    already holds is updated in place (update_in_place); returns what the import made, and
+    whether it was such an update."""
     fit_dir = pathlib.Path(fit_dir)
     scene = context.scene
     report = json.loads((fit_dir / "report.json").read_text())
@@ -367,14 +493,20 @@ def build_scene(context, session, fit_dir, cameras):
     scene["wingfit_fit"] = str(fit_dir)
     scene["wingfit_capture_fps"] = fps
     scene["wingfit_time"] = time_note(fps)
-    # The importer places time t at frame t x the scene's rate, which was just set.
-    root = bpy.data.collections.new(f"wingfit {pathlib.Path(session).stem}")
-    scene.collection.children.link(root)
-    layer = context.view_layer.layer_collection.children[root.name]
-    context.view_layer.active_layer_collection = layer
+    root = session_collection(scene, session)
+    again = root is not None
+    if root is None:
+        root = bpy.data.collections.new(f"wingfit {pathlib.Path(session).stem}")
+        root["wingfit_session"] = str(session)
+        scene.collection.children.link(root)
+    # The glb comes in outside the session's collection, to be told from what an earlier import
+    # of the session left there: in the scene's own collection, where 4.2's importer puts it
+    # whichever collection is active.
+    context.view_layer.active_layer_collection = context.view_layer.layer_collection
     before = set(bpy.data.objects)
-    # No icosphere bone shapes (and no `glTF_not_exported` collection for them): the bones are
-    # drawn as bones, at the lengths the exporter wrote.
+    # The importer places time t at frame t x the scene's rate, which was just set. No icosphere
+    # bone shapes (and no `glTF_not_exported` collection for them): the bones are drawn as bones,
+    # at the lengths the exporter wrote.
     bpy.ops.import_scene.gltf(filepath=str(fit_dir / "wing.glb"), disable_bone_shape=True)
     imported = [o for o in bpy.data.objects if o not in before]
     # The glTF cameras have no principal point; the exact ones come from `wingfit cameras`.
@@ -386,54 +518,77 @@ def build_scene(context, session, fit_dir, cameras):
             bpy.data.cameras.remove(data)
     scene.frame_start, scene.frame_end = 0, n_frames - 1
     for o in imported:
-        # A second import of the same name gets Blender's ".001" suffix.
-        base = re.sub(r"\.\d{3}$", "", o.name)
+        # The glTF node's name, which a second import of the same name would suffix.
+        base = base_name(o.name)
+        o["wingfit_node"] = base
         if base in OBJECT_COLOURS:
             o.color = OBJECT_COLOURS[base]
         # The study's mesh and the wing's surface are for checking and for shading; the overlay
         # shows the bones, feathers and markers.
         if base in ("marker mesh", "wing surface"):
             o.hide_render = True
-    status = bone_status_runs(fit_dir / "joints.csv")
-    for o in imported:
-        if o.type == "ARMATURE":
-            true_lengths(context, o)
-            bone_collections(o, rig_feathers(fit_dir))
-            mark_bone_status(o, status)
-            wingbeat_nla(scene, o, take_name(session), report.get("wingbeats", {}).get("cycles", []))
+        ad = o.animation_data
+        if ad is not None:
+            # The importer also keeps each action on a muted NLA track of its own.
+            for track in [t for t in ad.nla_tracks if any(s.action == ad.action for s in t.strips)]:
+                ad.nla_tracks.remove(track)
+    arm = next(o for o in imported if o.type == "ARMATURE")
+    true_lengths(context, arm)
+    bone_collections(arm, rig_feathers(fit_dir))
+    mark_bone_status(arm, bone_status_runs(fit_dir / "joints.csv"))
+    take, slot = arm.animation_data.action, arm.animation_data.action_slot if SLOTTED_ACTIONS else None
+    arm.animation_data.action = None
     runs = provenance_runs(fit_dir / "markers.csv")
-    markers = []
     for o in imported:
         # The glTF importer keeps node extras as custom properties: marker empties say their landmark.
-        landmark = o.get("landmark")
-        if o.type == "EMPTY" and landmark in runs:
-            mark_provenance(o, runs[landmark])
-            markers.append(o)
-    dots = bpy.data.collections.new("wingfit marker dots")
-    root.children.link(dots)
+        if o.type == "EMPTY" and o.get("landmark") in runs:
+            mark_provenance(o, runs[o["landmark"]])
+    replaced = []
+    objects = update_in_place(root, imported, replaced) if again else imported
+    for o in objects:
+        if root not in o.users_collection:
+            for c in o.users_collection:
+                c.objects.unlink(o)
+            root.objects.link(o)
+    arm = next(o for o in objects if o.type == "ARMATURE")
+    previous = take_strip(arm)
+    if previous is not None:
+        replaced.append((previous.action, take))
+    wingbeat_nla(scene, arm, take_name(session), report.get("wingbeats", {}).get("cycles", []), take, claim_slot(slot, arm))
+    retire(replaced)
+    markers = [o for o in objects if o.type == "EMPTY" and o.get("landmark") in runs]
+    dots = next((c for c in root.children if base_name(c.name) == "wingfit marker dots"), None)
+    if dots is None:
+        dots = bpy.data.collections.new("wingfit marker dots")
+        root.children.link(dots)
     marker_dots(markers, dots)
+    wanted = {spec["name"] for spec in cameras}
+    for o in [o for o in root.objects if o.type == "CAMERA" and o.data.get("wingfit_camera") not in wanted]:
+        bpy.data.objects.remove(o)
     cams = []
     for spec in cameras:
-        cam = make_camera(spec, root)
+        cam = place_camera(spec, root)
         if spec.get("footage"):
             img = load_footage(spec, n_frames)
+            backgrounds = cam.data.background_images
+            bg = next((b for b in backgrounds if b.image and b.image.name == cam.data.get("wingfit_footage")), None) or backgrounds.new()
             cam.data["wingfit_footage"] = img.name
             cam.data.show_background_images = True
-            bg = cam.data.background_images.new()
             bg.image = img
             bg.image_user.frame_start = 0
             bg.image_user.frame_offset = img["wingfit_frame_offset"]
             bg.image_user.frame_duration = n_frames
             bg.image_user.use_auto_refresh = True
         cams.append(cam)
-    if cams:
+    # A re-import keeps the camera the animator looks through.
+    if cams and scene.camera not in cams:
         scene.camera = cams[0]
         apply_camera_resolution(scene)
-    return {"markers": len(markers), "cameras": len(cams), "frames": n_frames}
+    return {"markers": len(markers), "cameras": len(cams), "frames": n_frames, "updated": again}
 
 
 class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
-    """Fit a wing capture with wingfit and bring in the rig, cameras, footage and markers"""
+    """Fit a wing capture with wingfit and bring in the rig, cameras, footage and markers (a session already in the scene is updated in place, under your own NLA layers)"""
 
     bl_idname = "import_scene.wingfit_session"
     bl_label = "Import Wing Capture"
@@ -473,7 +628,8 @@ class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
         cams = pathlib.Path(self._fit) / "cameras.json"
         cameras = json.loads(cams.read_text()) if cams.is_file() else []
         made = build_scene(context, self._session, self._fit, cameras)
-        self.report({"INFO"}, f"wingfit: {made['frames']} frames, {made['cameras']} cameras, {made['markers']} markers from {self._fit}")
+        done = "updated the session in place: " if made["updated"] else ""
+        self.report({"INFO"}, f"wingfit: {done}{made['frames']} frames, {made['cameras']} cameras, {made['markers']} markers from {self._fit}")
 
     def execute(self, context):
         try:

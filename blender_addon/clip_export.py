@@ -1,6 +1,8 @@
 """File > Export > Wing clip (.glb): the full take or one looping wingbeat, in real time or in slow
 motion, written by the binary's own exporter from the fit the scene was imported from, so Blender
-users get the validated file. The binary judges aliasing; the dialog shows its refusal."""
+users get the validated file. It exports the fit as wingfit computed it, not the scene: edits made
+in Blender (NLA layers, keys, a retarget) are not in the clip, and the dialog says so. The binary
+judges aliasing; the dialog shows its refusal."""
 
 import bpy
 from bpy_extras.io_utils import ExportHelper
@@ -39,7 +41,7 @@ def _speed_changed(self, context):
 
 
 class WINGFIT_OT_export_clip(bpy.types.Operator, ExportHelper):
-    """Write the imported wing capture as a glTF clip with wingfit's exporter"""
+    """Write the fit as wingfit computed it (not the scene: edits made in Blender are left out) as a glTF clip, with wingfit's exporter"""
 
     bl_idname = "export_scene.wingfit_clip"
     bl_label = "Export Wing Clip"
@@ -84,6 +86,11 @@ class WINGFIT_OT_export_clip(bpy.types.Operator, ExportHelper):
 
     def draw(self, context):
         layout = self.layout
+        # The binary reads the fit folder, and nothing of the scene: an animator must not expect
+        # their layers in the file.
+        col = layout.column(align=True)
+        col.label(text="Exports the fit as wingfit computed it,", icon="INFO")
+        col.label(text="not the scene: Blender edits are left out.")
         layout.prop(self, "clip")
         if self.clip == "LOOP":
             layout.prop(self, "cycle")

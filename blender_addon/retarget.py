@@ -14,12 +14,12 @@ import bpy
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 from mathutils import Matrix, Vector
 
+# The import's NLA track holding the take: how the wingfit armature is told from the user's.
+from .capture_import import TAKE_TRACK, take_strip
+
 MAP_PROPERTY = "wingfit_retarget_map"
 PRESET_FORMAT = "wingfit retarget map"
 PRESET_VERSION = 1
-# The import's NLA track holding the take (capture_import.wingbeat_nla): how the wingfit
-# armature is told from the user's.
-TAKE_TRACK = "wingfit take"
 
 
 class RetargetError(Exception):
@@ -99,12 +99,6 @@ def fit_side(context):
     except (TypeError, OSError, ValueError):
         return None
     return {"right": "R", "left": "L"}.get(side)
-
-
-def take_strip(obj):
-    ad = obj.animation_data
-    track = ad.nla_tracks.get(TAKE_TRACK) if ad else None
-    return track.strips[0] if track and len(track.strips) else None
 
 
 def wingfit_armatures(scene):

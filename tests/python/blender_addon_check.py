@@ -33,12 +33,18 @@ arm = armatures[0]
 # Bones by the rig's name (the exporter's names carry the side, `humerus.R`).
 rig = addon.capture_import.rig_bones(arm)
 ARM = ("humerus", "forearm", "manus")
+
+
+def heads_at(f):
+    scene.frame_set(f)
+    return {b: list(arm.matrix_world @ arm.pose.bones[rig[b]].head) for b in ARM}
+
+
 heads = {}
 filled = {}
 status = {}
 for f in frames:
-    scene.frame_set(f)
-    heads[f] = {b: list(arm.matrix_world @ arm.pose.bones[rig[b]].head) for b in ARM}
+    heads[f] = heads_at(f)
     filled[f] = {m.name: m["wingfit_filled"] for m in markers}
     status[f] = {b: arm.pose.bones[rig[b]]["wingfit_status"] for b in ARM}
 out["heads"] = heads
@@ -58,14 +64,24 @@ out["bone_collections"] = {c.name: sorted(b.name for b in c.bones) for c in arm.
 out["custom_shapes"] = [pb.name for pb in arm.pose.bones if pb.custom_shape is not None]
 out["collections"] = [c.name for c in bpy.data.collections]
 ad = arm.animation_data
-out["nla"] = {
-    "active_action": ad.action.name if ad.action else None,
-    "tracks": [
-        {"name": t.name, "mute": t.mute, "strips": [{"name": s.name, "action": s.action.name, "frame": [s.frame_start, s.frame_end], "action_frames": [s.action_frame_start, s.action_frame_end]} for s in t.strips]}
-        for t in ad.nla_tracks
-    ],
-}
-out["timeline_markers"] = sorted([m.name, m.frame] for m in scene.timeline_markers)
+
+
+def nla():
+    return {
+        "active_action": ad.action.name if ad.action else None,
+        "tracks": [
+            {"name": t.name, "mute": t.mute, "strips": [{"name": s.name, "action": s.action.name, "frame": [s.frame_start, s.frame_end], "action_frames": [s.action_frame_start, s.action_frame_end]} for s in t.strips]}
+            for t in ad.nla_tracks
+        ],
+    }
+
+
+def timeline_markers():
+    return sorted([m.name, m.frame] for m in scene.timeline_markers)
+
+
+out["nla"] = nla()
+out["timeline_markers"] = timeline_markers()
 # The sample's joints are all fitted: a joints.csv with estimated ones, for the bones' runs.
 gapped = work / "gapped_joints.csv"
 cols = [f"{j}_{a}" for j in ("shoulder", "elbow", "wrist", "manus_tip") for a in "xyz"]
@@ -162,6 +178,7 @@ out["renders"] = renders
 
 # The binary's clip exporter, through the add-on: one looping wingbeat.
 out["export"] = list(bpy.ops.export_scene.wingfit_clip(filepath=str(work / "loop.glb"), clip="LOOP"))
+out["export_description"] = bpy.ops.export_scene.wingfit_clip.get_rna_type().description
 
 # Movie Clip tracks from the sample's xypts (camera 1), to xypts, and back into another clip.
 tracks = addon.tracks
@@ -214,8 +231,62 @@ bpy.context.view_layer.update()
 out["resolution_after_switch_back"] = [scene.render.resolution_x, scene.render.resolution_y]
 rear.data["wingfit_resolution"] = [1280, 1024]
 
-# A second import of the same session into the same scene: its objects get Blender's suffixes,
-# and its markers must still be found and annotated.
-bpy.ops.import_scene.wingfit_session(filepath=session, fit_dir=str(work / "fit"))
-out["second_import_markers"] = sum(1 for o in scene.objects if o.type == "EMPTY" and "wingfit_provenance_runs" in o)
+# The animator's own layers over the take: a track "my edits" with a strip keying a feather's
+# rotation, and an action "my tweak" in the armature's slot keying another feather (feathers, so
+# that the arm's heads still follow joints.csv).
+ci = addon.capture_import
+
+
+def key_rotation(name, bone, keys):
+    """A new action in the armature's slot keying `bone`'s rotation at each (frame, quaternion)."""
+    action = bpy.data.actions.new(name)
+    ad.action = action
+    pb = arm.pose.bones[bone]
+    for frame, q in keys:
+        pb.rotation_quaternion = q
+        pb.keyframe_insert("rotation_quaternion", frame=frame)
+    return action
+
+
+EDIT_BONE, TWEAK_BONE = rig["p9"], rig["s1"]
+edits = key_rotation("my edits", EDIT_BONE, [(10, (0.9, 0.3, 0.0, 0.0)), (40, (0.8, 0.0, 0.4, 0.0))])
+ad.action = None
+layer = ad.nla_tracks.new(prev=ad.nla_tracks["wingfit take"])
+layer.name = "my edits"
+layer.strips.new("my edits", 10, edits)
+key_rotation("my tweak", TWEAK_BONE, [(20, (0.7, 0.0, 0.0, 0.5))])
+
+
+def layers():
+    """The two layers' keys, and the rotations they give their bones at frames 10 and 20."""
+    strip = ad.nla_tracks["my edits"].strips[0]
+    curves = {"my edits": ci.action_fcurves(strip.action, getattr(strip, "action_slot", None)), "my tweak": ci.fcurves_of(arm)}
+    keys = {name: [[fc.data_path, fc.array_index, [list(k.co) for k in fc.keyframe_points]] for fc in fcs] for name, fcs in curves.items()}
+    posed = {}
+    for f, bone in ((10, EDIT_BONE), (20, TWEAK_BONE)):
+        scene.frame_set(f)
+        posed[bone] = list(arm.pose.bones[bone].rotation_quaternion)
+    return {"keys": keys, "posed": posed}
+
+
+def inventory():
+    return {kind: sorted(i.name for i in getattr(bpy.data, kind)) for kind in ("objects", "actions", "collections", "cameras", "armatures", "meshes", "images")}
+
+
+# A second import of the same session into the same scene, fitted again with the analytic
+# solver (another fit: other bone lengths, joints up to 1.6 mm from the first fit's): it updates
+# the session's objects in place, under the animator's layers.
+reimport = {"before": inventory(), "layers_before": layers(), "scene_camera": scene.camera.name}
+reimport["import"] = list(bpy.ops.import_scene.wingfit_session(filepath=session, fit_dir=str(work / "refit"), solver="ANALYTIC"))
+reimport["after"] = inventory()
+reimport["layers_after"] = layers()
+reimport["scene_camera_after"] = scene.camera.name
+reimport["wing_is_the_same_object"] = scene.objects.get("wing") == arm
+reimport["nla"] = nla()
+reimport["timeline_markers"] = timeline_markers()
+reimport["heads"] = {f: heads_at(f) for f in frames}
+reimport["bone_lengths"] = {b.name: b.length for b in arm.data.bones}
+reimport["markers"] = sum(1 for o in scene.objects if o.type == "EMPTY" and "wingfit_provenance_runs" in o)
+reimport["fit"] = scene["wingfit_fit"]
+out["reimport"] = reimport
 print("ADDON " + json.dumps(out))

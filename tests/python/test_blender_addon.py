@@ -1,7 +1,8 @@
 """The Blender extension, headless in bpy: installed from a zip of its folder, it imports the
 bundled sample; the rig follows joints.csv, the renders from camera 1 land where the binary
-projects, the wing agrees with `wingfit overlay`'s mask, tracks round-trip through xypts, and user
-mistakes come back as the binary's message.
+projects, the wing agrees with `wingfit overlay`'s mask, tracks round-trip through xypts, user
+mistakes come back as the binary's message, and a second import of the session updates it in place
+under the animator's own layers.
 
 Every test runs on every Blender line of the matrix (conftest.BLENDER_LINES: 4.2 LTS, 4.5 LTS,
 5.0). The checks come from one Blender process per line, so a subset on the older lines would
@@ -11,6 +12,7 @@ import csv
 import json
 import math
 import os
+import re
 import subprocess
 
 import numpy as np
@@ -96,9 +98,13 @@ def test_the_import_builds_the_capture_scene(addon):
     # A camera's own resolution is applied when it becomes the scene's camera.
     assert out["resolution_after_switch"] == [640, 512]
     assert out["resolution_after_switch_back"] == [1280, 1024]
-    rows = read_joints(work / "fit" / "joints.csv")
-    worst = max(abs(out["heads"][str(fr)][bone][k] - rows[fr][joint][k]) for fr in FRAMES for bone, joint in BONE_HEADS for k in range(3))
+    worst = worst_head_error(out["heads"], work / "fit" / "joints.csv")
     assert worst < 1e-4, f"bone heads off by {worst} m"
+
+
+def worst_head_error(heads, joints_csv):
+    rows = read_joints(joints_csv)
+    return max(abs(heads[str(fr)][bone][k] - rows[fr][joint][k]) for fr in FRAMES for bone, joint in BONE_HEADS for k in range(3))
 
 
 def test_bones_carry_their_joints_status(addon):
@@ -134,7 +140,6 @@ def test_markers_carry_their_provenance(addon):
         for fr in FRAMES:
             assert out["filled"][str(fr)][name] == int(want.get(fr) == "filled"), (landmark, fr)
     assert any(p == "filled" for runs in out["markers"].values() for _, _, p in runs)
-    assert out["second_import_markers"] == 2 * len(out["markers"])
 
 
 def test_rendered_markers_and_bones_land_on_the_binarys_projection(addon, wingfit):
@@ -266,31 +271,82 @@ def test_the_rest_pose_is_a_spread_wing_at_the_origin_in_body_axes(addon):
     assert abs(turns[0]) < 1e-3 and abs(turns[-1] - 75) < 1e-3 and all(b > a for a, b in zip(turns, turns[1:])), turns
 
 
-def test_the_take_and_each_wingbeat_are_nla_strips_with_markers(addon):
-    """One strip for the take, named after the session, with the armature's action slot left
-    free for the animator's layers; one strip per report.json cycle on a muted track; timeline
-    markers at each cycle's start, downstroke end and end."""
-    work, out = addon
-    cycles = json.loads((work / "fit" / "report.json").read_text())["wingbeats"]["cycles"]
+def assert_take_and_wingbeats(nla, markers, cycles):
+    """One strip for the take on track "wingfit take", named after the session; one strip per
+    report.json cycle on the muted "wingfit cycles"; timeline markers at each cycle's start,
+    downstroke end and end."""
     assert cycles, "the sample has a full wingbeat"
-    nla = out["nla"]
-    assert nla["active_action"] is None
     tracks = {t["name"]: t for t in nla["tracks"]}
-    assert set(tracks) == {"wingfit take", "wingfit cycles"}
     (take,) = tracks["wingfit take"]["strips"]
     assert take["name"] == "sample" and take["action"] == "sample" and not tracks["wingfit take"]["mute"]
     assert take["frame"][0] == 0 and take["frame"][1] >= 99
     strips = tracks["wingfit cycles"]["strips"]
     assert tracks["wingfit cycles"]["mute"] and len(strips) == len(cycles)
     for s, c in zip(strips, cycles):
-        assert s["name"] == f"sample cycle {c['cycle']}"
+        assert s["name"] == f"sample cycle {c['cycle']}" and s["action"] == "sample"
         assert s["frame"] == [c["start_frame"], c["end_frame"]] and s["action_frames"] == [c["start_frame"], c["end_frame"]]
     expected = sorted(
         [f"wingfit cycle {c['cycle']} {label}", c[key]]
         for c in cycles
         for label, key in (("start", "start_frame"), ("downstroke end", "bottom_frame"), ("end", "end_frame"))
     )
-    assert out["timeline_markers"] == expected
+    assert markers == expected
+
+
+def test_the_take_and_each_wingbeat_are_nla_strips_with_markers(addon):
+    """The take and each report.json cycle as strips, with the armature's action slot left free
+    for the animator's layers."""
+    work, out = addon
+    cycles = json.loads((work / "fit" / "report.json").read_text())["wingbeats"]["cycles"]
+    nla = out["nla"]
+    assert nla["active_action"] is None
+    assert [t["name"] for t in nla["tracks"]] == ["wingfit cycles", "wingfit take"]
+    assert_take_and_wingbeats(nla, out["timeline_markers"], cycles)
+
+
+def test_a_second_import_updates_the_session_under_the_animators_layers(addon):
+    """After hand edits on two layers of the animator's own (a track "my edits" with a strip
+    keying p9's rotation, and an action "my tweak" in the armature's slot keying s1's), the
+    sample imported again, fitted with the analytic solver this time, updates the session in
+    place: the same objects (the armature itself, not a copy), actions, collections, cameras,
+    meshes and images, none with a `.001`; the take's strips and markers follow the new fit's
+    report.json; both layers keep their keys, their place above the take and their hold on their
+    bones; the bone heads and lengths follow the new fit, not the first."""
+    work, out = addon
+    r = out["reimport"]
+    assert r["import"] == ["FINISHED"] and r["fit"] == str(work / "refit")
+    before, after = r["before"], r["after"]
+    assert after == before, {k: (before[k], after[k]) for k in before if before[k] != after[k]}
+    # Images are left out: the two cameras' footage both start with a 00000.png.
+    suffixed = [n for kind, names in after.items() if kind != "images" for n in names if re.search(r"\.\d{3}$", n)]
+    assert not suffixed, suffixed
+    assert {"sample", "my edits", "my tweak"} <= set(after["actions"])
+    assert r["wing_is_the_same_object"] and r["markers"] == len(out["markers"])
+    assert r["scene_camera_after"] == r["scene_camera"]
+
+    nla = r["nla"]
+    assert nla["active_action"] == "my tweak"
+    assert [t["name"] for t in nla["tracks"]] == ["wingfit cycles", "wingfit take", "my edits"]
+    (edit,) = nla["tracks"][2]["strips"]
+    assert edit["action"] == "my edits" and edit["frame"] == [10, 40]
+    cycles = json.loads((work / "refit" / "report.json").read_text())["wingbeats"]["cycles"]
+    assert_take_and_wingbeats(nla, r["timeline_markers"], cycles)
+
+    assert r["layers_after"] == r["layers_before"]
+    keys = r["layers_after"]["keys"]
+    assert {(path, i) for path, i, _ in keys["my edits"]} == {('pose.bones["p9.R"].rotation_quaternion', i) for i in range(4)}
+    assert {(path, i) for path, i, _ in keys["my tweak"]} == {('pose.bones["s1.R"].rotation_quaternion', i) for i in range(4)}
+    assert np.allclose(r["layers_after"]["posed"]["p9.R"], [0.9, 0.3, 0, 0], atol=1e-6)
+    assert np.allclose(r["layers_after"]["posed"]["s1.R"], [0.7, 0, 0, 0.5], atol=1e-6)
+
+    # The two fits' heads are several times the tolerance apart, so the heads tell which one plays.
+    apart = worst_head_error(r["heads"], work / "fit" / "joints.csv")
+    worst = worst_head_error(r["heads"], work / "refit" / "joints.csv")
+    print(f"Blender {out['blender']}: after the re-import the bone heads are within {worst:.2g} m of the new fit's joints.csv ({apart:.2g} m from the first fit's)")
+    assert worst < 1e-4 and apart > 5e-4, (worst, apart)
+    lengths = json.loads((work / "refit" / "report.json").read_text())["lengths_m"]
+    for bone, length in zip(("humerus.R", "forearm.R"), lengths):
+        assert abs(r["bone_lengths"][bone] - length) < 1e-4, (bone, r["bone_lengths"][bone], length)
 
 
 def test_the_overlay_render_leaves_the_scene_as_it_was(addon):
@@ -331,8 +387,11 @@ def test_a_preview_at_a_quarter_size_scales_the_footage(addon):
 
 
 def test_export_writes_a_valid_looping_clip(addon):
+    """The clip is the binary's export of the fit, and the dialog says plainly that Blender edits
+    are not in it."""
     work, out = addon
     assert out["export"] == ["FINISHED"]
+    assert "the fit as wingfit computed it" in out["export_description"] and "not the scene" in out["export_description"]
     issues = validate(work / "loop.glb")["issues"]
     assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:5]
 
