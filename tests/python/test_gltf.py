@@ -279,3 +279,68 @@ def test_the_full_bird_mirrors_the_fitted_wing_in_the_sagittal_plane(wingfit, tm
         checked += 1
     print(f"full bird, seed {seed}: mirrored joints within {worst:.1e} m of the fitted ones reflected over {checked} frames (midline {1e3 * bird['midline_left_m']:.1f} mm from the reference, from the {bird['midline_from']}); body bone within {worst_body:.1e} m of body.csv")
     assert checked >= 8 and worst < 1e-6 and worst_body < 1e-6, (worst, worst_body)
+
+
+def rest_globals(doc):
+    """Each skin joint's rest (bind) rotation and position, from the nodes' own transforms."""
+    nodes = doc["nodes"]
+    parent = {c: i for i, n in enumerate(nodes) for c in n.get("children", [])}
+    out = {}
+
+    def world(j):
+        if j not in out:
+            n = nodes[j]
+            r, t = quat_matrix(np.array(n.get("rotation", [0, 0, 0, 1]))), np.array(n.get("translation", [0, 0, 0]))
+            if j in parent:
+                pr, pt = world(parent[j])
+                r, t = pr @ r, pr @ t + pt
+            out[j] = (r, t)
+        return out[j]
+
+    return {nodes[j]["name"]: world(j) for j in doc["skins"][0]["joints"]}
+
+
+@pytest.mark.parametrize("bilateral", [False, True])
+def test_feathers_are_vanes_with_the_narrow_vane_leading_and_meshes_have_materials(wingfit, tmp_path, bilateral):
+    """Every mesh has a plain PBR material (the feathers' and the surface's two-sided). Each
+    feather is a vane: in the rest pose its narrow (outer) vane is on its leading side, forward and
+    out, and its broad one behind, on the fitted wing and (with `--bilateral mirror`) on the
+    mirrored one, which a mirror image that forgot to flip the vanes would have backwards."""
+    fit = run_capture(wingfit, tmp_path, None)
+    out = tmp_path / "w.glb"
+    wingfit("export", fit, "--out", out, *(["--bilateral", "mirror"] if bilateral else []))
+    issues = validate(out)["issues"]
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:10]
+    doc, binary = read_glb(out)
+    materials = doc["materials"]
+    for mesh in doc["meshes"]:
+        for p in mesh["primitives"]:
+            m = materials[p["material"]]
+            assert m["pbrMetallicRoughness"]["metallicFactor"] == 0, m
+            if mesh["name"] in ("wing feathers", "wing surface"):
+                assert m["doubleSided"], m
+    feathers = next(m for m in doc["meshes"] if m["name"] == "wing feathers")["primitives"][0]
+    pos = accessor(doc, binary, feathers["attributes"]["POSITION"])
+    jnt = accessor(doc, binary, feathers["attributes"]["JOINTS_0"])[:, 0]
+    rest = rest_globals(doc)
+    skin = doc["skins"][0]["joints"]
+    names = [doc["nodes"][j]["name"] for j in skin]
+    sides = ("R", "L") if bilateral else ("R",)
+    ratios = []
+    for side in sides:
+        # Forward and out for this wing, in glTF's Y up: the capture's +x, and -y (right) or +y (left).
+        ahead = np.array([1.0, 0.0, 1.0 if side == "R" else -1.0])
+        for k in range(1, 10):
+            for f in (f"p{k}.{side}", f"s{k}.{side}"):
+                r, head = rest[f]
+                axis = r[:, 1]
+                up = np.array([0.0, 1.0, 0.0])
+                across = np.cross(axis, up)
+                across /= np.linalg.norm(across)
+                if np.dot(across, ahead) < 0:
+                    across = -across
+                v = pos[jnt == names.index(f)] - head
+                lead, trail = float((v @ across).max()), float(-(v @ across).min())
+                ratios.append(lead / trail)
+                assert lead < 0.6 * trail, (f, lead, trail)
+    print(f"vanes ({'both wings' if bilateral else 'fitted wing'}): leading over trailing vane width {min(ratios):.2f}-{max(ratios):.2f} over {len(ratios)} feathers")

@@ -6,7 +6,7 @@ import json
 
 import pytest
 import numpy as np
-from pxr import Gf, Usd, UsdGeom, UsdSkel, UsdValidation, Vt
+from pxr import Gf, Usd, UsdGeom, UsdShade, UsdSkel, UsdValidation, Vt
 
 from conftest import BONE_HEADS, JOINTS, ROOT, exported, posed_frames, read_joints
 from test_gltf import run_capture, with_gaps
@@ -72,6 +72,15 @@ def test_usda_opens_validates_and_follows_the_fit(wingfit, tmp_path, seed):
         checked += 1
     print(f"seed {seed}: skinned wing surface, feather tips within {worst:.1e} m of feathers.csv over {checked} frames")
     assert checked >= 3 and worst < 1e-5, (checked, worst)
+
+    # Every mesh is bound to a UsdPreviewSurface material, as the glb's meshes have theirs.
+    for name in ("Bones", "Feathers", "WingSurface", "MarkerMesh"):
+        prim = stage.GetPrimAtPath(f"/Wing/{name}")
+        material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+        assert material, name
+        shader = material.ComputeSurfaceSource()[0]
+        assert shader.GetIdAttr().Get() == "UsdPreviewSurface", name
+        assert shader.GetInput("diffuseColor").Get() is not None, name
 
     # The marker mesh: eight points, seven triangles, glued to the markers of markers.csv.
     mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/Wing/MarkerMesh"))

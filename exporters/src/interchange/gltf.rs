@@ -17,6 +17,7 @@ use wingfit_core::capture::Provenance;
 
 use crate::interchange::clip::{self, ClipOptions};
 use crate::scene::fitdir::FitDir;
+use crate::scene::look;
 use crate::scene::rigid::RigidMesh;
 use crate::scene::skeleton::{Skeleton, y_up};
 use crate::{Error, Result};
@@ -206,6 +207,20 @@ fn skinned_mesh(b: &mut Builder, name: &str, m: &RigidMesh) -> Index<json::Mesh>
     attributes.insert(Valid(json::mesh::Semantic::Positions), a_pos);
     attributes.insert(Valid(json::mesh::Semantic::Joints(0)), a_jnt);
     attributes.insert(Valid(json::mesh::Semantic::Weights(0)), a_wgt);
+    let material = look::of(name).map(|l| {
+        b.root.push(json::Material {
+            name: Some(l.name.into()),
+            alpha_mode: Valid(json::material::AlphaMode::Opaque),
+            double_sided: l.double_sided,
+            pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                base_color_factor: json::material::PbrBaseColorFactor(l.base_color),
+                metallic_factor: json::material::StrengthFactor(0.0),
+                roughness_factor: json::material::StrengthFactor(l.roughness),
+                ..Default::default()
+            },
+            ..Default::default()
+        })
+    });
     b.root.push(json::Mesh {
         name: Some(name.into()),
         primitives: vec![json::mesh::Primitive {
@@ -213,7 +228,7 @@ fn skinned_mesh(b: &mut Builder, name: &str, m: &RigidMesh) -> Index<json::Mesh>
             extensions: None,
             extras: Default::default(),
             indices: Some(a_idx),
-            material: None,
+            material,
             mode: Valid(json::mesh::Mode::Triangles),
             targets: None,
         }],

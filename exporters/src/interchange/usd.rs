@@ -13,6 +13,7 @@
 use std::fmt::Write;
 
 use crate::scene::fitdir::FitDir;
+use crate::scene::look::{self, Look};
 use crate::scene::rigid::RigidMesh;
 use crate::scene::skeleton::{Iso, Skeleton};
 use crate::{Error, Result};
@@ -58,15 +59,50 @@ fn written(r: std::fmt::Result) -> Result<()> {
     r.map_err(|_| Error::Invalid("formatting USDA".into()))
 }
 
-/// A mesh bound rigidly to the skeleton: vertex k follows joint `joints[k]` with weight 1.
-fn bound_mesh(w: &mut String, name: &str, m: &RigidMesh) -> Result<()> {
+/// A material's prim name under `/Wing/Looks`: its name with spaces as underscores.
+fn look_prim(l: &Look) -> String {
+    l.name.replace(' ', "_")
+}
+
+/// `/Wing/Looks`: one UsdPreviewSurface material per look (`scene::look`), which Blender's USD
+/// importer and usdview render.
+fn looks(w: &mut String) -> Result<()> {
+    written(writeln!(w, "    def Scope \"Looks\"\n    {{"))?;
+    for l in &look::LOOKS {
+        let p = look_prim(l);
+        let [r, g, b, a] = l.base_color;
+        written(writeln!(
+            w,
+            "        def Material \"{p}\"\n        {{\n            token outputs:surface.connect = </Wing/Looks/{p}/Surface.outputs:surface>\n            def Shader \"Surface\"\n            {{\n                uniform token info:id = \"UsdPreviewSurface\"\n                color3f inputs:diffuseColor = ({r}, {g}, {b})\n                float inputs:opacity = {a}\n                float inputs:roughness = {}\n                float inputs:metallic = 0\n                token outputs:surface\n            }}\n        }}",
+            l.roughness
+        ))?;
+    }
+    written(writeln!(w, "    }}\n"))
+}
+
+/// The material binding of a mesh the exports call `mesh` (see `scene::look`), as the lines
+/// inside its prim; empty for a mesh without one.
+fn binding(mesh: &str) -> String {
+    look::of(mesh).map_or(String::new(), |l| {
+        format!(
+            "        rel material:binding = </Wing/Looks/{}>\n        uniform bool doubleSided = {}\n",
+            look_prim(l),
+            u8::from(l.double_sided)
+        )
+    })
+}
+
+/// A mesh bound rigidly to the skeleton: vertex k follows joint `joints[k]` with weight 1. `look`
+/// names its material (`scene::look`'s mesh names).
+fn bound_mesh(w: &mut String, name: &str, look: &str, m: &RigidMesh) -> Result<()> {
     let (pts, tris, joints) = (&m.points, &m.triangles, &m.joints);
     let points: Vec<String> = pts.iter().map(|p| v3(*p)).collect();
     let ji: Vec<String> = joints.iter().map(|j| j.to_string()).collect();
     let weights = vec!["1"; ji.len()];
-    written(writeln!(
+    written(write!(
         w,
-        "    def Mesh \"{name}\" (\n        prepend apiSchemas = [\"SkelBindingAPI\"]\n    )\n    {{"
+        "    def Mesh \"{name}\" (\n        prepend apiSchemas = [\"SkelBindingAPI\", \"MaterialBindingAPI\"]\n    )\n    {{\n{}",
+        binding(look)
     ))?;
     written(writeln!(
         w,
@@ -125,13 +161,30 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
     let w = &mut s;
     stage(w, fit, sk, (start, end))?;
     skeleton(w, fit, sk, &fitted)?;
-    // Rods, bound rigidly: one joint per vertex with weight 1; the wing's surface (as the glTF and
+    // Bones and feathers, bound rigidly: one joint per vertex with weight 1; the wing's surface (as the glTF and
     // the overlays have it), its vertices rigid on their joints.
-    bound_mesh(w, "Rods", &RigidMesh::rods(fit, sk, |_| true))?;
-    bound_mesh(w, "WingSurface", &RigidMesh::surfaces(fit, sk))?;
+    looks(w)?;
+    bound_mesh(
+        w,
+        "Bones",
+        "wing bones",
+        &RigidMesh::rods(fit, sk, |j| !j.feather),
+    )?;
+    bound_mesh(
+        w,
+        "Feathers",
+        "wing feathers",
+        &RigidMesh::rods(fit, sk, |j| j.feather),
+    )?;
+    bound_mesh(
+        w,
+        "WingSurface",
+        "wing surface",
+        &RigidMesh::surfaces(fit, sk),
+    )?;
     let body = RigidMesh::bird_body(sk);
     if !body.is_empty() {
-        bound_mesh(w, "BirdBody", &body)?;
+        bound_mesh(w, "BirdBody", "bird body", &body)?;
     }
     marker_mesh(w, fit)?;
     cameras(w, fit)?;
@@ -330,7 +383,8 @@ fn marker_mesh(w: &mut String, fit: &FitDir) -> Result<()> {
     let names: Vec<String> = verts.iter().map(|v| v.to_string()).collect();
     written(writeln!(
         w,
-        "    def Mesh \"MarkerMesh\"\n    {{\n        custom token[] wingfit:vertices = {}",
+        "    def Mesh \"MarkerMesh\" (\n        prepend apiSchemas = [\"MaterialBindingAPI\"]\n    )\n    {{\n{}        custom token[] wingfit:vertices = {}",
+        binding("marker mesh"),
         tokens(&names)
     ))?;
     written(writeln!(

@@ -1,5 +1,6 @@
-//! The geometry drawn for each bone and feather: a thin square rod by default, or the rig's OBJ
-//! meshes (read with tobj), modelled in units of the element's length along +Y.
+//! The geometry drawn for each bone and feather: a thin square rod for a bone and a vane for a
+//! feather by default, or the rig's OBJ meshes (read with tobj), modelled in units of the
+//! element's length along +Y.
 //! It owns the element meshes, read only; the rig names the OBJ files. It imports neither
 //! `interchange` nor `raster`, which use these meshes.
 
@@ -45,6 +46,75 @@ impl ElementMesh {
         ElementMesh {
             positions,
             triangles,
+        }
+    }
+
+    /// A flight feather one unit long along +Y, dorsal +Z: a square shaft (the calamus and
+    /// rachis) and two vanes that taper to a rounded tip, the outer (leading) vane narrow on -X,
+    /// the inner one broad on +X, both drooping ventrally from the shaft as a cambered feather
+    /// does. -X is a right wing's distal side, where the leading vane is (a feather's +X is its
+    /// +Y cross its dorsal +Z); `RigidMesh::rods` mirrors it for a left wing.
+    pub fn vane() -> ElementMesh {
+        // Widths as a fraction of the length: a blackbird's remiges are 12-15 mm wide over
+        // 55-80 mm, about a third of it the outer vane's.
+        const OUTER: f64 = 0.055;
+        const INNER: f64 = 0.12;
+        const SHAFT: f64 = 0.004;
+        // The bare calamus, then the vanes from 10% of the length to the tip.
+        let stations = [0.1, 0.2, 0.35, 0.5, 0.65, 0.8, 0.88, 0.94, 0.98];
+        let shape = |t: f64| {
+            if t < 0.35 {
+                (t - 0.1) / 0.25
+            } else if t <= 0.8 {
+                1.0
+            } else {
+                (1.0 - ((t - 0.8) / 0.2).powi(2)).max(0.0).sqrt()
+            }
+        };
+        let mut m = ElementMesh::rod(1.0, SHAFT);
+        for (side, width) in [(-1.0, OUTER), (1.0, INNER)] {
+            let base = m.positions.len() as u32;
+            // Per station: the shaft's edge, then the vane's edge, lower by a quarter of its width.
+            for &t in &stations {
+                let w = width * shape(t);
+                m.positions.push(V3::new(side * SHAFT, t, 0.0));
+                m.positions.push(V3::new(side * (SHAFT + w), t, -0.25 * w));
+            }
+            let tip = base + 2 * stations.len() as u32;
+            m.positions.push(V3::new(0.0, 1.0, 0.0));
+            for k in 0..stations.len() as u32 - 1 {
+                let (a, b, c, d) = (
+                    base + 2 * k,
+                    base + 2 * k + 1,
+                    base + 2 * k + 2,
+                    base + 2 * k + 3,
+                );
+                // Wound so that the dorsal face is the front on both sides.
+                if side > 0.0 {
+                    m.triangles.push([a, b, d]);
+                    m.triangles.push([a, d, c]);
+                } else {
+                    m.triangles.push([a, d, b]);
+                    m.triangles.push([a, c, d]);
+                }
+            }
+            let (a, b) = (tip - 2, tip - 1);
+            m.triangles
+                .push(if side > 0.0 { [a, b, tip] } else { [a, tip, b] });
+        }
+        m
+    }
+
+    /// The same mesh reflected in its YZ plane (X negated), its triangles rewound so that they
+    /// still face out: a left wing's feather from a right wing's.
+    pub fn mirrored_x(&self) -> ElementMesh {
+        ElementMesh {
+            positions: self
+                .positions
+                .iter()
+                .map(|p| V3::new(-p.x, p.y, p.z))
+                .collect(),
+            triangles: self.triangles.iter().map(|t| [t[0], t[2], t[1]]).collect(),
         }
     }
 
@@ -140,7 +210,8 @@ impl MeshSet {
 
     /// The mesh of one joint (`length` and rod `radius`, metres) in its own axes, scaled to its
     /// length: the rig's mesh for a bone or a feather (as `is_feather` says), else a square rod of
-    /// that radius. None for a joint of no length (the root).
+    /// that radius for a bone and a vane (`ElementMesh::vane`, a right wing's) for a feather.
+    /// None for a joint of no length (the root).
     pub fn for_joint(&self, length: f64, radius: f64, is_feather: bool) -> Option<ElementMesh> {
         if length <= 0.0 {
             return None;
@@ -152,6 +223,7 @@ impl MeshSet {
         };
         Some(match own {
             Some(m) => m.scaled(length),
+            None if is_feather => ElementMesh::vane().scaled(length),
             None => ElementMesh::rod(length, radius),
         })
     }

@@ -6,7 +6,7 @@
 
 use nalgebra::Point3;
 use wingfit_core::V3;
-use wingfit_core::wing::marker_mesh;
+use wingfit_core::wing::{Side, marker_mesh};
 
 use crate::scene::fitdir::FitDir;
 use crate::scene::skeleton::{self, ROOT, Skeleton};
@@ -53,6 +53,10 @@ impl RigidMesh {
             else {
                 continue;
             };
+            // The meshes are a right wing's: a left wing's element (fitted, or mirrored from a
+            // right one) is their mirror image in its own YZ plane.
+            let left = (fit.side == Side::Left) != (joint.estimated == Some("mirrored"));
+            let e = if left { e.mirrored_x() } else { e };
             let base = m.points.len();
             for p in &e.positions {
                 m.point(j, (sk.bind[j] * Point3::from(*p)).coords);
