@@ -1,8 +1,9 @@
 """File > Import > Wing capture (session .toml): `wingfit run` in the background (a modal operator
 polls it and shows its progress), then the fitted wing (wing.glb, through Blender's glTF
-importer), one camera per calibrated camera with its own resolution, each camera's footage, the
-capture's frame range and rate, the measured markers with their provenance, and on each arm bone
-whether the markers placed it (joints.csv's status columns). Importing a session the scene already
+importer; or, as an option, the full bird of `wingfit export --bilateral mirror`), one camera per
+calibrated camera with its own resolution, each camera's footage, the capture's frame range and
+rate, the measured markers with their provenance, and on each arm bone whether the markers placed
+it (joints.csv's status columns). Importing a session the scene already
 holds updates its objects in place: the new fit's take replaces the base action under the
 animator's own NLA layers, which stay as they are."""
 
@@ -10,6 +11,7 @@ import csv
 import json
 import pathlib
 import re
+import tempfile
 
 import bpy
 from bpy_extras import anim_utils
@@ -24,6 +26,9 @@ OBJECT_COLOURS = {
     "wing feathers": (1.0, 0.82, 0.24, 1.0),
     "wing surface": (0.24, 0.67, 1.0, 1.0),
     "marker mesh": (0.9, 0.31, 0.9, 1.0),
+    # A full bird's body and tail fan, which `wingfit overlay` does not draw: a muted brown, to
+    # stand apart from the fitted parts.
+    "bird body": (0.55, 0.42, 0.32, 1.0),
 }
 MOVIE_EXTENSIONS = {".mp4", ".mov", ".avi", ".mkv", ".m4v", ".webm"}
 # The sphere every marker dot shares: how a marker's dot is told from an object of the animator's
@@ -211,10 +216,20 @@ def bone_status_runs(joints_csv):
 
 
 def rig_bones(arm):
-    """{rig name: armature bone name}: the exporter names bones with the wing's side (`humerus.R`,
-    `p1.L`) and keeps the rig's own name in each node's extras (`bone`), which the glTF importer
-    keeps as a custom property on the bone."""
-    return {b.get("bone", b.name): b.name for b in arm.data.bones}
+    """{rig name: armature bone name} of the fitted bones: the exporter names bones with the
+    wing's side (`humerus.R`, `p1.L`) and keeps the rig's own name in each node's extras (`bone`),
+    which the glTF importer keeps as a custom property on the bone. A full bird's other wing has
+    the same rig names; its bones, and the tail, say `estimated` and are left out, so that a rig
+    name finds the bone the markers placed."""
+    return {b.get("bone", b.name): b.name for b in arm.data.bones if "estimated" not in b}
+
+
+def mark_estimated(arm):
+    """`wingfit_estimated` on each pose bone the fit did not place (a full bird's mirrored wing,
+    "mirrored", and its tail, "drawn"), beside the status of the fitted ones."""
+    for b in arm.data.bones:
+        if "estimated" in b:
+            arm.pose.bones[b.name]["wingfit_estimated"] = b["estimated"]
 
 
 def mark_bone_status(arm, runs):
@@ -262,18 +277,20 @@ def true_lengths(context, arm):
 
 
 def bone_collections(arm, rig_feathers):
-    """The armature's bone collections: `body` (the body bone), `arm` (humerus, forearm, manus),
-    `primaries` and `secondaries` (the rig's feathers on the manus and on the forearm)."""
-    groups = {"body": ["body"], "arm": ["humerus", "forearm", "manus"], "primaries": [], "secondaries": []}
+    """The armature's bone collections: `body` (the body bone, and a full bird's tail), `arm`
+    (humerus, forearm, manus), `primaries` and `secondaries` (the rig's feathers on the manus and
+    on the forearm). A full bird's two wings share them, as one tract is shown or hidden on both
+    sides; the side is in each bone's name, for Blender's mirror tools."""
+    groups = {"body": ["body", "tail"], "arm": ["humerus", "forearm", "manus"], "primaries": [], "secondaries": []}
     for name, bone in rig_feathers:
         groups["primaries" if bone == "manus" else "secondaries"].append(name)
-    names = rig_bones(arm)
-    for group, members in groups.items():
-        coll = arm.data.collections.get(group) or arm.data.collections.new(group)
-        for n in members:
-            b = arm.data.bones.get(names.get(n, n))
-            if b is not None:
-                coll.assign(b)
+    group_of = {n: group for group, members in groups.items() for n in members}
+    for group in groups:
+        arm.data.collections.get(group) or arm.data.collections.new(group)
+    for b in arm.data.bones:
+        group = group_of.get(b.get("bone", b.name))
+        if group is not None:
+            arm.data.collections[group].assign(b)
 
 
 def rig_feathers(fit_dir):
@@ -477,10 +494,20 @@ def retire(replaced):
         new.name = name
 
 
-def build_scene(context, session, fit_dir, cameras):
-    """Everything but the fit itself, which `wingfit run` made in `fit_dir`. A session the scene
-    already holds is updated in place (update_in_place); returns what the import made, and
-    whether it was such an update."""
+def full_bird_note(bird, side):
+    """What of a full bird is estimated, from its glb's scene extras `full_bird`."""
+    other = {"right": "left", "left": "right"}.get(side, "other")
+    return (
+        f"the {other} wing is the fitted {side} wing mirrored in the body's sagittal plane (midline "
+        f"{bird['midline_left_m'] * 1000:.1f} mm left of body.csv's reference, from the {bird['midline_from']}); "
+        "the body and tail are drawn; none of them is measured"
+    )
+
+
+def build_scene(context, session, fit_dir, cameras, glb=None):
+    """Everything but the fit itself, which `wingfit run` made in `fit_dir`, from its wing.glb or
+    from `glb` (a full bird exported from it). A session the scene already holds is updated in
+    place (update_in_place); returns what the import made, and whether it was such an update."""
     fit_dir = pathlib.Path(fit_dir)
     scene = context.scene
     report = json.loads((fit_dir / "report.json").read_text())
@@ -504,11 +531,19 @@ def build_scene(context, session, fit_dir, cameras):
     # whichever collection is active.
     context.view_layer.active_layer_collection = context.view_layer.layer_collection
     before = set(bpy.data.objects)
+    # The importer keeps the glb's scene extras on the scene: an earlier full bird's would
+    # outlive a re-import of the wing alone.
+    scene.pop("full_bird", None)
     # The importer places time t at frame t x the scene's rate, which was just set. No icosphere
     # bone shapes (and no `glTF_not_exported` collection for them): the bones are drawn as bones,
     # at the lengths the exporter wrote.
-    bpy.ops.import_scene.gltf(filepath=str(fit_dir / "wing.glb"), disable_bone_shape=True)
+    bpy.ops.import_scene.gltf(filepath=str(glb or fit_dir / "wing.glb"), disable_bone_shape=True)
     imported = [o for o in bpy.data.objects if o not in before]
+    # wing.glb says `"full_bird": null`.
+    if scene.get("full_bird"):
+        scene["wingfit_full_bird"] = full_bird_note(scene["full_bird"], scene.get("side", ""))
+    else:
+        scene.pop("wingfit_full_bird", None)
     # The glTF cameras have no principal point; the exact ones come from `wingfit cameras`.
     for o in [o for o in imported if o.type == "CAMERA"]:
         imported.remove(o)
@@ -535,6 +570,7 @@ def build_scene(context, session, fit_dir, cameras):
     arm = next(o for o in imported if o.type == "ARMATURE")
     true_lengths(context, arm)
     bone_collections(arm, rig_feathers(fit_dir))
+    mark_estimated(arm)
     mark_bone_status(arm, bone_status_runs(fit_dir / "joints.csv"))
     take, slot = arm.animation_data.action, arm.animation_data.action_slot if SLOTTED_ACTIONS else None
     arm.animation_data.action = None
@@ -584,7 +620,7 @@ def build_scene(context, session, fit_dir, cameras):
     if cams and scene.camera not in cams:
         scene.camera = cams[0]
         apply_camera_resolution(scene)
-    return {"markers": len(markers), "cameras": len(cams), "frames": n_frames, "updated": again}
+    return {"markers": len(markers), "cameras": len(cams), "frames": n_frames, "updated": again, "bones": len(arm.data.bones)}
 
 
 class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
@@ -607,6 +643,12 @@ class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
         items=[("SESSION", "As the session says", ""), ("LSQ", "Least squares", ""), ("ANALYTIC", "Analytic IK", "")],
         default="SESSION",
     )
+    full_bird: bpy.props.BoolProperty(
+        name="Full bird (mirror the other wing)",
+        description="Also the other wing, the fitted one mirrored in the body's sagittal plane, with a drawn body and tail (`wingfit export --bilateral mirror`): "
+        "estimated, not measured, and flagged so on their bones",
+        default=False,
+    )
 
     _timer = None
     _job = None
@@ -627,9 +669,17 @@ class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
         # when the session has [[camera]] tables: the same cameras, without reading it all again.
         cams = pathlib.Path(self._fit) / "cameras.json"
         cameras = json.loads(cams.read_text()) if cams.is_file() else []
-        made = build_scene(context, self._session, self._fit, cameras)
+        # The full bird is written outside the fit folder: `wingfit run` refuses to replace a
+        # folder holding a file its manifest does not list, so a bird.glb there would stop the
+        # next import of the session.
+        with tempfile.TemporaryDirectory(prefix="wingfit_bird_") as tmp:
+            bird = None
+            if self.full_bird:
+                bird = pathlib.Path(tmp) / "bird.glb"
+                runner.run(self._binary, "export", self._fit, "--bilateral", "mirror", "--out", bird)
+            made = build_scene(context, self._session, self._fit, cameras, bird)
         done = "updated the session in place: " if made["updated"] else ""
-        self.report({"INFO"}, f"wingfit: {done}{made['frames']} frames, {made['cameras']} cameras, {made['markers']} markers from {self._fit}")
+        self.report({"INFO"}, f"wingfit: {done}{made['frames']} frames, {made['bones']} bones, {made['cameras']} cameras, {made['markers']} markers from {self._fit}")
 
     def execute(self, context):
         try:

@@ -1,16 +1,20 @@
 #!/usr/bin/env bash
 # Remakes the README's pictures from the bundled sample: the Blender add-on's composite and
-# `wingfit overlay` for the same frame of camera 1, both cropped to the bird and enlarged 3x, and
-# the HTML report's angles and wingbeat sections as headless Chromium shows them.
+# `wingfit overlay` for the same frame of camera 1, both cropped to the bird and enlarged 3x; the
+# add-on's full bird rendered with EEVEE over the same frame of both cameras, side by side (2x);
+# and the HTML report's angles and wingbeat sections as headless Chromium shows them.
 # Needs what tests/run_all.sh installs (.venv, .venv-blender-5.0, tests/node, Debian's chromium).
-#   bash docs/make_images.sh
+#   bash docs/make_images.sh   (or WINGFIT_BIN=path/to/wingfit bash docs/make_images.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --quiet
+# $WINGFIT_BIN: a binary built elsewhere, taken as the tests take it (and given to the add-on).
+if [[ -z "${WINGFIT_BIN:-}" ]]; then
+  cargo build --release --quiet
+fi
 frame=42
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-bin=target/release/wingfit
+bin=${WINGFIT_BIN:-target/release/wingfit}
 "$bin" run examples/sample/session.toml --out "$work/fit" --progress none >/dev/null
 # Its own fit for the report, with the bands (the add-on below runs the sample again in $work/fit).
 "$bin" run examples/sample/session.toml --out "$work/report_fit" --bootstrap 200 --progress none >/dev/null
@@ -26,6 +30,15 @@ for src, dst in [(f"{work}/composite/side_{frame:05d}.png", "docs/blender_compos
     im = Image.open(src).convert("RGB").crop(box)
     im.resize((im.width * 3, im.height * 3), Image.LANCZOS).save(dst, optimize=True)
     print("wrote", dst)
+# The full bird from the side camera (body and tail) and from the rear one (the mirrored wing).
+panels = [Image.open(f"{work}/full_bird/{cam}_{frame:05d}.png").convert("RGB").crop(box) for cam, box in (("side", (480, 428, 700, 604)), ("rear", (512, 446, 732, 622)))]
+panels = [p.resize((p.width * 2, p.height * 2), Image.LANCZOS) for p in panels]
+gutter = 6
+im = Image.new("RGB", (sum(p.width for p in panels) + gutter, panels[0].height), "white")
+im.paste(panels[0], (0, 0))
+im.paste(panels[1], (panels[0].width + gutter, 0))
+im.save("docs/blender_full_bird.png", optimize=True)
+print("wrote docs/blender_full_bird.png")
 PY
 # The report `wingfit run` wrote beside report.json, through the browser test's harness (which
 # also screenshots every section); refused if the page logs an error or reaches outside itself.

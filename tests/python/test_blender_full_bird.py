@@ -1,0 +1,112 @@
+"""The Blender extension's "Full bird (mirror the other wing)" import, headless in bpy on every
+Blender line: the sample comes in as one 44-bone armature (body, the fitted right wing, its mirror
+image as the left wing, a tail), the bones the fit did not place flagged, the fitted wing still on
+joints.csv, each mirrored bone as long as its twin, and re-imports update the same armature in
+place, with or without the option."""
+
+import json
+import os
+import re
+import subprocess
+
+import pytest
+
+from conftest import BLENDER_LINES, BONE_HEADS, ROOT, blender_python, read_joints
+
+SAMPLE = ROOT / "examples" / "sample"
+FRAMES = [10, 42, 70]
+WING = ["humerus", "forearm", "manus", *(f"p{k}" for k in range(1, 10)), *(f"s{k}" for k in range(1, 10))]
+
+
+@pytest.fixture(scope="module", params=BLENDER_LINES)
+def bird(request, tmp_path_factory):
+    """What blender_full_bird_check.py reports on one Blender line."""
+    line = request.param
+    py = blender_python(line)
+    work = tmp_path_factory.mktemp(f"bird-{line}")
+    env = {**os.environ, "BLENDER_USER_RESOURCES": str(work / "blender_user")}
+    p = subprocess.run(
+        [str(py), str(ROOT / "tests" / "python" / "blender_full_bird_check.py"), str(SAMPLE / "session.toml"), str(work), *map(str, FRAMES)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+    )
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    out = json.loads(next(l for l in p.stdout.splitlines() if l.startswith("BIRD "))[5:])
+    assert out["blender"].startswith(f"{line}."), f"{py} runs Blender {out['blender']}, not {line}"
+    return work, out
+
+
+def test_the_full_bird_is_one_armature_with_its_estimated_bones_flagged(bird):
+    work, out = bird
+    s = out["first"]
+    assert s["import"] == ["FINISHED"] and s["armatures"] == ["wing"]
+    assert len(s["bones"]) == 44 and "body" in s["bones"] and "tail" in s["bones"]
+    assert set(s["bones"]) == {"body", "tail", *(f"{b}.{side}" for b in WING for side in "RL")}
+    # Only what the fit did not place is flagged: the mirrored wing and the drawn tail.
+    assert s["estimated"] == {**{f"{b}.L": "mirrored" for b in WING}, "tail": "drawn"}
+    # The status of the markers is the fitted wing's alone.
+    assert s["status"] == ["forearm.R", "humerus.R", "manus.R"]
+    # A rig name finds the fitted bone, not its mirror image.
+    assert s["rig_bones"] == {"body": "body", **{b: f"{b}.R" for b in WING}}
+    assert "bird body" in s["objects"]
+    note = s["full_bird"]
+    assert "mirrored" in note and "drawn" in note and "none of them is measured" in note, note
+    # The bird is exported outside the fit folder, which keeps only what its manifest lists (a
+    # stray file there would make the next `wingfit run` refuse the folder).
+    listed = {f["name"] for f in json.loads((work / "fit" / "manifest.json").read_text())["files"]}
+    assert set(s["fit_files"]) == listed | {"manifest.json"}, s["fit_files"]
+
+
+def test_the_fitted_wing_still_follows_joints_csv(bird):
+    work, out = bird
+    rows = read_joints(work / "fit" / "joints.csv")
+    heads = out["first"]["heads"]
+    worst = max(abs(heads[str(fr)][f"{bone}.R"][k] - rows[fr][joint][k]) for fr in FRAMES for bone, joint in BONE_HEADS for k in range(3))
+    # The mirrored wing is elsewhere: across the body, not on top of the fitted one.
+    apart = min(sum((heads[str(fr)][f"{bone}.R"][k] - heads[str(fr)][f"{bone}.L"][k]) ** 2 for k in range(3)) ** 0.5 for fr in FRAMES for bone, _ in BONE_HEADS)
+    print(f"Blender {out['blender']}: the full bird's fitted heads within {worst:.2g} m of joints.csv; its two shoulders at least {apart * 1000:.1f} mm apart")
+    assert worst < 1e-4, worst
+    assert apart > 0.01, apart
+
+
+def test_each_mirrored_bone_is_as_long_as_its_twin(bird):
+    _, out = bird
+    lengths = out["first"]["lengths"]
+    worst = max(abs(lengths[f"{b}.L"] - lengths[f"{b}.R"]) for b in WING)
+    assert worst < 1e-6, worst
+    # Not the importer's guesses: the feathers are centimetres long, the tail too.
+    assert min(lengths[f"{b}.L"] for b in WING) > 0.02 and lengths["tail"] > 0.02, lengths
+
+
+def test_the_bone_collections_hold_both_wings(bird):
+    _, out = bird
+    c = out["first"]["collections"]
+    assert c["body"] == ["body", "tail"]
+    assert c["arm"] == sorted(f"{b}.{side}" for b in ("humerus", "forearm", "manus") for side in "RL")
+    assert c["primaries"] == sorted(f"p{k}.{side}" for k in range(1, 10) for side in "RL")
+    assert c["secondaries"] == sorted(f"s{k}.{side}" for k in range(1, 10) for side in "RL")
+
+
+def test_re_imports_update_the_same_armature_in_place(bird):
+    """The full bird again into the same fit folder, then the wing alone, then the full bird once
+    more: the same armature each time, with the bones and flags of the import just made, and no
+    `.001` copy of anything."""
+    _, out = bird
+    first = out["first"]
+    for step in ("again", "wing_only", "bird_again"):
+        s = out[step]
+        assert s["import"] == ["FINISHED"] and s["same_armature"] and s["armatures"] == ["wing"], step
+        # On 4.2 each marker's animation is an action of its own beside the take.
+        assert s["actions"] == first["actions"] and "sample" in s["actions"], (step, s["actions"])
+        suffixed = [n for n in s["objects"] + s["actions"] if re.search(r"\.\d{3}$", n)]
+        assert not suffixed, (step, suffixed)
+    for step in ("again", "bird_again"):
+        s = out[step]
+        for key in ("bones", "estimated", "collections", "objects", "full_bird", "rig_bones"):
+            assert s[key] == first[key], (step, key)
+    wing = out["wing_only"]
+    assert len(wing["bones"]) == 22 and not any(b.endswith(".L") for b in wing["bones"]) and "tail" not in wing["bones"]
+    assert wing["estimated"] == {} and wing["full_bird"] is None and "bird body" not in wing["objects"]
+    assert wing["collections"]["body"] == ["body"] and wing["collections"]["arm"] == ["forearm.R", "humerus.R", "manus.R"]
