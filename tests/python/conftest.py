@@ -1,4 +1,5 @@
 import csv
+import json
 import math
 import os
 import pathlib
@@ -91,3 +92,16 @@ def reseal(fit):
         f["bytes"] = len(data)
         f["sha256"] = hashlib.sha256(data).hexdigest()
     path.write_text(json.dumps(m, indent=2) + "\n")
+
+
+def run_blender_check(line, script, tag, work, *args):
+    """Runs one of the bpy check scripts (tests/python/SCRIPT) with the Python of a Blender line,
+    in a Blender user folder of its own under `work` (so nothing is installed into the user's),
+    and returns the JSON it prints on the line starting with `tag` and a space."""
+    py = blender_python(line)
+    env = {**os.environ, "BLENDER_USER_RESOURCES": str(work / "blender_user")}
+    p = subprocess.run([str(py), str(ROOT / "tests" / "python" / script), *map(str, args)], capture_output=True, text=True, timeout=600, env=env)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    out = json.loads(next(l for l in p.stdout.splitlines() if l.startswith(tag + " "))[len(tag) + 1 :])
+    assert out["blender"].startswith(f"{line}."), f"{py} runs Blender {out['blender']}, not {line}"
+    return out

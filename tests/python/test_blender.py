@@ -13,6 +13,18 @@ import pytest
 from conftest import BLENDER_LINES, BONE_HEADS, ROOT, blender_python, posed_frames, read_joints
 from test_gltf import joint_heads, read_glb, run_capture
 
+def blender_heads(py, path, first, frames):
+    """What blender_heads.py reports for an export imported into one Blender line's bpy."""
+    p = subprocess.run(
+        [str(py), str(ROOT / "tests" / "python" / "blender_heads.py"), str(path), "500", str(first), *map(str, frames)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
+    return json.loads(next(l for l in p.stdout.splitlines() if l.startswith("HEADS "))[len("HEADS ") :])
+
+
 @pytest.mark.parametrize("seed", [None, 2])
 @pytest.mark.parametrize("name", ["wing.glb", "wing.usda", "wing.bvh"])
 @pytest.mark.parametrize("line", BLENDER_LINES)
@@ -24,15 +36,7 @@ def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, li
     frames = fitted[:: max(1, len(fitted) // 6)]
     if name == "wing.bvh":
         wingfit("export", fit, "--format", "bvh", "--out", fit / name)
-    p = subprocess.run(
-        [str(py), str(ROOT / "tests" / "python" / "blender_heads.py"), str(fit / name), "500", str(fitted[0]), *map(str, frames)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert p.returncode == 0, p.stderr[-2000:]
-    heads = next(l for l in p.stdout.splitlines() if l.startswith("HEADS "))
-    out = json.loads(heads[len("HEADS ") :])
+    out = blender_heads(py, fit / name, fitted[0], frames)
     assert out["blender"].startswith(f"{line}."), f"{py} runs Blender {out['blender']}, not {line}"
     assert len(out["armatures"]) == 1, out["armatures"]
     worst = 0.0
@@ -89,14 +93,7 @@ def test_blender_imports_the_full_bird_as_one_armature(wingfit, tmp_path, line, 
     rows = read_joints(fit / "joints.csv")
     fitted = posed_frames(rows)
     frames = fitted[:: max(1, len(fitted) // 6)]
-    p = subprocess.run(
-        [str(py), str(ROOT / "tests" / "python" / "blender_heads.py"), str(fit / name), "500", str(fitted[0]), *map(str, frames)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert p.returncode == 0, p.stderr[-2000:]
-    out = json.loads(next(l for l in p.stdout.splitlines() if l.startswith("HEADS "))[len("HEADS ") :])
+    out = blender_heads(py, fit / name, fitted[0], frames)
     assert len(out["armatures"]) == 1, out["armatures"]
     names = out["names"]
     assert len(names) == 44 and "body" in names and "tail" in names, names

@@ -11,15 +11,13 @@ save almost nothing: the whole set costs about a minute a line."""
 import csv
 import json
 import math
-import os
 import re
-import subprocess
 
 import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import BLENDER_LINES, BONE_HEADS, ROOT, blender_python, read_joints
+from conftest import BLENDER_LINES, BONE_HEADS, ROOT, read_joints, run_blender_check
 from test_gltf import validate
 from test_overlay import xypts
 
@@ -56,21 +54,8 @@ def test_each_line_has_its_exact_bpy():
 def addon(request, tmp_path_factory):
     """What blender_addon_check.py reports on one Blender line, run once per line."""
     line = request.param
-    py = blender_python(line)
     work = tmp_path_factory.mktemp(f"addon-{line}")
-    # A Blender user folder of its own, so the test installs nothing into the user's.
-    env = {**os.environ, "BLENDER_USER_RESOURCES": str(work / "blender_user")}
-    p = subprocess.run(
-        [str(py), str(ROOT / "tests" / "python" / "blender_addon_check.py"), str(SAMPLE / "session.toml"), str(work), *map(str, FRAMES)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        env=env,
-    )
-    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
-    out = json.loads(next(l for l in p.stdout.splitlines() if l.startswith("ADDON "))[6:])
-    assert out["blender"].startswith(f"{line}."), f"{py} runs Blender {out['blender']}, not {line}"
-    return work, out
+    return work, run_blender_check(line, "blender_addon_check.py", "ADDON", work, SAMPLE / "session.toml", work, *FRAMES)
 
 
 def points(wingfit, work, frames):

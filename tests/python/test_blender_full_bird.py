@@ -5,13 +5,11 @@ joints.csv, each mirrored bone as long as its twin, and re-imports update the sa
 place, with or without the option."""
 
 import json
-import os
 import re
-import subprocess
 
 import pytest
 
-from conftest import BLENDER_LINES, BONE_HEADS, ROOT, blender_python, read_joints
+from conftest import BLENDER_LINES, BONE_HEADS, ROOT, read_joints, run_blender_check
 
 SAMPLE = ROOT / "examples" / "sample"
 FRAMES = [10, 42, 70]
@@ -22,20 +20,8 @@ WING = ["humerus", "forearm", "manus", *(f"p{k}" for k in range(1, 10)), *(f"s{k
 def bird(request, tmp_path_factory):
     """What blender_full_bird_check.py reports on one Blender line."""
     line = request.param
-    py = blender_python(line)
     work = tmp_path_factory.mktemp(f"bird-{line}")
-    env = {**os.environ, "BLENDER_USER_RESOURCES": str(work / "blender_user")}
-    p = subprocess.run(
-        [str(py), str(ROOT / "tests" / "python" / "blender_full_bird_check.py"), str(SAMPLE / "session.toml"), str(work), *map(str, FRAMES)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        env=env,
-    )
-    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
-    out = json.loads(next(l for l in p.stdout.splitlines() if l.startswith("BIRD "))[5:])
-    assert out["blender"].startswith(f"{line}."), f"{py} runs Blender {out['blender']}, not {line}"
-    return work, out
+    return work, run_blender_check(line, "blender_full_bird_check.py", "BIRD", work, SAMPLE / "session.toml", work, *FRAMES)
 
 
 def test_the_full_bird_is_one_armature_with_its_estimated_bones_flagged(bird):

@@ -8,14 +8,12 @@ bones 1.3 times the fit's, a folded wing where the fit's rest pose is spread, a 
 that are not the wing's, three rotation modes, and an object moved and turned away from the fit."""
 
 import json
-import os
 import re
 import struct
-import subprocess
 
 import pytest
 
-from conftest import BLENDER_LINES, ROOT, blender_python
+from conftest import BLENDER_LINES, ROOT, run_blender_check
 from test_gltf import validate
 
 SAMPLE = ROOT / "examples" / "sample"
@@ -39,19 +37,8 @@ def base(name):
 @pytest.fixture(scope="module", params=BLENDER_LINES)
 def retarget(request, tmp_path_factory):
     line = request.param
-    py = blender_python(line)
     work = tmp_path_factory.mktemp(f"retarget-{line}")
-    env = {**os.environ, "BLENDER_USER_RESOURCES": str(work / "blender_user")}
-    p = subprocess.run(
-        [str(py), str(ROOT / "tests" / "python" / "blender_retarget_check.py"), str(SAMPLE / "session.toml"), str(work)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        env=env,
-    )
-    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
-    out = json.loads(next(l for l in p.stdout.splitlines() if l.startswith("RETARGET "))[9:])
-    assert out["blender"].startswith(f"{line}."), f"{py} runs Blender {out['blender']}, not {line}"
+    out = run_blender_check(line, "blender_retarget_check.py", "RETARGET", work, SAMPLE / "session.toml", work)
     assert out["import"] == ["FINISHED"]
     return work, out
 
