@@ -76,12 +76,37 @@ impl Band {
 
     /// `solve` for any band width.
     fn solve_any(&self, b: &mut [f64]) {
+        self.forward(b, 1);
+        self.back(b);
+    }
+
+    /// D[i], the i-th pivot of the factored matrix. Only valid after `factor`.
+    pub fn pivot(&self, i: usize) -> f64 {
+        self.a[i * (self.bw + 1)]
+    }
+
+    /// Overwrites `b`, n rows of `width` right-hand sides (row-major), with L^-1 b, where
+    /// A = L D L^T. Only valid after `factor`. The columns are done together a row at a time:
+    /// a column alone is a chain of dependent multiply-adds, several side by side are not.
+    pub fn forward(&self, b: &mut [f64], width: usize) {
         let (n, bw, s) = (self.n, self.bw, self.bw + 1);
+        assert_eq!(b.len(), n * width, "forward: n rows of `width` columns");
         for i in 0..n {
+            let (done, row) = b.split_at_mut(i * width);
+            let row = &mut row[..width];
             for k in i.saturating_sub(bw)..i {
-                b[i] -= self.a[k * s + (i - k)] * b[k];
+                let u = self.a[k * s + (i - k)];
+                for (x, y) in row.iter_mut().zip(&done[k * width..(k + 1) * width]) {
+                    *x -= u * y;
+                }
             }
         }
+    }
+
+    /// Overwrites `b` (length n), the result of `forward`, with A^-1 of what `forward` was given:
+    /// (L^T)^-1 D^-1 b. Only valid after `factor`.
+    pub fn back(&self, b: &mut [f64]) {
+        let (n, bw, s) = (self.n, self.bw, self.bw + 1);
         for (i, bi) in b.iter_mut().enumerate() {
             *bi /= self.a[i * s];
         }
@@ -133,6 +158,29 @@ impl Band {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn the_forward_pass_on_several_columns_gives_each_columns_bits() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(15);
+        let (n, bw, width) = (40, 5, 3);
+        let mut band = Band::new(n, bw);
+        for i in 0..n {
+            band.set(i, i, 10.0 + rng.r#gen::<f64>());
+            for d in 1..=bw.min(n - 1 - i) {
+                band.set(i, i + d, rng.r#gen::<f64>() - 0.5);
+            }
+        }
+        let band = band.factor().unwrap();
+        let b: Vec<f64> = (0..n * width).map(|_| rng.r#gen::<f64>() - 0.5).collect();
+        let mut together = b.clone();
+        band.forward(&mut together, width);
+        for c in 0..width {
+            let mut col: Vec<f64> = (0..n).map(|r| b[r * width + c]).collect();
+            band.forward(&mut col, 1);
+            let got: Vec<f64> = (0..n).map(|r| together[r * width + c]).collect();
+            assert_eq!(got, col, "column {c}");
+        }
+    }
 
     #[test]
     fn the_two_diagonal_solve_gives_the_general_ones_bits() {

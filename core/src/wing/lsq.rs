@@ -142,6 +142,28 @@ struct Problem<'a> {
     /// Whether the shoulder joint's offset from its marker is estimated (shoulder from a marker).
     shoulder_marker: Option<usize>,
     ng: usize,
+    /// Per global parameter, which residuals it moves.
+    owner: Vec<Owner>,
+}
+
+/// Which residuals of a frame a global parameter moves.
+#[derive(Clone, Copy)]
+enum Owner {
+    /// The arm's joints (a length, or the shoulder marker's offset), so every residual.
+    Model,
+    /// Only this joint marker's (its offset).
+    Joint(usize),
+    /// Only this feather marker's (its distance or height).
+    Feather(usize),
+}
+
+/// The proximal and distal joints of a bone, of the shoulder, elbow, wrist and manus tip.
+fn bone_ends(b: BoneName, [s, e, w, m]: [V3; 4]) -> (V3, V3) {
+    match b {
+        BoneName::Humerus => (s, e),
+        BoneName::Forearm => (e, w),
+        BoneName::Manus => (w, m),
+    }
 }
 
 const G_HUMERUS: usize = 0;
@@ -166,42 +188,68 @@ impl Problem<'_> {
 
     fn residuals(&self, c: &Arm, g: &[f64], o: &Obs, robust: &[f64], out: &mut Vec<f64>) {
         out.clear();
-        let ([s, e, w, m], n) = self.model(c, g);
-        let ends = |b: BoneName| match b {
-            BoneName::Humerus => (s, e),
-            BoneName::Forearm => (e, w),
-            BoneName::Manus => (w, m),
-        };
-        for (i, &(k, p, sd)) in o.joints.iter().enumerate() {
-            let jm = &self.joints[k];
-            let off = V3::new(g[jm.g], g[jm.g + 1], g[jm.g + 2]);
-            let pred = match jm.place {
-                // The shoulder marker defines the origin: its residual is zero by construction.
-                Placement::Body => s + off,
-                Placement::Bone(b, at) => {
-                    let (a, z) = ends(b);
-                    let x = (z - a).normalize();
-                    let nz = {
-                        let q = n - x * n.dot(&x);
-                        if q.norm() > 1e-12 { q.normalize() } else { n }
-                    };
-                    let y = nz.cross(&x);
-                    a + (z - a) * at + x * off.x + y * off.y + nz * off.z
-                }
-            };
-            let r = (pred - p) * (robust[i] / sd);
-            out.extend([r.x, r.y, r.z]);
+        let model = self.model(c, g);
+        for i in 0..o.joints.len() {
+            out.extend(self.joint_residual(&model, g, o, robust, i));
         }
-        let base = o.joints.len();
-        for (i, &(k, p)) in o.feathers.iter().enumerate() {
-            let fm = &self.feathers[k];
-            let (a, z) = ends(fm.bone);
-            let ins = a + (z - a) * fm.at;
-            out.push(((p - ins).norm() - g[fm.g]) * robust[base + i]);
-            if let Some(h) = fm.plane {
-                out.push(((p - ins).dot(&n) - g[h]) * robust[base + i]);
+        for i in 0..o.feathers.len() {
+            let (d, h) = self.feather_residual(&model, g, o, robust, i);
+            out.push(d);
+            out.extend(h);
+        }
+    }
+
+    /// The residual of joint observation `i` of `o` (three rows) at the arm's `model`.
+    fn joint_residual(
+        &self,
+        model: &([V3; 4], V3),
+        g: &[f64],
+        o: &Obs,
+        robust: &[f64],
+        i: usize,
+    ) -> [f64; 3] {
+        let &([s, e, w, m], n) = model;
+        let (k, p, sd) = o.joints[i];
+        let jm = &self.joints[k];
+        let off = V3::new(g[jm.g], g[jm.g + 1], g[jm.g + 2]);
+        let pred = match jm.place {
+            // The shoulder marker defines the origin: its residual is zero by construction.
+            Placement::Body => s + off,
+            Placement::Bone(b, at) => {
+                let (a, z) = bone_ends(b, [s, e, w, m]);
+                let x = (z - a).normalize();
+                let nz = {
+                    let q = n - x * n.dot(&x);
+                    if q.norm() > 1e-12 { q.normalize() } else { n }
+                };
+                let y = nz.cross(&x);
+                a + (z - a) * at + x * off.x + y * off.y + nz * off.z
             }
-        }
+        };
+        let r = (pred - p) * (robust[i] / sd);
+        [r.x, r.y, r.z]
+    }
+
+    /// The residual of feather observation `i` of `o` at the arm's `model`: its distance row,
+    /// and its height row for a feather on the forearm.
+    fn feather_residual(
+        &self,
+        model: &([V3; 4], V3),
+        g: &[f64],
+        o: &Obs,
+        robust: &[f64],
+        i: usize,
+    ) -> (f64, Option<f64>) {
+        let &(joints, n) = model;
+        let (k, p) = o.feathers[i];
+        let fm = &self.feathers[k];
+        let (a, z) = bone_ends(fm.bone, joints);
+        let ins = a + (z - a) * fm.at;
+        let w = robust[o.joints.len() + i];
+        (
+            ((p - ins).norm() - g[fm.g]) * w,
+            fm.plane.map(|h| ((p - ins).dot(&n) - g[h]) * w),
+        )
     }
 
     /// Squared residuals in SD units of each observation, for the Huber weights.
@@ -309,13 +357,44 @@ impl Problem<'_> {
         }
         let mut jg = vec![vec![0.0; act.len()]; r0.len()];
         let mut gp = g.to_vec();
+        let model = self.model(arm, g);
         for (q, &k) in act.iter().enumerate() {
             gp[k] += h;
-            self.residuals(arm, &gp, o, robust, &mut r1);
-            gp[k] = g[k];
-            for (row, (a, b)) in jg.iter_mut().zip(r1.iter().zip(r0)) {
-                row[q] = (a - b) / h;
+            match self.owner[k] {
+                Owner::Model => {
+                    self.residuals(arm, &gp, o, robust, &mut r1);
+                    for (row, (a, b)) in jg.iter_mut().zip(r1.iter().zip(r0)) {
+                        row[q] = (a - b) / h;
+                    }
+                }
+                // A marker's own offset or distance moves its own rows only: the others' forward
+                // differences are exactly zero, so only its rows are evaluated again.
+                Owner::Joint(j) => {
+                    if let Some(i) = o.joints.iter().position(|x| x.0 == j) {
+                        let r = self.joint_residual(&model, &gp, o, robust, i);
+                        for (c, v) in r.iter().enumerate() {
+                            jg[3 * i + c][q] = (v - r0[3 * i + c]) / h;
+                        }
+                    }
+                }
+                Owner::Feather(f) => {
+                    if let Some(i) = o.feathers.iter().position(|x| x.0 == f) {
+                        // Its rows follow the joints' and the feathers' before it.
+                        let row = 3 * o.joints.len()
+                            + o.feathers[..i]
+                                .iter()
+                                .map(|x| 1 + usize::from(self.feathers[x.0].plane.is_some()))
+                                .sum::<usize>();
+                        let (d, p) = self.feather_residual(&model, &gp, o, robust, i);
+                        if k == self.feathers[f].g {
+                            jg[row][q] = (d - r0[row]) / h;
+                        } else if let Some(p) = p {
+                            jg[row + 1][q] = (p - r0[row + 1]) / h;
+                        }
+                    }
+                }
             }
+            gp[k] = g[k];
         }
         (jt, jg)
     }
@@ -368,6 +447,7 @@ pub fn solve_lsq(
         manus: lengths[2],
         shoulder_marker,
         ng: g0.len(),
+        owner: owners(&joints, &feathers, shoulder_marker, g0.len()),
     };
     let (frames, obs) = take.observations(&joints, &feathers);
     if frames.is_empty() {
@@ -389,6 +469,28 @@ pub fn solve_lsq(
     };
     let (arms, g, iterations) = solver.run(arms)?;
     Ok(problem.fit(take.poses(&problem, &frames, &arms, &g), &g, iterations))
+}
+
+/// Per global parameter (`Take::globals`' order), which residuals it moves.
+fn owners(
+    joints: &[JointMarker],
+    feathers: &[FeatherMarker],
+    shoulder_marker: Option<usize>,
+    ng: usize,
+) -> Vec<Owner> {
+    let mut owner = vec![Owner::Model; ng];
+    for (k, j) in joints.iter().enumerate() {
+        if Some(k) != shoulder_marker {
+            owner[j.g..j.g + 3].fill(Owner::Joint(k));
+        }
+    }
+    for (k, f) in feathers.iter().enumerate() {
+        owner[f.g] = Owner::Feather(k);
+        if let Some(h) = f.plane {
+            owner[h] = Owner::Feather(k);
+        }
+    }
+    owner
 }
 
 /// `solve_lsq`'s inputs, for the steps that set the problem up and read its answer back.
@@ -826,7 +928,9 @@ impl GaussNewton<'_> {
         let m = arms.len();
         let ng = self.problem.ng;
         let mut nq = Normal {
-            band: Band::new(m * NP, 3 * NP - 1),
+            // A frame's block couples with the same unknown two frames on (the second
+            // differences) and no further, so the band is two frames wide.
+            band: Band::new(m * NP, 2 * NP),
             border: vec![0.0; m * NP * ng],
             cc: DMatrix::<f64>::zeros(ng, ng),
             gt: vec![0.0; m * NP],
@@ -834,16 +938,48 @@ impl GaussNewton<'_> {
             ng,
         };
         // Each frame's normal-equation terms, in parallel: the frames' Jacobians are independent.
-        let terms: Vec<Option<FrameTerms>> = (0..m)
-            .into_par_iter()
-            .map(|i| {
-                self.problem
-                    .frame_terms(&arms[i], g, &self.obs[i], &robust[i])
+        // Fixed blocks of frames write their rows of the border and the gradient in place and
+        // sum their products with the globals, which are added in block order after, so that
+        // the sums are the same on any number of threads; the frames' band blocks are added
+        // after too (the band's rows are its own).
+        const FRAMES: usize = 256;
+        let blocks: Vec<FrameBlock> = nq
+            .border
+            .par_chunks_mut(FRAMES * NP * ng)
+            .zip(nq.gt.par_chunks_mut(FRAMES * NP))
+            .enumerate()
+            .map(|(c, (border, gt))| {
+                let mut ata = Vec::with_capacity(FRAMES);
+                let mut cc = DMatrix::<f64>::zeros(ng, ng);
+                let mut gg = DVector::<f64>::zeros(ng);
+                for (j, (border, gt)) in border
+                    .chunks_exact_mut(NP * ng)
+                    .zip(gt.chunks_exact_mut(NP))
+                    .enumerate()
+                {
+                    let i = c * FRAMES + j;
+                    let Some(t) = self
+                        .problem
+                        .frame_terms(&arms[i], g, &self.obs[i], &robust[i])
+                    else {
+                        continue;
+                    };
+                    t.add_to(border, gt, &mut cc, &mut gg);
+                    ata.push((i, t.ata));
+                }
+                FrameBlock { ata, cc, gg }
             })
             .collect();
-        for (i, t) in terms.iter().enumerate() {
-            let Some(t) = t else { continue };
-            nq.add_frame(i, t);
+        for FrameBlock { ata, cc, gg } in blocks {
+            for (i, ata) in ata {
+                for a in 0..NP {
+                    for b in a..NP {
+                        nq.band.add(i * NP + a, i * NP + b, ata[a][b]);
+                    }
+                }
+            }
+            nq.cc += cc;
+            nq.gg += gg;
         }
         self.add_smoothness(arms, &mut nq);
         for k in 0..ng {
@@ -918,6 +1054,14 @@ impl GaussNewton<'_> {
     }
 }
 
+/// A block of frames' share of the normal equations: each frame's band block (frame, block),
+/// and the block's sums of the globals' products and gradient.
+struct FrameBlock {
+    ata: Vec<(usize, [[f64; NP]; NP])>,
+    cc: DMatrix<f64>,
+    gg: DVector<f64>,
+}
+
 /// The normal equations of one Gauss-Newton step, in the per-frame unknowns (the band, `NP` a
 /// frame) and the `ng` take-wide ones (`cc`), coupled by the border.
 struct Normal {
@@ -931,63 +1075,55 @@ struct Normal {
 }
 
 impl Normal {
-    /// Adds frame `i`'s share.
-    fn add_frame(&mut self, i: usize, t: &FrameTerms) {
-        let ng = self.ng;
-        for a in 0..NP {
-            for b in a..NP {
-                self.band.add(i * NP + a, i * NP + b, t.ata[a][b]);
-            }
-            self.gt[i * NP + a] += t.gt[a];
-        }
-        let na = t.act.len();
-        for (qa, &ka) in t.act.iter().enumerate() {
-            for a in 0..NP {
-                self.border[(i * NP + a) * ng + ka] += t.border[qa][a];
-            }
-            for (qb, &kb) in t.act.iter().enumerate() {
-                self.cc[(ka, kb)] += t.cc[qa * na + qb];
-            }
-            self.gg[ka] += t.gg[qa];
-        }
-    }
-
     /// The step: the per-frame unknowns' (frame-major) and the take-wide ones'.
     fn solve(self) -> Result<(Vec<f64>, DVector<f64>)> {
         let ng = self.ng;
-        let n = self.gt.len();
         let chol = self.band.factor()?;
-        // Schur complement of the band: (C - B^T A^-1 B) dg = gg - B^T A^-1 gt.
-        // The border by column (one per take-wide unknown), each solved against the band; the
-        // columns are independent, and so are the Schur complement's rows.
-        let columns: Vec<Vec<f64>> = (0..ng)
-            .map(|k| (0..n).map(|r| self.border[r * ng + k]).collect())
-            .collect();
-        let z: Vec<Vec<f64>> = columns
-            .par_iter()
-            .map(|c| {
-                let mut col = c.clone();
-                chol.solve(&mut col);
-                col
+        // Schur complement of the band: (C - B^T A^-1 B) dg = gg - B^T A^-1 gt. With
+        // A = L D L^T and Y = L^-1 B, B^T A^-1 B = Y^T D^-1 Y: one forward pass over the border,
+        // in place, where solving A against each of its columns took a forward and a backward
+        // pass per column and two more copies of the border.
+        let mut y = self.border;
+        chol.forward(&mut y, ng);
+        let mut y0 = self.gt;
+        chol.forward(&mut y0, 1);
+        // Y^T D^-1 [Y y0], summed over fixed blocks of rows in parallel and the blocks' sums
+        // added in order, so that the step is the same on any number of threads.
+        const ROWS: usize = 4096;
+        let blocks: Vec<(Vec<f64>, Vec<f64>)> = y
+            .par_chunks(ROWS * ng)
+            .zip(y0.par_chunks(ROWS))
+            .enumerate()
+            .map(|(c, (yb, y0b))| {
+                let mut yy = vec![0.0; ng * ng];
+                let mut yr = vec![0.0; ng];
+                for (j, (row, &r)) in yb.chunks_exact(ng).zip(y0b).enumerate() {
+                    let d = chol.pivot(c * ROWS + j);
+                    for (a, &ya) in row.iter().enumerate() {
+                        let t = ya / d;
+                        yr[a] += t * r;
+                        for (acc, &yb) in yy[a * ng + a..(a + 1) * ng].iter_mut().zip(&row[a..]) {
+                            *acc += t * yb;
+                        }
+                    }
+                }
+                (yy, yr)
             })
             .collect();
-        let mut x0 = self.gt.clone();
-        chol.solve(&mut x0);
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-        let rows: Vec<(Vec<f64>, f64)> = (0..ng)
-            .into_par_iter()
-            .map(|a| {
-                let row = (0..ng).map(|b| dot(&columns[a], &z[b])).collect();
-                (row, dot(&columns[a], &x0))
-            })
-            .collect();
-        let mut schur = self.cc.clone();
-        let mut rhs = self.gg.clone();
-        for (a, (row, r)) in rows.iter().enumerate() {
-            for b in 0..ng {
-                schur[(a, b)] -= row[b];
+        let mut schur = self.cc;
+        let mut rhs = self.gg;
+        for (yy, yr) in &blocks {
+            for a in 0..ng {
+                for b in a..ng {
+                    schur[(a, b)] -= yy[a * ng + b];
+                }
+                rhs[a] -= yr[a];
             }
-            rhs[a] -= r;
+        }
+        for a in 0..ng {
+            for b in 0..a {
+                schur[(a, b)] = schur[(b, a)];
+            }
         }
         let dg = schur
             .clone()
@@ -995,9 +1131,13 @@ impl Normal {
             .map(|c| c.solve(&rhs))
             .or_else(|| schur.lu().solve(&rhs))
             .ok_or_else(|| Error::invalid("lsq: the take-wide parameters are not determined"))?;
-        let dtheta: Vec<f64> = (0..n)
-            .map(|r| x0[r] - (0..ng).map(|k| z[k][r] * dg[k]).sum::<f64>())
+        // dtheta = A^-1 (gt - B dg) = (L^T)^-1 D^-1 (y0 - Y dg).
+        let mut dtheta: Vec<f64> = y
+            .chunks_exact(ng)
+            .zip(&y0)
+            .map(|(row, r)| r - row.iter().zip(dg.iter()).map(|(a, b)| a * b).sum::<f64>())
             .collect();
+        chol.back(&mut dtheta);
         Ok((dtheta, dg))
     }
 }
@@ -1015,15 +1155,41 @@ struct FrameTerms {
 }
 
 impl FrameTerms {
+    /// Adds the frame's share but its band block: to its rows of the border (`NP` rows of the
+    /// `ng` globals) and of the gradient, and to the globals' products and gradient.
+    fn add_to(
+        &self,
+        border: &mut [f64],
+        gt: &mut [f64],
+        cc: &mut DMatrix<f64>,
+        gg: &mut DVector<f64>,
+    ) {
+        let ng = gg.len();
+        let na = self.act.len();
+        for a in 0..NP {
+            gt[a] += self.gt[a];
+        }
+        for (qa, &ka) in self.act.iter().enumerate() {
+            for a in 0..NP {
+                border[a * ng + ka] += self.border[qa][a];
+            }
+            for (qb, &kb) in self.act.iter().enumerate() {
+                cc[(ka, kb)] += self.cc[qa * na + qb];
+            }
+            gg[ka] += self.gg[qa];
+        }
+    }
+
     /// The products of a frame's residuals `r0` and Jacobians (`jt` in its arm, `jg` in the
     /// globals `act`).
     fn of(r0: &[f64], jt: &[[f64; NP]], jg: &[Vec<f64>], act: Vec<usize>) -> FrameTerms {
+        let na = act.len();
         let mut t = FrameTerms {
             ata: [[0.0; NP]; NP],
             gt: [0.0; NP],
-            border: vec![[0.0; NP]; act.len()],
-            cc: vec![0.0; act.len() * act.len()],
-            gg: vec![0.0; act.len()],
+            border: vec![[0.0; NP]; na],
+            cc: vec![0.0; na * na],
+            gg: vec![0.0; na],
             act,
         };
         for a in 0..NP {
@@ -1031,16 +1197,23 @@ impl FrameTerms {
                 t.ata[a][b] = jt.iter().map(|row| row[a] * row[b]).sum();
             }
             t.gt[a] = -jt.iter().zip(r0).map(|(row, r)| row[a] * r).sum::<f64>();
-            for q in 0..t.act.len() {
-                t.border[q][a] = jt.iter().zip(jg).map(|(ra, rb)| ra[a] * rb[q]).sum();
-            }
         }
-        let na = t.act.len();
-        for qa in 0..na {
-            for qb in 0..na {
-                t.cc[qa * na + qb] = jg.iter().map(|row| row[qa] * row[qb]).sum::<f64>();
+        // A row of `jg` is zero but in the globals that move it (the lengths, the shoulder's
+        // offset and its own marker's), so the products with the global parameters are summed
+        // over the non-zero entries only: a quarter of them or fewer.
+        let mut nz: Vec<usize> = Vec::with_capacity(na);
+        for ((rt, rg), r) in jt.iter().zip(jg).zip(r0) {
+            nz.clear();
+            nz.extend((0..na).filter(|&q| rg[q] != 0.0));
+            for &qa in &nz {
+                for a in 0..NP {
+                    t.border[qa][a] += rt[a] * rg[qa];
+                }
+                for &qb in &nz {
+                    t.cc[qa * na + qb] += rg[qa] * rg[qb];
+                }
+                t.gg[qa] -= rg[qa] * r;
             }
-            t.gg[qa] = -jg.iter().zip(r0).map(|(row, r)| row[qa] * r).sum::<f64>();
         }
         t
     }
