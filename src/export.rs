@@ -121,6 +121,12 @@ pub fn render(fit: &FitDir, format: Format, opts: &ClipOptions) -> Result<Vec<u8
     })
 }
 
+/// The fit's USDA (`render`'s `Format::Usda`) written to `w` as it is made, not held in memory.
+pub fn write_usda(fit: &FitDir, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+    let sk = skeleton::build(fit, skeleton::Axes::ZUp).map_err(std::io::Error::other)?;
+    usd::write_usda(w, fit, &sk).map_err(std::io::Error::other)
+}
+
 /// The fastest clip rate: above any camera's, so a bound on the keys a clip can have.
 const MAX_FPS: f64 = 100_000.0;
 

@@ -81,12 +81,14 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     }
     let inputs = fitted.inputs();
     out.also_reading(inputs.iter().map(|p| p.as_path()))?;
-    for (name, bytes) in fitted.fit_dir_files()? {
+    // Each file is written as it is rendered and its bytes handed over, not copied: a long take's
+    // files are hundreds of MB.
+    fitted.each_fit_dir_file(|name, bytes| {
         out.add(a.out.join(&name), |w| {
-            w.extend_from_slice(&bytes);
+            *w = bytes;
             Ok(())
-        })?;
-    }
+        })
+    })?;
     // wing.glb and wing.usda are made from the files just written, as `wingfit export` makes them.
     let staging = out
         .staging()
@@ -96,20 +98,19 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         .context("reading back the fit directory")?;
     fit_dir.path = a.out.clone();
     let glb = render(&fit_dir, Format::Glb, &Default::default()).context("exporting wing.glb")?;
-    let usda =
-        render(&fit_dir, Format::Usda, &Default::default()).context("exporting wing.usda")?;
     out.add(a.out.join("wing.glb"), |w| {
-        w.extend_from_slice(&glb);
+        *w = glb;
         Ok(())
     })?;
-    out.add(a.out.join("wing.usda"), |w| {
-        w.extend_from_slice(&usda);
-        Ok(())
-    })?;
+    // Written as it is made: a long take's USDA is the largest file of the run.
+    out.add_streamed(a.out.join("wing.usda"), |w| {
+        crate::export::write_usda(&fit_dir, w)
+    })
+    .context("exporting wing.usda")?;
     let html =
         crate::report::render_staged(fit_dir, &staging, &session).context("writing report.html")?;
     out.add(a.out.join("report.html"), |w| {
-        w.extend_from_slice(html.as_bytes());
+        *w = html.into_bytes();
         Ok(())
     })?;
     out.commit()?;

@@ -617,6 +617,20 @@ impl Run {
     /// reprojection error per frame, `fit_dir::write_series`) when the capture was
     /// reconstructed here from 2D tracks.
     pub fn fit_dir_files(&self) -> Result<Vec<(String, Vec<u8>)>> {
+        let mut files = Vec::new();
+        self.each_fit_dir_file(|name, bytes| {
+            files.push((name, bytes));
+            Ok::<(), Error>(())
+        })?;
+        Ok(files)
+    }
+
+    /// `fit_dir_files`, each file passed to `put` as soon as it is rendered, so that a caller
+    /// that writes them need not hold them all (a long take's are hundreds of MB together).
+    pub fn each_fit_dir_file<E: From<Error>>(
+        &self,
+        mut put: impl FnMut(String, Vec<u8>) -> std::result::Result<(), E>,
+    ) -> std::result::Result<(), E> {
         let fps = self.session.fps;
         let r = &self.result;
         let render = |f: &dyn Fn(&mut Vec<u8>) -> std::io::Result<()>| -> Result<Vec<u8>> {
@@ -624,44 +638,42 @@ impl Run {
             f(&mut b).map_err(|e| Error::invalid(format!("rendering the fit: {e}")))?;
             Ok(b)
         };
-        let mut files = vec![
-            (
-                "joints.csv".to_owned(),
-                render(&|w| fit_dir::write_joints(w, fps, &r.frames))?,
-            ),
-            (
-                "kinematics.csv".into(),
-                render(&|w| fit_dir::write_kinematics(w, fps, &r.angles))?,
-            ),
-            (
-                "feathers.csv".into(),
-                render(&|w| fit_dir::write_feathers(w, fps, &self.rig, &r.feathers))?,
-            ),
-            (
-                "markers.csv".into(),
-                render(&|w| fit_dir::write_markers(w, fps, &self.markers))?,
-            ),
-            (
-                "frozen.csv".into(),
-                render(&|w| fit_dir::write_frozen(w, fps, &self.markers, &r.body))?,
-            ),
-            (
-                "mesh.csv".into(),
-                render(&|w| fit_dir::write_mesh(w, fps, &r.mesh))?,
-            ),
-        ];
+        put(
+            "joints.csv".to_owned(),
+            render(&|w| fit_dir::write_joints(w, fps, &r.frames))?,
+        )?;
+        put(
+            "kinematics.csv".into(),
+            render(&|w| fit_dir::write_kinematics(w, fps, &r.angles))?,
+        )?;
+        put(
+            "feathers.csv".into(),
+            render(&|w| fit_dir::write_feathers(w, fps, &self.rig, &r.feathers))?,
+        )?;
+        put(
+            "markers.csv".into(),
+            render(&|w| fit_dir::write_markers(w, fps, &self.markers))?,
+        )?;
+        put(
+            "frozen.csv".into(),
+            render(&|w| fit_dir::write_frozen(w, fps, &self.markers, &r.body))?,
+        )?;
+        put(
+            "mesh.csv".into(),
+            render(&|w| fit_dir::write_mesh(w, fps, &r.mesh))?,
+        )?;
         if !self.cameras.is_empty() && self.camera_residuals.len() == self.cameras.len() {
             let names: Vec<String> = self
                 .cameras
                 .iter()
                 .map(|c| format!("{}_px", c.name))
                 .collect();
-            files.push((
+            put(
                 "residuals.csv".into(),
                 render(&|w| {
                     fit_dir::write_series(w, fps, r.frames.len(), &names, &self.camera_residuals)
                 })?,
-            ));
+            )?;
         }
         let judged: Vec<_> = r
             .marker_residuals
@@ -670,10 +682,10 @@ impl Run {
             .collect();
         let names: Vec<String> = judged.iter().map(|m| format!("{}_m", m.landmark)).collect();
         let series: Vec<&[Option<f64>]> = judged.iter().map(|m| m.series_m.as_slice()).collect();
-        files.push((
+        put(
             "marker_residuals.csv".into(),
             render(&|w| fit_dir::write_series(w, fps, r.frames.len(), &names, &series))?,
-        ));
+        )?;
         // The rig goes with the fit, so that the fit directory can be exported on its own.
         let read = |p: &Path| {
             std::fs::read(p).map_err(|error| Error::Io {
@@ -681,10 +693,10 @@ impl Run {
                 error,
             })
         };
-        files.push(("rig.toml".into(), read(&self.rig_path)?));
+        put("rig.toml".into(), read(&self.rig_path)?)?;
         let rig_dir = self.rig_path.parent().unwrap_or(Path::new("."));
         for f in self.rig.meshes.files() {
-            files.push((f.to_owned(), read(&rig_dir.join(f))?));
+            put(f.to_owned(), read(&rig_dir.join(f))?)?;
         }
         // The session's cameras, for the exporters' camera nodes and prims.
         if !self.session.cameras.is_empty() && !self.cameras.is_empty() {
@@ -695,13 +707,13 @@ impl Run {
             let mut text = serde_json::to_string_pretty(&reports)
                 .map_err(|e| Error::invalid(format!("cameras.json: {e}")))?;
             text.push('\n');
-            files.push(("cameras.json".into(), text.into_bytes()));
+            put("cameras.json".into(), text.into_bytes())?;
         }
         let mut json = serde_json::to_string_pretty(&self.report())
             .map_err(|e| Error::invalid(format!("report.json: {e}")))?;
         json.push('\n');
-        files.push(("report.json".into(), json.into_bytes()));
-        Ok(files)
+        put("report.json".into(), json.into_bytes())?;
+        Ok(())
     }
 
     /// Whether the session has `[[camera]]` tables that this run could not use (its capture is

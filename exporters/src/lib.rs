@@ -3,8 +3,8 @@
 //! BVH; it also draws the fit over a camera's footage. It depends on wingfit-core, never the reverse.
 //! Three module trees: `scene` (the animated wing), `interchange` (3D formats) and `raster` (2D
 //! drawing); interchange and raster each read the scene and never each other.
-//! Exports and drawings come back as bytes, text or pixels: the crate writes no file, the binary
-//! does.
+//! Exports and drawings come back as bytes, text or pixels, or (a long take's USDA) are written to
+//! a writer the binary gives: the crate opens no file, the binary does.
 
 #![warn(missing_docs)]
 

@@ -876,14 +876,19 @@ impl GaussNewton<'_> {
                 r.iter().map(|v| v * v).sum::<f64>()
             })
             .sum();
-        for i in 0..m {
-            if self.linked[i] {
-                c += self.ws2
-                    * second_difference(&arms[i - 1..=i + 1])
-                        .iter()
-                        .map(|d| d * d)
-                        .sum::<f64>();
-            }
+        // The smoothness terms in parallel, summed in frame order.
+        let smooth: Vec<f64> = (0..m)
+            .into_par_iter()
+            .filter(|&i| self.linked[i])
+            .map(|i| {
+                second_difference(&arms[i - 1..=i + 1])
+                    .iter()
+                    .map(|d| d * d)
+                    .sum::<f64>()
+            })
+            .collect();
+        for s in smooth {
+            c += self.ws2 * s;
         }
         c + g
             .iter()
@@ -905,6 +910,7 @@ impl GaussNewton<'_> {
             }
         };
         (0..arms.len())
+            .into_par_iter()
             .map(|i| {
                 let o = &self.obs[i];
                 let sc = self.problem.scaled(&arms[i], g, o, opts.feather_sd_m);
@@ -999,10 +1005,15 @@ impl GaussNewton<'_> {
     /// rotation step is +-1 to first order: the same band as for angles.
     fn add_smoothness(&self, arms: &[Arm], nq: &mut Normal) {
         let ws2 = self.ws2;
-        for i in (0..arms.len()).filter(|&i| self.linked[i]) {
+        // The second differences in parallel (each a few rotations), added in frame order.
+        let linked: Vec<(usize, [f64; NP])> = (0..arms.len())
+            .into_par_iter()
+            .filter(|&i| self.linked[i])
+            .map(|i| (i, second_difference(&arms[i - 1..=i + 1])))
+            .collect();
+        for (i, dd) in linked {
             let idx = [i - 1, i, i + 1];
             let coef = [1.0, -2.0, 1.0];
-            let dd = second_difference(&arms[i - 1..=i + 1]);
             for p in 0..NP {
                 let d = dd[p];
                 for a in 0..3 {
@@ -1032,6 +1043,7 @@ impl GaussNewton<'_> {
         let mut alpha = 1.0;
         for _ in 0..5 {
             let t2: Vec<Arm> = (0..m)
+                .into_par_iter()
                 .map(|i| {
                     let mut a = apply(&arms[i], &dtheta[i * NP..(i + 1) * NP], alpha);
                     self.limits.clamp(&mut a);

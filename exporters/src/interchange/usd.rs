@@ -7,10 +7,14 @@
 //! Pixar's library opens (openusd 0.6 writes unbracketed one-item lists and bad usdc); the suite
 //! opens every file with Pixar's usd-core to keep this honest.
 //!
-//! It owns the USDA text; the skeleton and meshes are the `scene`'s. It returns a `String` for the
-//! binary to write and imports nothing of `raster`.
+//! It owns the USDA text; the skeleton and meshes are the `scene`'s. It returns a `String`, or
+//! writes the text to a writer the binary gives as it is made (a long take's is hundreds of MB),
+//! and imports nothing of `raster`.
 
 use std::fmt::Write;
+use std::ops::Range;
+
+use rayon::prelude::*;
 
 use crate::scene::fitdir::FitDir;
 use crate::scene::rigid::RigidMesh;
@@ -113,24 +117,79 @@ fn tokens(v: &[String]) -> String {
 /// markers' points. Z up (the capture's axes; `sk` must be built with `Axes::ZUp`), metres, one
 /// time code per capture frame. Err when no frame was fitted.
 pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
+    let mut bytes = Vec::new();
+    write_usda(&mut bytes, fit, sk)?;
+    String::from_utf8(bytes).map_err(|_| Error::Invalid("USDA text is not UTF-8".into()))
+}
+
+/// `to_usda`'s text written to `out` as it is made, never held whole: the per-frame samples are
+/// formatted in parallel, a few blocks of frames at a time, and passed on in frame order.
+pub fn write_usda(out: &mut dyn std::io::Write, fit: &FitDir, sk: &Skeleton) -> Result<()> {
     let n = fit.joints.len();
     let fitted: Vec<usize> = (0..n).filter(|&f| sk.frames[f].is_some()).collect();
     let (start, end) = match (fitted.first(), fitted.last()) {
         (Some(a), Some(b)) => (*a, *b),
         _ => return Err(Error::Invalid("no frame was fitted".into())),
     };
-    let mut s = String::new();
-    let w = &mut s;
-    stage(w, fit, sk, (start, end))?;
-    skeleton(w, fit, sk, &fitted)?;
+    let mut u = Usda {
+        text: String::new(),
+        out,
+    };
+    stage(&mut u.text, fit, sk, (start, end))?;
+    skeleton(&mut u, fit, sk, &fitted)?;
     // Rods, bound rigidly: one joint per vertex with weight 1; the wing's surface (as the glTF and
     // the overlays have it), its vertices rigid on their joints.
-    bound_mesh(w, "Rods", &RigidMesh::rods(fit, sk, |_| true))?;
-    bound_mesh(w, "WingSurface", &RigidMesh::surface(fit, sk))?;
-    marker_mesh(w, fit)?;
-    cameras(w, fit)?;
-    markers(w, fit)?;
-    Ok(s)
+    bound_mesh(&mut u.text, "Rods", &RigidMesh::rods(fit, sk, |_| true))?;
+    bound_mesh(&mut u.text, "WingSurface", &RigidMesh::surface(fit, sk))?;
+    marker_mesh(&mut u, fit)?;
+    cameras(&mut u.text, fit)?;
+    markers(&mut u, fit)?;
+    u.flush()
+}
+
+/// The text being written: what is not yet passed to `out`.
+struct Usda<'a> {
+    text: String,
+    out: &'a mut dyn std::io::Write,
+}
+
+impl Usda<'_> {
+    /// Passes the text so far to the output.
+    fn flush(&mut self) -> Result<()> {
+        let r = self.out.write_all(self.text.as_bytes());
+        self.text.clear();
+        r.map_err(|e| Error::Invalid(format!("writing USDA: {e}")))
+    }
+
+    /// Writes the lines of items `0..n`, as `render` writes those of a range of them, in order:
+    /// ranges of `BLOCK` items are rendered in parallel, `AT_ONCE` of them at a time.
+    fn lines(
+        &mut self,
+        n: usize,
+        render: impl Fn(Range<usize>, &mut String) -> Result<()> + Sync,
+    ) -> Result<()> {
+        const BLOCK: usize = 256;
+        const AT_ONCE: usize = 64;
+        self.flush()?;
+        for group in (0..n).step_by(BLOCK * AT_ONCE) {
+            let starts: Vec<usize> = (group..n.min(group + BLOCK * AT_ONCE))
+                .step_by(BLOCK)
+                .collect();
+            let parts: Vec<Result<String>> = starts
+                .into_par_iter()
+                .map(|a| {
+                    let mut s = String::new();
+                    render(a..n.min(a + BLOCK), &mut s)?;
+                    Ok(s)
+                })
+                .collect();
+            for part in parts {
+                self.text = part?;
+                self.flush()?;
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The stage's metadata (the fitted frames span `start..=end`) and the opening of the SkelRoot,
@@ -171,7 +230,8 @@ fn stage(w: &mut String, fit: &FitDir, sk: &Skeleton, (start, end): (usize, usiz
 }
 
 /// The Skeleton prim and, inside it, its SkelAnimation.
-fn skeleton(w: &mut String, fit: &FitDir, sk: &Skeleton, fitted: &[usize]) -> Result<()> {
+fn skeleton(u: &mut Usda, fit: &FitDir, sk: &Skeleton, fitted: &[usize]) -> Result<()> {
+    let w = &mut u.text;
     let paths = joint_paths(sk);
     // Skeleton: bind transforms in skeleton space (the Wing prim has no transform), rest
     // transforms local to the parent.
@@ -202,37 +262,44 @@ fn skeleton(w: &mut String, fit: &FitDir, sk: &Skeleton, fitted: &[usize]) -> Re
         w,
         "        rel skel:animationSource = </Wing/Skeleton/Motion>\n"
     ))?;
-    animation(w, fit, sk, &paths, fitted)?;
-    written(writeln!(w, "    }}\n"))
+    animation(u, fit, sk, &paths, fitted)?;
+    written(writeln!(u.text, "    }}\n"))
 }
 
 /// The SkelAnimation `Motion`: the joints' status as customData, and each joint's local
 /// translation and rotation sampled on the fitted frames.
 fn animation(
-    w: &mut String,
+    u: &mut Usda,
     fit: &FitDir,
     sk: &Skeleton,
     paths: &[String],
     fitted: &[usize],
 ) -> Result<()> {
     written(writeln!(
-        w,
+        u.text,
         "        def SkelAnimation \"Motion\" (\n            customData = {{\n                dictionary joint_status = {{\n{}                }}\n            }}\n        )\n        {{\n            uniform token[] joints = {}",
         joint_status(fit)?,
         tokens(paths)
     ))?;
-    let (tr, ro) = local_samples(sk, fitted)?;
     written(writeln!(
-        w,
-        "            float3[] translations.timeSamples = {{\n{tr}            }}"
+        u.text,
+        "            float3[] translations.timeSamples = {{"
     ))?;
+    u.lines(fitted.len(), |r, s| translation_samples(s, sk, &fitted[r]))?;
+    written(writeln!(u.text, "            }}"))?;
+    let flips = hemisphere_flips(sk, fitted);
     written(writeln!(
-        w,
-        "            quatf[] rotations.timeSamples = {{\n{ro}            }}"
+        u.text,
+        "            quatf[] rotations.timeSamples = {{"
     ))?;
+    u.lines(fitted.len(), |r, s| {
+        let flips = &flips[r.start * sk.joints.len()..r.end * sk.joints.len()];
+        rotation_samples(s, sk, &fitted[r], flips)
+    })?;
+    written(writeln!(u.text, "            }}"))?;
     let ones: Vec<&str> = vec!["(1, 1, 1)"; sk.joints.len()];
     written(writeln!(
-        w,
+        u.text,
         "            half3[] scales = [{}]\n        }}",
         ones.join(", ")
     ))
@@ -258,55 +325,91 @@ fn joint_status(fit: &FitDir) -> Result<String> {
     Ok(status)
 }
 
-/// The time samples of the joints' local translations and rotations on the fitted frames.
-fn local_samples(sk: &Skeleton, fitted: &[usize]) -> Result<(String, String)> {
-    let mut tr = String::new();
-    let mut ro = String::new();
-    // Each joint's quaternion in the hemisphere of its previous sample: one rotation either
-    // sign, but an interpolation of the components between opposite signs swings around.
-    let mut prev: Vec<Option<nalgebra::Vector4<f64>>> = vec![None; sk.joints.len()];
+/// The time samples of the joints' local translations on the fitted frames `fitted`.
+fn translation_samples(w: &mut String, sk: &Skeleton, fitted: &[usize]) -> Result<()> {
     for &f in fitted {
         let Some(g) = &sk.frames[f] else { continue };
-        let locals: Vec<Iso> = (0..sk.joints.len()).map(|j| sk.local(g, j)).collect();
-        let t: Vec<String> = locals.iter().map(|l| v3(l.translation.vector)).collect();
-        // USD writes quaternions real part first.
-        let q: Vec<String> = locals
-            .iter()
-            .enumerate()
-            .map(|(j, l)| {
-                let mut q = l.rotation.coords;
-                if prev[j].is_some_and(|p| p.dot(&q) < 0.0) {
-                    q = -q;
-                }
-                prev[j] = Some(q);
-                format!(
-                    "({}, {}, {}, {})",
-                    q.w as f32, q.x as f32, q.y as f32, q.z as f32
-                )
-            })
-            .collect();
-        written(writeln!(tr, "                {f}: [{}],", t.join(", ")))?;
-        written(writeln!(ro, "                {f}: [{}],", q.join(", ")))?;
+        written(write!(w, "                {f}: ["))?;
+        for j in 0..sk.joints.len() {
+            let t = sk.local(g, j).translation.vector;
+            let sep = if j == 0 { "" } else { ", " };
+            written(write!(
+                w,
+                "{sep}({}, {}, {})",
+                t.x as f32, t.y as f32, t.z as f32
+            ))?;
+        }
+        written(writeln!(w, "],"))?;
     }
-    Ok((tr, ro))
+    Ok(())
+}
+
+/// Per fitted frame and joint (frame-major), whether the joint's quaternion is written negated:
+/// each in the hemisphere of its previous sample, one rotation either sign, but an interpolation
+/// of the components between opposite signs swings around. A chain through the frames, so made
+/// in one pass before the samples are written in parallel.
+fn hemisphere_flips(sk: &Skeleton, fitted: &[usize]) -> Vec<bool> {
+    let nj = sk.joints.len();
+    let mut flips = vec![false; fitted.len() * nj];
+    let mut prev: Vec<Option<nalgebra::Vector4<f64>>> = vec![None; nj];
+    for (i, &f) in fitted.iter().enumerate() {
+        let Some(g) = &sk.frames[f] else { continue };
+        for (j, p) in prev.iter_mut().enumerate() {
+            let mut q = sk.local(g, j).rotation.coords;
+            if p.is_some_and(|p| p.dot(&q) < 0.0) {
+                q = -q;
+                flips[i * nj + j] = true;
+            }
+            *p = Some(q);
+        }
+    }
+    flips
+}
+
+/// The time samples of the joints' local rotations on the fitted frames `fitted`, negated where
+/// `flips` says (`hemisphere_flips` of these frames).
+fn rotation_samples(w: &mut String, sk: &Skeleton, fitted: &[usize], flips: &[bool]) -> Result<()> {
+    let nj = sk.joints.len();
+    for (i, &f) in fitted.iter().enumerate() {
+        let Some(g) = &sk.frames[f] else { continue };
+        written(write!(w, "                {f}: ["))?;
+        for j in 0..nj {
+            let mut q = sk.local(g, j).rotation.coords;
+            if flips[i * nj + j] {
+                q = -q;
+            }
+            let sep = if j == 0 { "" } else { ", " };
+            // USD writes quaternions real part first.
+            written(write!(
+                w,
+                "{sep}({}, {}, {}, {})",
+                q.w as f32, q.x as f32, q.y as f32, q.z as f32
+            ))?;
+        }
+        written(writeln!(w, "],"))?;
+    }
+    Ok(())
+}
+
+/// `v` as USDA's f32 triple, written onto `w` after `sep`.
+fn push_v3(w: &mut String, sep: &str, v: V3) -> Result<()> {
+    written(write!(
+        w,
+        "{sep}({}, {}, {})",
+        v.x as f32, v.y as f32, v.z as f32
+    ))
 }
 
 /// The study's marker mesh, glued to its eight markers, in the frames where all eight exist; none
 /// when no frame has all eight.
-fn marker_mesh(w: &mut String, fit: &FitDir) -> Result<()> {
+fn marker_mesh(u: &mut Usda, fit: &FitDir) -> Result<()> {
     let verts = wingfit_core::wing::marker_mesh::VERTICES;
-    let mut mesh_ts = String::new();
-    for f in 0..fit.markers.n_frames {
-        let p: Option<Vec<V3>> = verts.iter().map(|l| fit.markers.get(l, f)).collect();
-        if let Some(p) = p {
-            let p: Vec<String> = p.into_iter().map(v3).collect();
-            written(writeln!(mesh_ts, "            {f}: [{}],", p.join(", ")))?;
-        }
-    }
-    if mesh_ts.is_empty() {
+    let complete = |f: usize| verts.iter().all(|l| fit.markers.get(l, f).is_some());
+    if !(0..fit.markers.n_frames).any(complete) {
         return Ok(());
     }
     let names: Vec<String> = verts.iter().map(|v| v.to_string()).collect();
+    let w = &mut u.text;
     written(writeln!(
         w,
         "    def Mesh \"MarkerMesh\"\n    {{\n        custom token[] wingfit:vertices = {}",
@@ -321,10 +424,20 @@ fn marker_mesh(w: &mut String, fit: &FitDir) -> Result<()> {
         w,
         "        uniform token subdivisionScheme = \"none\"\n        uniform bool doubleSided = 1"
     ))?;
-    written(writeln!(
-        w,
-        "        point3f[] points.timeSamples = {{\n{mesh_ts}        }}\n    }}\n"
-    ))
+    written(writeln!(w, "        point3f[] points.timeSamples = {{"))?;
+    u.lines(fit.markers.n_frames, |r, w| {
+        for f in r.filter(|&f| complete(f)) {
+            written(write!(w, "            {f}: ["))?;
+            for (k, l) in verts.iter().enumerate() {
+                if let Some(p) = fit.markers.get(l, f) {
+                    push_v3(w, if k == 0 { "" } else { ", " }, p)?;
+                }
+            }
+            written(writeln!(w, "],"))?;
+        }
+        Ok(())
+    })?;
+    written(writeln!(u.text, "        }}\n    }}\n"))
 }
 
 /// A camera's name as a USD prim name: letters, digits and underscores, not starting with a digit.
@@ -403,44 +516,64 @@ fn cameras(w: &mut String, fit: &FitDir) -> Result<()> {
 
 /// The markers as UsdGeomPoints: the points present in each frame, with stable ids and their
 /// provenance; then the SkelRoot's closing brace.
-fn markers(w: &mut String, fit: &FitDir) -> Result<()> {
+fn markers(u: &mut Usda, fit: &FitDir) -> Result<()> {
     let names: Vec<&str> = fit.markers.landmarks().collect();
-    let (mut p_ts, mut id_ts, mut pv_ts) = (String::new(), String::new(), String::new());
-    for f in 0..fit.markers.n_frames {
-        let present: Vec<usize> = (0..names.len())
-            .filter(|&k| fit.markers.get(names[k], f).is_some())
-            .collect();
-        let p: Vec<String> = present
-            .iter()
-            .filter_map(|&k| fit.markers.get(names[k], f))
-            .map(v3)
-            .collect();
-        let ids: Vec<String> = present.iter().map(|k| k.to_string()).collect();
-        let pv: Vec<String> = present
-            .iter()
-            .map(|&k| format!("\"{}\"", fit.markers.provenance(names[k], f).as_str()))
-            .collect();
-        written(writeln!(p_ts, "            {f}: [{}],", p.join(", ")))?;
-        written(writeln!(id_ts, "            {f}: [{}],", ids.join(", ")))?;
-        written(writeln!(pv_ts, "            {f}: [{}],", pv.join(", ")))?;
-    }
     let landmark_tokens: Vec<String> = names.iter().map(|s| s.to_string()).collect();
     written(writeln!(
-        w,
+        u.text,
         "    def Points \"Markers\"\n    {{\n        custom token[] wingfit:landmarks = {}",
         tokens(&landmark_tokens)
     ))?;
+    let n = fit.markers.n_frames;
+    // Each frame's points, their ids and their provenance: the markers present in it.
+    let names = &names[..];
+    let present =
+        move |f: usize| (0..names.len()).filter(move |&k| fit.markers.get(names[k], f).is_some());
     written(writeln!(
-        w,
-        "        point3f[] points.timeSamples = {{\n{p_ts}        }}"
+        u.text,
+        "        point3f[] points.timeSamples = {{"
     ))?;
+    u.lines(n, |r, w| {
+        for f in r {
+            written(write!(w, "            {f}: ["))?;
+            for (i, k) in present(f).enumerate() {
+                if let Some(p) = fit.markers.get(names[k], f) {
+                    push_v3(w, if i == 0 { "" } else { ", " }, p)?;
+                }
+            }
+            written(writeln!(w, "],"))?;
+        }
+        Ok(())
+    })?;
+    written(writeln!(u.text, "        }}"))?;
+    written(writeln!(u.text, "        int64[] ids.timeSamples = {{"))?;
+    u.lines(n, |r, w| {
+        for f in r {
+            written(write!(w, "            {f}: ["))?;
+            for (i, k) in present(f).enumerate() {
+                written(write!(w, "{}{k}", if i == 0 { "" } else { ", " }))?;
+            }
+            written(writeln!(w, "],"))?;
+        }
+        Ok(())
+    })?;
+    written(writeln!(u.text, "        }}"))?;
+    written(writeln!(u.text, "        float[] widths = [0.002]"))?;
     written(writeln!(
-        w,
-        "        int64[] ids.timeSamples = {{\n{id_ts}        }}"
+        u.text,
+        "        token[] primvars:provenance (\n            interpolation = \"vertex\"\n        )\n        token[] primvars:provenance.timeSamples = {{"
     ))?;
-    written(writeln!(w, "        float[] widths = [0.002]"))?;
-    written(writeln!(
-        w,
-        "        token[] primvars:provenance (\n            interpolation = \"vertex\"\n        )\n        token[] primvars:provenance.timeSamples = {{\n{pv_ts}        }}\n    }}\n}}"
-    ))
+    u.lines(n, |r, w| {
+        for f in r {
+            written(write!(w, "            {f}: ["))?;
+            for (i, k) in present(f).enumerate() {
+                let sep = if i == 0 { "" } else { ", " };
+                let pv = fit.markers.provenance(names[k], f).as_str();
+                written(write!(w, "{sep}\"{pv}\""))?;
+            }
+            written(writeln!(w, "],"))?;
+        }
+        Ok(())
+    })?;
+    written(writeln!(u.text, "        }}\n    }}\n}}"))
 }
