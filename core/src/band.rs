@@ -37,6 +37,18 @@ impl Band {
     /// Factors the matrix in place as L D L^T, for `solve`. Err when a pivot is not positive and
     /// finite: the matrix is singular or not positive definite.
     pub fn factor(mut self) -> Result<Self> {
+        self.factor_in_place()?;
+        Ok(self)
+    }
+
+    /// Sets every element to zero, keeping the storage (a solver that assembles one matrix of
+    /// the same shape per step touches no new memory).
+    pub fn clear(&mut self) {
+        self.a.fill(0.0);
+    }
+
+    /// `factor` without giving the matrix up. After an Err the matrix is neither A nor its factor.
+    pub fn factor_in_place(&mut self) -> Result<()> {
         let (n, bw) = (self.n, self.bw);
         let s = bw + 1;
         for i in 0..n {
@@ -62,7 +74,7 @@ impl Band {
                 self.a[i * s + d2] /= d;
             }
         }
-        Ok(self)
+        Ok(())
     }
 
     /// Solves A x = b in place, overwriting b (length n) with x. Only valid after `factor`.

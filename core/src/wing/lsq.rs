@@ -838,10 +838,11 @@ impl GaussNewton<'_> {
     fn run(&self, mut arms: Vec<Arm>) -> Result<(Vec<Arm>, Vec<f64>, usize)> {
         let mut g = self.g0.to_vec();
         let mut iterations = 0;
+        let mut normal = Normal::new(arms.len(), self.problem.ng);
         for _ in 0..self.opts.iterations {
             iterations += 1;
             let robust = self.robust_weights(&arms, &g);
-            let normal = self.normal_equations(&arms, &g, &robust);
+            self.normal_equations(&arms, &g, &robust, &mut normal);
             let (dtheta, dg) = normal.solve()?;
             let (accepted, alpha) = self.line_search(&mut arms, &mut g, &robust, &dtheta, &dg);
             let step = dtheta
@@ -930,19 +931,14 @@ impl GaussNewton<'_> {
     }
 
     /// The damped normal equations of one step at `arms` and `g`.
-    fn normal_equations(&self, arms: &[Arm], g: &[f64], robust: &[Vec<f64>]) -> Normal {
+    ///
+    /// Assembles them in `nq` (`Normal::new` of the frames and globals), overwriting the last
+    /// step's: the same storage every step, so that a long take's system is not allocated and
+    /// faulted in again each time.
+    fn normal_equations(&self, arms: &[Arm], g: &[f64], robust: &[Vec<f64>], nq: &mut Normal) {
         let m = arms.len();
         let ng = self.problem.ng;
-        let mut nq = Normal {
-            // A frame's block couples with the same unknown two frames on (the second
-            // differences) and no further, so the band is two frames wide.
-            band: Band::new(m * NP, 2 * NP),
-            border: vec![0.0; m * NP * ng],
-            cc: DMatrix::<f64>::zeros(ng, ng),
-            gt: vec![0.0; m * NP],
-            gg: DVector::<f64>::zeros(ng),
-            ng,
-        };
+        nq.clear();
         // Each frame's normal-equation terms, in parallel: the frames' Jacobians are independent.
         // Fixed blocks of frames write their rows of the border and the gradient in place and
         // sum their products with the globals, which are added in block order after, so that
@@ -987,7 +983,7 @@ impl GaussNewton<'_> {
             nq.cc += cc;
             nq.gg += gg;
         }
-        self.add_smoothness(arms, &mut nq);
+        self.add_smoothness(arms, nq);
         for k in 0..ng {
             let w = self.prior_sd[k].powi(-2);
             nq.cc[(k, k)] += w;
@@ -997,7 +993,6 @@ impl GaussNewton<'_> {
         for j in 0..m * NP {
             nq.band.add(j, j, 1e-6);
         }
-        nq
     }
 
     /// The second differences' terms. The second difference is linear in the angles; for the
@@ -1087,18 +1082,43 @@ struct Normal {
 }
 
 impl Normal {
+    /// Zero equations for `m` frames and `ng` globals.
+    fn new(m: usize, ng: usize) -> Normal {
+        Normal {
+            // A frame's block couples with the same unknown two frames on (the second
+            // differences) and no further, so the band is two frames wide.
+            band: Band::new(m * NP, 2 * NP),
+            border: vec![0.0; m * NP * ng],
+            cc: DMatrix::<f64>::zeros(ng, ng),
+            gt: vec![0.0; m * NP],
+            gg: DVector::<f64>::zeros(ng),
+            ng,
+        }
+    }
+
+    /// Back to zero equations, keeping the storage.
+    fn clear(&mut self) {
+        self.band.clear();
+        self.border.fill(0.0);
+        self.cc.fill(0.0);
+        self.gt.fill(0.0);
+        self.gg.fill(0.0);
+    }
+
     /// The step: the per-frame unknowns' (frame-major) and the take-wide ones'.
-    fn solve(self) -> Result<(Vec<f64>, DVector<f64>)> {
+    fn solve(&mut self) -> Result<(Vec<f64>, DVector<f64>)> {
         let ng = self.ng;
-        let chol = self.band.factor()?;
+        self.band.factor_in_place()?;
+        let chol = &self.band;
         // Schur complement of the band: (C - B^T A^-1 B) dg = gg - B^T A^-1 gt. With
         // A = L D L^T and Y = L^-1 B, B^T A^-1 B = Y^T D^-1 Y: one forward pass over the border,
         // in place, where solving A against each of its columns took a forward and a backward
         // pass per column and two more copies of the border.
-        let mut y = self.border;
-        chol.forward(&mut y, ng);
-        let mut y0 = self.gt;
-        chol.forward(&mut y0, 1);
+        let y = &mut self.border;
+        chol.forward(y, ng);
+        let y0 = &mut self.gt;
+        chol.forward(y0, 1);
+        let (y, y0) = (&*y, &*y0);
         // Y^T D^-1 [Y y0], summed over fixed blocks of rows in parallel and the blocks' sums
         // added in order, so that the step is the same on any number of threads.
         const ROWS: usize = 4096;
@@ -1122,8 +1142,8 @@ impl Normal {
                 (yy, yr)
             })
             .collect();
-        let mut schur = self.cc;
-        let mut rhs = self.gg;
+        let mut schur = self.cc.clone();
+        let mut rhs = self.gg.clone();
         for (yy, yr) in &blocks {
             for a in 0..ng {
                 for b in a..ng {
@@ -1146,7 +1166,7 @@ impl Normal {
         // dtheta = A^-1 (gt - B dg) = (L^T)^-1 D^-1 (y0 - Y dg).
         let mut dtheta: Vec<f64> = y
             .chunks_exact(ng)
-            .zip(&y0)
+            .zip(y0)
             .map(|(row, r)| r - row.iter().zip(dg.iter()).map(|(a, b)| a * b).sum::<f64>())
             .collect();
         chol.back(&mut dtheta);
