@@ -89,6 +89,19 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             Ok(())
         })
     })?;
+    // What is printed at the end is made now, so that the fit can be let go of while the
+    // exports run: a long take's is hundreds of MB, and the exports read the files back.
+    let summary = {
+        let report = fitted.report();
+        if a.json {
+            serde_json::to_string_pretty(&report)? + "\n"
+        } else {
+            let mut s = String::new();
+            print_summary(report.fit, &mut s);
+            s
+        }
+    };
+    drop(fitted);
     // wing.glb and wing.usda are made from the files just written, as `wingfit export` makes them.
     let staging = out
         .staging()
@@ -114,20 +127,30 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         Ok(())
     })?;
     out.commit()?;
-    let report = fitted.report();
-    if a.json {
-        outln!("{}", serde_json::to_string_pretty(&report)?);
-        return Ok(());
+    {
+        use std::io::Write as _;
+        let _ = std::io::stdout().write_all(summary.as_bytes());
     }
-    print_summary(report.fit);
-    outln!("wrote {}", a.out.display());
+    if !a.json {
+        outln!("wrote {}", a.out.display());
+    }
     Ok(())
 }
 
-/// What a user reads after a run: frames fitted, warnings, bones, body, markers and wingbeats.
-fn print_summary(report: wingfit_core::wing::Report<'_>) {
+/// A line of the summary, onto a String.
+macro_rules! summary_line {
+    ($s:expr, $($arg:tt)*) => {{
+        use std::fmt::Write as _;
+        let _ = writeln!($s, $($arg)*);
+    }};
+}
+
+/// What a user reads after a run, onto `s`: frames fitted, warnings, bones, body, markers and
+/// wingbeats.
+fn print_summary(report: wingfit_core::wing::Report<'_>, s: &mut String) {
     let solver = report.solver;
-    outln!(
+    summary_line!(
+        s,
         "{} frames, {} with markers, {} fitted with the {:?} solver",
         report.frames,
         report.marked_frames,
@@ -135,13 +158,14 @@ fn print_summary(report: wingfit_core::wing::Report<'_>) {
         solver
     );
     for w in report.warnings {
-        outln!("  warning: {w}");
+        summary_line!(s, "  warning: {w}");
     }
     for u in &report.unfitted {
-        outln!("  {} frames {}", u.frames.len(), u.reason);
+        summary_line!(s, "  {} frames {}", u.frames.len(), u.reason);
     }
     for b in &report.bones.bones {
-        outln!(
+        summary_line!(
+            s,
             "  {:<8} {:.2} mm (median {:.2}, SD {:.2}, robust SD {:.2} over {} frames){}",
             b.bone.as_str(),
             b.length_m * 1e3,
@@ -153,20 +177,22 @@ fn print_summary(report: wingfit_core::wing::Report<'_>) {
         );
     }
     for m in report.bones.markers.iter().filter(|m| !m.reliable) {
-        outln!("  marker {} looks unreliable: {}", m.landmark, m.reason);
+        summary_line!(s, "  marker {} looks unreliable: {}", m.landmark, m.reason);
     }
     match (report.body.speed_m_s, report.body.descent_deg) {
-        (Some(v), Some(d)) => outln!("  flight {v:.2} m/s, descending {d:.1} deg"),
-        _ => outln!(
+        (Some(v), Some(d)) => summary_line!(s, "  flight {v:.2} m/s, descending {d:.1} deg"),
+        _ => summary_line!(
+            s,
             "  the bird does not travel (forward from {})",
             report.body.forward_source
         ),
     }
     for r in report.marker_residuals {
-        print_residual(r);
+        print_residual(r, s);
     }
     match report.wingbeats.frequency_hz {
-        Some(f) => outln!(
+        Some(f) => summary_line!(
+            s,
             "  wingbeat {:.2} Hz over {} full cycle{}, downstroke {}",
             f,
             report.wingbeats.cycles.len(),
@@ -180,12 +206,12 @@ fn print_summary(report: wingfit_core::wing::Report<'_>) {
                 .downstroke_fraction
                 .map_or("-".to_owned(), |d| format!("{:.0}%", d * 100.0))
         ),
-        None => outln!("  no wingbeat found"),
+        None => summary_line!(s, "  no wingbeat found"),
     }
 }
 
 /// One marker's fitted-to-measured distances, measured, smoothed and filled samples apart.
-fn print_residual(r: &wingfit_core::wing::MarkerResidual) {
+fn print_residual(r: &wingfit_core::wing::MarkerResidual, s: &mut String) {
     let which = |d: Option<wingfit_core::wing::Distances>, what: &str| {
         d.map(|d| {
             format!(
@@ -214,7 +240,8 @@ fn print_residual(r: &wingfit_core::wing::MarkerResidual) {
         format!("; {point} {:.2} mm RMS from it", d.rms_m * 1e3)
     });
     if !parts.is_empty() {
-        outln!(
+        summary_line!(
+            s,
             "  {:<11} fitted {} to marker: {}{joint}",
             r.landmark,
             if r.kind == "joint" {
