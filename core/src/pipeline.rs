@@ -415,6 +415,9 @@ impl Session {
             noise_m: self.noise_m(&recon, &cameras),
             ..FitOptions::new(opts.solver.unwrap_or(self.solver), side)
         };
+        // The markers are the reconstruction's points by landmark: the points themselves are
+        // not needed again, and a long take's are tens of MB the fit can use.
+        drop(recon);
         let result = fit(&rig, &markers, V3::from(self.up), self.fps, &fit_opts)
             .map_err(|e| context(e, format!("fitting {}", self.path.display())))?;
         Ok(Run {

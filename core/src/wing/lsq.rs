@@ -943,45 +943,53 @@ impl GaussNewton<'_> {
         // Fixed blocks of frames write their rows of the border and the gradient in place and
         // sum their products with the globals, which are added in block order after, so that
         // the sums are the same on any number of threads; the frames' band blocks are added
-        // after too (the band's rows are its own).
+        // after too (the band's rows are its own). A wave of blocks at a time, so that the band
+        // blocks waiting to be added are a bounded part of a long take's.
         const FRAMES: usize = 256;
-        let blocks: Vec<FrameBlock> = nq
+        const WAVE: usize = 64;
+        let waves = nq
             .border
-            .par_chunks_mut(FRAMES * NP * ng)
-            .zip(nq.gt.par_chunks_mut(FRAMES * NP))
-            .enumerate()
-            .map(|(c, (border, gt))| {
-                let mut ata = Vec::with_capacity(FRAMES);
-                let mut cc = DMatrix::<f64>::zeros(ng, ng);
-                let mut gg = DVector::<f64>::zeros(ng);
-                for (j, (border, gt)) in border
-                    .chunks_exact_mut(NP * ng)
-                    .zip(gt.chunks_exact_mut(NP))
-                    .enumerate()
-                {
-                    let i = c * FRAMES + j;
-                    let Some(t) = self
-                        .problem
-                        .frame_terms(&arms[i], g, &self.obs[i], &robust[i])
-                    else {
-                        continue;
-                    };
-                    t.add_to(border, gt, &mut cc, &mut gg);
-                    ata.push((i, t.ata));
-                }
-                FrameBlock { ata, cc, gg }
-            })
-            .collect();
-        for FrameBlock { ata, cc, gg } in blocks {
-            for (i, ata) in ata {
-                for a in 0..NP {
-                    for b in a..NP {
-                        nq.band.add(i * NP + a, i * NP + b, ata[a][b]);
+            .chunks_mut(WAVE * FRAMES * NP * ng)
+            .zip(nq.gt.chunks_mut(WAVE * FRAMES * NP));
+        for (w, (border, gt)) in waves.enumerate() {
+            let blocks: Vec<FrameBlock> = border
+                .par_chunks_mut(FRAMES * NP * ng)
+                .zip(gt.par_chunks_mut(FRAMES * NP))
+                .enumerate()
+                .map(|(c, (border, gt))| {
+                    let first = (w * WAVE + c) * FRAMES;
+                    let mut ata = Vec::with_capacity(FRAMES);
+                    let mut cc = DMatrix::<f64>::zeros(ng, ng);
+                    let mut gg = DVector::<f64>::zeros(ng);
+                    for (j, (border, gt)) in border
+                        .chunks_exact_mut(NP * ng)
+                        .zip(gt.chunks_exact_mut(NP))
+                        .enumerate()
+                    {
+                        let i = first + j;
+                        let Some(t) =
+                            self.problem
+                                .frame_terms(&arms[i], g, &self.obs[i], &robust[i])
+                        else {
+                            continue;
+                        };
+                        t.add_to(border, gt, &mut cc, &mut gg);
+                        ata.push((i, t.ata));
+                    }
+                    FrameBlock { ata, cc, gg }
+                })
+                .collect();
+            for FrameBlock { ata, cc, gg } in blocks {
+                for (i, ata) in ata {
+                    for a in 0..NP {
+                        for b in a..NP {
+                            nq.band.add(i * NP + a, i * NP + b, ata[a][b]);
+                        }
                     }
                 }
+                nq.cc += cc;
+                nq.gg += gg;
             }
-            nq.cc += cc;
-            nq.gg += gg;
         }
         self.add_smoothness(arms, nq);
         for k in 0..ng {
