@@ -17,7 +17,7 @@ use wingfit_core::V3;
 use wingfit_core::wing::Side;
 
 use crate::scene::fitdir::FitDir;
-use crate::scene::skeleton::{FullBird, Iso, Joint, ROOT, Skeleton, side_suffix};
+use crate::scene::skeleton::{FullBird, HUMERUS, Iso, Joint, MANUS, ROOT, Skeleton, side_suffix};
 
 /// The tail's length over the arm's (humerus, forearm and manus). A passerine's tail is about as
 /// long as its arm bones (red-winged blackbird: tail about 90 mm, arm 80 mm); nothing measures
@@ -38,30 +38,21 @@ fn reflect(g: &Iso, o: V3, n: V3) -> Iso {
     )
 }
 
-/// The midline's place on the body's left axis relative to the body reference, and its source.
-fn midline(fit: &FitDir, sk: &Skeleton) -> (f64, &'static str) {
-    let on_body = |name: &str| {
-        let (pos, _) = fit.markers.series(name);
-        let (mut sum, mut n) = (0.0, 0usize);
-        for (k, p) in pos.iter().enumerate() {
-            if let (Some(p), Some(_)) = (p, sk.frames.get(k).and_then(Option::as_ref)) {
-                sum += fit.body[k].to_body(p).y;
-                n += 1;
-            }
-        }
-        (n > 0).then(|| sum / n as f64)
-    };
-    if let Some(left) = on_body("hip") {
-        return (left, "hip marker");
-    }
-    let mut shoulder = (0.0, 0usize);
-    for (k, p) in fit.joints.iter().enumerate() {
-        if let Some(p) = p {
-            shoulder.0 += fit.body[k].to_body(&p.shoulder).y;
-            shoulder.1 += 1;
+/// The midline's place on the body's left axis relative to the body reference, and its source:
+/// the hip marker's mean place on the body, else the fitted shoulder's (`shoulder_left`, from the
+/// rest pose) moved towards the body by the rig's shoulder-from-hip offset.
+fn midline(fit: &FitDir, sk: &Skeleton, shoulder_left: f64) -> (f64, &'static str) {
+    let (pos, _) = fit.markers.series("hip");
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (k, p) in pos.iter().enumerate() {
+        if let (Some(p), Some(_)) = (p, sk.frames.get(k).and_then(Option::as_ref)) {
+            sum += fit.body[k].to_body(p).y;
+            n += 1;
         }
     }
-    let shoulder_left = shoulder.0 / shoulder.1.max(1) as f64;
+    if n > 0 {
+        return (sum / n as f64, "hip marker");
+    }
     // The wing's shoulder sits off the midline towards its side by the rig's offset.
     let off = fit.rig.shoulder_from_hip[1].abs();
     (
@@ -80,33 +71,12 @@ fn plane(body: &Iso, midline_left: f64) -> (V3, V3) {
 /// The skeleton with the other wing, mirrored, and a tail: the full bird (`Skeleton::bird` says
 /// what was added).
 pub fn full_bird(fit: &FitDir, mut sk: Skeleton) -> Skeleton {
-    let (midline_left, midline_from) = midline(fit, &sk);
-    let n_wing = sk.joints.len();
-    let first_mirrored = n_wing;
-    let other = match fit.side {
-        Side::Right => Side::Left,
-        Side::Left => Side::Right,
-    };
-    let mirror_of = |j: usize| {
-        if j == ROOT {
-            ROOT
-        } else {
-            first_mirrored + j - 1
-        }
-    };
-    for j in 1..n_wing {
-        let own = sk.joints[j].clone();
-        sk.joints.push(Joint {
-            name: format!("{}{}", own.bone, side_suffix(other)),
-            parent: own.parent.map(mirror_of),
-            estimated: Some("mirrored"),
-            ..own
-        });
-    }
+    // The shoulder at rest in the body bone's frame (+X right, +Y forward, +Z up).
+    let shoulder =
+        sk.bind[ROOT].inverse_transform_point(&sk.bind[HUMERUS].translation.vector.into());
+    let (midline_left, midline_from) = midline(fit, &sk, -shoulder.x);
     // The body and tail, drawn from the arm's length: the shoulder at the front of the body.
-    let arm: f64 = sk.joints[1..4].iter().map(|j| j.length).sum();
-    let bind_body = sk.bind[ROOT];
-    let shoulder = bind_body.inverse_transform_point(&sk.bind[1].translation.vector.into());
+    let arm: f64 = sk.joints[HUMERUS..=MANUS].iter().map(|j| j.length).sum();
     // +X is the bird's right, so the midline, at `midline_left` on the left axis, is at -that.
     let body_centre = V3::new(
         -midline_left,
@@ -114,8 +84,29 @@ pub fn full_bird(fit: &FitDir, mut sk: Skeleton) -> Skeleton {
         shoulder.z - 0.12 * arm,
     );
     let body_radii = V3::new(0.22 * arm, 0.6 * arm, 0.22 * arm);
+    let n_wing = sk.joints.len();
+    let bird = FullBird {
+        midline_left,
+        midline_from,
+        first_mirrored: n_wing,
+        tail: 2 * n_wing - 1,
+        body_centre,
+        body_radii,
+    };
+    let other = match fit.side {
+        Side::Right => Side::Left,
+        Side::Left => Side::Right,
+    };
+    for j in 1..n_wing {
+        let own = sk.joints[j].clone();
+        sk.joints.push(Joint {
+            name: format!("{}{}", own.bone, side_suffix(other)),
+            parent: own.parent.map(|p| bird.mirror_of(p)),
+            estimated: Some("mirrored"),
+            ..own
+        });
+    }
     let tail_head = body_centre + V3::new(0.0, -0.9 * body_radii.y, 0.3 * body_radii.z);
-    let tail = sk.joints.len();
     sk.joints.push(Joint {
         name: "tail".into(),
         bone: "tail".into(),
@@ -143,14 +134,8 @@ pub fn full_bird(fit: &FitDir, mut sk: Skeleton) -> Skeleton {
     for g in sk.frames.iter_mut().flatten() {
         grow(g);
     }
-    sk.bird = Some(FullBird {
-        midline_left,
-        midline_from,
-        first_mirrored,
-        tail,
-        body_centre,
-        body_radii,
-    });
+    debug_assert_eq!(sk.joints.len() - 1, bird.tail);
+    sk.bird = Some(bird);
     sk
 }
 
