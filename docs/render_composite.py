@@ -25,11 +25,13 @@ side = next(c for c in addon.compositing.wingfit_cameras(scene) if c.data["wingf
 addon.compositing.render_frames(scene, side, work / "composite", [frame])
 
 bpy.ops.import_scene.wingfit_session(filepath=session, fit_dir=str(work / "fit"), full_bird=True)
-# The glb has no materials: each mesh gets a plain one in its object colour (the overlay's), and
-# the wing surface, hidden from the overlay, shows the feathers' vanes on both wings.
+# The glb's own materials are a blackbird's black, which the sample's dark synthetic footage would
+# swallow: each mesh gets a plain one in its object colour (the overlay's) instead, and the wing
+# surface, hidden from the overlay, shows the feathers' vanes on both wings.
 scene.objects["wing surface"].hide_render = False
 for o in scene.objects:
-    if o.type == "MESH" and not o.hide_render and not o.data.materials:
+    if o.type == "MESH" and not o.hide_render:
+        o.data.materials.clear()
         # A new material has its Principled BSDF from 5.0 on, the line this script runs on.
         mat = bpy.data.materials.new(f"docs {o.data.name}")
         bsdf = mat.node_tree.nodes["Principled BSDF"]
