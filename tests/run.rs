@@ -345,13 +345,38 @@ fn run_fits_the_real_starling_wing() {
     println!("starling: the arm plane turns at most {worst:.1} deg between frames");
     assert!(worst < 90.0, "a roll flip of {worst:.1} deg");
     assert_eq!(jh.len(), 18, "joints.csv carries a status per joint");
-    full_bird_of_a_left_wing(&out, dir.path());
+    // No feather tip is marked: the blackbird rig's feathers are scaled with the starling's
+    // longer arm (a blackbird's 81 mm longest primary on a starling's wing was a bug; a starling's
+    // is 104-116 mm), and the report says so.
+    let lengths: Vec<f64> = r["lengths_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let ratio = lengths.iter().sum::<f64>() / (0.02567 + 0.02710 + 0.02703);
+    let feathers = r["feather_lengths"].as_array().unwrap();
+    let longest = feathers
+        .iter()
+        .map(|f| f["used_m"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    println!(
+        "starling: feathers x{ratio:.3} with the arm, longest {:.1} mm",
+        longest * 1e3
+    );
+    for f in feathers {
+        let (rig, used) = (f["rig_m"].as_f64().unwrap(), f["used_m"].as_f64().unwrap());
+        assert!((used - rig * ratio).abs() < 1e-9, "{f}");
+    }
+    assert!(ratio > 1.1, "{ratio}");
+    assert!(text.contains("scaled with the arm"), "{text}");
+    full_bird_of_a_left_wing(&out, dir.path(), feathers);
 }
 
 /// The starling's fitted wing is its left: the full bird's mirrored wing is the right one, flagged,
 /// and the midline (from the rig's shoulder offset: the capture has no hip marker) lies to the
 /// shoulder's right.
-fn full_bird_of_a_left_wing(fit: &Path, dir: &Path) {
+fn full_bird_of_a_left_wing(fit: &Path, dir: &Path, feathers: &[serde_json::Value]) {
     let glb = dir.join("bird.glb");
     let o = run(&[
         "export",
@@ -378,6 +403,15 @@ fn full_bird_of_a_left_wing(fit: &Path, dir: &Path) {
     assert_eq!(node("humerus.R")["extras"]["estimated"], "mirrored");
     assert_eq!(node("p9.R")["extras"]["estimated"], "mirrored");
     assert_eq!(node("tail")["extras"]["estimated"], "drawn");
+    // The exports draw each feather as long as the fit made it, on both wings.
+    for f in feathers {
+        let used = f["used_m"].as_f64().unwrap();
+        for side in ["L", "R"] {
+            let n = node(&format!("{}.{side}", f["feather"].as_str().unwrap()));
+            let drawn = n["extras"]["length_m"].as_f64().unwrap();
+            assert!((drawn - used).abs() < 1e-12, "{n} against {used}");
+        }
+    }
     let bird = &doc["scenes"][0]["extras"]["full_bird"];
     assert_eq!(bird["midline_from"], "rig shoulder_from_hip");
     let midline = bird["midline_left_m"].as_f64().unwrap();

@@ -459,6 +459,19 @@ pub struct ReportHead {
     /// The wingbeats found; none when the report has no `wingbeats`.
     #[serde(default)]
     pub wingbeats: WingbeatHead,
+    /// Each feather's length as the fit used it (measured, or the rig's scaled); none in a
+    /// report from before they were written.
+    #[serde(default)]
+    pub feather_lengths: Vec<FeatherHead>,
+}
+
+/// One feather of report.json's `feather_lengths`.
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct FeatherHead {
+    /// The rig's name for it.
+    pub feather: String,
+    /// The length the fit used, metres.
+    pub used_m: f64,
 }
 
 /// report.json's `wingbeats`, as far as readers need it.

@@ -133,7 +133,9 @@ pub struct FeatherLength {
 /// The feathers' plan for this take: each marked feather's length is the median distance from its
 /// insertion to its tip marker over the fitted frames (a real feather is not the rig's), and the
 /// others are scaled by the ratio of their nearest marked neighbours, interpolated along the wing.
-fn feather_plan(rig: &Rig, markers: &Markers, frames: &[FramePose]) -> FeatherPlan {
+/// `arm_ratio` (the fitted arm over the rig's) scales every feather when none is marked: a rig
+/// of a smaller bird would otherwise draw a larger one's wing with its own, shorter feathers.
+fn feather_plan(rig: &Rig, markers: &Markers, frames: &[FramePose], arm_ratio: f64) -> FeatherPlan {
     let mut plan = FeatherPlan::of_rig(rig);
     let mut ratios: Vec<(usize, f64)> = Vec::new();
     plan.marked.retain(|&(fi, ci)| {
@@ -156,6 +158,7 @@ fn feather_plan(rig: &Rig, markers: &Markers, frames: &[FramePose]) -> FeatherPl
         true
     });
     if ratios.is_empty() {
+        plan.lengths.iter_mut().for_each(|l| *l *= arm_ratio);
         return plan;
     }
     for (i, len) in plan.lengths.iter_mut().enumerate() {
@@ -290,7 +293,16 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
     let carried_frames = carry(&mut frames, &body, opts.side, opts.max_gap, lengths[2]);
     mark_unfitted(&mut frames);
 
-    let plan = feather_plan(rig, markers, &frames);
+    let rig_arm = rig.bones.humerus.length + rig.bones.forearm.length + rig.bones.manus.length;
+    let arm_ratio = lengths.iter().sum::<f64>() / rig_arm;
+    let plan = feather_plan(rig, markers, &frames, arm_ratio);
+    if plan.marked.is_empty() && !rig.feathers.is_empty() {
+        warnings.push(format!(
+            "no feather tip was measured: the rig's feathers are scaled with the arm, x{arm_ratio:.2} (the fitted arm {:.1} mm, the rig's {:.1} mm); a rig of this species, or feather tip markers, would measure them",
+            lengths.iter().sum::<f64>() * 1e3,
+            rig_arm * 1e3
+        ));
+    }
     let per_frame = per_frame_outputs(rig, markers, &body, opts.side, &frames, &plan)?;
     wingbeats.angles = cycle_statistics(&wingbeats.cycles, &per_frame.angles, fps);
     let poses: Vec<Option<Pose>> = frames.iter().map(|f| f.pose).collect();

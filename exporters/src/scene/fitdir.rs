@@ -27,7 +27,8 @@ pub struct FitDir {
     pub solver: String,
     /// Which wing was fitted: it sets which side of the arm's plane is dorsal.
     pub side: Side,
-    /// The rig the fit used (the directory's copy, rig.toml).
+    /// The rig the fit used (the directory's copy, rig.toml), its feathers as long as the fit
+    /// made them (report.json's `feather_lengths`).
     pub rig: Rig,
     /// The arm's joints per frame; None where the shoulder, elbow and wrist were not all placed.
     /// An unfitted manus tip in a posed frame is held (see `joint_status`).
@@ -95,7 +96,17 @@ impl FitDir {
             .iter()
             .map(|c| (c.start_frame, c.end_frame))
             .collect();
-        let rig = Rig::load(&dir.join("rig.toml"))?;
+        let mut rig = Rig::load(&dir.join("rig.toml"))?;
+        // The feathers as long as the fit made them (report.json), not as the rig gives them:
+        // the exports draw a feather that was never fitted at this length.
+        for f in &mut rig.feathers {
+            if let Some(h) = head.feather_lengths.iter().find(|h| h.feather == f.name)
+                && h.used_m > 0.0
+                && h.used_m.is_finite()
+            {
+                f.length = h.used_m;
+            }
+        }
         let meshes = crate::scene::mesh::MeshSet::load(dir, &rig.meshes)?;
         let cameras = read_cameras(dir)?;
         let fit_dir::Joints {
