@@ -253,12 +253,13 @@ fn sigint_and_sigterm_keep_the_earlier_output_and_remove_temporaries() {
     let (a, b) = takes(dir.path(), "2000");
     let out = dir.path().join("fit").display().to_string();
     let session = |cap: &Path| cap.join("session.toml").display().to_string();
-    timed(&s(&["run", &session(&a), "--out", &out]));
+    let took = timed(&s(&["run", &session(&a), "--out", &out]));
     let before = whole(&out);
     for (sig, code) in [("INT", 130), ("TERM", 143)] {
         let child = spawn(&s(&["run", &session(&b), "--out", &out]));
-        // Well inside the run (2000 frames take over a second): it is fitting.
-        std::thread::sleep(Duration::from_millis(400));
+        // A third of the way through a run of the same length: it is fitting. (A fixed 400 ms
+        // missed it once the lsq solve got faster: the 2000 frames then took under 400 ms.)
+        std::thread::sleep(took / 3);
         let k = std::process::Command::new("kill")
             .args([format!("-{sig}"), child.id().to_string()])
             .status()
