@@ -1,6 +1,6 @@
 """File > Import > Wing capture (session .toml): `wingfit run` in the background (a modal operator
 polls it and shows its progress), then the fitted wing (wing.glb, through Blender's glTF
-importer; or, as an option, the full bird of `wingfit export --bilateral mirror`), one camera per
+importer; or, as an option, the full bird of `wingfit export --bilateral mirror|fitted`), one camera per
 calibrated camera with its own resolution, each camera's footage, the capture's frame range and
 rate, the measured markers with their provenance, and on each arm bone whether the markers placed
 it (joints.csv's status columns). Importing a session the scene already
@@ -497,11 +497,15 @@ def retire(replaced):
 def full_bird_note(bird, side):
     """What of a full bird is estimated, from its glb's scene extras `full_bird`."""
     other = {"right": "left", "left": "right"}.get(side, "other")
-    return (
-        f"the {other} wing is the fitted {side} wing mirrored in the body's sagittal plane (midline "
-        f"{bird['midline_left_m'] * 1000:.1f} mm left of body.csv's reference, from the {bird['midline_from']}); "
-        "the body and tail are drawn; none of them is measured"
+    plane = (
+        f"the body's sagittal plane (midline {bird['midline_left_m'] * 1000:.1f} mm left of body.csv's "
+        f"reference, from the {bird['midline_from']})"
     )
+    if bird.get("other_wing") == "fitted":
+        frames = sum(b - a + 1 for a, b in bird.get("mirrored_frames", []))
+        gaps = f"; in {frames} frames its fit lacks it is the {side} wing mirrored in {plane}" if frames else ""
+        return f"the {other} wing is fitted to its own markers{gaps}; the body and tail are drawn, not measured"
+    return f"the {other} wing is the fitted {side} wing mirrored in {plane}; the body and tail are drawn; none of them is measured"
 
 
 def build_scene(context, session, fit_dir, cameras, glb=None):
@@ -644,9 +648,10 @@ class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
         default="SESSION",
     )
     full_bird: bpy.props.BoolProperty(
-        name="Full bird (mirror the other wing)",
-        description="Also the other wing, the fitted one mirrored in the body's sagittal plane, with a drawn body and tail (`wingfit export --bilateral mirror`): "
-        "estimated, not measured, and flagged so on their bones",
+        name="Full bird (the other wing, body and tail)",
+        description="Also the other wing, with the rig's body and tail: fitted to its own markers when the session's [wings] maps both wings "
+        "(`wingfit export --bilateral fitted`), else the fitted one mirrored in the body's sagittal plane (`--bilateral mirror`); "
+        "what is estimated, not measured, is flagged so on its bones",
         default=False,
     )
 
@@ -676,7 +681,9 @@ class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
             bird = None
             if self.full_bird:
                 bird = pathlib.Path(tmp) / "bird.glb"
-                runner.run(self._binary, "export", self._fit, "--bilateral", "mirror", "--out", bird)
+                report = json.loads((pathlib.Path(self._fit) / "report.json").read_text())
+                how = "fitted" if report.get("other_wing") else "mirror"
+                runner.run(self._binary, "export", self._fit, "--bilateral", how, "--out", bird)
             made = build_scene(context, self._session, self._fit, cameras, bird)
         done = "updated the session in place: " if made["updated"] else ""
         self.report({"INFO"}, f"wingfit: {done}{made['frames']} frames, {made['bones']} bones, {made['cameras']} cameras, {made['markers']} markers from {self._fit}")

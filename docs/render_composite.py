@@ -1,6 +1,6 @@
 """Run with Blender's Python (bpy): the add-on imports the bundled sample and renders the
 composite (the wing from camera 1 over its footage) for one frame; then imports it again as the
-full bird ("Full bird (mirror the other wing)", which updates the session in place) and renders
+full bird ("Full bird (the other wing, body and tail)", which updates the session in place) and renders
 that with EEVEE over the footage of both cameras: the side camera sees the body and tail, the rear
 one the mirrored wing, hidden behind the fitted one from the side.
 

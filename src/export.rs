@@ -47,6 +47,10 @@ pub enum Bilateral {
     /// The full bird: the other wing as the fitted one's mirror image in the body's sagittal
     /// plane (in phase), a body and a tail, all flagged as not measured.
     Mirror,
+    /// The full bird from a fit of both wings (a session with `[wings.left]` and
+    /// `[wings.right]`): the other wing from its own fit, mirrored only in the frames it lacks
+    /// (listed in the notes), a body and a tail.
+    Fitted,
 }
 
 #[derive(clap::Args)]
@@ -92,8 +96,8 @@ pub struct Args {
     /// taken out of the root and the markers; it beats its wings in place, its bob kept.
     #[arg(long)]
     in_place: bool,
-    /// `mirror`: the full bird (the other wing mirrored, a body and a tail); glb, glTF, USDA and
-    /// BVH.
+    /// `mirror`: the full bird (the other wing mirrored, a body and a tail); `fitted`: the same
+    /// with the other wing's own fit, when the session fitted both wings; glb, glTF, USDA and BVH.
     #[arg(long, value_enum, default_value = "none")]
     bilateral: Bilateral,
 }
@@ -133,6 +137,17 @@ pub fn render(
     let sk = match bilateral {
         Bilateral::None => sk,
         Bilateral::Mirror => bird::full_bird(fit, sk),
+        Bilateral::Fitted => {
+            let Some(other) = fit.other_wing.as_deref() else {
+                bail!(
+                    "{}: --bilateral fitted needs a fit of both wings (a session whose [wings.left] and [wings.right] map each wing's markers); this fit has the {} wing alone: use --bilateral mirror",
+                    fit.path.display(),
+                    fit.side.as_str()
+                );
+            };
+            let other = skeleton::build(other, axes)?;
+            bird::with_fitted_wing(fit, sk, &other)?
+        }
     };
     Ok(match format {
         Format::Glb => gltf::to_glb(fit, &sk, opts)?,
@@ -232,7 +247,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     if a.bilateral != Bilateral::None && points_file(a.format).is_some() {
         bail!(
-            "--bilateral mirror applies to glb, gltf, usda and bvh exports: a TRC or C3D holds measured and fitted points, and the mirrored wing is neither"
+            "--bilateral applies to glb, gltf, usda and bvh exports: a TRC or C3D holds measured and fitted points, and the full bird's drawn body and tail are neither"
         );
     }
     let (bytes, left_out) = match points_file(a.format) {

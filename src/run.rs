@@ -13,6 +13,14 @@ use wingfit_core::session::{Session, Solver};
 use crate::export::{Bilateral, Format, render};
 use crate::output::Outputs;
 
+/// A line of the summary, onto a String.
+macro_rules! summary_line {
+    ($s:expr, $($arg:tt)*) => {{
+        use std::fmt::Write as _;
+        let _ = writeln!($s, $($arg)*);
+    }};
+}
+
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum SolverArg {
     Analytic,
@@ -74,6 +82,11 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     for w in &fitted.warnings {
         eprintln!("warning: {w}");
     }
+    if let Some(o) = &fitted.other_wing {
+        for w in &o.warnings {
+            eprintln!("warning: the {} wing: {w}", o.result.side.as_str());
+        }
+    }
     if fitted.cameras_unused() {
         eprintln!(
             "warning: the session's [[camera]] tables are not used: its capture is 3D points, without DLT coefficients"
@@ -97,7 +110,19 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             serde_json::to_string_pretty(&report)? + "\n"
         } else {
             let mut s = String::new();
-            print_summary(report.fit, &mut s);
+            if let Some(o) = &fitted.other_wing {
+                summary_line!(s, "{} wing:", fitted.result.side.as_str());
+                print_summary(report.fit, &mut s);
+                summary_line!(
+                    s,
+                    "{} wing (in {}):",
+                    o.result.side.as_str(),
+                    wingfit_core::pipeline::other_wing_dir(o.result.side)
+                );
+                print_summary(o.report().fit, &mut s);
+            } else {
+                print_summary(report.fit, &mut s);
+            }
             s
         }
     };
@@ -136,14 +161,6 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         outln!("wrote {}", a.out.display());
     }
     Ok(())
-}
-
-/// A line of the summary, onto a String.
-macro_rules! summary_line {
-    ($s:expr, $($arg:tt)*) => {{
-        use std::fmt::Write as _;
-        let _ = writeln!($s, $($arg)*);
-    }};
 }
 
 /// What a user reads after a run, onto `s`: frames fitted, warnings, bones, body, markers and

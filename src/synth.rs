@@ -486,6 +486,7 @@ fn session_toml(a: &Args, rig: &Rig, bird: &Bird, side: Side, fps: f64) -> Resul
             .iter()
             .map(|n| (n.clone(), n.clone()))
             .collect(),
+        wings: None,
     };
     Ok(session.to_toml(&format!(
         "# A synthetic capture made by `{}` (seed {}); ground truth in truth_*.csv.\n",

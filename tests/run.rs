@@ -38,6 +38,7 @@ fn run_on_the_sample_writes_a_documented_fit_directory() {
             "marker_residuals.csv",
             "markers.csv",
             "mesh.csv",
+            "meshes/red_winged_blackbird_body.obj",
             "report.html",
             "report.json",
             "residuals.csv",
@@ -683,11 +684,17 @@ fn export_refuses_an_incomplete_fit_directory() {
 /// A copy of the sample session whose rig names OBJ meshes, in a fresh folder.
 fn session_with_meshes(dir: &Path, obj: Option<&str>) -> std::path::PathBuf {
     let rig_src = std::fs::read_to_string(common::BLACKBIRD).unwrap();
+    let body = "[meshes]\nbody = \"meshes/red_winged_blackbird_body.obj\"";
+    assert!(
+        rig_src.contains(body),
+        "the shipped rig's [meshes] table moved"
+    );
     let rigs = dir.join("rigs");
     std::fs::create_dir_all(rigs.join("meshes")).unwrap();
     std::fs::write(
         rigs.join("wing.toml"),
-        format!("{rig_src}\n[meshes]\nfeather = \"meshes/vane.obj\"\n"),
+        // The rig's own body mesh is left out (the body is then an ellipsoid).
+        rig_src.replace(body, "[meshes]\nfeather = \"meshes/vane.obj\""),
     )
     .unwrap();
     if let Some(text) = obj {

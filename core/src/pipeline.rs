@@ -315,6 +315,15 @@ pub struct Run {
     pub(crate) redraw: Option<Redraw>,
     /// The options the rig was fitted with, for the bootstrap's fits.
     pub(crate) fit_options: FitOptions,
+    /// The other wing, fitted on its own, when the session's `[wings]` marks both; its files go
+    /// into the fit directory's `OTHER_WING_DIR` folder (`Run::other_wing_dir`).
+    pub other_wing: Option<Box<Run>>,
+}
+
+/// The folder, inside a fit directory, of the other wing's fit directory (`left_wing` or
+/// `right_wing`), when the session fitted both wings.
+pub fn other_wing_dir(side: crate::wing::Side) -> String {
+    format!("{}_wing", side.as_str())
 }
 
 /// The 2D capture as the run read it, for `Run::bootstrap` to perturb and redo.
@@ -345,6 +354,9 @@ impl Session {
     /// assert_eq!(run.cameras.len(), 2);
     /// # Ok::<(), wingfit_core::Error>(())
     /// ```
+    ///
+    /// A session with both wings in `[wings]` fits each on its own (`Session::for_wing`): the
+    /// rig's side is the returned run, the other its `other_wing`.
     pub fn run(&self, opts: &RunOptions, progress: &dyn Progress) -> Result<Run> {
         let rig_path = opts
             .rig
@@ -358,6 +370,32 @@ impl Session {
             })?;
         let rig = Rig::load(&rig_path)
             .map_err(|e| context(e, format!("the rig of {}", self.path.display())))?;
+        let mut wings = self.fitted_wings(rig.side).into_iter();
+        let first = wings.next().unwrap_or(rig.side);
+        let mut run = self.for_wing(first, rig.side).run_wing(
+            rig.clone(),
+            rig_path.clone(),
+            opts,
+            progress,
+        )?;
+        if let Some(other) = wings.next() {
+            let wing = self
+                .for_wing(other, rig.side)
+                .run_wing(rig, rig_path, opts, progress)
+                .map_err(|e| context(e, format!("the {} wing", other.as_str())))?;
+            run.other_wing = Some(Box::new(wing));
+        }
+        Ok(run)
+    }
+
+    /// `run` of a session of one wing (no `[wings]` left to split).
+    fn run_wing(
+        &self,
+        rig: Rig,
+        rig_path: PathBuf,
+        opts: &RunOptions,
+        progress: &dyn Progress,
+    ) -> Result<Run> {
         self.check_marker_names(&rig, &rig_path)?;
         let side = if self.mirror {
             rig.side.mirrored()
@@ -437,6 +475,7 @@ impl Session {
             uncertainty: None,
             redraw,
             fit_options: fit_opts,
+            other_wing: None,
         })
     }
 
@@ -476,6 +515,21 @@ pub struct RunReport<'a> {
     /// report.json's `calibration` section (`Run::calibration`), left out when None.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub calibration: Option<&'a crate::session::CalibrationReport>,
+    /// report.json's `other_wing`: the other wing's fit, when the session fitted both.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub other_wing: Option<OtherWing>,
+}
+
+/// report.json's `other_wing`: where the other wing's fit directory is and what it fitted.
+#[derive(Debug, Clone, Serialize)]
+pub struct OtherWing {
+    /// `left` or `right`.
+    pub side: crate::wing::Side,
+    /// Its folder in this fit directory (`left_wing` or `right_wing`), a fit directory of its
+    /// own with its report.json.
+    pub folder: String,
+    /// Its frames fitted.
+    pub fitted_frames: usize,
 }
 
 /// report.json's `uncertainty`: the bootstrap's bands, or why there are none.
@@ -508,6 +562,11 @@ impl Run {
                 Err(note) => UncertaintySection::Note { note },
             }),
             calibration: self.calibration.as_ref(),
+            other_wing: self.other_wing.as_ref().map(|o| OtherWing {
+                side: o.result.side,
+                folder: other_wing_dir(o.result.side),
+                fitted_frames: o.result.report(&o.markers).fitted_frames,
+            }),
         }
     }
 
@@ -610,6 +669,9 @@ impl Run {
         if let Some(c) = &s.calibration {
             v.extend(c.paths());
         }
+        if let Some(o) = &self.other_wing {
+            v.extend(o.inputs());
+        }
         v
     }
 
@@ -633,6 +695,19 @@ impl Run {
     pub fn each_fit_dir_file<E: From<Error>>(
         &self,
         mut put: impl FnMut(String, Vec<u8>) -> std::result::Result<(), E>,
+    ) -> std::result::Result<(), E> {
+        self.wing_files(&mut put)?;
+        if let Some(o) = &self.other_wing {
+            let dir = other_wing_dir(o.result.side);
+            o.wing_files(&mut |name, bytes| put(format!("{dir}/{name}"), bytes))?;
+        }
+        Ok(())
+    }
+
+    /// `each_fit_dir_file` of this wing alone.
+    fn wing_files<E: From<Error>>(
+        &self,
+        put: &mut dyn FnMut(String, Vec<u8>) -> std::result::Result<(), E>,
     ) -> std::result::Result<(), E> {
         let fps = self.session.fps;
         let r = &self.result;

@@ -56,6 +56,26 @@ fn rig_errors_name_the_line_or_field() {
         e.contains("`Elbow 2` is not a landmark's name") && e.contains("markers["),
         "{e}"
     );
+    // A tail is a plausible length, its root a place near the shoulders; a body mesh stays in
+    // the rig's folder.
+    for (from, to, want) in [
+        ("length = 0.085", "length = 0.0", "tail.length"),
+        (
+            "root = [-0.0728, 0.0, -0.0025]",
+            "root = [-7.0, 0.0, 0.0]",
+            "tail.root",
+        ),
+        (
+            "meshes/red_winged_blackbird_body.obj",
+            "../body.obj",
+            "inside the rig's folder",
+        ),
+    ] {
+        assert!(text.contains(from), "{from}");
+        std::fs::write(&p, text.replacen(from, to, 1)).unwrap();
+        let e = Rig::load(&p).unwrap_err().to_string();
+        assert!(e.contains(want) && e.contains("bad_rig.toml"), "{e}");
+    }
     // The curve's control points are landmarks the rig knows.
     let bad = text.replacen("\"p4_tip\"", "\"p7_tip\"", 1);
     std::fs::write(&p, &bad).unwrap();
@@ -120,4 +140,85 @@ fn an_error_in_the_second_camera_points_at_the_second_camera() {
         e.contains("line 16") && e.contains("camera[1].pixel_center"),
         "{e}"
     );
+}
+
+/// `[wings]`: each wing's markers with the shared `[markers]`, the rig's side first, and the
+/// mistakes refused with the line and key.
+#[test]
+fn wings_split_a_two_wing_session_and_refuse_what_is_ambiguous() {
+    use wingfit_core::session::Session;
+    use wingfit_core::wing::Side;
+    let dir = tempfile_dir();
+    let head =
+        "fps = 500\nunits = \"m\"\nup = \"+z\"\n[capture]\ndlt = \"c.csv\"\nxypts = \"x.csv\"\n";
+    let load = |name: &str, body: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, format!("{head}{body}")).unwrap();
+        Session::load(&p)
+    };
+    let s = load(
+        "wings.toml",
+        "[markers]\nhip = \"hip\"\n[wings.left]\nLw = \"wrist\"\nLe = \"elbow\"\n[wings.right]\nRw = \"wrist\"\n",
+    )
+    .unwrap();
+    assert_eq!(s.fitted_wings(Side::Right), [Side::Right, Side::Left]);
+    assert_eq!(s.fitted_wings(Side::Left), [Side::Left, Side::Right]);
+    let left = s.for_wing(Side::Left, Side::Right);
+    assert!(left.mirror && left.wings.is_empty());
+    assert_eq!(
+        left.markers
+            .iter()
+            .map(|(p, l)| format!("{p}={l}"))
+            .collect::<Vec<_>>(),
+        ["Le=elbow", "Lw=wrist", "hip=hip"]
+    );
+    let right = s.for_wing(Side::Right, Side::Right);
+    assert!(!right.mirror && right.markers.len() == 2);
+    // One wing named: that one is fitted, whichever side the rig describes.
+    let one = load(
+        "one.toml",
+        "[markers]\nhip = \"hip\"\n[wings.left]\nLw = \"wrist\"\n",
+    )
+    .unwrap();
+    assert_eq!(one.fitted_wings(Side::Right), [Side::Left]);
+    for (name, body, want) in [
+        (
+            "mirror.toml",
+            "mirror = true\n[markers]\nhip = \"hip\"\n[wings.left]\nLw = \"wrist\"\n",
+            "drop `mirror`",
+        ),
+        (
+            "shared.toml",
+            "[markers]\nwrist = \"wrist\"\n[wings.left]\nLw = \"wrist\"\n",
+            "wings.left.Lw",
+        ),
+        (
+            "twice.toml",
+            "[markers]\nhip = \"hip\"\n[wings.left]\nw = \"wrist\"\n[wings.right]\nw = \"wrist\"\n",
+            "already mapped",
+        ),
+        (
+            "empty.toml",
+            "[markers]\nhip = \"hip\"\n[wings.left]\n",
+            "maps no capture point",
+        ),
+        (
+            "front.toml",
+            "[markers]\nhip = \"hip\"\n[wings.front]\nw = \"wrist\"\n",
+            "front",
+        ),
+    ] {
+        // `mirror` sits before [capture] in a session; the file is rebuilt with it there.
+        let e = match body.strip_prefix("mirror = true\n") {
+            Some(rest) => {
+                let p = dir.join(name);
+                std::fs::write(&p, format!("mirror = true\n{head}{rest}")).unwrap();
+                Session::load(&p)
+            }
+            None => load(name, body),
+        }
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains(want) && e.contains(name), "{name}: {e}");
+    }
 }

@@ -77,6 +77,12 @@ fn write_fit(dir: &Path, side: &str) {
         fit_dir::write_markers(w, 500.0, &markers)
     });
     std::fs::copy(rig_path(), dir.join("rig.toml")).expect("rig copy");
+    // With the meshes it names, as `wingfit run` copies them.
+    let rig_dir = rig_path().parent().expect("the rig's folder").to_owned();
+    for f in common::rig().meshes.files() {
+        std::fs::create_dir_all(dir.join(f).parent().expect("a folder")).expect("mesh folder");
+        std::fs::copy(rig_dir.join(f), dir.join(f)).expect("mesh copy");
+    }
     std::fs::write(
         dir.join("report.json"),
         format!(

@@ -92,6 +92,7 @@ fn fit_dir(side: Side) -> FitDir {
         cycles: Vec::new(),
         meshes: MeshSet::default(),
         cameras: Vec::new(),
+        other_wing: None,
     }
 }
 

@@ -1,5 +1,5 @@
 """Run with Blender's Python (bpy, any tested line): install the wingfit extension, import the sample
-with "Full bird (mirror the other wing)", import it again (the same option, the wing alone, the
+with "Full bird (the other wing, body and tail)", import it again (the same option, the wing alone, the
 full bird once more), and report, as JSON on a line starting "BIRD ", what the tests check.
 
     python blender_full_bird_check.py SESSION.toml WORK_DIR FRAME [FRAME ...]
@@ -26,10 +26,17 @@ def state():
     """The scene's armatures, and the first one's bones, flags, collections and heads."""
     armatures = [o for o in scene.objects if o.type == "ARMATURE"]
     arm = armatures[0]
-    heads = {}
+    heads, body = {}, {}
+    shape = scene.objects.get("bird body")
     for f in frames:
         scene.frame_set(f)
         heads[f] = {pb.name: list(arm.matrix_world @ pb.head) for pb in arm.pose.bones}
+        if shape is not None:
+            # The body as posed (skinned on the body bone), in world space.
+            ev = shape.evaluated_get(bpy.context.evaluated_depsgraph_get())
+            mesh = ev.to_mesh()
+            body[f] = [list(ev.matrix_world @ v.co) for v in mesh.vertices]
+            ev.to_mesh_clear()
     return {
         "armatures": [a.name for a in armatures],
         "arm": arm,
@@ -40,6 +47,7 @@ def state():
         "collections": {c.name: sorted(b.name for b in c.bones) for c in arm.data.collections},
         "rig_bones": ci.rig_bones(arm),
         "heads": heads,
+        "body": body,
         "objects": sorted(o.name for o in scene.objects),
         "full_bird": scene.get("wingfit_full_bird"),
         "glb_extras_on_scene": "full_bird" in scene,
@@ -64,5 +72,6 @@ for name, options in steps.items():
     s = imported(**options)
     s["same_armature"] = s.pop("arm") == first["arm"]
     s.pop("heads")
+    s.pop("body")
     out[name] = s
 print("BIRD " + json.dumps(out))

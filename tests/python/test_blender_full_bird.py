@@ -1,12 +1,15 @@
-"""The Blender extension's "Full bird (mirror the other wing)" import, headless in bpy on every
+"""The Blender extension's "Full bird (the other wing, body and tail)" import, headless in bpy on every
 Blender line: the sample comes in as one 44-bone armature (body, the fitted right wing, its mirror
 image as the left wing, a tail), the bones the fit did not place flagged, the fitted wing still on
 joints.csv, each mirrored bone as long as its twin, and re-imports update the same armature in
 place, with or without the option."""
 
+import csv
 import json
 import re
+import tomllib
 
+import numpy as np
 import pytest
 
 from conftest import BLENDER_LINES, BONE_HEADS, ROOT, read_joints, run_blender_check
@@ -41,7 +44,8 @@ def test_the_full_bird_is_one_armature_with_its_estimated_bones_flagged(bird):
     assert "mirrored" in note and "drawn" in note and "none of them is measured" in note, note
     # The bird is exported outside the fit folder, which keeps only what its manifest lists (a
     # stray file there would make the next `wingfit run` refuse the folder).
-    listed = {f["name"] for f in json.loads((work / "fit" / "manifest.json").read_text())["files"]}
+    # (The rig's meshes are listed as meshes/NAME.obj.)
+    listed = {f["name"].split("/")[0] for f in json.loads((work / "fit" / "manifest.json").read_text())["files"]}
     assert set(s["fit_files"]) == listed | {"manifest.json"}, s["fit_files"]
 
 
@@ -96,3 +100,45 @@ def test_re_imports_update_the_same_armature_in_place(bird):
     assert len(wing["bones"]) == 22 and not any(b.endswith(".L") for b in wing["bones"]) and "tail" not in wing["bones"]
     assert wing["estimated"] == {} and wing["full_bird"] is None and "bird body" not in wing["objects"]
     assert wing["collections"]["body"] == ["body"] and wing["collections"]["arm"] == ["forearm.R", "humerus.R", "manus.R"]
+
+
+def obj_vertices(path):
+    return np.array([[float(x) for x in line.split()[1:4]] for line in path.read_text().splitlines() if line.startswith("v ")])
+
+
+def test_the_body_is_the_rigs_mesh_on_the_body_grown_with_the_arm(bird):
+    """The rig's body OBJ (X forward, Y left, Z up, metres, from the midline level with the
+    shoulders) as Blender poses it: rigid on body.csv's frame, its origin on the midline (the hip
+    marker's mean place on the body's left axis) at the shoulder's mean place on the body, and
+    grown by the fitted arm over the rig's. Every OBJ vertex is matched by one of Blender's."""
+    work, out = bird
+    fit = work / "fit"
+    rig = tomllib.loads((fit / "rig.toml").read_text())
+    obj = obj_vertices(fit / rig["meshes"]["body"])
+    report = json.loads((fit / "report.json").read_text())
+    scale = sum(report["lengths_m"]) / sum(rig["bones"][b]["length"] for b in ("humerus", "forearm", "manus"))
+    body = list(csv.DictReader(open(fit / "body.csv")))
+    markers = list(csv.DictReader(open(fit / "markers.csv")))
+    rows = read_joints(fit / "joints.csv")
+
+    def frame(k):
+        b = body[k]
+        ref = np.array([float(b[f"reference_{a}"]) for a in "xyz"])
+        axes = np.array([[float(b[f"{n}_{a}"]) for a in "xyz"] for n in ("forward", "left", "up")])
+        return ref, axes
+
+    fitted = [k for k, r in enumerate(rows) if r is not None and all(np.isfinite(r["shoulder"]))]
+    shoulder = np.mean([frame(k)[1] @ (np.array(rows[k]["shoulder"]) - frame(k)[0]) for k in fitted], axis=0)
+    hips = [k for k in fitted if markers[k]["hip_x"] not in ("", "nan")]
+    midline = np.mean([frame(k)[1][1] @ (np.array([float(markers[k][f"hip_{a}"]) for a in "xyz"]) - frame(k)[0]) for k in hips])
+    origin = np.array([shoulder[0], midline, shoulder[2]])
+    worst = 0.0
+    for f in FRAMES:
+        ref, axes = frame(f)
+        want = ref + (origin + scale * obj) @ axes
+        got = np.array(out["first"]["body"][str(f)])
+        d = np.sqrt(((want[:, None, :] - got[None, :, :]) ** 2).sum(-1)).min(axis=1)
+        worst = max(worst, d.max())
+    print(f"Blender {out['blender']}: the body mesh ({len(obj)} vertices, grown x{scale:.3f}) within {worst:.2g} m of the rig's OBJ on body.csv")
+    assert worst < 1e-4, worst
+    assert 0.8 < scale < 1.25, scale

@@ -463,6 +463,16 @@ pub struct ReportHead {
     /// report from before they were written.
     #[serde(default)]
     pub feather_lengths: Vec<FeatherHead>,
+    /// The other wing's fit, when the session fitted both wings.
+    #[serde(default)]
+    pub other_wing: Option<OtherWingHead>,
+}
+
+/// report.json's `other_wing`: the folder of the other wing's own fit directory.
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct OtherWingHead {
+    /// `left_wing` or `right_wing` (`pipeline::other_wing_dir`); anything else is refused.
+    pub folder: String,
 }
 
 /// One feather of report.json's `feather_lengths`.

@@ -419,6 +419,7 @@ mod tests {
             camera: Vec::new(),
             body: None,
             markers: [("wrist".to_owned(), "wrist".to_owned())].into(),
+            wings: None,
         };
         let text = file.to_toml("").unwrap();
         assert!(

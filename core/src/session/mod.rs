@@ -19,6 +19,7 @@ use toml::Spanned;
 use crate::capture::tracks::LengthUnit;
 use crate::error::{Error, Result};
 use crate::formats::toml_lines::{line_of, toml_error};
+use crate::wing::Side;
 use crate::wing::landmark::{LANDMARKS, landmark_key};
 
 /// How the pose is fitted to the markers (`solver = ...` in the session, `--solver` on the command
@@ -81,6 +82,22 @@ pub struct SessionFile<S = Spanned<String>, V = Spanned<toml::Value>> {
     /// Capture point name -> rig landmark. Last, so that the written file's tables stay valid
     /// TOML after the plain keys (toml writes tables after values anyway).
     pub markers: BTreeMap<String, S>,
+    /// `[wings.left]`, `[wings.right]`: each wing's own capture point -> landmark map, for a
+    /// capture with both wings' markers (`[markers]` then holds what both share, the body's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wings: Option<WingsTable<S>>,
+}
+
+/// `[wings]`: the markers of each wing of a capture that has both, or of the one it has.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct WingsTable<S = Spanned<String>> {
+    /// The left wing's capture points -> landmarks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub left: Option<BTreeMap<String, S>>,
+    /// The right wing's capture points -> landmarks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub right: Option<BTreeMap<String, S>>,
 }
 
 /// `[body]`: the bird's forward axis for a wind tunnel or hovering.
@@ -304,11 +321,15 @@ pub struct Session {
     pub max_gap: usize,
     /// csaps p for the 2D tracks; Some replaces measured samples (flagged smoothed).
     pub smooth: Option<f64>,
-    /// Capture point name -> rig landmark.
+    /// Capture point name -> rig landmark: the fitted wing's and the body's.
     pub markers: BTreeMap<String, String>,
     /// Capture point name -> the line of its `[markers]` entry, for errors found once the rig is
     /// read.
     pub marker_lines: BTreeMap<String, usize>,
+    /// `[wings.left]` and `[wings.right]` as given (each wing's points and their lines): which
+    /// wings the capture marks on their own. Empty without `[wings]`; `Session::for_wing` makes
+    /// the session of one of them.
+    pub wings: BTreeMap<Side, MarkerMap>,
     /// One per DLT column, in order; empty when the session has no `[[camera]]` tables.
     pub cameras: Vec<CameraSpec>,
     /// The bird's forward axis in the calibration frame (`[body] forward`), a unit vector: for a
@@ -358,6 +379,7 @@ impl Session {
         let c = &raw.capture;
         let input = src.input(c)?;
         let (markers, marker_lines) = src.markers(raw.markers)?;
+        let wings = src.wings(raw.wings, &markers, raw.mirror)?;
         let forward = match &raw.body {
             None => None,
             Some(b) => Some(src.forward(b, up, &raw.up)?),
@@ -382,8 +404,37 @@ impl Session {
             smooth: c.smooth,
             markers,
             marker_lines,
+            wings,
             forward,
         })
+    }
+
+    /// The wings this session fits, the rig's side first when it has it: from `[wings]`, else
+    /// the one `mirror` says. `rig_side` is the side the rig describes.
+    pub fn fitted_wings(&self, rig_side: Side) -> Vec<Side> {
+        if self.wings.is_empty() {
+            return vec![if self.mirror {
+                rig_side.mirrored()
+            } else {
+                rig_side
+            }];
+        }
+        let mut v: Vec<Side> = self.wings.keys().copied().collect();
+        v.sort_by_key(|&s| s != rig_side);
+        v
+    }
+
+    /// The session of one wing of a `[wings]` session: `[markers]` with that wing's points, and
+    /// `mirror` set when it is not the side the rig describes. Itself without `[wings]`.
+    pub fn for_wing(&self, side: Side, rig_side: Side) -> Session {
+        let mut s = self.clone();
+        if let Some((points, lines)) = self.wings.get(&side) {
+            s.markers.extend(points.clone());
+            s.marker_lines.extend(lines.clone());
+            s.mirror = side != rig_side;
+            s.wings.clear();
+        }
+        s
     }
 
     /// Errs, naming the session's file, line and entry, when `[markers]` maps a point to a
@@ -408,7 +459,7 @@ impl Session {
 }
 
 /// `[markers]` as read: capture point -> landmark, and capture point -> its line in the file.
-type MarkerMap = (BTreeMap<String, String>, BTreeMap<String, usize>);
+pub type MarkerMap = (BTreeMap<String, String>, BTreeMap<String, usize>);
 
 /// A session file being read: its path (for errors and relative paths) and its text (for lines).
 struct Source<'a> {
@@ -573,6 +624,73 @@ impl Source<'_> {
             markers.insert(point, name);
         }
         Ok((markers, lines))
+    }
+
+    /// `[wings.left]` and `[wings.right]`, each read as `[markers]` is; a landmark of a wing's
+    /// may not also be in `[markers]` (which both wings share), and a capture point is one
+    /// wing's. `mirror = true` with `[wings]` is refused: each wing is fitted as the side it is
+    /// named for.
+    fn wings(
+        &self,
+        raw: Option<WingsTable>,
+        shared: &BTreeMap<String, String>,
+        mirror: bool,
+    ) -> Result<BTreeMap<Side, MarkerMap>> {
+        let mut wings = BTreeMap::new();
+        let Some(raw) = raw else {
+            return Ok(wings);
+        };
+        let table_line = |side: Side| table_line(self.text, &format!("wings.{}", side.as_str()));
+        if mirror {
+            return Err(Error::parse(
+                self.path,
+                table_line(Side::Left).or(table_line(Side::Right)),
+                Some("mirror"),
+                "`mirror = true` with [wings]: each wing of [wings] is fitted as the side it is named for; drop `mirror`".to_owned(),
+            ));
+        }
+        for (side, map) in [(Side::Left, raw.left), (Side::Right, raw.right)] {
+            let Some(map) = map else { continue };
+            let (points, lines) = self.markers(map)?;
+            for (point, landmark) in &points {
+                let at = lines.get(point).copied();
+                let key = Some(format!("wings.{}.{point}", side.as_str()));
+                if let Some((other, _)) = shared.iter().find(|(_, l)| *l == landmark) {
+                    return Err(Error::parse(
+                        self.path,
+                        at,
+                        key.as_deref(),
+                        format!(
+                            "`{landmark}` is also the landmark of `{other}` in [markers], which both wings share; a wing's own landmark goes in its [wings] table only"
+                        ),
+                    ));
+                }
+                if shared.contains_key(point)
+                    || wings
+                        .values()
+                        .any(|(p, _): &MarkerMap| p.contains_key(point))
+                {
+                    return Err(Error::parse(
+                        self.path,
+                        at,
+                        key.as_deref(),
+                        format!(
+                            "the capture point `{point}` is already mapped; a point is one wing's marker, or the body's in [markers]"
+                        ),
+                    ));
+                }
+            }
+            if points.is_empty() {
+                return Err(Error::parse(
+                    self.path,
+                    table_line(side),
+                    Some(&format!("wings.{}", side.as_str())),
+                    "the table maps no capture point".to_owned(),
+                ));
+            }
+            wings.insert(side, (points, lines));
+        }
+        Ok(wings)
     }
 
     /// `[body] forward` as a unit vector: an axis or a vector, horizontal for the `up` axis

@@ -48,7 +48,7 @@ pub use pose::{
 pub use residuals::{Distances, MarkerResidual, WARN_MARGIN_M, marker_residuals};
 pub use rig::{
     Bone, BoneName, Bones, Curve, CurveKind, Feather, Limits, Marker, Meshes, Offset, Placement,
-    Rig, SHOULDER_POINT, Side,
+    Rig, SHOULDER_POINT, Side, Tail,
 };
 pub use shoulder::{ShoulderCheck, ShoulderOffset, shoulder_model, shoulder_offset};
 pub use wingbeat::{

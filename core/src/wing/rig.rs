@@ -14,7 +14,9 @@ use crate::formats::toml_lines::{array_table_line, toml_error};
 use crate::wing::landmark::{ELBOW, LANDMARKS, MANUS, SHOULDER, WRIST, landmark_key};
 
 /// Which wing: the bird's right or left (`right` / `left` in TOML and report.json).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Deserialize, serde::Serialize,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Side {
     /// The bird's right wing: it extends along the body's -left axis.
@@ -30,6 +32,14 @@ impl Side {
         match self {
             Side::Right => -1.0,
             Side::Left => 1.0,
+        }
+    }
+
+    /// `right` or `left`, as TOML and report.json spell it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Side::Right => "right",
+            Side::Left => "left",
         }
     }
 
@@ -284,9 +294,14 @@ pub struct Rig {
     pub curve: Curve,
     /// The markers, in file order (errors and lsq's offsets refer to them by that index).
     pub markers: Vec<Marker>,
-    /// Optional OBJ meshes for the exports, drawn along each element's +Y axis.
+    /// Optional OBJ meshes for the exports: the bones and feathers along each element's +Y
+    /// axis, the full bird's body in the body's axes.
     #[serde(default)]
     pub meshes: Meshes,
+    /// The full bird's tail (`wingfit export --bilateral`), when the rig gives one; else it is
+    /// drawn from the arm's length.
+    #[serde(default)]
+    pub tail: Option<Tail>,
     /// Where the shoulder sits relative to the body reference (hip marker) in the body frame, for
     /// `wingfit synth`, metres.
     #[serde(default = "default_shoulder_offset")]
@@ -297,8 +312,11 @@ fn default_shoulder_offset() -> [f64; 3] {
     [0.03, -0.012, 0.01]
 }
 
-/// OBJ files, relative to the rig file and inside its folder, each modelled in units of the
-/// element's length: +Y from the joint (0) to the tip (1). Without them the exports draw rods.
+/// OBJ files, relative to the rig file and inside its folder. A bone's or feather's is modelled
+/// in units of the element's length: +Y from the joint (0) to the tip (1); without one the
+/// exports draw a rod or a vane. The body's is in metres for the rig's bird in the body's axes
+/// (X forward, Y left, Z up), its origin on the midline level with the shoulder joints; without
+/// one the full bird's body is an ellipsoid.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Meshes {
@@ -306,13 +324,30 @@ pub struct Meshes {
     pub bone: Option<String>,
     /// The mesh drawn for every feather.
     pub feather: Option<String>,
+    /// The full bird's body (`wingfit export --bilateral`).
+    pub body: Option<String>,
 }
 
 impl Meshes {
-    /// The mesh files given, bone first, as written (relative to the rig file).
+    /// The mesh files given, bone, feather, body, as written (relative to the rig file).
     pub fn files(&self) -> impl Iterator<Item = &str> {
-        self.bone.iter().chain(&self.feather).map(String::as_str)
+        self.bone
+            .iter()
+            .chain(&self.feather)
+            .chain(&self.body)
+            .map(String::as_str)
     }
+}
+
+/// The full bird's tail, in the body mesh's axes and units (metres for the rig's bird; X
+/// forward, Y left, Z up from the midline level with the shoulders).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tail {
+    /// Where the tail's bone starts (the tail's root), metres.
+    pub root: [f64; 3],
+    /// From the root to the tip of the furled tail, metres.
+    pub length: f64,
 }
 
 /// The point near the shoulder, as a curve control name.
@@ -338,6 +373,23 @@ impl Rig {
         self.validate_feathers(path)?;
         self.validate_curve(path)?;
         self.validate_meshes(path)?;
+        if let Some(t) = &self.tail {
+            if !(t.length > 0.0 && t.length < 2.0) {
+                return Err(bad_field(
+                    path,
+                    "tail.length",
+                    format!("{} m is not a plausible tail length", t.length),
+                ));
+            }
+            if !t.root.iter().all(|v| v.abs() < 2.0) {
+                return Err(bad_field(
+                    path,
+                    "tail.root",
+                    "each coordinate needs to be a number of metres within 2 m of the shoulders"
+                        .into(),
+                ));
+            }
+        }
         for (i, m) in self.markers.iter().enumerate() {
             self.validate_marker(path, text, i, m)?;
         }

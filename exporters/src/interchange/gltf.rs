@@ -374,7 +374,7 @@ fn skinned_meshes(
     // wing's silhouette, flat-shaded.
     let surface = RigidMesh::surfaces(fit, sk).unshared();
     let surface_mesh = skinned_mesh(b, "wing surface", &surface);
-    let body = RigidMesh::bird_body(sk);
+    let body = RigidMesh::bird_body(fit, sk);
     let body_mesh = (!body.is_empty()).then(|| skinned_mesh(b, "bird body", &body));
     let skin = skin(b, sk);
     let mesh_node = |b: &mut Builder, name: &str, mesh, extras| {
@@ -700,13 +700,27 @@ fn scene_extras(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> json::Extras
         "clip": { "fps": opts.fps, "time_scale": opts.time_scale.unwrap_or(1.0), "clip_only": opts.clip_only, "in_place": opts.in_place, "max_error_mm_deg": opts.max_error, "interpolation": match opts.interpolation { clip::Interpolation::Linear => "linear", clip::Interpolation::Cubic => "cubic" }, "loop_frames": opts.looping },
         "fitted": fitted_flags,
         "joint_status": joint_status,
-        "full_bird": sk.bird.map(|b| json!({
-            "bilateral": "mirror",
+        "full_bird": sk.bird.as_ref().map(|b| json!({
+            "bilateral": if b.other_wing == "fitted" { "fitted" } else { "mirror" },
+            "other_wing": b.other_wing,
             "mirrored_joints": sk.joints.iter().filter(|j| j.estimated == Some("mirrored")).map(|j| j.name.clone()).collect::<Vec<_>>(),
+            "mirrored_frames": frame_runs(&b.mirrored_frames),
             "midline_left_m": b.midline_left,
             "midline_from": b.midline_from,
         })),
     }))
+}
+
+/// Sorted frames as runs `[first, last]`.
+fn frame_runs(frames: &[usize]) -> Vec<[usize; 2]> {
+    let mut runs: Vec<[usize; 2]> = Vec::new();
+    for &f in frames {
+        match runs.last_mut() {
+            Some(r) if r[1] + 1 == f => r[1] = f,
+            _ => runs.push([f, f]),
+        }
+    }
+    runs
 }
 
 /// The fit as a binary glTF (.glb): the JSON chunk, padded with spaces to 4 bytes, then the

@@ -197,7 +197,7 @@ pub fn write_usda(out: &mut dyn std::io::Write, fit: &FitDir, sk: &Skeleton) -> 
         "wing surface",
         &RigidMesh::surfaces(fit, sk),
     )?;
-    let body = RigidMesh::bird_body(sk);
+    let body = RigidMesh::bird_body(fit, sk);
     if !body.is_empty() {
         bound_mesh(w, "BirdBody", "bird body", &body)?;
     }
@@ -293,12 +293,18 @@ fn stage(w: &mut String, fit: &FitDir, sk: &Skeleton, (start, end): (usize, usiz
         .iter()
         .filter_map(|j| Some(format!("\"{}:{}\"", j.name.replace('.', "_"), j.estimated?)))
         .collect();
-    if let Some(b) = sk.bird {
+    if let Some(b) = &sk.bird {
         written(writeln!(
             w,
-            "    custom string[] wingfit:estimatedJoints = [{}]\n    custom double wingfit:midlineLeft = {}",
+            "    custom string[] wingfit:estimatedJoints = [{}]\n    custom double wingfit:midlineLeft = {}\n    custom string wingfit:otherWing = \"{}\"\n    custom int[] wingfit:mirroredFrames = [{}]",
             estimated.join(", "),
-            b.midline_left
+            b.midline_left,
+            b.other_wing,
+            b.mirrored_frames
+                .iter()
+                .map(|f| f.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         ))?;
     }
     written(writeln!(w))

@@ -1,6 +1,8 @@
-//! The full bird from a one-wing fit (`--bilateral mirror`): the other wing as the mirror image of
-//! the fitted one in the body's sagittal plane, in phase, and a tail on the body. Neither is
-//! measured: every joint added here says so (`Joint::estimated`), and the exports flag them.
+//! The full bird: from a one-wing fit (`--bilateral mirror`), the other wing as the mirror image
+//! of the fitted one in the body's sagittal plane, in phase; from a fit of both wings
+//! (`--bilateral fitted`), the other wing's own fit, mirrored only in the frames it lacks; and a
+//! tail and body on the body bone. What is not measured says so (`Joint::estimated`,
+//! `FullBird::mirrored_frames`), and the exports flag it.
 //!
 //! The sagittal plane is the body's midline: through the body reference shifted along the body's
 //! left axis by `midline_left` (the hip marker's mean place on the body when the capture has one,
@@ -14,14 +16,14 @@
 
 use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use wingfit_core::V3;
-use wingfit_core::wing::Side;
+use wingfit_core::wing::{BoneName, Side};
 
 use crate::scene::fitdir::FitDir;
 use crate::scene::skeleton::{FullBird, HUMERUS, Iso, Joint, MANUS, ROOT, Skeleton, side_suffix};
 
-/// The tail's length over the arm's (humerus, forearm and manus). A passerine's tail is about as
-/// long as its arm bones (red-winged blackbird: tail about 90 mm, arm 80 mm); nothing measures
-/// it here, so it is drawn a little short rather than a little long.
+/// The tail's length over the arm's (humerus, forearm and manus), for a rig without a `[tail]`.
+/// A passerine's tail is about as long as its arm bones (red-winged blackbird: tail about 90 mm,
+/// arm 80 mm); nothing measures it here, so it is drawn a little short rather than a little long.
 const TAIL_OVER_ARM: f64 = 0.8;
 
 /// The reflection in the plane through `o` with unit normal `n`, of a joint's global transform.
@@ -70,7 +72,31 @@ fn plane(body: &Iso, midline_left: f64) -> (V3, V3) {
 
 /// The skeleton with the other wing, mirrored, and a tail: the full bird (`Skeleton::bird` says
 /// what was added).
-pub fn full_bird(fit: &FitDir, mut sk: Skeleton) -> Skeleton {
+pub fn full_bird(fit: &FitDir, sk: Skeleton) -> Skeleton {
+    with_other_wing(fit, sk, None)
+}
+
+/// The full bird with the other wing from its own fit (`other`, the skeleton of
+/// `FitDir::other_wing`, built in the same axes), mirrored only in frames its fit did not
+/// place. Err when the two skeletons do not match joint for joint (not one rig).
+pub fn with_fitted_wing(fit: &FitDir, sk: Skeleton, other: &Skeleton) -> crate::Result<Skeleton> {
+    let same = other.joints.len() == sk.joints.len()
+        && other.frames.len() == sk.frames.len()
+        && other
+            .joints
+            .iter()
+            .zip(&sk.joints)
+            .all(|(a, b)| a.bone == b.bone && a.parent == b.parent);
+    if !same {
+        return Err(crate::Error::Invalid(format!(
+            "{}: the other wing's fit is not of the same rig and take, joint for joint",
+            fit.path.display()
+        )));
+    }
+    Ok(with_other_wing(fit, sk, Some(other)))
+}
+
+fn with_other_wing(fit: &FitDir, mut sk: Skeleton, fitted: Option<&Skeleton>) -> Skeleton {
     // The shoulder at rest in the body bone's frame (+X right, +Y forward, +Z up).
     let shoulder =
         sk.bind[ROOT].inverse_transform_point(&sk.bind[HUMERUS].translation.vector.into());
@@ -84,35 +110,59 @@ pub fn full_bird(fit: &FitDir, mut sk: Skeleton) -> Skeleton {
         shoulder.z - 0.12 * arm,
     );
     let body_radii = V3::new(0.22 * arm, 0.6 * arm, 0.22 * arm);
+    // The rig's body is its bird's: it grows with the fitted arm over the rig's, as the
+    // feathers do when no feather tip is marked.
+    let rig_arm: f64 = BoneName::ALL
+        .iter()
+        .map(|&b| fit.rig.bones.get(b).length)
+        .sum();
     let n_wing = sk.joints.len();
-    let bird = FullBird {
+    let mut bird = FullBird {
         midline_left,
         midline_from,
         first_mirrored: n_wing,
         tail: 2 * n_wing - 1,
         body_centre,
         body_radii,
+        body_origin: V3::new(-midline_left, shoulder.y, shoulder.z),
+        body_scale: arm / rig_arm,
+        other_wing: if fitted.is_some() {
+            "fitted"
+        } else {
+            "mirrored"
+        },
+        mirrored_frames: Vec::new(),
     };
     let other = match fit.side {
         Side::Right => Side::Left,
         Side::Left => Side::Right,
     };
     for j in 1..n_wing {
-        let own = sk.joints[j].clone();
+        // A fitted wing keeps its own lengths; a mirrored one its twin's.
+        let own = fitted.map_or(&sk.joints[j], |o| &o.joints[j]).clone();
         sk.joints.push(Joint {
             name: format!("{}{}", own.bone, side_suffix(other)),
             parent: own.parent.map(|p| bird.mirror_of(p)),
-            estimated: Some("mirrored"),
+            estimated: fitted.is_none().then_some("mirrored"),
             ..own
         });
     }
-    let tail_head = body_centre + V3::new(0.0, -0.9 * body_radii.y, 0.3 * body_radii.z);
+    let (tail_head, tail_length) = match &fit.rig.tail {
+        Some(t) => (
+            bird.body_point(V3::from(t.root)),
+            bird.body_scale * t.length,
+        ),
+        None => (
+            body_centre + V3::new(0.0, -0.9 * body_radii.y, 0.3 * body_radii.z),
+            TAIL_OVER_ARM * arm,
+        ),
+    };
     sk.joints.push(Joint {
         name: "tail".into(),
         bone: "tail".into(),
         parent: Some(ROOT),
         feather: false,
-        length: TAIL_OVER_ARM * arm,
+        length: tail_length,
         radius: 0.0,
         estimated: Some("drawn"),
     });
@@ -122,18 +172,37 @@ pub fn full_bird(fit: &FitDir, mut sk: Skeleton) -> Skeleton {
         Translation3::from(tail_head),
         UnitQuaternion::from_axis_angle(&V3::z_axis(), std::f64::consts::PI),
     );
-    let grow = |g: &mut Vec<Iso>| {
-        let (o, n) = plane(&g[ROOT], midline_left);
-        for j in 1..n_wing {
-            let r = reflect(&g[j], o, n);
-            g.push(r);
+    // The other wing's pose in one frame: its own fit's globals (in the same axes) when it has
+    // them, else the mirror image of this wing.
+    let grow = |g: &mut Vec<Iso>, own: Option<&Vec<Iso>>| {
+        match own {
+            Some(o) => g.extend_from_slice(&o[1..n_wing]),
+            None => {
+                let (o, n) = plane(&g[ROOT], midline_left);
+                for j in 1..n_wing {
+                    let r = reflect(&g[j], o, n);
+                    g.push(r);
+                }
+            }
         }
         g.push(g[ROOT] * tail_local);
     };
-    grow(&mut sk.bind);
-    for g in sk.frames.iter_mut().flatten() {
-        grow(g);
+    // At rest the other wing's joints keep their place on its own body bone, moved onto this one.
+    let rest = fitted.map(|o| {
+        let to_here = sk.bind[ROOT] * o.bind[ROOT].inverse();
+        o.bind.iter().map(|b| to_here * b).collect::<Vec<Iso>>()
+    });
+    grow(&mut sk.bind, rest.as_ref());
+    let mut mirrored_frames = Vec::new();
+    for (k, g) in sk.frames.iter_mut().enumerate() {
+        let Some(g) = g else { continue };
+        let own = fitted.and_then(|o| o.frames[k].as_ref());
+        if fitted.is_some() && own.is_none() {
+            mirrored_frames.push(k);
+        }
+        grow(g, own);
     }
+    bird.mirrored_frames = mirrored_frames;
     debug_assert_eq!(sk.joints.len() - 1, bird.tail);
     sk.bird = Some(bird);
     sk

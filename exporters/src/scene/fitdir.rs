@@ -50,6 +50,9 @@ pub struct FitDir {
     pub meshes: crate::scene::mesh::MeshSet,
     /// The session's calibrated cameras (cameras.json), when it had `[[camera]]` tables.
     pub cameras: Vec<wingfit_core::capture::CameraReport>,
+    /// The other wing, fitted on its own (its folder, report.json's `other_wing`), when the
+    /// session marked both wings.
+    pub other_wing: Option<Box<FitDir>>,
 }
 
 const FILES: [&str; 6] = [
@@ -68,6 +71,9 @@ impl FitDir {
         let mut v: Vec<PathBuf> = FILES.iter().map(|f| self.path.join(f)).collect();
         v.push(self.path.join("cameras.json"));
         v.extend(self.rig.meshes.files().map(|f| self.path.join(f)));
+        if let Some(o) = &self.other_wing {
+            v.extend(o.inputs());
+        }
         v
     }
 
@@ -116,6 +122,30 @@ impl FitDir {
         let (feather_names, feathers) = fit_dir::read_feathers(&dir.join("feathers.csv"))?;
         let markers = fit_dir::read_markers(&dir.join("markers.csv"))?;
         let body = fit_dir::read_body(&dir.join("body.csv"))?;
+        let other_wing = match &head.other_wing {
+            None => None,
+            Some(o) => {
+                let want = wingfit_core::pipeline::other_wing_dir(side.mirrored());
+                let bad = |message: String| Error::Input {
+                    path: dir.join("report.json"),
+                    message,
+                };
+                if o.folder != want {
+                    return Err(bad(format!(
+                        "`other_wing.folder` is `{}`: the other wing of a {} wing is in `{want}`",
+                        o.folder,
+                        side.as_str()
+                    )));
+                }
+                let other = FitDir::read(&dir.join(&want))?;
+                if other.side == side || other.joints.len() != joints.len() || other.fps != fps {
+                    return Err(bad(format!(
+                        "`{want}` is not this take's other wing: its side, frames or rate differ"
+                    )));
+                }
+                Some(Box::new(other))
+            }
+        };
         let fit = FitDir {
             path: dir.to_owned(),
             fps,
@@ -131,6 +161,7 @@ impl FitDir {
             cycles,
             meshes,
             cameras,
+            other_wing,
         };
         fit.check_consistent()?;
         Ok(fit)

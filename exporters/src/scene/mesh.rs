@@ -189,8 +189,11 @@ impl ElementMesh {
 pub struct MeshSet {
     /// The mesh drawn for every bone, in units of its length; None: a square rod.
     pub bone: Option<ElementMesh>,
-    /// The mesh drawn for every feather, in units of its length; None: a square rod.
+    /// The mesh drawn for every feather, in units of its length; None: a vane.
     pub feather: Option<ElementMesh>,
+    /// The full bird's body in metres for the rig's bird, body axes (X forward, Y left, Z up)
+    /// from the midline level with the shoulders; None: an ellipsoid.
+    pub body: Option<ElementMesh>,
 }
 
 impl MeshSet {
@@ -205,6 +208,7 @@ impl MeshSet {
         Ok(MeshSet {
             bone: load(&meshes.bone)?,
             feather: load(&meshes.feather)?,
+            body: load(&meshes.body)?,
         })
     }
 

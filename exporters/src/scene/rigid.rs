@@ -107,13 +107,32 @@ impl RigidMesh {
         m
     }
 
-    /// The full bird's body (an ellipsoid on the body bone) and tail (a flat fan on the tail
-    /// bone); empty for the wing alone. Drawn, not measured: sized from the arm.
-    pub fn bird_body(sk: &Skeleton) -> Self {
+    /// The full bird's body (the rig's body mesh, else an ellipsoid, on the body bone) and tail
+    /// (a flat fan on the tail bone); empty for the wing alone. Drawn, not measured: sized from
+    /// the arm.
+    pub fn bird_body(fit: &FitDir, sk: &Skeleton) -> Self {
         let mut m = RigidMesh::default();
         let Some(bird) = &sk.bird else {
             return m;
         };
+        match &fit.meshes.body {
+            Some(body) => {
+                for p in &body.positions {
+                    let local = bird.body_point(*p);
+                    m.point(ROOT, (sk.bind[ROOT] * Point3::from(local)).coords);
+                }
+                m.triangles
+                    .extend(body.triangles.iter().map(|t| t.map(|i| i as usize)));
+            }
+            None => m.ellipsoid(sk, bird),
+        }
+        m.tail_fan(sk, bird);
+        m
+    }
+
+    /// A UV ellipsoid on the body bone, from `bird`'s centre and semi-axes.
+    fn ellipsoid(&mut self, sk: &Skeleton, bird: &skeleton::FullBird) {
+        let m = self;
         // A UV ellipsoid: rings from the tail end (-Y) to the head end (+Y).
         let (rings, around) = (10usize, 16usize);
         let (c, r) = (bird.body_centre, bird.body_radii);
@@ -151,7 +170,11 @@ impl RigidMesh {
                 m.triangles.push([at(i, k), at(i + 1, k + 1), at(i + 1, k)]);
             }
         }
-        // The tail: a fan 40 degrees wide along the tail bone's +Y, in its XY plane.
+    }
+
+    /// The tail: a fan 40 degrees wide along the tail bone's +Y, in its XY plane.
+    fn tail_fan(&mut self, sk: &Skeleton, bird: &skeleton::FullBird) {
+        let m = self;
         let t = bird.tail;
         let length = sk.joints[t].length;
         let head = m.point(t, (sk.bind[t] * Point3::origin()).coords);
@@ -165,7 +188,6 @@ impl RigidMesh {
         for w in rim.windows(2) {
             m.triangles.push([head, w[1], w[0]]);
         }
-        m
     }
 
     /// The study's marker mesh on the fitted markers, rigid on their joints, without the

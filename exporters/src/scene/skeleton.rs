@@ -101,8 +101,9 @@ pub struct Joint {
     pub length: f64,
     /// Half-width of the default square rod, metres (0 for the root).
     pub radius: f64,
-    /// None for the fit's own joints; for the full bird's (`bird`), how they were made:
-    /// `mirrored` (the other wing) or `drawn` (the tail, not measured at all).
+    /// None for the fit's own joints (and the other wing's when it was fitted); for the full
+    /// bird's (`bird`), how they were made: `mirrored` (the other wing, mirrored) or `drawn` (the
+    /// tail, not measured at all).
     pub estimated: Option<&'static str>,
 }
 
@@ -124,7 +125,7 @@ pub struct Skeleton {
 
 /// What the full bird (`bird::full_bird`) adds to a skeleton, for the meshes and the exports'
 /// notes. Its methods are `bird`'s.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct FullBird {
     /// The midline's place on the body's left axis, metres from the body reference.
     pub midline_left: f64,
@@ -140,6 +141,26 @@ pub struct FullBird {
     pub body_centre: V3,
     /// Semi-axes of the body's ellipsoid along +X, +Y and +Z, metres.
     pub body_radii: V3,
+    /// The origin of the rig's body mesh and `[tail]` (the midline level with the shoulders) in
+    /// the body bone's axes, metres.
+    pub body_origin: V3,
+    /// The fitted arm's length over the rig's: how much the rig's body and tail grow.
+    pub body_scale: f64,
+    /// How the other wing was made: `mirrored` (`--bilateral mirror`) or `fitted` (its own fit,
+    /// `--bilateral fitted`).
+    pub other_wing: &'static str,
+    /// With a `fitted` other wing, the frames posed by the fitted wing where the other wing's
+    /// fit placed nothing, in which it is the mirror image (flagged in the exports' notes).
+    pub mirrored_frames: Vec<usize>,
+}
+
+impl FullBird {
+    /// A point of the rig's body mesh or `[tail]` (metres for the rig's bird; X forward, Y left,
+    /// Z up) in the body bone's axes (+X right, +Y forward, +Z up), grown with the arm. The map
+    /// is a rotation, so the mesh's faces keep their winding.
+    pub fn body_point(&self, p: V3) -> V3 {
+        self.body_origin + self.body_scale * V3::new(-p.y, p.x, p.z)
+    }
 }
 
 /// A marker where the fit puts it: rigid on the joint the rig glues it to, at its mean offset in

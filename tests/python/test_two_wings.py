@@ -1,0 +1,168 @@
+"""A capture with both wings' markers (`[wings.left]` and `[wings.right]` in the session): each
+wing is fitted on its own, and `wingfit export --bilateral fitted` puts both fits in one full bird.
+
+The bird: two independent synthetic birds on one body (`wingfit synth --generator independent`,
+the same cameras): the right wing of seed 1 beating at 15 Hz and the left wing of seed 2 at 11 Hz,
+its own truth; so no wing is the other's mirror image. The left wing's shoulder, elbow and wrist
+are hidden in both cameras over frames 50-89, longer than any gap is filled, so its fit lacks
+them, and the full bird mirrors the right wing there and says so."""
+
+import csv
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import BLENDER_LINES, ROOT, posed_frames, read_joints, run_blender_check, wingfit_bin
+from test_gltf import joint_heads, read_body, read_glb, validate
+
+RIG = ROOT / "rigs" / "red_winged_blackbird.toml"
+WING = ["p9_tip", "p9_mid", "p4_tip", "p4_mid", "s2_tip", "manus", "wrist", "elbow", "shoulder"]
+HIDDEN = range(50, 90)
+ARM = [("humerus", "shoulder"), ("forearm", "elbow"), ("manus", "wrist")]
+
+
+def wingfit(*args):
+    p = subprocess.run([wingfit_bin(), *map(str, args)], capture_output=True, text=True)
+    assert p.returncode == 0, f"wingfit {' '.join(map(str, args))} failed:\n{p.stderr}"
+    return p
+
+
+@pytest.fixture(scope="module")
+def bird(tmp_path_factory):
+    work = tmp_path_factory.mktemp("two_wings")
+    right, left = work / "right", work / "left"
+    common = ["--generator", "independent", "--no-footage", "--progress", "none"]
+    wingfit("synth", "--rig", RIG, "--out", right, *common)
+    wingfit("synth", "--rig", RIG, "--out", left, "--side", "mirrored", "--seed", "2", "--frequency", "11", *common)
+    assert (right / "cal_dltCoefs.csv").read_bytes() == (left / "cal_dltCoefs.csv").read_bytes()
+    both = work / "both"
+    both.mkdir()
+    (both / "cal_dltCoefs.csv").write_bytes((right / "cal_dltCoefs.csv").read_bytes())
+    r = list(csv.reader(open(right / "trial_xypts.csv")))
+    lrows = list(csv.reader(open(left / "trial_xypts.csv")))
+    keep = [i for i, h in enumerate(lrows[0]) if not h.startswith("hip_")]
+    hide = {i for i in keep if lrows[0][i].split("_cam")[0] in ("shoulder", "elbow", "wrist")}
+    rows = [r[0] + ["L_" + lrows[0][i] for i in keep]]
+    for k, (a, b) in enumerate(zip(r[1:], lrows[1:])):
+        rows.append(a + [("NaN" if k in HIDDEN and i in hide else b[i]) for i in keep])
+    with open(both / "trial_xypts.csv", "w", newline="") as f:
+        csv.writer(f).writerows(rows)
+    session = both / "session.toml"
+    session.write_text(
+        f'fps = 500\nunits = "m"\nup = "+z"\nrig = "{RIG}"\n\n[capture]\ndlt = "cal_dltCoefs.csv"\n'
+        'xypts = "trial_xypts.csv"\nmax_gap = 30\nsmooth = 0.5\n\n[markers]\nhip = "hip"\n\n'
+        "[wings.right]\n" + "".join(f'{w} = "{w}"\n' for w in WING) + "\n[wings.left]\n" + "".join(f'L_{w} = "{w}"\n' for w in WING)
+    )
+    fit = work / "fit"
+    summary = wingfit("run", session, "--out", fit, "--progress", "none").stdout
+    # The same wings fitted one at a time: the right from its own capture, the left from this
+    # one's markers as a one-wing session (`mirror`, the left wing's points in [markers]).
+    wingfit("run", right / "session.toml", "--out", work / "fit_right", "--progress", "none")
+    one = both / "left_only.toml"
+    text = session.read_text()
+    one.write_text(text[: text.index("[wings.right]")].replace('rig = ', 'mirror = true\nrig = ') + "".join(f'L_{w} = "{w}"\n' for w in WING))
+    wingfit("run", one, "--out", work / "fit_left", "--progress", "none")
+    return {"work": work, "fit": fit, "summary": summary, "right": right, "left": left}
+
+
+def rms(fit_joints, truth, frames):
+    t = read_joints(truth)
+    return {j: float(np.sqrt(np.mean([np.sum((np.array(fit_joints[k][j]) - np.array(t[k][j])) ** 2) for k in frames]))) for _, j in ARM}
+
+
+def test_each_wing_is_fitted_on_its_own(bird):
+    fit, work = bird["fit"], bird["work"]
+    report = json.loads((fit / "report.json").read_text())
+    other = json.loads((fit / "left_wing" / "report.json").read_text())
+    assert report["side"] == "right" and other["side"] == "left"
+    assert report["other_wing"] == {"side": "left", "folder": "left_wing", "fitted_frames": other["fitted_frames"]}
+    assert "right wing:" in bird["summary"] and "left wing (in left_wing):" in bird["summary"]
+    # The right wing's fit is the one-wing fit of its own capture, byte for byte: the left
+    # wing's markers do not touch it.
+    assert (fit / "joints.csv").read_bytes() == (work / "fit_right" / "joints.csv").read_bytes()
+    # The left wing is fitted where its markers are, and not where they are hidden.
+    rows = read_joints(fit / "left_wing" / "joints.csv")
+    posed = set(posed_frames(rows))
+    assert posed and not posed & set(HIDDEN), sorted(posed & set(HIDDEN))
+    # The left wing's fit is the one-wing fit of its markers, byte for byte.
+    assert (fit / "left_wing" / "joints.csv").read_bytes() == (work / "fit_left" / "joints.csv").read_bytes()
+    # And near its own wing's truth (the glb test below shows it far from the right's mirror).
+    frames = sorted(posed)
+    own = rms(rows, bird["left"] / "truth_joints.csv", frames)
+    print("left wing fitted from a two-wing session: RMS from its truth, mm", {j: round(v * 1e3, 2) for j, v in own.items()})
+    assert max(own.values()) < 6e-3, own
+
+
+def test_the_full_bird_has_both_fitted_wings_and_mirrors_only_where_one_is_missing(bird):
+    fit = bird["fit"]
+    out = bird["work"] / "bird.glb"
+    wingfit("export", fit, "--bilateral", "fitted", "--out", out)
+    issues = validate(out)["issues"]
+    assert issues["numErrors"] == 0 and issues["numWarnings"] == 0, issues["messages"][:10]
+    doc, binary = read_glb(out)
+    full = doc["scenes"][0]["extras"]["full_bird"]
+    nodes = {n["name"]: n for n in doc["nodes"]}
+    assert full["other_wing"] == "fitted" and full["mirrored_joints"] == []
+    assert not any(nodes[f"{b}.L"]["extras"].get("estimated") for b, _ in ARM)
+    right, left = read_joints(fit / "joints.csv"), read_joints(fit / "left_wing" / "joints.csv")
+    body = read_body(fit / "body.csv")
+    posed_right, posed_left = set(posed_frames(right)), set(posed_frames(left))
+    gaps = sorted(posed_right - posed_left)
+    assert gaps and full["mirrored_frames"] == [[gaps[0], gaps[-1]]] and set(gaps) <= set(HIDDEN), (gaps, full["mirrored_frames"])
+    y_up = lambda p: np.array([p[0], -p[2], p[1]])  # glTF's Y up back to the capture's Z up
+    on_fit, on_mirror, unlike = 0.0, 0.0, 0.0
+    for k in sorted(posed_right)[::3]:
+        heads = joint_heads(doc, binary, k / 500)
+        b = body[k]
+        o, n = b["reference"] + full["midline_left_m"] * b["left"], b["left"]
+        for bone, joint in ARM:
+            q = y_up(heads[f"{bone}.L"])
+            p = y_up(heads[f"{bone}.R"])
+            mirror = p - 2 * np.dot(p - o, n) * n
+            if k in posed_left:
+                on_fit = max(on_fit, float(np.abs(q - np.array(left[k][joint])).max()))
+                unlike = max(unlike, float(np.linalg.norm(q - mirror)))
+            else:
+                on_mirror = max(on_mirror, float(np.abs(q - mirror).max()))
+    print(f"full bird of two fits: left heads within {on_fit:.1e} m of left_wing/joints.csv, up to {unlike * 1e3:.0f} mm from the right wing's mirror image; mirrored in {len(gaps)} frames within {on_mirror:.1e} m")
+    assert on_fit < 1e-6 and on_mirror < 1e-6, (on_fit, on_mirror)
+    assert unlike > 0.01, unlike
+
+
+def test_fitted_needs_a_fit_of_both_wings(bird):
+    p = subprocess.run([wingfit_bin(), "export", bird["work"] / "fit_right", "--bilateral", "fitted", "--out", bird["work"] / "no.glb"], capture_output=True, text=True)
+    assert p.returncode != 0 and "[wings.left] and [wings.right]" in p.stderr and "--bilateral mirror" in p.stderr, p.stderr
+    assert not (bird["work"] / "no.glb").exists()
+
+
+def test_the_usd_of_two_fits_says_how_the_other_wing_was_made(bird):
+    from pxr import Usd
+
+    out = bird["work"] / "bird.usda"
+    wingfit("export", bird["fit"], "--format", "usda", "--bilateral", "fitted", "--out", out)
+    stage = Usd.Stage.Open(str(out))
+    root = stage.GetPrimAtPath("/Wing")
+    assert root.GetAttribute("wingfit:otherWing").Get() == "fitted"
+    frames = list(root.GetAttribute("wingfit:mirroredFrames").Get())
+    left = read_joints(bird["fit"] / "left_wing" / "joints.csv")
+    right = read_joints(bird["fit"] / "joints.csv")
+    assert frames == sorted(set(posed_frames(right)) - set(posed_frames(left))) and frames
+
+
+@pytest.mark.parametrize("line", BLENDER_LINES)
+def test_the_add_ons_full_bird_imports_both_fitted_wings(bird, line, tmp_path):
+    """The add-on's "Full bird" on a two-wing session exports `--bilateral fitted`: the left
+    wing's bones follow its own fit, unflagged, and the scene's note says where it is mirrored."""
+    frames = [20, 60, 120]
+    out = run_blender_check(line, "blender_full_bird_check.py", "BIRD", tmp_path, bird["work"] / "both" / "session.toml", tmp_path, *frames)
+    s = out["first"]
+    assert s["import"] == ["FINISHED"] and len(s["bones"]) == 44
+    assert s["estimated"] == {"tail": "drawn"}, s["estimated"]
+    note = s["full_bird"]
+    assert "fitted to its own markers" in note and "in 40 frames" in note, note
+    left = read_joints(tmp_path / "fit" / "left_wing" / "joints.csv")
+    worst = max(abs(s["heads"][str(f)][f"{bone}.L"][k] - left[f][joint][k]) for f in (20, 120) for bone, joint in ARM for k in range(3))
+    print(f"Blender {out['blender']}: the two-wing full bird's left heads within {worst:.1g} m of left_wing/joints.csv")
+    assert worst < 1e-4, worst
