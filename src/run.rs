@@ -10,6 +10,8 @@ use wingfit_core::pipeline::RunOptions;
 use wingfit_core::progress::Progress;
 use wingfit_core::session::{Session, Solver};
 
+use wingfit_core::formats::manifest::{Entry, FIT_MANIFEST, Manifest};
+
 use crate::export::{Bilateral, Format, render};
 use crate::output::Outputs;
 
@@ -96,12 +98,36 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     out.also_reading(inputs.iter().map(|p| p.as_path()))?;
     // Each file is written as it is rendered and its bytes handed over, not copied: a long take's
     // files are hundreds of MB.
+    // The other wing's folder gets a manifest of its own as well, so that it reads, exports and
+    // reports on its own (`wingfit export OUT/left_wing`).
+    let other_dir = fitted
+        .other_wing
+        .as_ref()
+        .map(|o| wingfit_core::pipeline::other_wing_dir(o.result.side) + "/");
+    let mut other_files = Vec::new();
     fitted.each_fit_dir_file(|name, bytes| {
+        if let Some(rest) = other_dir.as_deref().and_then(|d| name.strip_prefix(d)) {
+            other_files.push(Entry::of(rest, &bytes));
+        }
         out.add(a.out.join(&name), |w| {
             *w = bytes;
             Ok(())
         })
     })?;
+    if let Some(dir) = &other_dir {
+        other_files.sort_by(|x, y| x.name.cmp(&y.name));
+        let manifest = Manifest {
+            wingfit: env!("CARGO_PKG_VERSION").to_owned(),
+            command: "run".into(),
+            source: a.session.display().to_string(),
+            files: other_files,
+        };
+        let text = serde_json::to_string_pretty(&manifest)? + "\n";
+        out.add(a.out.join(dir).join(FIT_MANIFEST), |w| {
+            *w = text.into_bytes();
+            Ok(())
+        })?;
+    }
     // What is printed at the end is made now, so that the fit can be let go of while the
     // exports run: a long take's is hundreds of MB, and the exports read the files back.
     let summary = {

@@ -86,6 +86,10 @@ def test_each_wing_is_fitted_on_its_own(bird):
     rows = read_joints(fit / "left_wing" / "joints.csv")
     posed = set(posed_frames(rows))
     assert posed and not posed & set(HIDDEN), sorted(posed & set(HIDDEN))
+    # Its folder stands on its own: its own manifest, and it exports and reports like any fit.
+    assert "whole" in wingfit("check", fit / "left_wing").stdout
+    wingfit("export", fit / "left_wing", "--out", work / "left_alone.glb")
+    assert validate(work / "left_alone.glb")["issues"]["numErrors"] == 0
     # The left wing's fit is the one-wing fit of its markers, byte for byte.
     assert (fit / "left_wing" / "joints.csv").read_bytes() == (work / "fit_left" / "joints.csv").read_bytes()
     # And near its own wing's truth (the glb test below shows it far from the right's mirror).
