@@ -69,6 +69,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         }),
         rig: a.rig.clone(),
         strict: a.strict,
+        no_bootstrap: a.bootstrap == 0,
     };
     let mut fitted = session.run(&opts, progress)?;
     if a.bootstrap > 0 {

@@ -279,6 +279,9 @@ pub struct RunOptions {
     pub rig: Option<PathBuf>,
     /// Digitised points outside a camera's image are an error, not a warning.
     pub strict: bool,
+    /// The caller will not bootstrap the run: the 2D tracks as read are not kept for
+    /// `Run::bootstrap` (a long take's are tens of MB), which then errs.
+    pub no_bootstrap: bool,
 }
 
 /// A session fitted: everything a fit directory is made from.
@@ -433,8 +436,8 @@ impl Session {
                 // Against the clicks, not the splines: the filled and smoothed tracks would
                 // measure the spline's fit, not the camera's.
                 let residuals = camera_residuals(&p.cameras, &read, &p.recon);
-                let redraw = Redraw { tracks: read, fill };
-                (p.recon, p.cameras, p.warnings, Some(redraw), residuals)
+                let redraw = (!opts.no_bootstrap).then_some(Redraw { tracks: read, fill });
+                (p.recon, p.cameras, p.warnings, redraw, residuals)
             }
             Input::ThreeD { xyzpts, columns } => (
                 crate::formats::read_3d(xyzpts, columns.as_deref(), self.units, Some(self.units))?,
@@ -619,9 +622,14 @@ impl Run {
     ) -> Result<Uncertainty> {
         let name = self.session.path.display().to_string();
         let Some(redraw) = &self.redraw else {
-            return Err(Error::invalid(format!(
-                "{name}: the capture is 3D points, so there are no 2D tracks to perturb: the bootstrap needs 2D tracks and their DLT coefficients"
-            )));
+            return Err(Error::invalid(match self.session.input {
+                Input::TwoD { .. } => format!(
+                    "{name}: the run was made with `RunOptions::no_bootstrap`, so it kept no 2D tracks to perturb"
+                ),
+                Input::ThreeD { .. } => format!(
+                    "{name}: the capture is 3D points, so there are no 2D tracks to perturb: the bootstrap needs 2D tracks and their DLT coefficients"
+                ),
+            }));
         };
         let capture = crate::uncertainty::Capture {
             name,
@@ -809,6 +817,26 @@ impl Run {
 mod tests {
     use super::*;
     use crate::progress::Silent;
+
+    #[test]
+    fn a_run_that_kept_no_tracks_says_so_when_bootstrapped() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../examples/sample/session.toml"
+        );
+        let opts = RunOptions {
+            no_bootstrap: true,
+            ..Default::default()
+        };
+        let run = Session::load(path.as_ref())
+            .unwrap()
+            .run(&opts, &Silent)
+            .unwrap();
+        // The camera residuals are measured all the same.
+        assert_eq!(run.camera_residuals.len(), 2);
+        let e = run.bootstrap(2, 1, &Silent).unwrap_err().to_string();
+        assert!(e.contains("no_bootstrap") && e.contains("session.toml"), "{e}");
+    }
 
     #[test]
     fn residuals_csv_has_each_cameras_reprojection_error_per_frame() {

@@ -263,7 +263,7 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
     let outliers = impossible_samples(markers);
     warnings.extend(crate::wing::outliers::warning(&outliers));
     let kept = crate::wing::outliers::without(markers, &outliers);
-    let markers = &kept;
+    let markers: &Markers = &kept;
     let body = body_frame(rig, markers, up, fps, opts.forward, &mut warnings)?;
     let bones = bone_lengths(rig, markers);
     let lengths = pose_lengths(rig, &bones, &mut warnings)?;

@@ -81,10 +81,18 @@ pub fn impossible_samples(markers: &Markers) -> Vec<Outlier> {
     out
 }
 
-/// `markers` without the `outliers`' samples (missing in their frames), for the fit.
-pub fn without(markers: &Markers, outliers: &[Outlier]) -> Markers {
+/// `markers` without the `outliers`' samples (missing in their frames), for the fit: the markers
+/// themselves when there is none (a long take's are tens of MB), else a copy with the series of
+/// the landmarks that have outliers changed.
+pub fn without<'a>(markers: &'a Markers, outliers: &[Outlier]) -> std::borrow::Cow<'a, Markers> {
+    if outliers.is_empty() {
+        return std::borrow::Cow::Borrowed(markers);
+    }
     let mut m = markers.clone();
     for l in markers.landmarks() {
+        if !outliers.iter().any(|o| o.landmark == l) {
+            continue;
+        }
         let (pos, prov) = markers.series(l);
         let (mut pos, mut prov): (Vec<Option<V3>>, Vec<Provenance>) = (pos.to_vec(), prov.to_vec());
         for o in outliers.iter().filter(|o| o.landmark == l) {
@@ -93,7 +101,7 @@ pub fn without(markers: &Markers, outliers: &[Outlier]) -> Markers {
         }
         m.insert(l, pos, prov);
     }
-    m
+    std::borrow::Cow::Owned(m)
 }
 
 /// One warning for the outliers, by landmark, naming the first frames.

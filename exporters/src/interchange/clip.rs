@@ -89,76 +89,88 @@ pub fn channels(
     fps: f64,
     opts: &ClipOptions,
 ) -> Vec<Channel> {
+    let mut out = Vec::new();
+    for_each_channel(sk, markers, fps, opts, |c| out.push(c));
+    out
+}
+
+/// `channels`, each handed to `f` as soon as it is made, in the same order: a long take's
+/// channels together are hundreds of MB, and a writer needs one at a time. Only `--in-place`,
+/// whose travel comes from the root's channel and is taken out of the markers' too, makes them
+/// all first.
+pub fn for_each_channel(
+    sk: &Skeleton,
+    markers: &[Vec<Option<V3>>],
+    fps: f64,
+    opts: &ClipOptions,
+    mut f: impl FnMut(Channel),
+) {
     let frames: Vec<usize> = (0..sk.frames.len())
         .filter(|&f| sk.frames[f].is_some() && opts.looping.is_none_or(|(a, b)| f >= a && f <= b))
         .collect();
     let t0 = opts.looping.map_or(0.0, |(a, _)| a as f64 / fps);
     let times: Vec<f64> = frames.iter().map(|&f| f as f64 / fps - t0).collect();
-    let mut out = Vec::new();
-    for j in 0..sk.joints.len() {
-        out.extend(joint_channels(sk, j, &frames, &times));
-    }
-    for (m, track) in markers.iter().enumerate() {
+    let joints = (0..sk.joints.len()).flat_map(|j| joint_channels(sk, j, &frames, &times));
+    let marker_channels = markers.iter().enumerate().filter_map(|(m, track)| {
         let present: Vec<usize> = (0..track.len())
             .filter(|&f| track[f].is_some() && opts.looping.is_none_or(|(a, b)| f >= a && f <= b))
             .collect();
-        if present.is_empty() {
-            continue;
-        }
-        out.push(Channel {
+        (!present.is_empty()).then(|| Channel {
             target: Target::Marker(m),
             times: present.iter().map(|&f| f as f64 / fps - t0).collect(),
             values: Values::Translation(present.iter().filter_map(|&f| track[f]).collect()),
             tangents: None,
             short: false,
-        });
-    }
+        })
+    });
+    let all = joints.chain(marker_channels);
     if opts.in_place {
+        let mut out: Vec<Channel> = all.collect();
         remove_travel(&mut out);
-    }
-    if opts.looping.is_some() {
-        for c in &mut out {
-            close_loop(c);
+        for mut c in out {
+            finish(&mut c, opts);
+            f(c);
         }
+    } else {
+        for mut c in all {
+            finish(&mut c, opts);
+            f(c);
+        }
+    }
+}
+
+/// A channel's own steps, after the travel is out: the loop closed, the time scaled, the rate
+/// resampled, a constant joint channel cut to one key, a joint channel reduced.
+fn finish(c: &mut Channel, opts: &ClipOptions) {
+    if opts.looping.is_some() {
+        close_loop(c);
     }
     if let Some(k) = opts.time_scale {
-        for c in &mut out {
-            c.times.iter_mut().for_each(|t| *t *= k);
-        }
+        c.times.iter_mut().for_each(|t| *t *= k);
     }
     if let Some(rate) = opts.fps {
-        for c in &mut out {
-            resample(c, rate, opts.looping.is_some());
-        }
+        resample(c, rate, opts.looping.is_some());
+    }
+    if !matches!(c.target, Target::Joint(_)) {
+        return;
     }
     // A joint channel that never changes (a child's offset along its parent bone) needs one key:
     // lossless, so it is always done.
-    for c in out
-        .iter_mut()
-        .filter(|c| matches!(c.target, Target::Joint(_)))
-    {
-        let constant = match &c.values {
-            Values::Translation(p) => p.iter().all(|x| (x - p[0]).norm() < 1e-9),
-            Values::Rotation(q) => q.iter().all(|x| x.angle_to(&q[0]) < 1e-9),
-        };
-        if constant && c.times.len() > 1 {
-            c.values = c.values.pick(&[0]);
-            c.times.truncate(1);
-        }
+    let constant = match &c.values {
+        Values::Translation(p) => p.iter().all(|x| (x - p[0]).norm() < 1e-9),
+        Values::Rotation(q) => q.iter().all(|x| x.angle_to(&q[0]) < 1e-9),
+    };
+    if constant && c.times.len() > 1 {
+        c.values = c.values.pick(&[0]);
+        c.times.truncate(1);
     }
+    // Markers are measured data: they keep every sample; only the fitted skeleton is reduced.
+    // (Reduced within 0.5 mm, the markers of a 2,000-frame take, reconstructed from points
+    // digitised with 0.5 px of noise, kept 71% of their keys and, with their own key times
+    // instead of the take's shared ones, were 5% smaller: not worth a measured sample.)
     if let Some(tol) = opts.max_error {
-        // Markers are measured data: they keep every sample; only the fitted skeleton is reduced.
-        // (Reduced within 0.5 mm, the markers of a 2,000-frame take, reconstructed from points
-        // digitised with 0.5 px of noise, kept 71% of their keys and, with their own key times
-        // instead of the take's shared ones, were 5% smaller: not worth a measured sample.)
-        for c in out
-            .iter_mut()
-            .filter(|c| matches!(c.target, Target::Joint(_)))
-        {
-            reduce::reduce(c, tol, opts.interpolation);
-        }
+        reduce::reduce(c, tol, opts.interpolation);
     }
-    out
 }
 
 /// Takes the root's travel out of every translation that is on the capture's axes (the root's,

@@ -513,9 +513,10 @@ fn animation(
     let mut channels = Vec::new();
     let mut samplers = Vec::new();
     let mut inputs: Vec<(Vec<f64>, Index<Accessor>)> = Vec::new();
-    for c in clip::channels(sk, &empties.tracks, fit.fps, opts) {
+    // One channel at a time, written as it is made.
+    clip::for_each_channel(sk, &empties.tracks, fit.fps, opts, |c| {
         if c.times.is_empty() {
-            continue;
+            return;
         }
         let input = match inputs.iter().find(|(t, _)| *t == c.times) {
             Some((_, a)) => *a,
@@ -530,7 +531,7 @@ fn animation(
             clip::Target::Joint(j) => Index::new(j as u32),
             clip::Target::Marker(m) => match empties.node[m] {
                 Some(n) => n,
-                None => continue,
+                None => return,
             },
         };
         let (path, output) = channel_output(b, &c);
@@ -556,7 +557,7 @@ fn animation(
             extensions: None,
             extras: Default::default(),
         });
-    }
+    });
     let clip_name = if opts.looping.is_some() {
         "wingbeat loop"
     } else {

@@ -572,11 +572,12 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
     let posed = pose_frames(fit, axes);
     let (rest, ride) = rest_pose(fit, axes, &joints, &posed);
     let isos = |g: &[Rigid]| g.iter().map(|r| r.to_iso()).collect::<Vec<Iso>>();
+    // Each frame's intermediate pose is let go of as it is converted: a long take holds the two
+    // side by side otherwise (hundreds of MB).
     let frames = posed
-        .iter()
+        .into_iter()
         .map(|f| {
-            let (arm, feathers) = f.as_ref()?;
-            let mut g = arm.clone();
+            let (mut g, feathers) = f?;
             for (i, fe) in feathers.iter().enumerate() {
                 let j = FIRST_FEATHER + i;
                 let parent = joints[j].parent.unwrap_or(ROOT);
