@@ -373,6 +373,7 @@ impl Session {
             })?;
         let rig = Rig::load(&rig_path)
             .map_err(|e| context(e, format!("the rig of {}", self.path.display())))?;
+        self.check_marker_names(&rig, &rig_path)?;
         let mut wings = self.fitted_wings(rig.side).into_iter();
         let first = wings.next().unwrap_or(rig.side);
         let mut run = self.for_wing(first, rig.side).run_wing(
@@ -399,7 +400,6 @@ impl Session {
         opts: &RunOptions,
         progress: &dyn Progress,
     ) -> Result<Run> {
-        self.check_marker_names(&rig, &rig_path)?;
         let side = if self.mirror {
             rig.side.mirrored()
         } else {
@@ -835,7 +835,10 @@ mod tests {
         // The camera residuals are measured all the same.
         assert_eq!(run.camera_residuals.len(), 2);
         let e = run.bootstrap(2, 1, &Silent).unwrap_err().to_string();
-        assert!(e.contains("no_bootstrap") && e.contains("session.toml"), "{e}");
+        assert!(
+            e.contains("no_bootstrap") && e.contains("session.toml"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -174,6 +174,18 @@ fn wings_split_a_two_wing_session_and_refuse_what_is_ambiguous() {
     );
     let right = s.for_wing(Side::Right, Side::Right);
     assert!(!right.mirror && right.markers.len() == 2);
+    // A wing's landmark the rig does not know is named by its own table's key and line.
+    let rig = Rig::load(&rigs().join("red_winged_blackbird.toml")).unwrap();
+    let bad = load(
+        "bad_name.toml",
+        "[markers]\nhip = \"hip\"\n[wings.left]\nLw = \"wristt\"\n",
+    )
+    .unwrap();
+    let e = bad
+        .check_marker_names(&rig, std::path::Path::new("rig.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("wings.left.Lw") && e.contains("line 10"), "{e}");
     // One wing named: that one is fitted, whichever side the rig describes.
     let one = load(
         "one.toml",

@@ -440,12 +440,32 @@ impl Session {
     /// Errs, naming the session's file, line and entry, when `[markers]` maps a point to a
     /// landmark the rig (read from `rig_path`) does not declare.
     pub fn check_marker_names(&self, rig: &crate::wing::Rig, rig_path: &Path) -> Result<()> {
-        for (point, name) in &self.markers {
+        let shared = std::iter::once(("markers".to_owned(), &self.markers, &self.marker_lines));
+        let wings = self
+            .wings
+            .iter()
+            .map(|(side, (points, lines))| (format!("wings.{}", side.as_str()), points, lines));
+        for (table, points, lines) in shared.chain(wings) {
+            self.check_names(rig, rig_path, &table, points, lines)?;
+        }
+        Ok(())
+    }
+
+    /// `check_marker_names` of one table (`markers` or `wings.left`, for the key).
+    fn check_names(
+        &self,
+        rig: &crate::wing::Rig,
+        rig_path: &Path,
+        table: &str,
+        points: &BTreeMap<String, String>,
+        lines: &BTreeMap<String, usize>,
+    ) -> Result<()> {
+        for (point, name) in points {
             if !rig.knows(name) {
                 return Err(Error::parse(
                     &self.path,
-                    self.marker_lines.get(point).copied(),
-                    Some(&format!("markers.{point}")),
+                    lines.get(point).copied(),
+                    Some(&format!("{table}.{point}")),
                     format!(
                         "the rig {} declares no landmark `{name}`; it knows: {}",
                         rig_path.display(),
