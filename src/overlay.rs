@@ -84,6 +84,15 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     let fit = FitDir::load(&a.fit)?;
     let sk = skeleton::build(&fit, Axes::ZUp)?;
     let fitted = skeleton::fitted_markers(&fit, &sk);
+    // A fit of both wings draws the other one too, from its own fit.
+    let other = match fit.other_wing.as_deref() {
+        Some(o) => {
+            let osk = skeleton::build(o, Axes::ZUp)?;
+            let ofitted = skeleton::fitted_markers(o, &osk);
+            Some((o, osk, ofitted))
+        }
+        None => None,
+    };
     let n = fit.joints.len();
     let frames = match &a.frames {
         Some(s) => frame_range(s, n)?,
@@ -124,6 +133,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
                     fit: &fit,
                     sk: &sk,
                     fitted: &fitted,
+                    other: other.as_ref().map(|(o, osk, of)| (*o, osk, of.as_slice())),
                     footage: footage.as_ref(),
                     camera: &camera.name,
                     ext,
@@ -192,6 +202,8 @@ struct Drawing<'a> {
     fit: &'a FitDir,
     sk: &'a Skeleton,
     fitted: &'a [FittedMarker],
+    /// The other wing of a two-wing fit: its fit, skeleton and fitted markers.
+    other: Option<(&'a FitDir, &'a Skeleton, &'a [FittedMarker])>,
     footage: Option<&'a Footage>,
     camera: &'a str,
     ext: &'static str,
@@ -214,13 +226,18 @@ fn draw_frame(a: &Args, out: &Outputs, d: &Drawing, f: usize) -> Result<Vec<Stag
         f,
         shape.as_ref(),
     );
+    let other_shape = d.other.and_then(|(o, osk, of)| {
+        let shape = overlay::wing_shape(o, osk, f);
+        overlay::draw(&mut canvas, d.view, o, osk, of, f, shape.as_ref());
+        shape
+    });
     let bytes = match a.format {
         ImageFormat::Png => overlay::png(&canvas, d.footage.is_some())?,
         ImageFormat::Exr => overlay::exr(&canvas)?,
     };
     let mut staged = vec![out.write(a.out.join(format!("{}_{f:05}.{}", d.camera, d.ext)), &bytes)?];
     if a.mask {
-        let m = overlay::wing_mask(d.view, shape.as_ref())
+        let m = overlay::wing_mask(d.view, shape.iter().chain(other_shape.iter()))
             .context("the camera's image size is too large to draw")?;
         let png = overlay::png_grey(m.data(), d.view.size[0], d.view.size[1])?;
         staged.push(out.write(a.out.join(format!("{}_mask_{f:05}.png", d.camera)), &png)?);

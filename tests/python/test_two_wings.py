@@ -29,6 +29,12 @@ def wingfit(*args):
     return p
 
 
+def cameras(session):
+    """The [[camera]] tables of a session wingfit synth wrote (they come before its [markers])."""
+    text = session.read_text()
+    return text[text.index("[[camera]]") : text.index("[markers]")]
+
+
 @pytest.fixture(scope="module")
 def bird(tmp_path_factory):
     work = tmp_path_factory.mktemp("two_wings")
@@ -52,7 +58,7 @@ def bird(tmp_path_factory):
     session = both / "session.toml"
     session.write_text(
         f'fps = 500\nunits = "m"\nup = "+z"\nrig = "{RIG}"\n\n[capture]\ndlt = "cal_dltCoefs.csv"\n'
-        'xypts = "trial_xypts.csv"\nmax_gap = 30\nsmooth = 0.5\n\n[markers]\nhip = "hip"\n\n'
+        'xypts = "trial_xypts.csv"\nmax_gap = 30\nsmooth = 0.5\n\n' + cameras(right / "session.toml") + '[markers]\nhip = "hip"\n\n'
         "[wings.right]\n" + "".join(f'{w} = "{w}"\n' for w in WING) + "\n[wings.left]\n" + "".join(f'L_{w} = "{w}"\n' for w in WING)
     )
     fit = work / "fit"
@@ -170,3 +176,35 @@ def test_the_add_ons_full_bird_imports_both_fitted_wings(bird, line, tmp_path):
     worst = max(abs(s["heads"][str(f)][f"{bone}.L"][k] - left[f][joint][k]) for f in (20, 120) for bone, joint in ARM for k in range(3))
     print(f"Blender {out['blender']}: the two-wing full bird's left heads within {worst:.1g} m of left_wing/joints.csv")
     assert worst < 1e-4, worst
+
+
+def project(dlt, camera, p):
+    """A point through one camera's 11 DLT coefficients (a column of the DLT file), in pixels."""
+    l = dlt[:, camera]
+    d = l[8] * p[0] + l[9] * p[1] + l[10] * p[2] + 1
+    return ((l[0] * p[0] + l[1] * p[1] + l[2] * p[2] + l[3]) / d, (l[4] * p[0] + l[5] * p[1] + l[6] * p[2] + l[7]) / d)
+
+
+def test_the_overlay_draws_both_fitted_wings(bird):
+    """`wingfit overlay` over a fit of both wings draws and masks each wing from its own fit: from
+    behind the bird (the rear camera), the left forearm's middle is in the two-wing mask and not
+    in the mask of the right wing's one-wing fit, and the right forearm's is in both."""
+    from PIL import Image
+
+    work, fit, k = bird["work"], bird["fit"], 20
+    session = work / "both" / "session.toml"
+    wingfit("overlay", session, "--fit", fit, "--camera", "rear", "--frames", f"{k}..{k}", "--mask", "--no-footage", "--out", work / "ov_both")
+    wingfit("overlay", bird["right"] / "session.toml", "--fit", work / "fit_right", "--camera", "rear", "--frames", f"{k}..{k}", "--mask", "--no-footage", "--out", work / "ov_right")
+    dlt = np.array([[float(x) for x in r] for r in csv.reader(open(work / "both" / "cal_dltCoefs.csv"))])
+    both = np.array(Image.open(work / "ov_both" / f"rear_mask_{k:05d}.png"))
+    alone = np.array(Image.open(work / "ov_right" / f"rear_mask_{k:05d}.png"))
+
+    def forearm_middle(joints):
+        r = read_joints(joints)[k]
+        u, v = project(dlt, 1, (np.array(r["elbow"]) + np.array(r["wrist"])) / 2)
+        return round(v), round(u)  # the cameras' origin is top-left: rows are v
+
+    right, left = forearm_middle(fit / "joints.csv"), forearm_middle(fit / "left_wing" / "joints.csv")
+    print(f"overlay mask at the right forearm {both[right]} (one-wing {alone[right]}), at the left {both[left]} (one-wing {alone[left]})")
+    assert both[right] > 128 and alone[right] > 128
+    assert both[left] > 128 and alone[left] == 0

@@ -147,11 +147,12 @@ pub fn draw(
     }
 }
 
-/// The fitted wing's silhouette alone, antialiased coverage 0-255.
-pub fn wing_mask(view: &View, shape: Option<&WingShape>) -> Option<Mask> {
+/// The fitted wings' silhouettes alone (one, or both of a two-wing fit), antialiased coverage
+/// 0-255.
+pub fn wing_mask<'a>(view: &View, shapes: impl IntoIterator<Item = &'a WingShape>) -> Option<Mask> {
     let [w, h] = view.size;
     let mut mask = Mask::new(w, h)?;
-    if let Some(path) = shape.and_then(|s| s.silhouette(view)) {
+    for path in shapes.into_iter().filter_map(|s| s.silhouette(view)) {
         mask.fill_path(&path, FillRule::Winding, true, Transform::identity());
     }
     Some(mask)
