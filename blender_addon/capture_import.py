@@ -677,16 +677,19 @@ class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
         # The full bird is written outside the fit folder: `wingfit run` refuses to replace a
         # folder holding a file its manifest does not list, so a bird.glb there would stop the
         # next import of the session.
+        report = json.loads((pathlib.Path(self._fit) / "report.json").read_text())
         with tempfile.TemporaryDirectory(prefix="wingfit_bird_") as tmp:
             bird = None
             if self.full_bird:
                 bird = pathlib.Path(tmp) / "bird.glb"
-                report = json.loads((pathlib.Path(self._fit) / "report.json").read_text())
                 how = "fitted" if report.get("other_wing") else "mirror"
                 runner.run(self._binary, "export", self._fit, "--bilateral", how, "--out", bird)
             made = build_scene(context, self._session, self._fit, cameras, bird)
         done = "updated the session in place: " if made["updated"] else ""
         self.report({"INFO"}, f"wingfit: {done}{made['frames']} frames, {made['bones']} bones, {made['cameras']} cameras, {made['markers']} markers from {self._fit}")
+        other = report.get("other_wing")
+        if other and not self.full_bird:
+            self.report({"INFO"}, f"wingfit: the session fitted the {other['side']} wing too (in {other['folder']}); import with \"Full bird\" to bring it in")
 
     def execute(self, context):
         try:
