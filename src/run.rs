@@ -115,20 +115,6 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             Ok(())
         })
     })?;
-    if let Some(dir) = &other_dir {
-        other_files.sort_by(|x, y| x.name.cmp(&y.name));
-        let manifest = Manifest {
-            wingfit: env!("CARGO_PKG_VERSION").to_owned(),
-            command: "run".into(),
-            source: a.session.display().to_string(),
-            files: other_files,
-        };
-        let text = serde_json::to_string_pretty(&manifest)? + "\n";
-        out.add(a.out.join(dir).join(FIT_MANIFEST), |w| {
-            *w = text.into_bytes();
-            Ok(())
-        })?;
-    }
     // What is printed at the end is made now, so that the fit can be let go of while the
     // exports run: a long take's is hundreds of MB, and the exports read the files back.
     let summary = {
@@ -173,12 +159,35 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         crate::export::write_usda(&fit_dir, w)
     })
     .context("exporting wing.usda")?;
+    let other_fit = fit_dir.other_wing.take();
     let html =
         crate::report::render_staged(fit_dir, &staging, &session).context("writing report.html")?;
     out.add(a.out.join("report.html"), |w| {
         *w = html.into_bytes();
         Ok(())
     })?;
+    if let (Some(dir), Some(other)) = (&other_dir, other_fit) {
+        // The other wing's report, then its manifest, last in its folder.
+        let html = crate::report::render_staged(*other, &staging.join(dir), &session)
+            .context("writing the other wing's report.html")?;
+        other_files.push(Entry::of("report.html", html.as_bytes()));
+        out.add(a.out.join(dir).join("report.html"), |w| {
+            *w = html.into_bytes();
+            Ok(())
+        })?;
+        other_files.sort_by(|x, y| x.name.cmp(&y.name));
+        let manifest = Manifest {
+            wingfit: env!("CARGO_PKG_VERSION").to_owned(),
+            command: "run".into(),
+            source: a.session.display().to_string(),
+            files: other_files,
+        };
+        let text = serde_json::to_string_pretty(&manifest)? + "\n";
+        out.add(a.out.join(dir).join(FIT_MANIFEST), |w| {
+            *w = text.into_bytes();
+            Ok(())
+        })?;
+    }
     out.commit()?;
     {
         use std::io::Write as _;

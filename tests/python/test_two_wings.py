@@ -208,3 +208,16 @@ def test_the_overlay_draws_both_fitted_wings(bird):
     print(f"overlay mask at the right forearm {both[right]} (one-wing {alone[right]}), at the left {both[left]} (one-wing {alone[left]})")
     assert both[right] > 128 and alone[right] > 128
     assert both[left] > 128 and alone[left] == 0
+
+
+def test_the_other_wing_has_its_own_report_in_the_browser(bird, tmp_path):
+    """`wingfit run` writes the other wing's report.html into its folder; in Chromium it shows that
+    wing's report.json, with no console error and no request leaving the file."""
+    from test_report import browse, browser_problems
+
+    folder = bird["fit"] / "left_wing"
+    report = json.loads((folder / "report.json").read_text())
+    seen = browse(folder / "report.html", tmp_path / "shots")
+    problems = browser_problems(seen, report)
+    assert not problems, "\n".join(problems)
+    assert "left wing" in (folder / "report.html").read_text()
