@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from conftest import BLENDER_LINES, ROOT, posed_frames, read_joints, run_blender_check, wingfit_bin
-from test_gltf import joint_heads, read_body, read_glb, validate
+from test_gltf import joint_heads, read_body, read_glb, rest_globals, validate
 
 RIG = ROOT / "rigs" / "red_winged_blackbird.toml"
 WING = ["p9_tip", "p9_mid", "p4_tip", "p4_mid", "s2_tip", "manus", "wrist", "elbow", "shoulder"]
@@ -139,6 +139,22 @@ def test_the_full_bird_has_both_fitted_wings_and_mirrors_only_where_one_is_missi
     print(f"full bird of two fits: left heads within {on_fit:.1e} m of left_wing/joints.csv, up to {unlike * 1e3:.0f} mm from the right wing's mirror image; mirrored in {len(gaps)} frames within {on_mirror:.1e} m")
     assert on_fit < 1e-6 and on_mirror < 1e-6, (on_fit, on_mirror)
     assert unlike > 0.01, unlike
+    # At rest each shoulder sits where it does on the body bone (body.csv's frame) on average (the
+    # fitted wing's over its posed frames, the other's over those both fits pose): the left one on
+    # the left, not on the right one's place.
+    rest = rest_globals(doc)
+
+    def mean_on_body(rows, both):
+        # forward, left, up: the rest pose's body axes are the capture's, glTF's Y up turns them.
+        f, l, u = np.mean([[np.dot(np.array(rows[k]["shoulder"]) - body[k]["reference"], body[k][a]) for a in ("forward", "left", "up")] for k in both], axis=0)
+        return np.array([f, u, -l])
+
+    for name, rows, frames in (("humerus.R", right, posed_right), ("humerus.L", left, posed_right & posed_left)):
+        gap = float(np.abs(rest[name][1] - mean_on_body(rows, sorted(frames))).max())
+        assert gap < 1e-6, (name, gap)
+    apart = float(np.linalg.norm(rest["humerus.R"][1] - rest["humerus.L"][1]))
+    print(f"at rest the two shoulders are {apart * 1e3:.1f} mm apart, each on its mean place on the body")
+    assert apart > 0.015, apart
 
 
 def test_fitted_needs_a_fit_of_both_wings(bird):

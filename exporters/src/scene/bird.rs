@@ -187,10 +187,18 @@ fn with_other_wing(fit: &FitDir, mut sk: Skeleton, fitted: Option<&Skeleton>) ->
         }
         g.push(g[ROOT] * tail_local);
     };
-    // At rest the other wing's joints keep their place on its own body bone, moved onto this one.
+    // At rest the other wing keeps its own rest pose, moved onto this body bone with its shoulder
+    // where that shoulder sits on this body on average (each fit's body reference is its own,
+    // so its own rest shoulder would sit on this one's).
     let rest = fitted.map(|o| {
         let to_here = sk.bind[ROOT] * o.bind[ROOT].inverse();
-        o.bind.iter().map(|b| to_here * b).collect::<Vec<Iso>>()
+        let moved: Vec<Iso> = o.bind.iter().map(|b| to_here * b).collect();
+        let shift = other_rest_shoulder(fit, sk.axes)
+            .map_or(V3::zeros(), |want| want - moved[HUMERUS].translation.vector);
+        moved
+            .iter()
+            .map(|b| Translation3::from(shift) * b)
+            .collect::<Vec<Iso>>()
     });
     grow(&mut sk.bind, rest.as_ref());
     let mut mirrored_frames = Vec::new();
@@ -206,6 +214,21 @@ fn with_other_wing(fit: &FitDir, mut sk: Skeleton, fitted: Option<&Skeleton>) ->
     debug_assert_eq!(sk.joints.len() - 1, bird.tail);
     sk.bird = Some(bird);
     sk
+}
+
+/// The other wing's shoulder at rest in the skeleton's `axes`: its mean place in this fit's body
+/// frame over the frames both fits pose (the rest pose's body is at the origin on the capture's
+/// axes); None when there is no such frame.
+fn other_rest_shoulder(fit: &FitDir, axes: crate::scene::skeleton::Axes) -> Option<V3> {
+    let other = fit.other_wing.as_deref()?;
+    let (mut sum, mut n) = (V3::zeros(), 0usize);
+    for (k, (mine, theirs)) in fit.joints.iter().zip(&other.joints).enumerate() {
+        if let (Some(_), Some(p)) = (mine, theirs) {
+            sum += fit.body[k].to_body(&p.shoulder);
+            n += 1;
+        }
+    }
+    (n > 0).then(|| axes.convert(sum / n as f64))
 }
 
 impl FullBird {
