@@ -219,9 +219,10 @@ def rig_bones(arm):
     """{rig name: armature bone name} of the fitted bones: the exporter names bones with the
     wing's side (`humerus.R`, `p1.L`) and keeps the rig's own name in each node's extras (`bone`),
     which the glTF importer keeps as a custom property on the bone. A full bird's other wing has
-    the same rig names; its bones, and the tail, say `estimated` and are left out, so that a rig
-    name finds the bone the markers placed."""
-    return {b.get("bone", b.name): b.name for b in arm.data.bones if "estimated" not in b}
+    the same rig names; its bones say `other_wing` (fitted to its own markers or mirrored) and the
+    tail `estimated`, and they are left out, so that a rig name finds the fitted wing's bone, whose
+    status is joints.csv's."""
+    return {b.get("bone", b.name): b.name for b in arm.data.bones if "estimated" not in b and not b.get("other_wing")}
 
 
 def mark_estimated(arm):

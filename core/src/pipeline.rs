@@ -374,18 +374,23 @@ impl Session {
         let rig = Rig::load(&rig_path)
             .map_err(|e| context(e, format!("the rig of {}", self.path.display())))?;
         self.check_marker_names(&rig, &rig_path)?;
-        let mut wings = self.fitted_wings(rig.side).into_iter();
-        let first = wings.next().unwrap_or(rig.side);
-        let mut run = self.for_wing(first, rig.side).run_wing(
+        // The rig's side first (`fitted_wings`, never empty); the other, if any, is its
+        // `other_wing`, which is not bootstrapped and keeps no 2D tracks for it.
+        let wings = self.fitted_wings(rig.side);
+        let mut run = self.for_wing(wings[0], rig.side).run_wing(
             rig.clone(),
             rig_path.clone(),
             opts,
             progress,
         )?;
-        if let Some(other) = wings.next() {
+        if let Some(&other) = wings.get(1) {
+            let opts = RunOptions {
+                no_bootstrap: true,
+                ..opts.clone()
+            };
             let wing = self
                 .for_wing(other, rig.side)
-                .run_wing(rig, rig_path, opts, progress)
+                .run_wing(rig, rig_path, &opts, progress)
                 .map_err(|e| context(e, format!("the {} wing", other.as_str())))?;
             run.other_wing = Some(Box::new(wing));
         }
@@ -568,7 +573,7 @@ impl Run {
             other_wing: self.other_wing.as_ref().map(|o| OtherWing {
                 side: o.result.side,
                 folder: other_wing_dir(o.result.side),
-                fitted_frames: o.result.report(&o.markers).fitted_frames,
+                fitted_frames: o.result.frames.iter().filter(|f| f.pose.is_some()).count(),
             }),
         }
     }

@@ -197,7 +197,12 @@ fn wings_split_a_two_wing_session_and_refuse_what_is_ambiguous() {
         (
             "mirror.toml",
             "mirror = true\n[markers]\nhip = \"hip\"\n[wings.left]\nLw = \"wrist\"\n",
-            "drop `mirror`",
+            "line 1, field `mirror`",
+        ),
+        (
+            "bad_name_in_wing.toml",
+            "[markers]\nhip = \"hip\"\n[wings.left]\nLw = \"Wrist 2\"\n",
+            "wings.left.Lw",
         ),
         (
             "shared.toml",

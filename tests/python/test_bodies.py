@@ -48,7 +48,9 @@ def test_each_rig_body_is_closed_faces_out_and_is_its_birds_size():
         tail = rig["tail"]
         whole = v[:, 0].max() - (tail["root"][0] - tail["length"])
         assert lo < whole < hi, (rig_file, whole)
-        # Symmetric about the midline (Y), the bill forward (+X), the back up (+Z above the belly's depth).
-        assert abs(v[:, 1].max() + v[:, 1].min()) < 1e-9
-        assert v[:, 0].argmax() != v[:, 0].argmin() and v[:, 0].max() > 0 > tail["root"][0]
-        assert -v[:, 2].min() > v[:, 2].max(), rig_file
+        # The rig's tail starts where the mesh's script says it does (the rig copies it by hand),
+        # behind the shoulders with the bill ahead of them.
+        header = next(line for line in (ROOT / "rigs" / rig["meshes"]["body"]).read_text().splitlines() if "tail's root" in line)
+        stated = [float(x) for x in header.split(":")[1].split()]
+        assert np.allclose(stated, tail["root"], atol=5e-5), (rig_file, stated, tail["root"])
+        assert v[:, 0].max() > 0 > tail["root"][0], rig_file

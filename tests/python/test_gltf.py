@@ -300,6 +300,35 @@ def rest_globals(doc):
     return {nodes[j]["name"]: world(j) for j in doc["skins"][0]["joints"]}
 
 
+def vane_ratios(doc, binary, sides):
+    """Each feather's leading over trailing vane width in the rest pose, on the wings `sides`
+    ("R", "L"), asserting that the narrow vane leads (forward and out) on every one."""
+    feathers = next(m for m in doc["meshes"] if m["name"] == "wing feathers")["primitives"][0]
+    pos = accessor(doc, binary, feathers["attributes"]["POSITION"])
+    jnt = accessor(doc, binary, feathers["attributes"]["JOINTS_0"])[:, 0]
+    rest = rest_globals(doc)
+    skin = doc["skins"][0]["joints"]
+    names = [doc["nodes"][j]["name"] for j in skin]
+    ratios = []
+    for side in sides:
+        # Forward and out for this wing, in glTF's Y up: the capture's +x, and -y (right) or +y (left).
+        ahead = np.array([1.0, 0.0, 1.0 if side == "R" else -1.0])
+        for k in range(1, 10):
+            for f in (f"p{k}.{side}", f"s{k}.{side}"):
+                r, head = rest[f]
+                axis = r[:, 1]
+                up = np.array([0.0, 1.0, 0.0])
+                across = np.cross(axis, up)
+                across /= np.linalg.norm(across)
+                if np.dot(across, ahead) < 0:
+                    across = -across
+                v = pos[jnt == names.index(f)] - head
+                lead, trail = float((v @ across).max()), float(-(v @ across).min())
+                ratios.append(lead / trail)
+                assert lead < 0.6 * trail, (f, lead, trail)
+    return ratios
+
+
 @pytest.mark.parametrize("bilateral", [False, True])
 def test_feathers_are_vanes_with_the_narrow_vane_leading_and_meshes_have_materials(wingfit, tmp_path, bilateral):
     """Every mesh has a plain PBR material (the feathers' and the surface's two-sided). Each
@@ -319,28 +348,5 @@ def test_feathers_are_vanes_with_the_narrow_vane_leading_and_meshes_have_materia
             assert m["pbrMetallicRoughness"]["metallicFactor"] == 0, m
             if mesh["name"] in ("wing feathers", "wing surface"):
                 assert m["doubleSided"], m
-    feathers = next(m for m in doc["meshes"] if m["name"] == "wing feathers")["primitives"][0]
-    pos = accessor(doc, binary, feathers["attributes"]["POSITION"])
-    jnt = accessor(doc, binary, feathers["attributes"]["JOINTS_0"])[:, 0]
-    rest = rest_globals(doc)
-    skin = doc["skins"][0]["joints"]
-    names = [doc["nodes"][j]["name"] for j in skin]
-    sides = ("R", "L") if bilateral else ("R",)
-    ratios = []
-    for side in sides:
-        # Forward and out for this wing, in glTF's Y up: the capture's +x, and -y (right) or +y (left).
-        ahead = np.array([1.0, 0.0, 1.0 if side == "R" else -1.0])
-        for k in range(1, 10):
-            for f in (f"p{k}.{side}", f"s{k}.{side}"):
-                r, head = rest[f]
-                axis = r[:, 1]
-                up = np.array([0.0, 1.0, 0.0])
-                across = np.cross(axis, up)
-                across /= np.linalg.norm(across)
-                if np.dot(across, ahead) < 0:
-                    across = -across
-                v = pos[jnt == names.index(f)] - head
-                lead, trail = float((v @ across).max()), float(-(v @ across).min())
-                ratios.append(lead / trail)
-                assert lead < 0.6 * trail, (f, lead, trail)
+    ratios = vane_ratios(doc, binary, ("R", "L") if bilateral else ("R",))
     print(f"vanes ({'both wings' if bilateral else 'fitted wing'}): leading over trailing vane width {min(ratios):.2f}-{max(ratios):.2f} over {len(ratios)} feathers")

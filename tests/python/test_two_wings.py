@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from conftest import BLENDER_LINES, ROOT, posed_frames, read_joints, run_blender_check, wingfit_bin
-from test_gltf import joint_heads, read_body, read_glb, rest_globals, validate
+from test_gltf import accessor, joint_heads, read_body, read_glb, rest_globals, validate, vane_ratios
 
 RIG = ROOT / "rigs" / "red_winged_blackbird.toml"
 WING = ["p9_tip", "p9_mid", "p4_tip", "p4_mid", "s2_tip", "manus", "wrist", "elbow", "shoulder"]
@@ -98,7 +98,8 @@ def test_each_wing_is_fitted_on_its_own(bird):
     assert validate(work / "left_alone.glb")["issues"]["numErrors"] == 0
     # The left wing's fit is the one-wing fit of its markers, byte for byte.
     assert (fit / "left_wing" / "joints.csv").read_bytes() == (work / "fit_left" / "joints.csv").read_bytes()
-    # And near its own wing's truth (the glb test below shows it far from the right's mirror).
+    # And near its own wing's truth: a regression bound on wingfit's own independent generator,
+    # not an accuracy claim (the glb test below shows it far from the right's mirror).
     frames = sorted(posed)
     own = rms(rows, bird["left"] / "truth_joints.csv", frames)
     print("left wing fitted from a two-wing session: RMS from its truth, mm", {j: round(v * 1e3, 2) for j, v in own.items()})
@@ -152,6 +153,15 @@ def test_the_full_bird_has_both_fitted_wings_and_mirrors_only_where_one_is_missi
     for name, rows, frames in (("humerus.R", right, posed_right), ("humerus.L", left, posed_right & posed_left)):
         gap = float(np.abs(rest[name][1] - mean_on_body(rows, sorted(frames))).max())
         assert gap < 1e-6, (name, gap)
+    # The fitted left wing's vanes are a left wing's (the narrow vane leading), not the right's.
+    vane_ratios(doc, binary, ("R", "L"))
+    # Its surface rides its own joints: the vane tips at its own feather tips.
+    surface = next(m for m in doc["meshes"] if m["name"] == "wing surface")["primitives"][0]
+    spos = accessor(doc, binary, surface["attributes"]["POSITION"])
+    names = [doc["nodes"][j]["name"] for j in doc["skins"][0]["joints"]]
+    tips = [rest[f"{f}.L"][0][:, 1] * doc["nodes"][names.index(f"{f}.L")]["extras"]["length_m"] + rest[f"{f}.L"][1] for f in ("p9", "p4", "s2")]
+    gap = max(float(np.linalg.norm(spos - t, axis=1).min()) for t in tips)
+    assert gap < 1e-6, gap
     apart = float(np.linalg.norm(rest["humerus.R"][1] - rest["humerus.L"][1]))
     print(f"at rest the two shoulders are {apart * 1e3:.1f} mm apart, each on its mean place on the body")
     assert apart > 0.015, apart
@@ -186,6 +196,9 @@ def test_the_add_ons_full_bird_imports_both_fitted_wings(bird, line, tmp_path):
     s = out["first"]
     assert s["import"] == ["FINISHED"] and len(s["bones"]) == 44
     assert s["estimated"] == {"tail": "drawn"}, s["estimated"]
+    # A rig name finds the fitted (right) wing's bone, which carries joints.csv's status.
+    assert s["rig_bones"] == {"body": "body", **{b: f"{b}.R" for b in ("humerus", "forearm", "manus", *(f"p{k}" for k in range(1, 10)), *(f"s{k}" for k in range(1, 10)))}}, s["rig_bones"]
+    assert s["status"] == ["forearm.R", "humerus.R", "manus.R"], s["status"]
     note = s["full_bird"]
     assert "fitted to its own markers" in note and "in 40 frames" in note, note
     left = read_joints(tmp_path / "fit" / "left_wing" / "joints.csv")

@@ -378,7 +378,7 @@ impl Session {
         let (units, up) = src.frame(&raw)?;
         let c = &raw.capture;
         let input = src.input(c)?;
-        let (markers, marker_lines) = src.markers(raw.markers)?;
+        let (markers, marker_lines) = src.markers("markers", raw.markers)?;
         let wings = src.wings(raw.wings, &markers, raw.mirror)?;
         let forward = match &raw.body {
             None => None,
@@ -610,7 +610,7 @@ impl Source<'_> {
     /// `[markers]`: every landmark a name, none given to two capture points, with each entry's
     /// line. Which landmarks exist is the rig's, checked when the run loads it
     /// (`Session::check_marker_names`).
-    fn markers(&self, raw: BTreeMap<String, Spanned<String>>) -> Result<MarkerMap> {
+    fn markers(&self, table: &str, raw: BTreeMap<String, Spanned<String>>) -> Result<MarkerMap> {
         let path = self.path;
         let mut markers = BTreeMap::new();
         let mut lines = BTreeMap::new();
@@ -621,7 +621,7 @@ impl Source<'_> {
                 return Err(Error::parse(
                     path,
                     Some(line),
-                    Some(&format!("markers.{point}")),
+                    Some(&format!("{table}.{point}")),
                     format!(
                         "`{name}` is not a landmark's name (lower-case letters, digits and _, from a letter); the study's are {} (a dorsal duplicate ends in _dorsal)",
                         LANDMARKS.join(", ")
@@ -634,7 +634,7 @@ impl Source<'_> {
                 return Err(Error::parse(
                     path,
                     Some(line),
-                    Some(&format!("markers.{point}")),
+                    Some(&format!("{table}.{point}")),
                     format!(
                         "`{name}` is already the landmark of `{other}`; a landmark has one marker (and a `_dorsal` twin)"
                     ),
@@ -664,14 +664,14 @@ impl Source<'_> {
         if mirror {
             return Err(Error::parse(
                 self.path,
-                table_line(Side::Left).or(table_line(Side::Right)),
+                self.key_line("mirror"),
                 Some("mirror"),
                 "`mirror = true` with [wings]: each wing of [wings] is fitted as the side it is named for; drop `mirror`".to_owned(),
             ));
         }
         for (side, map) in [(Side::Left, raw.left), (Side::Right, raw.right)] {
             let Some(map) = map else { continue };
-            let (points, lines) = self.markers(map)?;
+            let (points, lines) = self.markers(&format!("wings.{}", side.as_str()), map)?;
             for (point, landmark) in &points {
                 let at = lines.get(point).copied();
                 let key = Some(format!("wings.{}.{point}", side.as_str()));

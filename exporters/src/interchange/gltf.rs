@@ -319,7 +319,8 @@ fn joint_nodes(b: &mut Builder, sk: &Skeleton) {
                 // feather to its tip. `bone` is the rig's name for it, which importers keep as
                 // a property, so that scripts need not parse the side out of the name.
                 // `estimated`: the full bird's joints, which no marker placed (`mirrored`: the
-                // other wing; `drawn`: the tail).
+                // other wing; `drawn`: the tail). `other_wing`: the full bird's other wing, which
+                // shares the rig's names with the fitted one (fitted to its own markers, or not).
                 extras: extras({
                     let jt = &sk.joints[j];
                     let mut e = json!({ "bone": jt.bone });
@@ -328,6 +329,9 @@ fn joint_nodes(b: &mut Builder, sk: &Skeleton) {
                     }
                     if let Some(how) = jt.estimated {
                         e["estimated"] = json!(how);
+                    }
+                    if sk.bird.as_ref().is_some_and(|b| b.is_other_wing(j)) {
+                        e["other_wing"] = json!(true);
                     }
                     e
                 }),
@@ -695,7 +699,7 @@ fn scene_extras(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> json::Extras
         "up": "+y (the capture's +z)",
         "source": fit.path.display().to_string(),
         "rig": fit.rig.name,
-        "side": crate::scene::fitdir::side_name(fit.side),
+        "side": fit.side.as_str(),
         "solver": fit.solver,
         "fps": fit.fps,
         "clip": { "fps": opts.fps, "time_scale": opts.time_scale.unwrap_or(1.0), "clip_only": opts.clip_only, "in_place": opts.in_place, "max_error_mm_deg": opts.max_error, "interpolation": match opts.interpolation { clip::Interpolation::Linear => "linear", clip::Interpolation::Cubic => "cubic" }, "loop_frames": opts.looping },

@@ -259,7 +259,7 @@ fn stage(w: &mut String, fit: &FitDir, sk: &Skeleton, (start, end): (usize, usiz
     written(writeln!(
         w,
         "#usda 1.0\n(\n    defaultPrim = \"Wing\"\n    doc = \"wingfit: {} wing fitted with the {} solver, from {}\"",
-        crate::scene::fitdir::side_name(fit.side),
+        fit.side.as_str(),
         fit.solver,
         fit.path.display().to_string().replace('"', "'")
     ))?;

@@ -16,7 +16,7 @@
 
 use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use wingfit_core::V3;
-use wingfit_core::wing::{BoneName, Side};
+use wingfit_core::wing::BoneName;
 
 use crate::scene::fitdir::FitDir;
 use crate::scene::skeleton::{FullBird, HUMERUS, Iso, Joint, MANUS, ROOT, Skeleton, side_suffix};
@@ -133,10 +133,7 @@ fn with_other_wing(fit: &FitDir, mut sk: Skeleton, fitted: Option<&Skeleton>) ->
         },
         mirrored_frames: Vec::new(),
     };
-    let other = match fit.side {
-        Side::Right => Side::Left,
-        Side::Left => Side::Right,
-    };
+    let other = fit.side.mirrored();
     for j in 1..n_wing {
         // A fitted wing keeps its own lengths; a mirrored one its twin's.
         let own = fitted.map_or(&sk.joints[j], |o| &o.joints[j]).clone();
@@ -241,9 +238,8 @@ impl FullBird {
         }
     }
 
-    /// A point of the rest pose reflected in the sagittal plane.
-    pub fn reflect_rest(&self, sk: &Skeleton, p: V3) -> V3 {
-        let (o, n) = plane(&sk.bind[ROOT], self.midline_left);
-        p - 2.0 * (p - o).dot(&n) * n
+    /// Whether joint `j` is one of the other wing's (mirrored or fitted).
+    pub fn is_other_wing(&self, j: usize) -> bool {
+        (self.first_mirrored..self.tail).contains(&j)
     }
 }

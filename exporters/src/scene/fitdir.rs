@@ -254,11 +254,3 @@ fn read_cameras(dir: &Path) -> Result<Vec<wingfit_core::capture::CameraReport>> 
         message: format!("not a cameras file: {e}"),
     })
 }
-
-/// The side as report.json and the exports spell it.
-pub fn side_name(side: Side) -> &'static str {
-    match side {
-        Side::Right => "right",
-        Side::Left => "left",
-    }
-}

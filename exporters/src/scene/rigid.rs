@@ -53,9 +53,10 @@ impl RigidMesh {
             else {
                 continue;
             };
-            // The meshes are a right wing's: a left wing's element (fitted, or mirrored from a
-            // right one) is their mirror image in its own YZ plane.
-            let left = (fit.side == Side::Left) != (joint.estimated == Some("mirrored"));
+            // The meshes are a right wing's: a left wing's element (fitted, or the full bird's
+            // other wing, mirrored or fitted) is their mirror image in its own YZ plane.
+            let other = sk.bird.as_ref().is_some_and(|b| b.is_other_wing(j));
+            let left = (fit.side == Side::Left) != other;
             let e = if left { e.mirrored_x() } else { e };
             let base = m.points.len();
             for p in &e.positions {
@@ -68,8 +69,9 @@ impl RigidMesh {
     }
 
     /// The wing's surface (vanes, propatagium, inner wing), a vertex shared by the triangles
-    /// that meet at it.
-    pub fn surface(fit: &FitDir, sk: &Skeleton) -> Self {
+    /// that meet at it; `wing` maps the fitted wing's joints to the wing drawn
+    /// (`skeleton::surface_vertex`).
+    pub fn surface(fit: &FitDir, sk: &Skeleton, wing: impl Fn(usize) -> usize + Copy) -> Self {
         let mut m = RigidMesh::default();
         let mut seen: Vec<(Vertex, usize)> = Vec::new();
         for tri in surface::triangles(fit.rig.feathers.len()) {
@@ -77,7 +79,7 @@ impl RigidMesh {
                 if let Some(&(_, k)) = seen.iter().find(|(x, _)| *x == v) {
                     return k;
                 }
-                let (j, local) = skeleton::surface_vertex(sk, v);
+                let (j, local) = skeleton::surface_vertex(sk, v, wing);
                 let k = m.point(j, sk.bind[j].transform_point(&Point3::from(local)).coords);
                 seen.push((v, k));
                 k
@@ -87,22 +89,22 @@ impl RigidMesh {
         m
     }
 
-    /// The wing's surface, and the mirrored wing's when the skeleton is the full bird (its
-    /// triangles wound the other way, as a reflection turns them).
+    /// The wing's surface, and the other wing's when the skeleton is the full bird (on its own
+    /// joints, mirrored or fitted, its triangles wound the other way, as a mirror image turns
+    /// them).
     pub fn surfaces(fit: &FitDir, sk: &Skeleton) -> Self {
-        let mut m = RigidMesh::surface(fit, sk);
+        let mut m = RigidMesh::surface(fit, sk, |j| j);
         if let Some(bird) = &sk.bird {
+            let other = RigidMesh::surface(fit, sk, |j| bird.mirror_of(j));
             let n = m.points.len();
-            for k in 0..n {
-                let (j, p) = (m.joints[k], m.points[k]);
-                m.point(bird.mirror_of(j), bird.reflect_rest(sk, p));
-            }
-            let mirrored: Vec<[usize; 3]> = m
-                .triangles
-                .iter()
-                .map(|t| [t[0] + n, t[2] + n, t[1] + n])
-                .collect();
-            m.triangles.extend(mirrored);
+            m.points.extend(other.points);
+            m.joints.extend(other.joints);
+            m.triangles.extend(
+                other
+                    .triangles
+                    .iter()
+                    .map(|t| [t[0] + n, t[2] + n, t[1] + n]),
+            );
         }
         m
     }

@@ -595,17 +595,24 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
     })
 }
 
-/// Where a point of the wing's surface rides: its joint, and its place in that joint's frame.
-pub fn surface_vertex(sk: &Skeleton, v: crate::scene::surface::Vertex) -> (usize, V3) {
+/// Where a point of a wing's surface rides: its joint, and its place in that joint's frame. `wing`
+/// maps the fitted wing's joint indices to the wing's whose surface it is (the identity for the
+/// fitted wing, `FullBird::mirror_of` for the full bird's other one, which has its own lengths).
+pub fn surface_vertex(
+    sk: &Skeleton,
+    v: crate::scene::surface::Vertex,
+    wing: impl Fn(usize) -> usize,
+) -> (usize, V3) {
     use crate::scene::surface::Vertex::*;
-    let along = |j: usize| V3::new(0.0, sk.joints[j].length, 0.0);
+    let at = |j: usize| (wing(j), V3::zeros());
+    let along = |j: usize| (wing(j), V3::new(0.0, sk.joints[wing(j)].length, 0.0));
     match v {
-        Shoulder => (HUMERUS, V3::zeros()),
-        Elbow => (FOREARM, V3::zeros()),
-        Wrist => (MANUS, V3::zeros()),
-        ManusTip => (MANUS, along(MANUS)),
-        Insertion(i) => (FIRST_FEATHER + i, V3::zeros()),
-        Tip(i) => (FIRST_FEATHER + i, along(FIRST_FEATHER + i)),
+        Shoulder => at(HUMERUS),
+        Elbow => at(FOREARM),
+        Wrist => at(MANUS),
+        ManusTip => along(MANUS),
+        Insertion(i) => at(FIRST_FEATHER + i),
+        Tip(i) => along(FIRST_FEATHER + i),
     }
 }
 
