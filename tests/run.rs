@@ -133,15 +133,12 @@ fn run_on_the_sample_writes_a_documented_fit_directory() {
     assert!(markers.contains(",filled") || markers.contains(",smoothed"));
 }
 
-/// The starling's session: its four arm markers on the left wing (`mirror`: the blackbird rig is
-/// a right wing), and `body`, where the wind tunnel's forward axis goes. The data's SOURCES.md
-/// says the bird faces -y with its right wing, but then the humerus points straight back (its
-/// markers' median protraction is -91 degrees) and the wrist moves backward in the downstrokes;
-/// facing +x, the humerus stands out sideways and the wing sweeps forward and down in the
-/// downstroke and protracts there, as a flapping wing does.
+/// The starling's session: its four arm markers on the right wing, as the data's SOURCES.md
+/// says, and `body`, where the wind tunnel's forward axis goes (SOURCES.md: -y, which the arm's
+/// own reading agrees with: `facing`).
 fn starling_session(d: &Path, dir: &Path, body: &str) -> std::path::PathBuf {
     let session = format!(
-        "fps = 250.0\nunits = \"m\"\nup = \"+z\"\nmirror = true\nrig = \"{}\"\n[capture]\ndlt = \"{}\"\nxypts = \"{}\"\nmax_gap = 10\n[markers]\npt1 = \"wrist\"\npt2 = \"elbow\"\npt3 = \"shoulder\"\npt4 = \"manus\"\n{body}",
+        "fps = 250.0\nunits = \"m\"\nup = \"+z\"\nrig = \"{}\"\n[capture]\ndlt = \"{}\"\nxypts = \"{}\"\nmax_gap = 10\n[markers]\npt1 = \"wrist\"\npt2 = \"elbow\"\npt3 = \"shoulder\"\npt4 = \"manus\"\n{body}",
         common::BLACKBIRD,
         d.join("calib_02_dltCoefs.csv").display(),
         d.join("r07_xypts.csv").display()
@@ -157,7 +154,7 @@ fn run_fits_the_real_starling_wing() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let sp = starling_session(&d, dir.path(), "[body]\nforward = \"+x\"\n");
+    let sp = starling_session(&d, dir.path(), "[body]\nforward = \"-y\"\n");
     let out = dir.path().join("fit");
     let o = run(&[
         "run",
@@ -305,8 +302,20 @@ fn run_fits_the_real_starling_wing() {
     );
     assert_eq!(r["body"]["travels"], false);
     assert!(r["body"].get("speed_m_s").is_none());
-    // The humerus stands out from the body: its median protraction is within 45 degrees of
-    // square (measured -19), and nothing warns of the axes.
+    // The arm reads the session's axes: it flaps about a fore-aft axis near y, its elbow behind
+    // the shoulder-wrist line along -y in every frame, its wrist on the bird's right.
+    let facing = &r["body"]["facing"];
+    println!("starling: the arm reads {facing}");
+    assert_eq!(facing["nearest_axis"], "-y");
+    assert_eq!(facing["side"], "right");
+    assert!(facing["elbow_behind"].as_f64().unwrap() > 0.95);
+    assert!(
+        !text.contains("the arm says") && !text.contains("the wrist is on"),
+        "{text}"
+    );
+    // The humerus is held back along the body (measured median protraction -70 degrees): its
+    // markers point so, and the arm's Z fold (humerus back, forearm forward, hand back) is a
+    // bird's; a humerus-based check of the axes called it a wrong forward axis.
     let prot = kh
         .iter()
         .position(|c| c == "humerus_protraction_deg")
@@ -321,8 +330,6 @@ fn run_fits_the_real_starling_wing() {
         "starling: median humerus protraction {:.1} deg",
         p[p.len() / 2]
     );
-    assert!(p[p.len() / 2].abs() < 45.0);
-    assert!(!text.contains("humerus points"), "{text}");
     // No frame's arm plane turns over: its normal between consecutive frames.
     let p = |f: usize, k: usize| {
         V3::new(
@@ -371,13 +378,13 @@ fn run_fits_the_real_starling_wing() {
     }
     assert!(ratio > 1.1, "{ratio}");
     assert!(text.contains("scaled with the arm"), "{text}");
-    full_bird_of_a_left_wing(&out, dir.path(), feathers);
+    full_bird_of_a_right_wing(&out, dir.path(), feathers);
 }
 
-/// The starling's fitted wing is its left: the full bird's mirrored wing is the right one, flagged,
-/// and the midline (from the rig's shoulder offset: the capture has no hip marker) lies to the
-/// shoulder's right.
-fn full_bird_of_a_left_wing(fit: &Path, dir: &Path, feathers: &[serde_json::Value]) {
+/// The starling's fitted wing is its right: the full bird's mirrored wing is the left one,
+/// flagged, and the midline (from the rig's shoulder offset: the capture has no hip marker) lies
+/// to the shoulder's left.
+fn full_bird_of_a_right_wing(fit: &Path, dir: &Path, feathers: &[serde_json::Value]) {
     let glb = dir.join("bird.glb");
     let o = run(&[
         "export",
@@ -400,9 +407,9 @@ fn full_bird_of_a_left_wing(fit: &Path, dir: &Path, feathers: &[serde_json::Valu
             .unwrap_or_else(|| panic!("no node {name}"))
             .clone()
     };
-    assert!(node("humerus.L")["extras"].get("estimated").is_none());
-    assert_eq!(node("humerus.R")["extras"]["estimated"], "mirrored");
-    assert_eq!(node("p9.R")["extras"]["estimated"], "mirrored");
+    assert!(node("humerus.R")["extras"].get("estimated").is_none());
+    assert_eq!(node("humerus.L")["extras"]["estimated"], "mirrored");
+    assert_eq!(node("p9.L")["extras"]["estimated"], "mirrored");
     assert_eq!(node("tail")["extras"]["estimated"], "drawn");
     // The exports draw each feather as long as the fit made it, on both wings.
     for f in feathers {
@@ -420,31 +427,41 @@ fn full_bird_of_a_left_wing(fit: &Path, dir: &Path, feathers: &[serde_json::Valu
         "starling full bird: midline {:.1} mm along the body's left axis from the reference",
         midline * 1e3
     );
-    assert!((-0.03..-0.005).contains(&midline), "{midline}");
+    assert!((0.005..0.03).contains(&midline), "{midline}");
 }
 
 #[test]
-fn a_forward_axis_that_turns_the_humerus_backward_is_warned_about() {
+fn axes_the_arm_contradicts_are_warned_about() {
     let Some(d) = data("starling-windtunnel") else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    // SOURCES.md's reading of the axes: the humerus then points straight back.
-    let sp = starling_session(&d, dir.path(), "[body]\nforward = \"-y\"\n");
-    let text = std::fs::read_to_string(&sp)
-        .unwrap()
-        .replace("mirror = true\n", "");
-    std::fs::write(&sp, text).unwrap();
-    let out = dir.path().join("fit");
-    let o = run(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains("humerus points backward"), "{text}");
-    assert!(text.contains("forward = \"+x\""), "{text}");
+    // The span taken for the direction of flight (this suite's own session once), the bird
+    // turned round, and the right wing fitted as a left one.
+    for (body, mirror, expect) in [
+        ("+x", false, "set [body] forward = \"-y\""),
+        ("+y", false, "set [body] forward = \"-y\""),
+        (
+            "-y",
+            true,
+            "the wrist is on the bird's right in most frames, but the wing is fitted as its left",
+        ),
+    ] {
+        let sp = starling_session(&d, dir.path(), &format!("[body]\nforward = \"{body}\"\n"));
+        if mirror {
+            let text = std::fs::read_to_string(&sp).unwrap();
+            std::fs::write(&sp, format!("mirror = true\n{text}")).unwrap();
+        }
+        let out = dir.path().join(format!("fit{body}{mirror}"));
+        let o = run(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(text.contains(expect), "{body} {mirror}: {text}");
+    }
 }
 
 #[test]
-fn a_wind_tunnel_without_a_forward_axis_is_warned_about() {
+fn a_wind_tunnel_without_a_forward_axis_takes_the_arms() {
     let Some(d) = data("starling-windtunnel") else {
         return;
     };
@@ -454,8 +471,18 @@ fn a_wind_tunnel_without_a_forward_axis_is_warned_about() {
     let o = run(&["run", sp.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains("[body] forward"), "{text}");
     assert!(text.contains("does not travel"), "{text}");
+    assert!(
+        text.contains("the forward axis is read from the arm"),
+        "{text}"
+    );
+    assert!(text.contains("set [body] forward = \"-y\""), "{text}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(r["body"]["forward_source"], "arm");
+    // Within the arm's own reading of -y (measured 19 degrees off it).
+    let f = &r["body"]["forward"];
+    assert!(-f[1].as_f64().unwrap() > 30f64.to_radians().cos(), "{f}");
 }
 
 fn run_fails(session: &str, expect: &[&str]) {

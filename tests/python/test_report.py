@@ -276,9 +276,9 @@ def starling_session(tmp_path):
     d = data_dir("starling-windtunnel")
     path = tmp_path / "starling_session.toml"
     path.write_text(
-        f'fps = 250.0\nunits = "m"\nup = "+z"\nmirror = true\nrig = "{RIG}"\n[capture]\ndlt = "{d / "calib_02_dltCoefs.csv"}"\n'
+        f'fps = 250.0\nunits = "m"\nup = "+z"\nrig = "{RIG}"\n[capture]\ndlt = "{d / "calib_02_dltCoefs.csv"}"\n'
         f'xypts = "{d / "r07_xypts.csv"}"\nmax_gap = 10\n[markers]\npt1 = "wrist"\npt2 = "elbow"\npt3 = "shoulder"\n'
-        f'pt4 = "manus"\n[body]\nforward = "+x"\n'
+        f'pt4 = "manus"\n[body]\nforward = "-y"\n'
     )
     return path
 

@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use crate::V3;
 use crate::error::{Error, Result};
+use crate::wing::facing::Facing;
 use crate::wing::landmark::{HIP, SHOULDER};
 use crate::wing::markers::Markers;
 
@@ -30,8 +31,11 @@ pub struct BodyFrame {
     /// The bird's left: `up` x `forward`.
     pub left: [f64; 3],
     /// Where `forward` comes from: `session` (`[body] forward`), `travel` (the direction of
-    /// travel) or `hip and shoulder markers` (a bird that does not travel).
+    /// travel), or for a bird that does not travel `hip and shoulder markers` or `arm` (`facing`).
     pub forward_source: &'static str,
+    /// Which way the arm's markers say the bird faces, when they say (`facing`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub facing: Option<Facing>,
     /// Whether the reference travels at least `travel_threshold_m_s`: flight speed and descent are
     /// reported only then (a bird in a wind tunnel or hovering does not travel).
     pub travels: bool,
@@ -131,6 +135,7 @@ impl BodyFrame {
         let travels = speed >= travel_threshold_m_s;
         let horizontal = v - up * v.dot(&up);
         let mut warning = None;
+        let facing = Facing::read(markers, up);
         let along_body = (!travels && forward.is_none())
             .then(|| hip_to_shoulder(markers, up))
             .flatten();
@@ -143,12 +148,23 @@ impl BodyFrame {
                 (f, "hip and shoulder markers")
             }
             (None, None) => {
-                if !travels {
-                    warning = Some(format!(
-                        "the {reference} marker travels {speed:.2} m/s, under {travel_threshold_m_s:.2} m/s (about a body length a second): its direction of travel is noise, so the body axes are too. Set the bird's forward axis in the session: [body] forward = \"+x\" (or -x, +y, -y, +z, -z, or [x, y, z])"
-                    ));
+                let slow = format!(
+                    "the {reference} marker travels {speed:.2} m/s, under {travel_threshold_m_s:.2} m/s (about a body length a second): its direction of travel is noise"
+                );
+                match facing.as_ref().filter(|f| f.sure()) {
+                    Some(f) if !travels => {
+                        warning = Some(format!("{slow}; {}", f.taken()));
+                        (V3::from(f.forward), "arm")
+                    }
+                    _ => {
+                        if !travels {
+                            warning = Some(format!(
+                                "{slow}, so the body axes are too, and the arm's markers do not say which way the bird faces. Set the bird's forward axis in the session: [body] forward = \"+x\" (or -x, +y, -y, +z, -z, or [x, y, z])"
+                            ));
+                        }
+                        (horizontal, "travel")
+                    }
                 }
-                (horizontal, "travel")
             }
         };
         if forward.norm() < 1e-9 {
@@ -167,6 +183,7 @@ impl BodyFrame {
                 forward: forward.into(),
                 left: left.into(),
                 forward_source: source,
+                facing,
                 travels,
                 travel_threshold_m_s,
                 speed_m_s: travels.then_some(speed),
@@ -199,6 +216,7 @@ impl BodyFrame {
             forward: forward.into(),
             left: up.cross(&forward).into(),
             forward_source: "travel",
+            facing: None,
             travels: true,
             travel_threshold_m_s: 0.0,
             speed_m_s: Some(speed),
@@ -223,6 +241,7 @@ impl BodyFrame {
             forward: forward.into(),
             left: up.cross(&forward).into(),
             forward_source: "session",
+            facing: None,
             travels: false,
             travel_threshold_m_s: 0.0,
             speed_m_s: None,

@@ -25,7 +25,7 @@ use crate::wing::marker_mesh::{VERTICES, area_and_span};
 use crate::wing::markers::Markers;
 use crate::wing::outliers::{Outlier, impossible_samples};
 use crate::wing::pose::{
-    FramePose, JOINTS, JointStatus, Pose, ShoulderModel, correct_offsets, solve_analytic,
+    FramePose, JOINTS, JointStatus, ShoulderModel, correct_offsets, solve_analytic,
 };
 use crate::wing::residuals::{MarkerResidual, marker_residuals};
 use crate::wing::rig::{BoneName, Placement, Rig, SHOULDER_POINT, Side};
@@ -305,17 +305,11 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
     }
     let per_frame = per_frame_outputs(rig, markers, &body, opts.side, &frames, &plan)?;
     wingbeats.angles = cycle_statistics(&wingbeats.cycles, &per_frame.angles, fps);
-    let poses: Vec<Option<Pose>> = frames.iter().map(|f| f.pose).collect();
-    let downstrokes: Vec<(usize, usize)> = wingbeats
-        .cycles
-        .iter()
-        .map(|c| (c.start_frame, c.bottom_frame))
-        .collect();
-    warnings.extend(crate::wing::kinematics::implausible_axes(
-        &poses,
-        &per_frame.angles,
-        &body,
-        &downstrokes,
+    warnings.extend(crate::wing::facing::disagreements(
+        body.facing.as_ref(),
+        V3::from(body.forward),
+        body.forward_source,
+        opts.side,
     ));
     let noise = |l: &str| opts.noise_m.get(l).copied();
     let (marker_residuals, w) = marker_residuals(

@@ -12,6 +12,7 @@ pub(crate) mod body;
 pub(crate) mod bones;
 pub(crate) mod carry;
 pub(crate) mod chain;
+pub(crate) mod facing;
 pub(crate) mod feathers;
 pub(crate) mod fit;
 pub(crate) mod kinematics;
@@ -31,6 +32,7 @@ pub use body::{BodyFrame, BodyPose};
 pub use bones::{BoneReport, BoneStats, MarkerReliability, UNSTABLE_SPREAD, bone_lengths};
 pub use carry::carry;
 pub use chain::{Arm, mirror};
+pub use facing::{Facing, disagreements};
 pub use feathers::{FeatherPlan, control_points, feather_tips, insertion};
 pub use fit::{
     FeatherLength, FitOptions, FitResult, JointCounts, MarkerCoverage, Report, Unfitted, fit,
