@@ -25,6 +25,26 @@ def check_joint_status(stage, rows):
     return data
 
 
+def twice_authored(path):
+    """Properties a prim of the usda text authors more than once, as (prim, property): the text
+    format takes the last without a word, so a writer that says one thing twice goes unseen. A
+    prim's properties are the lines one indent (4 spaces) inside its `def`."""
+    prims, twice = [], []
+    for line in open(path):
+        text, indent = line.strip(), len(line) - len(line.lstrip())
+        if text.startswith("def "):
+            prims.append((text.split('"')[1], indent, set()))
+        elif prims and text == "}" and indent == prims[-1][1]:
+            prims.pop()
+        elif prims and indent == prims[-1][1] + 4 and " = " in text:
+            name, _, seen = prims[-1]
+            prop = text.split(" = ")[0].split()[-1]
+            if prop in seen:
+                twice.append((name, prop))
+            seen.add(prop)
+    return twice
+
+
 @pytest.mark.parametrize("seed", [None, 2, 3])
 def test_usda_opens_validates_and_follows_the_fit(wingfit, tmp_path, seed):
     fit = run_capture(wingfit, tmp_path, seed)
@@ -37,6 +57,7 @@ def test_usda_opens_validates_and_follows_the_fit(wingfit, tmp_path, seed):
     registry = UsdValidation.ValidationRegistry()
     errors = UsdValidation.ValidationContext(registry.GetOrLoadAllValidators()).Validate(stage)
     assert not errors, [(e.GetName(), e.GetMessage()) for e in errors]
+    assert not twice_authored(fit / "wing.usda")
 
     cache = UsdSkel.Cache()
     cache.Populate(UsdSkel.Root(stage.GetPrimAtPath("/Wing")), Usd.PrimDefaultPredicate)
@@ -145,6 +166,7 @@ def test_joint_status_reaches_the_usda(wingfit, tmp_path):
     registry = UsdValidation.ValidationRegistry()
     errors = UsdValidation.ValidationContext(registry.GetOrLoadAllValidators()).Validate(stage)
     assert not errors, [(e.GetName(), e.GetMessage()) for e in errors]
+    assert not twice_authored(fit / "wing.usda")
     rows = read_joints(fit / "joints.csv")
     data = check_joint_status(stage, rows)
     assert list(data["elbow"]["status"])[:3] == ["fitted", "carried", "fitted"]

@@ -504,7 +504,7 @@ fn marker_mesh(u: &mut Usda, fit: &FitDir) -> Result<()> {
     ))?;
     written(writeln!(
         w,
-        "        uniform token subdivisionScheme = \"none\"\n        uniform bool doubleSided = 1"
+        "        uniform token subdivisionScheme = \"none\""
     ))?;
     written(writeln!(w, "        point3f[] points.timeSamples = {{"))?;
     u.lines(fit.markers.n_frames, |r, w| {
