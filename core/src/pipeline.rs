@@ -329,6 +329,20 @@ pub fn other_wing_dir(side: crate::wing::Side) -> String {
     format!("{}_wing", side.as_str())
 }
 
+/// A session's capture, read and reconstructed once for all its wings (`Session::capture`).
+struct Captured {
+    /// The 3D points, in the session's units.
+    recon: Tracks3d,
+    /// The cameras, when the capture was reconstructed from DLT coefficients.
+    cameras: Vec<Camera>,
+    /// What reading it noticed.
+    warnings: Vec<String>,
+    /// The 2D tracks as read, when a bootstrap may redo the capture.
+    redraw: Option<Redraw>,
+    /// `Run::camera_residuals`.
+    camera_residuals: Vec<Vec<Option<f64>>>,
+}
+
 /// The 2D capture as the run read it, for `Run::bootstrap` to perturb and redo.
 pub(crate) struct Redraw {
     /// The 2D tracks as read, offsets applied, before gap filling.
@@ -374,43 +388,95 @@ impl Session {
         let rig = Rig::load(&rig_path)
             .map_err(|e| context(e, format!("the rig of {}", self.path.display())))?;
         self.check_marker_names(&rig, &rig_path)?;
-        // The rig's side first (`fitted_wings`, never empty); the other, if any, is its
-        // `other_wing`, which is not bootstrapped and keeps no 2D tracks for it.
-        let wings = self.fitted_wings(rig.side);
-        let mut run = self.for_wing(wings[0], rig.side).run_wing(
-            rig.clone(),
-            rig_path.clone(),
-            opts,
-            progress,
-        )?;
-        if let Some(&other) = wings.get(1) {
-            let opts = RunOptions {
-                no_bootstrap: true,
-                ..opts.clone()
+        // The capture is read, filled and reconstructed once, with every wing's points; each
+        // wing is then fitted on its own. The rig's side first (`fitted_wings`, never empty);
+        // the other, if any, is its `other_wing`, which is not bootstrapped and keeps no 2D
+        // tracks for it.
+        let captured = self.with_every_wing().capture(opts, progress)?;
+        let calibration = if captured.cameras.is_empty() {
+            None
+        } else {
+            crate::session::calibration_report(self, &captured.cameras, progress)?
+        };
+        let wings: Vec<Session> = self
+            .fitted_wings(rig.side)
+            .into_iter()
+            .map(|w| self.for_wing(w, rig.side))
+            .collect();
+        let markers = wings
+            .iter()
+            .map(|s| {
+                let m = Markers::from_tracks(&captured.recon, &s.markers)
+                    .map_err(|e| context(e, self.path.display()))?;
+                Ok((m, s.noise_m(&captured.recon, &captured.cameras)))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let Captured {
+            recon,
+            cameras,
+            warnings,
+            mut redraw,
+            camera_residuals,
+        } = captured;
+        // The markers are the reconstruction's points by landmark: the points themselves are
+        // not needed again, and a long take's are tens of MB the fits can use.
+        drop(recon);
+        let mut runs = Vec::new();
+        for (k, (wing, (markers, noise_m))) in wings.into_iter().zip(markers).enumerate() {
+            let side = if wing.mirror {
+                rig.side.mirrored()
+            } else {
+                rig.side
             };
-            let wing = self
-                .for_wing(other, rig.side)
-                .run_wing(rig, rig_path, &opts, progress)
-                .map_err(|e| context(e, format!("the {} wing", other.as_str())))?;
-            run.other_wing = Some(Box::new(wing));
+            let fit_options = FitOptions {
+                forward: wing.forward.map(V3::from),
+                max_gap: wing.max_gap,
+                noise_m,
+                ..FitOptions::new(opts.solver.unwrap_or(wing.solver), side)
+            };
+            let result = fit(&rig, &markers, V3::from(wing.up), wing.fps, &fit_options)
+                .map_err(|e| context(e, format!("fitting {}", wing.path.display())))
+                .map_err(|e| match k {
+                    0 => e,
+                    _ => context(e, format!("the {} wing", side.as_str())),
+                })?;
+            runs.push(Run {
+                session: wing,
+                rig: rig.clone(),
+                rig_path: rig_path.clone(),
+                markers,
+                result,
+                warnings: warnings.clone(),
+                calibration: calibration.clone(),
+                cameras: cameras.clone(),
+                camera_residuals: camera_residuals.clone(),
+                uncertainty: None,
+                redraw: if k == 0 { redraw.take() } else { None },
+                fit_options,
+                other_wing: None,
+            });
         }
+        let other = (runs.len() > 1).then(|| runs.pop()).flatten();
+        let mut run = runs.pop().expect("fitted_wings is never empty");
+        run.other_wing = other.map(Box::new);
         Ok(run)
     }
 
-    /// `run` of a session of one wing (no `[wings]` left to split).
-    fn run_wing(
-        &self,
-        rig: Rig,
-        rig_path: PathBuf,
-        opts: &RunOptions,
-        progress: &dyn Progress,
-    ) -> Result<Run> {
-        let side = if self.mirror {
-            rig.side.mirrored()
-        } else {
-            rig.side
-        };
-        let (mut recon, cameras, warnings, redraw, camera_residuals) = match &self.input {
+    /// Itself with every `[wings]` table's points added to `[markers]`: the points the capture
+    /// must read and reconstruct (and, from DeepLabCut files, must find).
+    fn with_every_wing(&self) -> Session {
+        let mut s = self.clone();
+        for (points, lines) in self.wings.values() {
+            s.markers.extend(points.clone());
+            s.marker_lines.extend(lines.clone());
+        }
+        s
+    }
+
+    /// The capture the session's wings are fitted from: its 2D tracks read, gap-filled and
+    /// reconstructed with its cameras, or its 3D points read.
+    fn capture(&self, opts: &RunOptions, progress: &dyn Progress) -> Result<Captured> {
+        let mut captured = match &self.input {
             Input::TwoD {
                 dlt,
                 tracks,
@@ -440,51 +506,30 @@ impl Session {
                 )?;
                 // Against the clicks, not the splines: the filled and smoothed tracks would
                 // measure the spline's fit, not the camera's.
-                let residuals = camera_residuals(&p.cameras, &read, &p.recon);
-                let redraw = (!opts.no_bootstrap).then_some(Redraw { tracks: read, fill });
-                (p.recon, p.cameras, p.warnings, redraw, residuals)
+                let camera_residuals = camera_residuals(&p.cameras, &read, &p.recon);
+                Captured {
+                    recon: p.recon,
+                    cameras: p.cameras,
+                    warnings: p.warnings,
+                    redraw: (!opts.no_bootstrap).then_some(Redraw { tracks: read, fill }),
+                    camera_residuals,
+                }
             }
-            Input::ThreeD { xyzpts, columns } => (
-                crate::formats::read_3d(xyzpts, columns.as_deref(), self.units, Some(self.units))?,
-                Vec::new(),
-                Vec::new(),
-                None,
-                Vec::new(),
-            ),
-        };
-        recon.units = self.units;
-        let markers = Markers::from_tracks(&recon, &self.markers)
-            .map_err(|e| context(e, self.path.display()))?;
-        let fit_opts = FitOptions {
-            forward: self.forward.map(V3::from),
-            max_gap: self.max_gap,
-            noise_m: self.noise_m(&recon, &cameras),
-            ..FitOptions::new(opts.solver.unwrap_or(self.solver), side)
-        };
-        // The markers are the reconstruction's points by landmark: the points themselves are
-        // not needed again, and a long take's are tens of MB the fit can use.
-        drop(recon);
-        let result = fit(&rig, &markers, V3::from(self.up), self.fps, &fit_opts)
-            .map_err(|e| context(e, format!("fitting {}", self.path.display())))?;
-        Ok(Run {
-            session: self.clone(),
-            rig,
-            rig_path,
-            markers,
-            result,
-            warnings,
-            calibration: if cameras.is_empty() {
-                None
-            } else {
-                crate::session::calibration_report(self, &cameras, progress)?
+            Input::ThreeD { xyzpts, columns } => Captured {
+                recon: crate::formats::read_3d(
+                    xyzpts,
+                    columns.as_deref(),
+                    self.units,
+                    Some(self.units),
+                )?,
+                cameras: Vec::new(),
+                warnings: Vec::new(),
+                redraw: None,
+                camera_residuals: Vec::new(),
             },
-            cameras,
-            camera_residuals,
-            uncertainty: None,
-            redraw,
-            fit_options: fit_opts,
-            other_wing: None,
-        })
+        };
+        captured.recon.units = self.units;
+        Ok(captured)
     }
 
     /// Each landmark's reconstruction noise in metres, for the fit's residual warnings.
