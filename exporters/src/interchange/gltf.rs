@@ -13,10 +13,10 @@ use json::{Accessor, Index, Node};
 use nalgebra::Matrix4;
 use serde_json::json;
 use wingfit_core::V3;
-use wingfit_core::capture::Provenance;
 
 use crate::interchange::clip::{self, ClipOptions};
 use crate::scene::fitdir::FitDir;
+use crate::scene::frame_runs;
 use crate::scene::look;
 use crate::scene::rigid::RigidMesh;
 use crate::scene::skeleton::{Skeleton, y_up};
@@ -469,7 +469,10 @@ fn marker_empties(b: &mut Builder, fit: &FitDir, opts: &ClipOptions) -> MarkerEm
         let Some(first) = frames.first().and_then(|&f| tracks[k][f]) else {
             continue;
         };
-        let runs = provenance_runs(&frames, fit.markers.series(l).1);
+        // Provenance as runs of frames, [first, last, "measured" | "smoothed" | "filled"]: every
+        // keyed sample is covered, and a take of thousands of frames stays small.
+        let provenance = fit.markers.series(l).1;
+        let runs = frame_runs(frames.iter().map(|&f| (f, provenance[f].as_str())));
         let n = b.root.push(Node {
             name: Some(format!("marker {l}")),
             translation: Some(f3(first)),
@@ -484,23 +487,6 @@ fn marker_empties(b: &mut Builder, fit: &FitDir, opts: &ClipOptions) -> MarkerEm
         node,
         nodes,
     }
-}
-
-/// Provenance as runs of frames, [first, last, "measured" | "smoothed" | "filled"]: every keyed
-/// sample (`frames`, increasing) is covered, and a take of thousands of frames stays small.
-fn provenance_runs(
-    frames: &[usize],
-    provenance: &[Provenance],
-) -> Vec<(usize, usize, &'static str)> {
-    let mut runs: Vec<(usize, usize, &str)> = Vec::new();
-    for &f in frames {
-        let p = provenance[f].as_str();
-        match runs.last_mut() {
-            Some(r) if r.2 == p && r.1 + 1 == f => r.1 = f,
-            _ => runs.push((f, f, p)),
-        }
-    }
-    runs
 }
 
 /// The animation of the joints and the marker empties, one sampler per channel of the clip
@@ -709,23 +695,14 @@ fn scene_extras(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> json::Extras
             "bilateral": if b.other_wing == "fitted" { "fitted" } else { "mirror" },
             "other_wing": b.other_wing,
             "mirrored_joints": sk.joints.iter().filter(|j| j.estimated == Some("mirrored")).map(|j| j.name.clone()).collect::<Vec<_>>(),
-            "mirrored_frames": frame_runs(&b.mirrored_frames),
+            "mirrored_frames": frame_runs(b.mirrored_frames.iter().map(|&f| (f, ())))
+                .into_iter()
+                .map(|(a, b, ())| [a, b])
+                .collect::<Vec<_>>(),
             "midline_left_m": b.midline_left,
             "midline_from": b.midline_from,
         })),
     }))
-}
-
-/// Sorted frames as runs `[first, last]`.
-fn frame_runs(frames: &[usize]) -> Vec<[usize; 2]> {
-    let mut runs: Vec<[usize; 2]> = Vec::new();
-    for &f in frames {
-        match runs.last_mut() {
-            Some(r) if r[1] + 1 == f => r[1] = f,
-            _ => runs.push([f, f]),
-        }
-    }
-    runs
 }
 
 /// The fit as a binary glTF (.glb): the JSON chunk, padded with spaces to 4 bytes, then the

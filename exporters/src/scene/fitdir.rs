@@ -206,15 +206,8 @@ impl FitDir {
             .iter()
             .enumerate()
             .map(|(k, name)| {
-                let mut runs: StatusRuns = Vec::new();
-                for (f, st) in self.joint_status.iter().enumerate() {
-                    let s = st[k].as_str();
-                    match runs.last_mut() {
-                        Some(r) if r.2 == s => r.1 = f,
-                        _ => runs.push((f, f, s)),
-                    }
-                }
-                (*name, runs)
+                let status = self.joint_status.iter().map(|st| st[k].as_str());
+                (*name, super::frame_runs(status.enumerate()))
             })
             .collect()
     }

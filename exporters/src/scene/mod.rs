@@ -12,3 +12,18 @@ pub mod mesh;
 pub mod rigid;
 pub mod skeleton;
 pub mod surface;
+
+/// Runs of consecutive frames that share a key, as (first, last, key) in frame order: how the
+/// exports' extras say which frames were measured, fitted or mirrored without a value a frame.
+pub fn frame_runs<K: PartialEq>(
+    frames: impl IntoIterator<Item = (usize, K)>,
+) -> Vec<(usize, usize, K)> {
+    let mut runs: Vec<(usize, usize, K)> = Vec::new();
+    for (f, key) in frames {
+        match runs.last_mut() {
+            Some(r) if r.2 == key && r.1 + 1 == f => r.1 = f,
+            _ => runs.push((f, f, key)),
+        }
+    }
+    runs
+}
