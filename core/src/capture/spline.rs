@@ -320,6 +320,26 @@ pub(crate) fn find_span(knots: &[f64], k: usize, t: f64) -> usize {
     s.clamp(k, nb - 1)
 }
 
+/// `basis_ders` without derivatives (Piegl & Tiller, algorithm A2.2): the same sums in the
+/// same order, so the same bits, without the triangle of lower-degree values the derivatives
+/// need. Every curve evaluation of the fill and the feathers comes here.
+fn basis_values(knots: &[f64], k: usize, span: usize, t: f64, n: &mut [f64; 6]) {
+    let mut left = [0.0f64; 6];
+    let mut right = [0.0f64; 6];
+    n[0] = 1.0;
+    for j in 1..=k {
+        left[j] = t - knots[span + 1 - j];
+        right[j] = knots[span + j] - t;
+        let mut saved = 0.0;
+        for r in 0..j {
+            let temp = n[r] / (right[r + 1] + left[j - r]);
+            n[r] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        n[j] = saved;
+    }
+}
+
 /// Values and derivatives up to order `nd` of the k + 1 B-splines that are non-zero on `span` at t
 /// (Piegl & Tiller, algorithm A2.3). ders[d][j] is the d-th derivative of B_{span-k+j}.
 pub(crate) fn basis_ders(
@@ -330,6 +350,9 @@ pub(crate) fn basis_ders(
     nd: usize,
     ders: &mut [[f64; 6]],
 ) {
+    if nd == 0 {
+        return basis_values(knots, k, span, t, &mut ders[0]);
+    }
     let mut ndu = [[0.0f64; 6]; 6];
     let mut left = [0.0f64; 6];
     let mut right = [0.0f64; 6];
@@ -402,6 +425,25 @@ mod tests {
             .map(|&t| (0.3 * t).sin() + 0.05 * (7.1 * t).cos())
             .collect();
         (x, y)
+    }
+
+    #[test]
+    fn the_values_alone_are_the_values_with_derivatives_bit_for_bit() {
+        let knots = [
+            0.0, 0.0, 0.0, 0.0, 0.13, 0.4, 0.41, 0.77, 1.0, 1.0, 1.0, 1.0,
+        ];
+        for k in 1..=3 {
+            for i in 0..=1000 {
+                let t = i as f64 / 1000.0;
+                // Clamped for degree k: k + 1 equal knots at each end.
+                let kn = &knots[3 - k..knots.len() - 3 + k];
+                let span = find_span(kn, k, t);
+                let (mut alone, mut with) = ([[0.0; 6]; 1], [[0.0; 6]; 2]);
+                basis_ders(kn, k, span, t, 0, &mut alone);
+                basis_ders(kn, k, span, t, 1, &mut with);
+                assert_eq!(alone[0], with[0], "degree {k}, t {t}");
+            }
+        }
     }
 
     #[test]

@@ -101,6 +101,12 @@ pub struct LsqFit {
 
 const NP: usize = 6;
 
+/// A step no larger than this in any unknown (radians, or metres for a length or an offset)
+/// ends the solve: it moves no joint of a wing under a metre long by more than a few
+/// micrometres, a thousandth of a marker's noise, and the iterations after it (half of the
+/// sample's 17 at 1e-9) changed the joints by less than that.
+const NEGLIGIBLE_STEP: f64 = 1e-5;
+
 /// How much less a gap-filled joint-marker sample counts than a measured one, as an SD factor:
 /// a spline across a gap of a third of a wingbeat can be a centimetre off.
 const FILLED_SD_FACTOR: f64 = 4.0;
@@ -850,7 +856,7 @@ impl GaussNewton<'_> {
                 .chain(dg.iter())
                 .fold(0.0f64, |a, v| a.max(v.abs()))
                 * alpha;
-            if !accepted || step < 1e-9 {
+            if !accepted || step < NEGLIGIBLE_STEP {
                 break;
             }
         }
