@@ -1,10 +1,11 @@
 //! Which way the bird faces and which wing is filmed, read from the arm's own markers. Two facts
 //! of every flapping bird wing carry it: the wrist flaps about a fore-aft axis (tilted by the
 //! stroke plane, but never the span), and the elbow points back from the shoulder-wrist line (the
-//! arm folds in a Z, humerus back, forearm forward); the wrist then says which wing it is. Neither depends on where the shoulder marker sits on the joint
-//! or on how far the humerus is retracted, which is why the humerus's own direction is not used: a
-//! starling in a wind tunnel holds its humerus 70 degrees back, and reading its axes from the
-//! humerus put its span along the direction of flight.
+//! arm folds in a Z, humerus back, forearm forward); the wrist then says which wing it is.
+//! Neither depends on where the shoulder marker sits on the joint or on how far the humerus is
+//! retracted, which is why the humerus's own direction is not used: a starling in a wind tunnel
+//! holds its humerus 70 degrees back, and reading its axes from the humerus put its span along
+//! the direction of flight.
 //!
 //! It owns the reading (`Facing::read`) and the warnings when a body frame or a session's side
 //! disagrees with it (`disagreements`); `body` reads it for a bird that neither travels nor is given
@@ -21,8 +22,8 @@ use crate::wing::rig::Side;
 /// How the arm says the bird faces (report.json's `body.facing`). Calibration axes.
 #[derive(Debug, Clone, Serialize)]
 pub struct Facing {
-    /// The horizontal direction the elbow points away from, unit length: forward as the arm
-    /// reads it.
+    /// Forward as the arm reads it, unit length: the flap axis made horizontal, pointing away
+    /// from the side the elbow lies on.
     pub forward: [f64; 3],
     /// The calibration axis across gravity nearest `forward`, as `[body] forward` spells it.
     pub nearest_axis: &'static str,
@@ -43,7 +44,7 @@ pub struct Facing {
     pub frames: usize,
 }
 
-/// Fewer frames than this are not read: the stroke plane needs most of a wingbeat.
+/// Fewer frames than this are not read: the flap axis needs most of a wingbeat.
 const MIN_FRAMES: usize = 20;
 /// A reading is trusted when the elbow lies behind in at least this share of the frames...
 const SURE_ELBOW_BEHIND: f64 = 0.75;
@@ -166,7 +167,7 @@ fn explained(a: V3, steps: &[(V3, V3)]) -> f64 {
 /// The flap axis (unit, either sign) and the share of the steps it explains; None when the
 /// wrist does not move. The axis is the top eigenvector of the turns b0 x b1: each is the part of
 /// a step's turn square to the wrist, so a wrist held well fore or aft of square to the axis
-/// leans it (the study generator's, 45 degrees ahead, reads 32-41 degrees off its flight). The
+/// leans it (the study generator's, 45 degrees ahead, reads 34-41 degrees off its flight). The
 /// axis that explains most of the steps is sharper on such a wing but, on a wrist that loops
 /// (elevation and sweep out of phase, as the independent generator's), turns to the span.
 fn flap_axis(steps: &[(V3, V3)]) -> Option<(V3, f64)> {
