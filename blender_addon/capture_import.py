@@ -509,13 +509,13 @@ def full_bird_note(bird, side):
     return f"the {other} wing is the fitted {side} wing mirrored in {plane}; the body and tail are drawn; none of them is measured"
 
 
-def build_scene(context, session, fit_dir, cameras, glb=None):
-    """Everything but the fit itself, which `wingfit run` made in `fit_dir`, from its wing.glb or
-    from `glb` (a full bird exported from it). A session the scene already holds is updated in
-    place (update_in_place); returns what the import made, and whether it was such an update."""
+def build_scene(context, session, fit_dir, cameras, report, glb=None):
+    """Everything but the fit itself, which `wingfit run` made in `fit_dir` (`report` is its
+    report.json, read), from its wing.glb or from `glb` (a full bird exported from it). A session
+    the scene already holds is updated in place (update_in_place); returns what the import made,
+    and whether it was such an update."""
     fit_dir = pathlib.Path(fit_dir)
     scene = context.scene
-    report = json.loads((fit_dir / "report.json").read_text())
     fps = report["fps"]
     with open(fit_dir / "joints.csv") as f:
         n_frames = sum(1 for _ in f) - 1
@@ -685,7 +685,7 @@ class WINGFIT_OT_import_session(bpy.types.Operator, ImportHelper):
                 bird = pathlib.Path(tmp) / "bird.glb"
                 how = "fitted" if report.get("other_wing") else "mirror"
                 runner.run(self._binary, "export", self._fit, "--bilateral", how, "--out", bird)
-            made = build_scene(context, self._session, self._fit, cameras, bird)
+            made = build_scene(context, self._session, self._fit, cameras, report, bird)
         done = "updated the session in place: " if made["updated"] else ""
         self.report({"INFO"}, f"wingfit: {done}{made['frames']} frames, {made['bones']} bones, {made['cameras']} cameras, {made['markers']} markers from {self._fit}")
         other = report.get("other_wing")

@@ -38,15 +38,18 @@ def wingfit_bin():
     return os.environ.get("WINGFIT_BIN", str(ROOT / "target" / "release" / "wingfit"))
 
 
+def run_wingfit(*args, check=True):
+    """The wingfit binary run with `args`: its completed process, asserted a success unless
+    `check` is False. For module-scoped fixtures, which cannot take the `wingfit` fixture."""
+    p = subprocess.run([wingfit_bin(), *map(str, args)], capture_output=True, text=True)
+    if check and p.returncode != 0:
+        raise AssertionError(f"wingfit {' '.join(map(str, args))} failed:\n{p.stderr}")
+    return p
+
+
 @pytest.fixture
 def wingfit():
-    def run(*args, check=True):
-        p = subprocess.run([wingfit_bin(), *map(str, args)], capture_output=True, text=True)
-        if check and p.returncode != 0:
-            raise AssertionError(f"wingfit {' '.join(map(str, args))} failed:\n{p.stderr}")
-        return p
-
-    return run
+    return run_wingfit
 
 
 # The Blender lines the add-on is tested on (the manifest's range runs from the first to the

@@ -9,24 +9,18 @@ them, and the full bird mirrors the right wing there and says so."""
 
 import csv
 import json
-import subprocess
 
 import numpy as np
 import pytest
 
-from conftest import BLENDER_LINES, ROOT, posed_frames, read_joints, run_blender_check, wingfit_bin
+from conftest import BLENDER_LINES, ROOT, posed_frames, read_joints, run_blender_check
+from conftest import run_wingfit as wingfit
 from test_gltf import accessor, joint_heads, read_body, read_glb, rest_globals, validate, vane_ratios
 
 RIG = ROOT / "rigs" / "red_winged_blackbird.toml"
 WING = ["p9_tip", "p9_mid", "p4_tip", "p4_mid", "s2_tip", "manus", "wrist", "elbow", "shoulder"]
 HIDDEN = range(50, 90)
 ARM = [("humerus", "shoulder"), ("forearm", "elbow"), ("manus", "wrist")]
-
-
-def wingfit(*args):
-    p = subprocess.run([wingfit_bin(), *map(str, args)], capture_output=True, text=True)
-    assert p.returncode == 0, f"wingfit {' '.join(map(str, args))} failed:\n{p.stderr}"
-    return p
 
 
 def cameras(session):
@@ -168,7 +162,7 @@ def test_the_full_bird_has_both_fitted_wings_and_mirrors_only_where_one_is_missi
 
 
 def test_fitted_needs_a_fit_of_both_wings(bird):
-    p = subprocess.run([wingfit_bin(), "export", bird["work"] / "fit_right", "--bilateral", "fitted", "--out", bird["work"] / "no.glb"], capture_output=True, text=True)
+    p = wingfit("export", bird["work"] / "fit_right", "--bilateral", "fitted", "--out", bird["work"] / "no.glb", check=False)
     assert p.returncode != 0 and "[wings.left] and [wings.right]" in p.stderr and "--bilateral mirror" in p.stderr, p.stderr
     assert not (bird["work"] / "no.glb").exists()
 
