@@ -299,14 +299,38 @@ pub fn trajectories(d: &ReportData) -> Result<Section> {
     let mut values = Map::new();
     take(&mut values, &d.report, "/body/forward");
     take(&mut values, &d.report, "/body/up");
+    let source = take(&mut values, &d.report, "/body/forward_source");
+    let mut caption = format!(
+        "Paths relative to the shoulder joint in the body's axes, equal scales. The wrist travels {} mm up and down and {} mm fore and aft.",
+        fmt(excursion(up), 0),
+        fmt(excursion(fwd), 0)
+    );
+    if let Some(source) = source.as_ref().and_then(Value::as_str) {
+        let from = match source {
+            "session" => "the session's [body] forward",
+            "travel" => "the direction of travel",
+            "arm" => "the arm (no [body] forward, and the bird does not travel)",
+            other => other,
+        };
+        caption += &format!(" Forward comes from {from}");
+        // What the arm says, beside it: an axis it contradicts is also among the warnings.
+        let facing = ["nearest_axis", "side", "elbow_behind", "flap_explained"]
+            .map(|k| take(&mut values, &d.report, &format!("/body/facing/{k}")));
+        if let [Some(axis), Some(side), Some(behind), Some(explained)] = facing {
+            caption += &format!(
+                "; the arm reads a {} wing facing {} (its elbow behind the shoulder-wrist line in {}% of frames, its flap axis explaining {}% of the wrist's motion)",
+                side.as_str().unwrap_or("?"),
+                axis.as_str().unwrap_or("?"),
+                fmt(behind.as_f64().unwrap_or(f64::NAN) * 100.0, 0),
+                fmt(explained.as_f64().unwrap_or(f64::NAN) * 100.0, 0)
+            );
+        }
+        caption.push('.');
+    }
     s.figures.push(Figure {
         id: "fig-trajectories".into(),
         body: Drawing::Svg(svg),
-        caption: format!(
-            "Paths relative to the shoulder joint in the body's axes, equal scales. The wrist travels {} mm up and down and {} mm fore and aft.",
-            fmt(excursion(up), 0),
-            fmt(excursion(fwd), 0)
-        ),
+        caption,
         values,
     });
     Ok(s)
