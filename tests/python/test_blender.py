@@ -10,34 +10,25 @@ import subprocess
 
 import pytest
 
-from conftest import BLENDER_LINES, BONE_HEADS, ROOT, blender_python, posed_frames, read_joints
+from conftest import BLENDER_LINES, BONE_HEADS, ROOT, blender_python, posed_frames, read_joints, run_blender_check
 from test_gltf import joint_heads, read_glb, run_capture
 
-def blender_heads(py, path, first, frames):
+def blender_heads(line, work, path, first, frames):
     """What blender_heads.py reports for an export imported into one Blender line's bpy."""
-    p = subprocess.run(
-        [str(py), str(ROOT / "tests" / "python" / "blender_heads.py"), str(path), "500", str(first), *map(str, frames)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert p.returncode == 0, p.stderr[-2000:]
-    return json.loads(next(l for l in p.stdout.splitlines() if l.startswith("HEADS "))[len("HEADS ") :])
+    return run_blender_check(line, "blender_heads.py", "HEADS", work, path, 500, first, *frames)
 
 
 @pytest.mark.parametrize("seed", [None, 2])
 @pytest.mark.parametrize("name", ["wing.glb", "wing.usda", "wing.bvh"])
 @pytest.mark.parametrize("line", BLENDER_LINES)
 def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, line, seed, name):
-    py = blender_python(line)
     fit = run_capture(wingfit, tmp_path, seed)
     rows = read_joints(fit / "joints.csv")
     fitted = posed_frames(rows)
     frames = fitted[:: max(1, len(fitted) // 6)]
     if name == "wing.bvh":
         wingfit("export", fit, "--format", "bvh", "--out", fit / name)
-    out = blender_heads(py, fit / name, fitted[0], frames)
-    assert out["blender"].startswith(f"{line}."), f"{py} runs Blender {out['blender']}, not {line}"
+    out = blender_heads(line, tmp_path, fit / name, fitted[0], frames)
     assert len(out["armatures"]) == 1, out["armatures"]
     worst = 0.0
     for f in frames:
@@ -85,7 +76,6 @@ def test_blender_imports_one_armature_that_follows_the_fit(wingfit, tmp_path, li
 def test_blender_imports_the_full_bird_as_one_armature(wingfit, tmp_path, line, name):
     """`--bilateral mirror`: both wings, the body and the tail in one armature; the fitted wing
     still on joints.csv, the other its reflection in the sagittal plane (float32 in Blender)."""
-    py = blender_python(line)
     fit = run_capture(wingfit, tmp_path, None)
     wingfit("export", fit, "--format", name.split(".")[1], "--bilateral", "mirror", "--out", fit / name)
     wingfit("export", fit, "--bilateral", "mirror", "--out", tmp_path / "extras.glb")
@@ -93,7 +83,7 @@ def test_blender_imports_the_full_bird_as_one_armature(wingfit, tmp_path, line, 
     rows = read_joints(fit / "joints.csv")
     fitted = posed_frames(rows)
     frames = fitted[:: max(1, len(fitted) // 6)]
-    out = blender_heads(py, fit / name, fitted[0], frames)
+    out = blender_heads(line, tmp_path, fit / name, fitted[0], frames)
     assert len(out["armatures"]) == 1, out["armatures"]
     names = out["names"]
     assert len(names) == 44 and "body" in names and "tail" in names, names
