@@ -11,7 +11,7 @@ import subprocess
 import pytest
 
 from conftest import BLENDER_LINES, BONE_HEADS, ROOT, blender_python, posed_frames, read_joints, run_blender_check
-from test_gltf import joint_heads, read_glb, run_capture
+from test_gltf import joint_heads, read_body, read_glb, run_capture
 
 def blender_heads(line, work, path, first, frames):
     """What blender_heads.py reports for an export imported into one Blender line's bpy."""
@@ -89,16 +89,14 @@ def test_blender_imports_the_full_bird_as_one_armature(wingfit, tmp_path, line, 
     assert len(names) == 44 and "body" in names and "tail" in names, names
     wing = [n for n in names if n.endswith(".R")]
     assert len(wing) == 21 and all(n[:-2] + ".L" in names for n in wing), names
-    with open(fit / "body.csv", newline="") as f:
-        body = list(csv.DictReader(f))
+    body = read_body(fit / "body.csv")
     worst_fit, worst_mirror = 0.0, 0.0
     for fr in frames:
         heads = out["heads"][str(fr)]
         for bone, joint in BONE_HEADS:
             worst_fit = max(worst_fit, max(abs(heads[bone][k] - rows[fr][joint][k]) for k in range(3)))
-        b = body[fr]
-        left = [float(b[f"left_{a}"]) for a in "xyz"]
-        o = [float(b[f"reference_{a}"]) + midline * left[k] for k, a in enumerate("xyz")]
+        left = body[fr]["left"]
+        o = body[fr]["reference"] + midline * left
         every = out["all_heads"][str(fr)]
         for n in wing:
             r, l = every[n], every[n[:-2] + ".L"]

@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 from conftest import BLENDER_LINES, BONE_HEADS, ROOT, read_joints, run_blender_check
+from test_bodies import read as read_obj
+from test_gltf import read_body
 
 SAMPLE = ROOT / "examples" / "sample"
 FRAMES = [10, 42, 70]
@@ -102,10 +104,6 @@ def test_re_imports_update_the_same_armature_in_place(bird):
     assert wing["collections"]["body"] == ["body"] and wing["collections"]["arm"] == ["forearm.R", "humerus.R", "manus.R"]
 
 
-def obj_vertices(path):
-    return np.array([[float(x) for x in line.split()[1:4]] for line in path.read_text().splitlines() if line.startswith("v ")])
-
-
 def test_the_body_is_the_rigs_mesh_on_the_body_grown_with_the_arm(bird):
     """The rig's body OBJ (X forward, Y left, Z up, metres, from the midline level with the
     shoulders) as Blender poses it: rigid on body.csv's frame, its origin on the midline (the hip
@@ -114,18 +112,15 @@ def test_the_body_is_the_rigs_mesh_on_the_body_grown_with_the_arm(bird):
     work, out = bird
     fit = work / "fit"
     rig = tomllib.loads((fit / "rig.toml").read_text())
-    obj = obj_vertices(fit / rig["meshes"]["body"])
+    obj = read_obj(fit / rig["meshes"]["body"])[0]
     report = json.loads((fit / "report.json").read_text())
     scale = sum(report["lengths_m"]) / sum(rig["bones"][b]["length"] for b in ("humerus", "forearm", "manus"))
-    body = list(csv.DictReader(open(fit / "body.csv")))
+    body = read_body(fit / "body.csv")
     markers = list(csv.DictReader(open(fit / "markers.csv")))
     rows = read_joints(fit / "joints.csv")
 
     def frame(k):
-        b = body[k]
-        ref = np.array([float(b[f"reference_{a}"]) for a in "xyz"])
-        axes = np.array([[float(b[f"{n}_{a}"]) for a in "xyz"] for n in ("forward", "left", "up")])
-        return ref, axes
+        return body[k]["reference"], np.array([body[k][n] for n in ("forward", "left", "up")])
 
     fitted = [k for k, r in enumerate(rows) if r is not None and all(np.isfinite(r["shoulder"]))]
     shoulder = np.mean([frame(k)[1] @ (np.array(rows[k]["shoulder"]) - frame(k)[0]) for k in fitted], axis=0)
