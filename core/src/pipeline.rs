@@ -41,7 +41,7 @@ use crate::session::{Input, Session, Solver, TrackFiles};
 use crate::uncertainty::{BootstrapOptions, Uncertainty};
 use crate::wing::fit::{FitOptions, FitResult, Report, fit};
 use crate::wing::markers::Markers;
-use crate::wing::rig::Rig;
+use crate::wing::rig::{Rig, Side};
 
 /// Where 2D tracks come from and how they are turned into 3D.
 pub struct Sources<'a> {
@@ -258,7 +258,7 @@ fn check_bodyparts(files: &[PathBuf], tracks: &Tracks2d, session: &Session) -> R
         Some(2),
         Some("bodyparts"),
         format!(
-            "the session's [markers] name {} that the DeepLabCut files ({}) do not track; their bodyparts are {}",
+            "the session's [markers] (or [wings]) name {} that the DeepLabCut files ({}) do not track; their bodyparts are {}",
             unknown.join(", "),
             files
                 .iter()
@@ -398,16 +398,22 @@ impl Session {
         } else {
             crate::session::calibration_report(self, &captured.cameras, progress)?
         };
-        let wings: Vec<Session> = self
+        let wings: Vec<(Side, Session)> = self
             .fitted_wings(rig.side)
             .into_iter()
-            .map(|w| self.for_wing(w, rig.side))
+            .map(|w| (w, self.for_wing(w, rig.side)))
             .collect();
+        // Errors about the second wing say which it is.
+        let of_wing = |k: usize, side: Side, e: Error| match k {
+            0 => e,
+            _ => context(e, format!("the {} wing", side.as_str())),
+        };
         let markers = wings
             .iter()
-            .map(|s| {
+            .enumerate()
+            .map(|(k, (side, s))| {
                 let m = Markers::from_tracks(&captured.recon, &s.markers)
-                    .map_err(|e| context(e, self.path.display()))?;
+                    .map_err(|e| of_wing(k, *side, context(e, self.path.display())))?;
                 Ok((m, s.noise_m(&captured.recon, &captured.cameras)))
             })
             .collect::<Result<Vec<_>>>()?;
@@ -422,23 +428,20 @@ impl Session {
         // not needed again, and a long take's are tens of MB the fits can use.
         drop(recon);
         let mut runs = Vec::new();
-        for (k, (wing, (markers, noise_m))) in wings.into_iter().zip(markers).enumerate() {
-            let side = if wing.mirror {
-                rig.side.mirrored()
-            } else {
-                rig.side
-            };
+        for (k, ((side, wing), (markers, noise_m))) in wings.into_iter().zip(markers).enumerate() {
             let fit_options = FitOptions {
                 forward: wing.forward.map(V3::from),
                 max_gap: wing.max_gap,
                 noise_m,
                 ..FitOptions::new(opts.solver.unwrap_or(wing.solver), side)
             };
-            let result = fit(&rig, &markers, V3::from(wing.up), wing.fps, &fit_options)
-                .map_err(|e| context(e, format!("fitting {}", wing.path.display())))
-                .map_err(|e| match k {
-                    0 => e,
-                    _ => context(e, format!("the {} wing", side.as_str())),
+            let result =
+                fit(&rig, &markers, V3::from(wing.up), wing.fps, &fit_options).map_err(|e| {
+                    of_wing(
+                        k,
+                        side,
+                        context(e, format!("fitting {}", wing.path.display())),
+                    )
                 })?;
             runs.push(Run {
                 session: wing,
@@ -456,9 +459,9 @@ impl Session {
                 other_wing: None,
             });
         }
-        let other = (runs.len() > 1).then(|| runs.pop()).flatten();
-        let mut run = runs.pop().expect("fitted_wings is never empty");
-        run.other_wing = other.map(Box::new);
+        let mut runs = runs.into_iter();
+        let mut run = runs.next().expect("fitted_wings is never empty");
+        run.other_wing = runs.next().map(Box::new);
         Ok(run)
     }
 

@@ -1,9 +1,10 @@
 //! The body frame: forward from the session's `[body] forward` or else from the direction of
-//! travel (a linear fit of the shoulder or hip marker), flight speed and descent angle when the bird
-//! travels, and trajectories re-expressed relative to the moving reference (the study's "frozen"
-//! view). Body axes: forward (horizontal), left, up.
-//! It owns the body axes and the frozen view; it reads `markers` and the landmark names, and
-//! imports neither a solver nor `fit`.
+//! travel (a linear fit of the shoulder or hip marker), or for a bird that does not travel from
+//! its hip and shoulder markers or its arm (`facing`); flight speed and descent angle when the
+//! bird travels, and trajectories re-expressed relative to the moving reference (the study's
+//! "frozen" view). Body axes: forward (horizontal), left, up.
+//! It owns the body axes and the frozen view; it reads `markers`, the landmark names and
+//! `facing`, and imports neither a solver nor `fit`.
 
 use serde::Serialize;
 
@@ -33,7 +34,8 @@ pub struct BodyFrame {
     /// Where `forward` comes from: `session` (`[body] forward`), `travel` (the direction of
     /// travel), or for a bird that does not travel `hip and shoulder markers` or `arm` (`facing`).
     pub forward_source: &'static str,
-    /// Which way the arm's markers say the bird faces, when they say (`facing`).
+    /// Which way the arm's markers say the bird faces (`facing`), trusted or not, when enough
+    /// frames hold the arm.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub facing: Option<Facing>,
     /// Whether the reference travels at least `travel_threshold_m_s`: flight speed and descent are
@@ -98,8 +100,9 @@ impl BodyFrame {
     /// Fits the line to the shoulder marker (the study's choice), or else the hip. `forward`, when
     /// given (the session's `[body] forward`), replaces the direction of travel. A reference slower
     /// than `travel_threshold_m_s` does not travel: without `forward` its direction is noise, so the
-    /// hip-to-shoulder direction is used when both markers are there, and otherwise the returned
-    /// warning names the session key that fixes it.
+    /// hip-to-shoulder direction is used when both markers are there, else the way the arm says
+    /// the bird faces (`facing`) when that reading is trusted; the returned warning names the
+    /// session key that fixes it.
     pub fn fit(
         markers: &Markers,
         up: V3,
@@ -151,7 +154,7 @@ impl BodyFrame {
                 let slow = format!(
                     "the {reference} marker travels {speed:.2} m/s, under {travel_threshold_m_s:.2} m/s (about a body length a second): its direction of travel is noise"
                 );
-                match facing.as_ref().filter(|f| f.sure()) {
+                match facing.as_ref().filter(|f| f.trusted) {
                     Some(f) if !travels => {
                         warning = Some(format!("{slow}; {}", f.taken()));
                         (V3::from(f.forward), "arm")

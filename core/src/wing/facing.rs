@@ -7,8 +7,8 @@
 //! holds its humerus 70 degrees back, and reading its axes from the humerus put its span along
 //! the direction of flight.
 //!
-//! It owns the reading (`Facing::read`) and the warnings when a body frame or a session's side
-//! disagrees with it (`disagreements`); `body` reads it for a bird that neither travels nor is given
+//! It owns the reading (`Facing::read`) and the warning when a body frame or a session's side
+//! disagrees with it (`disagreement`); `body` reads it for a bird that neither travels nor is given
 //! an axis. It imports only `markers`, the landmark names and `rig::Side`.
 
 use nalgebra::{Matrix3, SymmetricEigen};
@@ -42,12 +42,19 @@ pub struct Facing {
     pub flap_explained: f64,
     /// Frames with the shoulder, elbow and wrist markers and the arm bent.
     pub frames: usize,
+    /// Whether the reading is trusted (`Facing::sure`): only a trusted one is warned by or
+    /// taken for forward.
+    pub trusted: bool,
 }
 
-/// Fewer frames than this are not read: the flap axis needs most of a wingbeat.
+/// Fewer frames, or steps between consecutive ones, than this are not read: the flap axis
+/// needs most of a wingbeat.
 const MIN_FRAMES: usize = 20;
-/// A reading is trusted when the elbow lies behind in at least this share of the frames...
-const SURE_ELBOW_BEHIND: f64 = 0.75;
+/// A reading is trusted when the elbow lies behind in at least this share of the frames (near
+/// the top and bottom of the stroke its offset from the shoulder-wrist line is mostly vertical,
+/// so its side along the flap axis is noise there: the independent generator's wind-tunnel birds
+/// read 0.72-1.0)...
+const SURE_ELBOW_BEHIND: f64 = 0.65;
 /// ...turns about the flap axis explain at least this share of the wrist's motion...
 const SURE_EXPLAINED: f64 = 0.6;
 /// ...and the flap axis is within this many degrees of the horizontal.
@@ -56,7 +63,9 @@ const SURE_TILT_DEG: f64 = 60.0;
 const DISAGREE_DEG: f64 = 60.0;
 
 impl Facing {
-    /// The arm's reading, or None when too few frames hold the arm's three markers bent.
+    /// The arm's reading; None when too few frames hold the arm's three markers bent (or too
+    /// few of them follow one another), when the wrist does not move, or when the flap axis is
+    /// vertical.
     pub fn read(markers: &Markers, up: V3) -> Option<Facing> {
         let horizontal = |v: V3| v - up * v.dot(&up);
         // Per frame: the elbow's unit offset from the shoulder-wrist line, and the wrist from the
@@ -78,6 +87,9 @@ impl Facing {
             .windows(2)
             .filter_map(|w| Some((w[0]?.1, w[1]?.1)))
             .collect();
+        if steps.len() < MIN_FRAMES {
+            return None;
+        }
         let (axis, flap_explained) = flap_axis(&steps)?;
         let along = horizontal(axis);
         if along.norm() < 1e-9 {
@@ -100,7 +112,7 @@ impl Facing {
             Side::Right
         };
         let (nearest_axis, nearest_axis_deg) = nearest_axis(forward, up);
-        Some(Facing {
+        let mut f = Facing {
             forward: forward.into(),
             nearest_axis,
             nearest_axis_deg,
@@ -109,12 +121,15 @@ impl Facing {
             flap_axis_tilt_deg: axis.dot(&up).abs().clamp(0.0, 1.0).asin().to_degrees(),
             flap_explained,
             frames: read.len(),
-        })
+            trusted: false,
+        };
+        f.trusted = f.sure();
+        Some(f)
     }
 
     /// Whether the reading holds: the wrist turns mostly about one axis, near enough horizontal
     /// to be a fore-aft one, and the elbow lies behind in most frames.
-    pub fn sure(&self) -> bool {
+    fn sure(&self) -> bool {
         self.elbow_behind >= SURE_ELBOW_BEHIND
             && self.flap_explained >= SURE_EXPLAINED
             && self.flap_axis_tilt_deg <= SURE_TILT_DEG
@@ -202,38 +217,35 @@ fn nearest_axis(v: V3, up: V3) -> (&'static str, f64) {
         .unwrap_or(("+x", 90.0))
 }
 
-/// Warnings when a trusted reading disagrees with the body frame's forward axis (from
-/// `forward_source`) or with the side the wing is fitted as.
-pub fn disagreements(
+/// The warning when a trusted reading disagrees with the body frame's forward axis (from
+/// `forward_source`) or, if not, with the side the wing is fitted as.
+pub fn disagreement(
     facing: Option<&Facing>,
     forward: V3,
     forward_source: &str,
     side: Side,
-) -> Vec<String> {
-    let Some(f) = facing.filter(|f| f.sure()) else {
-        return Vec::new();
-    };
+) -> Option<String> {
+    let f = facing.filter(|f| f.trusted)?;
     let angle = V3::from(f.forward)
         .dot(&forward)
         .clamp(-1.0, 1.0)
         .acos()
         .to_degrees();
     if angle > DISAGREE_DEG {
-        return vec![format!(
+        return Some(format!(
             "the arm says the bird faces {} ({}), {angle:.0} deg from the body frame's forward axis ({forward_source}): the humerus angles and the frozen view are taken about that axis; if the arm is right, set [body] forward = \"{}\" in the session",
             f.nearest_axis,
             f.evidence(),
             f.nearest_axis
-        )];
+        ));
     }
-    if f.side != side {
-        return vec![format!(
+    (f.side != side).then(|| {
+        format!(
             "the wrist is on the bird's {} in most frames, but the wing is fitted as its {}: its dorsal side is taken for its ventral. Check `mirror` in the session (true when the filmed wing is the rig's other one), or the `[wings]` table its markers are in",
             f.side.as_str(),
             side.as_str(),
-        )];
-    }
-    Vec::new()
+        )
+    })
 }
 
 #[cfg(test)]
@@ -270,7 +282,7 @@ mod tests {
             let f = Facing::read(&flapping(retraction), V3::z()).unwrap();
             assert_eq!(f.nearest_axis, "+y", "{retraction}: {f:?}");
             assert_eq!(f.side, Side::Right, "{retraction}: {f:?}");
-            assert!(f.sure(), "{retraction}: {f:?}");
+            assert!(f.trusted, "{retraction}: {f:?}");
             // Exactly about +y; the reading leans by the wrist's offset ahead of square to it
             // (40 degrees at 20 degrees' retraction), never by the humerus's own direction.
             assert!(
@@ -283,13 +295,13 @@ mod tests {
     #[test]
     fn a_body_frame_or_side_against_the_arm_is_warned_about() {
         let f = Facing::read(&flapping(60.0), V3::z()).unwrap();
-        assert!(disagreements(Some(&f), V3::y(), "session", Side::Right).is_empty());
+        assert!(disagreement(Some(&f), V3::y(), "session", Side::Right).is_none());
         // The span taken for forward, or the bird turned round.
         for wrong in [V3::x(), -V3::x(), -V3::y()] {
-            let w = disagreements(Some(&f), wrong, "session", Side::Right);
-            assert!(w[0].contains("[body] forward = \"+y\""), "{w:?}");
+            let w = disagreement(Some(&f), wrong, "session", Side::Right).unwrap();
+            assert!(w.contains("[body] forward = \"+y\""), "{w}");
         }
-        let w = disagreements(Some(&f), V3::y(), "session", Side::Left);
-        assert!(w[0].contains("Check `mirror`"), "{w:?}");
+        let w = disagreement(Some(&f), V3::y(), "session", Side::Left).unwrap();
+        assert!(w.contains("Check `mirror`"), "{w}");
     }
 }

@@ -305,7 +305,7 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
     }
     let per_frame = per_frame_outputs(rig, markers, &body, opts.side, &frames, &plan)?;
     wingbeats.angles = cycle_statistics(&wingbeats.cycles, &per_frame.angles, fps);
-    warnings.extend(crate::wing::facing::disagreements(
+    warnings.extend(crate::wing::facing::disagreement(
         body.facing.as_ref(),
         V3::from(body.forward),
         body.forward_source,

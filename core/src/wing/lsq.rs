@@ -102,9 +102,9 @@ pub struct LsqFit {
 const NP: usize = 6;
 
 /// A step no larger than this in any unknown (radians, or metres for a length or an offset)
-/// ends the solve: it moves no joint of a wing under a metre long by more than a few
-/// micrometres, a thousandth of a marker's noise, and the iterations after it (half of the
-/// sample's 17 at 1e-9) changed the joints by less than that.
+/// ends the solve: it moves no joint of a wing under half a metre long by more than about 10
+/// micrometres, a hundredth of a marker's noise (on the sample the steps it saves, 6 of 17 at
+/// the 1e-9 this was, moved the joints by 9e-9 m).
 const NEGLIGIBLE_STEP: f64 = 1e-5;
 
 /// How much less a gap-filled joint-marker sample counts than a measured one, as an SD factor:

@@ -32,7 +32,7 @@ pub use body::{BodyFrame, BodyPose};
 pub use bones::{BoneReport, BoneStats, MarkerReliability, UNSTABLE_SPREAD, bone_lengths};
 pub use carry::carry;
 pub use chain::{Arm, mirror};
-pub use facing::{Facing, disagreements};
+pub use facing::{Facing, disagreement};
 pub use feathers::{FeatherPlan, control_points, feather_tips, insertion};
 pub use fit::{
     FeatherLength, FitOptions, FitResult, JointCounts, MarkerCoverage, Report, Unfitted, fit,

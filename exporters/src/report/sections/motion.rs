@@ -316,13 +316,23 @@ pub fn trajectories(d: &ReportData) -> Result<Section> {
         // What the arm says, beside it: an axis it contradicts is also among the warnings.
         let facing = ["nearest_axis", "side", "elbow_behind", "flap_explained"]
             .map(|k| take(&mut values, &d.report, &format!("/body/facing/{k}")));
+        // A flag, not a figure: said in words, not recorded among the figure's values.
+        let trusted = d
+            .report
+            .pointer("/body/facing/trusted")
+            .and_then(Value::as_bool);
         if let [Some(axis), Some(side), Some(behind), Some(explained)] = facing {
             caption += &format!(
-                "; the arm reads a {} wing facing {} (its elbow behind the shoulder-wrist line in {}% of frames, its flap axis explaining {}% of the wrist's motion)",
+                "; the arm reads a {} wing facing {} (its elbow behind the shoulder-wrist line in {}% of frames, its flap axis explaining {}% of the wrist's motion){}",
                 side.as_str().unwrap_or("?"),
                 axis.as_str().unwrap_or("?"),
                 fmt(behind.as_f64().unwrap_or(f64::NAN) * 100.0, 0),
-                fmt(explained.as_f64().unwrap_or(f64::NAN) * 100.0, 0)
+                fmt(explained.as_f64().unwrap_or(f64::NAN) * 100.0, 0),
+                if trusted == Some(true) {
+                    ""
+                } else {
+                    ", too weakly to be trusted"
+                }
             );
         }
         caption.push('.');
