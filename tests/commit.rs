@@ -5,6 +5,7 @@
 
 mod common;
 
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
@@ -253,21 +254,50 @@ fn sigint_and_sigterm_keep_the_earlier_output_and_remove_temporaries() {
     let (a, b) = takes(dir.path(), "2000");
     let out = dir.path().join("fit").display().to_string();
     let session = |cap: &Path| cap.join("session.toml").display().to_string();
-    let took = timed(&s(&["run", &session(&a), "--out", &out]));
+    timed(&s(&["run", &session(&a), "--out", &out]));
     let before = whole(&out);
     for (sig, code) in [("INT", 130), ("TERM", 143)] {
-        let child = spawn(&s(&["run", &session(&b), "--out", &out]));
-        // A third of the way through a run of the same length: it is fitting. (A fixed 400 ms
-        // missed it once the lsq solve got faster: the 2000 frames then took under 400 ms.)
-        std::thread::sleep(took / 3);
+        // Killed once its capture is reconstructed, so that it is fitting or writing: its own
+        // progress says when, where a sleep timed from another run missed it once the solve got
+        // faster and the tests ran beside each other.
+        let mut child = bin()
+            .args(s(&[
+                "run",
+                &session(&b),
+                "--out",
+                &out,
+                "--progress",
+                "json",
+            ]))
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("the wingfit binary starts");
+        let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
+        let reconstructed = lines.by_ref().map_while(|l| l.ok()).any(|l| {
+            l.contains("leave-one-out")
+                || (l.contains("\"reconstructing\"") && {
+                    let v: serde_json::Value = serde_json::from_str(&l).unwrap();
+                    v["done"] == v["total"]
+                })
+        });
+        assert!(
+            reconstructed,
+            "SIG{sig}: the run ended before it reconstructed"
+        );
         let k = std::process::Command::new("kill")
             .args([format!("-{sig}"), child.id().to_string()])
             .status()
             .unwrap();
         assert!(k.success());
-        let o = child.wait_with_output().unwrap();
-        assert_eq!(o.status.code(), Some(code), "SIG{sig}: {}", stderr(&o));
-        assert!(stderr(&o).contains(&format!("interrupted by SIG{sig}")));
+        let rest: Vec<String> = lines.map_while(|l| l.ok()).collect();
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(code), "SIG{sig}: {rest:?}");
+        assert!(
+            rest.iter()
+                .any(|l| l.contains(&format!("interrupted by SIG{sig}"))),
+            "{rest:?}"
+        );
         // Nothing left, not even for a later writer to sweep.
         assert_eq!(leftovers(dir.path()), Vec::<String>::new(), "SIG{sig}");
         assert_eq!(whole(&out), before);

@@ -397,7 +397,7 @@ fn a_deeplabcut_capture_fits_as_the_same_capture_in_dltdv_layout() {
     renamed("rear");
     for (k, (cams, says)) in [
         (&["side"][..], "are not those of"),
-        (&["side", "rear"][..], "[markers] name wrist"),
+        (&["side", "rear"][..], "[markers] (or [wings]) name wrist"),
     ]
     .into_iter()
     .enumerate()
