@@ -451,3 +451,34 @@ fn a_take_the_solver_cannot_fit_in_part_lists_every_frame_it_leaves() {
     let json = serde_json::to_string(&report).unwrap();
     assert!(!json.contains("null") && !json.contains("NaN"), "{json}");
 }
+
+#[test]
+fn a_wind_tunnel_bird_given_no_axis_faces_where_its_arm_says() {
+    // No [body] forward, no hip marker, no travel: forward comes from the arm's reading
+    // (`wing::facing`), on birds the fit's model did not make. The truth faces +x; measured
+    // through `wingfit run`: 3.8-7.3 degrees off it, the elbow behind in 73-100% of frames.
+    for seed in 1..=3 {
+        let c = case(seed, true, Solver::Analytic);
+        let free = fit(
+            &rig(),
+            &c.markers,
+            V3::z(),
+            500.0,
+            &FitOptions::new(Solver::Analytic, Side::Right),
+        )
+        .unwrap();
+        let body = &free.body;
+        let off = V3::from(body.forward).dot(&V3::x()).acos().to_degrees();
+        println!(
+            "{}: forward from the {}, {off:.1} deg off +x",
+            c.name, body.forward_source
+        );
+        assert_eq!(body.forward_source, "arm", "{}", c.name);
+        assert!(off < 12.0, "{}: {off} deg", c.name);
+        assert!(
+            free.warnings
+                .iter()
+                .any(|w| w.contains("[body] forward = \"+x\""))
+        );
+    }
+}
