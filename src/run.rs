@@ -106,6 +106,8 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         .as_ref()
         .map(|o| wingfit_core::pipeline::other_wing_dir(o.result.side) + "/");
     let mut other_files = Vec::new();
+    // Counted in outputs: the fit directory's tables, wing.glb, wing.usda, the report(s).
+    progress.start("writing outputs", 4);
     fitted.each_fit_dir_file(|name, bytes| {
         if let Some(rest) = other_dir.as_deref().and_then(|d| name.strip_prefix(d)) {
             other_files.push(Entry::of(rest, &bytes));
@@ -140,6 +142,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         }
     };
     drop(fitted);
+    progress.advance(1);
     // wing.glb and wing.usda are made from the files just written, as `wingfit export` makes them.
     let staging = out
         .staging()
@@ -154,11 +157,13 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         *w = glb;
         Ok(())
     })?;
+    progress.advance(1);
     // Written as it is made: a long take's USDA is the largest file of the run.
     out.add_streamed(a.out.join("wing.usda"), |w| {
         crate::export::write_usda(&fit_dir, w)
     })
     .context("exporting wing.usda")?;
+    progress.advance(1);
     let other_fit = fit_dir.other_wing.take();
     let html =
         crate::report::render_staged(fit_dir, &staging, &session).context("writing report.html")?;
@@ -188,6 +193,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             Ok(())
         })?;
     }
+    progress.finish();
     out.commit()?;
     {
         use std::io::Write as _;

@@ -626,10 +626,29 @@ fn the_lsq_solver_and_a_mirrored_wing_run_from_the_command_line() {
         "lsq",
         "--out",
         fit.to_str().unwrap(),
+        "--progress",
+        "json",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let rms = joints_rms(&fit, Path::new(sample_session()).parent().unwrap());
     assert!(rms < 0.001, "lsq joints {rms} m RMS");
+    // The add-on's status bar follows the run through the fit and the writing, not only the
+    // capture: each task ends at done == total, in the order the run does them.
+    let finished: Vec<String> = stderr(&o)
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|v| v["done"] == v["total"])
+        .filter_map(|v| v["task"].as_str().map(str::to_owned))
+        .collect();
+    let at = |task: &str| {
+        finished
+            .iter()
+            .position(|t| t == task)
+            .unwrap_or_else(|| panic!("no finished `{task}` in {finished:?}"))
+    };
+    assert!(at("reconstructing") < at("fitting (least squares)"));
+    assert!(at("fitting (least squares)") < at("feathers and angles"));
+    assert!(at("feathers and angles") < at("writing outputs"));
     let fit = out.path().join("analytic");
     let o = run(&[
         "run",

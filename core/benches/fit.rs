@@ -10,6 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use wingfit_core::V3;
 use wingfit_core::capture::Provenance;
+use wingfit_core::progress::Silent;
 use wingfit_core::session::Solver;
 use wingfit_core::synth::Filming;
 use wingfit_core::synth::bird::{BirdOptions, fly};
@@ -59,7 +60,15 @@ fn bench_fit(c: &mut Criterion) {
     for solver in [Solver::Analytic, Solver::Lsq] {
         g.bench_function(format!("fit 5,000 frames ({solver:?})"), |b| {
             b.iter(|| {
-                fit(&rig, &m, up, 500.0, &FitOptions::new(solver, Side::Right)).expect("fits")
+                fit(
+                    &rig,
+                    &m,
+                    up,
+                    500.0,
+                    &FitOptions::new(solver, Side::Right),
+                    &Silent,
+                )
+                .expect("fits")
             })
         });
     }

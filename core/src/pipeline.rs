@@ -435,14 +435,21 @@ impl Session {
                 noise_m,
                 ..FitOptions::new(opts.solver.unwrap_or(wing.solver), side)
             };
-            let result =
-                fit(&rig, &markers, V3::from(wing.up), wing.fps, &fit_options).map_err(|e| {
-                    of_wing(
-                        k,
-                        side,
-                        context(e, format!("fitting {}", wing.path.display())),
-                    )
-                })?;
+            let result = fit(
+                &rig,
+                &markers,
+                V3::from(wing.up),
+                wing.fps,
+                &fit_options,
+                progress,
+            )
+            .map_err(|e| {
+                of_wing(
+                    k,
+                    side,
+                    context(e, format!("fitting {}", wing.path.display())),
+                )
+            })?;
             runs.push(Run {
                 session: wing,
                 rig: rig.clone(),

@@ -350,7 +350,7 @@ fn draw(c: &Capture, sd: &[Vec<f64>], seed: u64, d: u64) -> Result<Draw> {
     let mut recon = reconstruct(c.cameras, &t, &Silent)?;
     recon.units = c.units;
     let markers = Markers::from_tracks(&recon, c.map)?;
-    let r = fit(&rig, &markers, c.up, c.fps, c.fit)?;
+    let r = fit(&rig, &markers, c.up, c.fps, c.fit, &Silent)?;
     Ok(Draw {
         angles: r.angles.iter().map(|a| four(*a)).collect(),
         lengths: r.lengths,

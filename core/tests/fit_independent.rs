@@ -84,6 +84,7 @@ fn case_on(
         V3::z(),
         500.0,
         &options(wind_tunnel, solver),
+        &Silent,
     )
     .unwrap();
     Case {
@@ -241,6 +242,7 @@ fn markers_the_rig_declares_are_fitted_like_its_own() {
             V3::z(),
             500.0,
             &options(true, Solver::Lsq),
+            &Silent,
         )
         .unwrap();
         let mut line = format!("own markers, {}:", c.name);
@@ -422,7 +424,7 @@ fn a_take_the_solver_cannot_fit_in_part_lists_every_frame_it_leaves() {
     }
     m.insert("wrist", pos, prov);
     let opts = FitOptions::new(Solver::Lsq, Side::Right);
-    let r = fit(&rig(), &m, V3::z(), 500.0, &opts).unwrap();
+    let r = fit(&rig(), &m, V3::z(), 500.0, &opts, &Silent).unwrap();
     let report = r.report(&m);
     let unfitted: Vec<usize> = report
         .unfitted
@@ -465,6 +467,7 @@ fn a_wind_tunnel_bird_given_no_axis_faces_where_its_arm_says() {
             V3::z(),
             500.0,
             &FitOptions::new(Solver::Analytic, Side::Right),
+            &Silent,
         )
         .unwrap();
         let body = &free.body;

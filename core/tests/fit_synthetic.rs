@@ -87,6 +87,7 @@ fn run_with(rig: &Rig, side: Side, seed: u64, solver: Solver) -> Errors {
         V3::new(0.0, 0.0, 1.0),
         500.0,
         &FitOptions::new(solver, side),
+        &Silent,
     )
     .unwrap();
     let (mut j2, mut nj, mut a2, mut na, mut f2, mut nf, mut fitted) = (0.0, 0, 0.0, 0, 0.0, 0, 0);

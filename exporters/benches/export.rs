@@ -8,6 +8,7 @@ use std::path::Path;
 use criterion::{Criterion, criterion_group, criterion_main};
 use wingfit_core::V3;
 use wingfit_core::formats::fit_dir;
+use wingfit_core::progress::Silent;
 use wingfit_core::session::Solver;
 use wingfit_core::synth::Filming;
 use wingfit_core::synth::bird::{BirdOptions, fly};
@@ -46,6 +47,7 @@ fn bench_export(c: &mut Criterion) {
         V3::new(0.0, 0.0, 1.0),
         500.0,
         &FitOptions::new(Solver::Analytic, Side::Right),
+        &Silent,
     )
     .expect("fit");
     let dir = tempfile::tempdir().expect("temp dir");

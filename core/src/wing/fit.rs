@@ -12,6 +12,7 @@ use serde::Serialize;
 use crate::V3;
 use crate::capture::tracks::Provenance;
 use crate::error::{Error, Result};
+use crate::progress::Progress;
 use crate::session::Solver;
 use crate::wing::MIN_FRAMES;
 use crate::wing::body::BodyFrame;
@@ -256,7 +257,14 @@ fn check_landmarks(rig: &Rig, m: &Markers) -> Result<Vec<String>> {
 ///
 /// It writes nothing, reads no files and prints nothing; it changes neither the rig nor the
 /// markers; it never invents a frame the markers do not place, beyond the carried gaps.
-pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) -> Result<FitResult> {
+pub fn fit(
+    rig: &Rig,
+    markers: &Markers,
+    up: V3,
+    fps: f64,
+    opts: &FitOptions,
+    progress: &dyn Progress,
+) -> Result<FitResult> {
     let mut warnings = check_landmarks(rig, markers)?;
     // Samples no wing could make are left out of everything below, residuals included: a
     // mislabelled click is the capture's error, not the fit's.
@@ -289,6 +297,7 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
         shoulder_offset.as_ref(),
         wingbeats.frequency_hz,
         &mut warnings,
+        progress,
     );
     let carried_frames = carry(&mut frames, &body, opts.side, opts.max_gap, lengths[2]);
     mark_unfitted(&mut frames);
@@ -303,7 +312,7 @@ pub fn fit(rig: &Rig, markers: &Markers, up: V3, fps: f64, opts: &FitOptions) ->
             rig_arm * 1e3
         ));
     }
-    let per_frame = per_frame_outputs(rig, markers, &body, opts.side, &frames, &plan)?;
+    let per_frame = per_frame_outputs(rig, markers, &body, opts.side, &frames, &plan, progress)?;
     wingbeats.angles = cycle_statistics(&wingbeats.cycles, &per_frame.angles, fps);
     warnings.extend(crate::wing::facing::disagreement(
         body.facing.as_ref(),
@@ -462,6 +471,7 @@ fn solve_poses(
     shoulder_offset: Option<&ShoulderOffset>,
     wingbeat_hz: Option<f64>,
     warnings: &mut Vec<String>,
+    progress: &dyn Progress,
 ) -> Solved {
     let analytic = analytic_poses(take);
     let nominal = nominal_offsets(take);
@@ -477,7 +487,15 @@ fn solve_poses(
                 .filter(|o| o.used)
                 .map(|o| (SHOULDER, V3::from(o.offset_m), V3::from(o.sd_m)))
                 .collect();
-            lsq_poses(take, analytic, nominal, &overrides, wingbeat_hz, warnings)
+            lsq_poses(
+                take,
+                analytic,
+                nominal,
+                &overrides,
+                wingbeat_hz,
+                warnings,
+                progress,
+            )
         }
     }
 }
@@ -531,6 +549,7 @@ fn lsq_poses(
     overrides: &[(&'static str, V3, V3)],
     wingbeat_hz: Option<f64>,
     warnings: &mut Vec<String>,
+    progress: &dyn Progress,
 ) -> Solved {
     let trust = |l: &str| take.bones.reliable(l);
     let mut lsq_opts = LsqOptions::for_wingbeat(wingbeat_hz.unwrap_or(13.0));
@@ -546,6 +565,7 @@ fn lsq_poses(
             &analytic,
             o,
             overrides,
+            progress,
         )
     };
     // The bones the markers measure bound what the fit may make of them: a length more
@@ -634,6 +654,7 @@ fn per_frame_outputs(
     side: Side,
     frames: &[FramePose],
     plan: &FeatherPlan,
+    progress: &dyn Progress,
 ) -> Result<PerFrameOutputs> {
     let n = markers.n_frames;
     let ctx = FrameContext {
@@ -644,10 +665,17 @@ fn per_frame_outputs(
         plan,
         lateral: body.from_body(&V3::new(0.0, side.lateral_sign(), 0.0)),
     };
-    let per_frame: Vec<PerFrame> = (0..n)
+    progress.start("feathers and angles", n as u64);
+    let per_frame: Result<Vec<PerFrame>> = (0..n)
         .into_par_iter()
-        .map(|f| ctx.outputs(&frames[f], f))
-        .collect::<Result<_>>()?;
+        .map(|f| {
+            let out = ctx.outputs(&frames[f], f);
+            progress.advance(1);
+            out
+        })
+        .collect();
+    progress.finish();
+    let per_frame = per_frame?;
     let mut out = PerFrameOutputs {
         feathers: Vec::with_capacity(n),
         curve_length: Vec::with_capacity(n),

@@ -28,6 +28,7 @@ use crate::V3;
 use crate::band::Band;
 use crate::capture::tracks::Provenance;
 use crate::error::{Error, Result};
+use crate::progress::Progress;
 use crate::wing::body::BodyFrame;
 use crate::wing::chain::{Arm, NEAR_STRAIGHT, mirror};
 use crate::wing::landmark::{ELBOW, MANUS, SHOULDER, WRIST, landmark_key};
@@ -427,6 +428,7 @@ pub fn solve_lsq(
     init: &[FramePose],
     opts: &LsqOptions,
     overrides: &[(&'static str, V3, V3)],
+    progress: &dyn Progress,
 ) -> Result<LsqFit> {
     let take = Take {
         rig,
@@ -473,7 +475,11 @@ pub fn solve_lsq(
         opts,
         limits,
     };
-    let (arms, g, iterations) = solver.run(arms)?;
+    // Counted in Gauss-Newton steps: the count jumps to the end when the solve converges early.
+    progress.start("fitting (least squares)", opts.iterations as u64);
+    let solved = solver.run(arms, progress);
+    progress.finish();
+    let (arms, g, iterations) = solved?;
     Ok(problem.fit(take.poses(&problem, &frames, &arms, &g), &g, iterations))
 }
 
@@ -841,7 +847,11 @@ impl GaussNewton<'_> {
     /// Iterates from `arms` and the global start until a step is rejected or negligible, or
     /// `opts.iterations` are done: the arms, the global parameters and the iterations run. Err
     /// when a step cannot be solved or the answer is not finite.
-    fn run(&self, mut arms: Vec<Arm>) -> Result<(Vec<Arm>, Vec<f64>, usize)> {
+    fn run(
+        &self,
+        mut arms: Vec<Arm>,
+        progress: &dyn Progress,
+    ) -> Result<(Vec<Arm>, Vec<f64>, usize)> {
         let mut g = self.g0.to_vec();
         let mut iterations = 0;
         let mut normal = Normal::new(arms.len(), self.problem.ng);
@@ -851,6 +861,7 @@ impl GaussNewton<'_> {
             self.normal_equations(&arms, &g, &robust, &mut normal);
             let (dtheta, dg) = normal.solve()?;
             let (accepted, alpha) = self.line_search(&mut arms, &mut g, &robust, &dtheta, &dg);
+            progress.advance(1);
             let step = dtheta
                 .iter()
                 .chain(dg.iter())
