@@ -11,6 +11,7 @@
 mod page;
 mod plot;
 mod sections;
+mod thin;
 
 use std::path::{Path, PathBuf};
 

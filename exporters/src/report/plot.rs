@@ -6,10 +6,15 @@ use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
+use super::thin;
 use crate::{Error, Result};
 
 /// Width of a full-width chart in CSS pixels; panels split it.
 pub const WIDTH: u32 = 960;
+
+/// The radius of a scattered dot, pixels: the cells dots are thinned to (`thin::dots`) are a
+/// dot wide, so that the dots kept still touch where the take's covered each other.
+const DOT: u32 = 2;
 
 /// The colours series take in order (colour-blind-safe, Okabe-Ito).
 pub const PALETTE: [RGBColor; 8] = [
@@ -177,19 +182,25 @@ fn draw_panel(
         mesh.x_labels(0);
     }
     mesh.draw().map_err(err)?;
+    // Thinned to the panel's pixels (the whole panel's, a little finer than its plotting area's).
+    let (w, h) = area.dim_in_pixel();
     let shade = RGBColor(120, 120, 120).mix(0.12).filled();
     chart
         .draw_series(
-            spans
-                .iter()
-                .map(|&(a, b)| Rectangle::new([(a, y0), (b, y1)], shade)),
+            thin::spans(spans, (x_range.1 - x_range.0) / w.max(1) as f64)
+                .into_iter()
+                .map(|(a, b)| Rectangle::new([(a, y0), (b, y1)], shade)),
         )
         .map_err(err)?;
     for band in &panel.bands {
         let colour = PALETTE[band.colour % PALETTE.len()].mix(0.25).filled();
         for run in runs(&band.points) {
-            let mut poly: Vec<(f64, f64)> = run.iter().map(|&(x, (lo, _))| (x, lo)).collect();
-            poly.extend(run.iter().rev().map(|&(x, (_, hi))| (x, hi)));
+            let edge = |pick: fn(&(f64, f64)) -> f64| {
+                let e: Vec<(f64, f64)> = run.iter().map(|(x, b)| (*x, pick(b))).collect();
+                thin::line(&e, x_range, w)
+            };
+            let mut poly = edge(|b| b.0);
+            poly.extend(edge(|b| b.1).into_iter().rev());
             chart
                 .draw_series(std::iter::once(Polygon::new(poly, colour)))
                 .map_err(err)?;
@@ -210,13 +221,17 @@ fn draw_panel(
             let series = if line.dots {
                 chart
                     .draw_series(
-                        run.iter()
-                            .map(|&p| Circle::new(p, 2, colour.mix(0.7).filled())),
+                        thin::dots(&run, x_range, (y0, y1), (w, h), 2 * DOT)
+                            .into_iter()
+                            .map(|p| Circle::new(p, DOT, colour.mix(0.7).filled())),
                     )
                     .map_err(err)?
             } else {
                 chart
-                    .draw_series(LineSeries::new(run, colour.stroke_width(2)))
+                    .draw_series(LineSeries::new(
+                        thin::line(&run, x_range, w),
+                        colour.stroke_width(2),
+                    ))
                     .map_err(err)?
             };
             if std::mem::take(&mut first) && with_legend && !line.name.is_empty() {

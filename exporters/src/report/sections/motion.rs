@@ -233,6 +233,10 @@ fn body_axes(r: &Value) -> Option<[V3; 3]> {
     Some([v("forward")?, v("left")?, v("up")?])
 }
 
+/// The frames the trajectory views draw at most: at 500 fps, 60 wingbeats of 15 Hz, whose loops
+/// already lie over one another; a 200,000-frame take's every path made 16 MB of the report's SVG.
+const VIEW_FRAMES: usize = 2000;
+
 /// Joints and feather tips frozen on the shoulder, in body axes, seen from the side and above.
 pub fn trajectories(d: &ReportData) -> Result<Section> {
     let mut s = Section::new("trajectories", "Trajectories frozen on the shoulder");
@@ -281,7 +285,10 @@ pub fn trajectories(d: &ReportData) -> Result<Section> {
                 (
                     n.as_str(),
                     k,
-                    v.iter().map(|p| (mm(p, ax), mm(p, ay))).collect(),
+                    v.iter()
+                        .take(VIEW_FRAMES)
+                        .map(|p| (mm(p, ax), mm(p, ay)))
+                        .collect(),
                 )
             })
             .collect()
@@ -305,6 +312,12 @@ pub fn trajectories(d: &ReportData) -> Result<Section> {
         fmt(excursion(up), 0),
         fmt(excursion(fwd), 0)
     );
+    let frames = paths.iter().map(|p| p.1.len()).max().unwrap_or(0);
+    if frames > VIEW_FRAMES {
+        caption += &format!(
+            " The paths are drawn over the first {VIEW_FRAMES} of {frames} frames, where more would lie over them; the figures are over all."
+        );
+    }
     if let Some(source) = source.as_ref().and_then(Value::as_str) {
         let from = match source {
             "session" => "the session's [body] forward",
