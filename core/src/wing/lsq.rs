@@ -108,6 +108,16 @@ const NP: usize = 6;
 /// the 1e-9 this was, moved the joints by 9e-9 m).
 const NEGLIGIBLE_STEP: f64 = 1e-5;
 
+/// A step that lowers the cost by less than this fraction of it ends the solve. On a long take
+/// the largest of its many frames' steps stays above `NEGLIGIBLE_STEP` for as long as the
+/// iterations last, the cost creeping down by 1e-5 of itself a step (the robust weights
+/// reweighted each step converge linearly): a 20,000-frame independent take ran all 20 steps
+/// for 0.2% of cost after its fifth. Stopping there moved no joint of the independent birds'
+/// 150-frame takes by more than 0.01 mm, nor the 20,000-frame take's RMS against its truth,
+/// and halved that take's run (5.3 s to 3.0 s): `cargo test --release -p wingfit-core --test
+/// fit_independent -- --nocapture`, `bash bench/long_take.sh 20000`.
+const CONVERGED_GAIN: f64 = 1e-4;
+
 /// How much less a gap-filled joint-marker sample counts than a measured one, as an SD factor:
 /// a spline across a gap of a third of a wingbeat can be a centimetre off.
 const FILLED_SD_FACTOR: f64 = 4.0;
@@ -860,14 +870,15 @@ impl GaussNewton<'_> {
             let robust = self.robust_weights(&arms, &g);
             self.normal_equations(&arms, &g, &robust, &mut normal);
             let (dtheta, dg) = normal.solve()?;
-            let (accepted, alpha) = self.line_search(&mut arms, &mut g, &robust, &dtheta, &dg);
+            let (accepted, alpha, gain) =
+                self.line_search(&mut arms, &mut g, &robust, &dtheta, &dg);
             progress.advance(1);
             let step = dtheta
                 .iter()
                 .chain(dg.iter())
                 .fold(0.0f64, |a, v| a.max(v.abs()))
                 * alpha;
-            if !accepted || step < NEGLIGIBLE_STEP {
+            if !accepted || step < NEGLIGIBLE_STEP || gain < CONVERGED_GAIN {
                 break;
             }
         }
@@ -1049,7 +1060,8 @@ impl GaussNewton<'_> {
 
     /// Backtracks along the step on the same robust weights (a projected Gauss-Newton step can
     /// overshoot), halving it up to five times. Moves `arms` and `g` to the first point no costlier
-    /// than the start: whether one was found, and the fraction of the step taken.
+    /// than the start: whether one was found, the fraction of the step taken, and the fraction of
+    /// the cost the move saved (0 when none was found).
     fn line_search(
         &self,
         arms: &mut Vec<Arm>,
@@ -1057,7 +1069,7 @@ impl GaussNewton<'_> {
         robust: &[Vec<f64>],
         dtheta: &[f64],
         dg: &DVector<f64>,
-    ) -> (bool, f64) {
+    ) -> (bool, f64, f64) {
         let m = arms.len();
         let before = self.cost(arms, g, robust);
         let mut alpha = 1.0;
@@ -1075,14 +1087,19 @@ impl GaussNewton<'_> {
                 .enumerate()
                 .map(|(k, v)| v + alpha * dg[k])
                 .collect();
-            if self.cost(&t2, &g2, robust) <= before {
+            let after = self.cost(&t2, &g2, robust);
+            if after <= before {
                 *arms = t2;
                 *g = g2;
-                return (true, alpha);
+                return (
+                    true,
+                    alpha,
+                    (before - after) / before.max(f64::MIN_POSITIVE),
+                );
             }
             alpha *= 0.5;
         }
-        (false, alpha)
+        (false, alpha, 0.0)
     }
 }
 
