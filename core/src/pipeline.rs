@@ -299,7 +299,8 @@ pub struct Run {
     /// The fit: body frame, bone lengths, per-frame poses, kinematics, feathers and residuals
     /// (metres, calibration frame).
     pub result: FitResult,
-    /// What the caller should show the user before the report's own warnings.
+    /// What the caller should show the user before the report's own warnings: the capture's
+    /// (empty in `other_wing`, which shares the capture).
     pub warnings: Vec<String>,
     /// Per camera (`cameras` order), per frame: the RMS reprojection error in pixels of the
     /// points that camera digitised in that frame (`capture::reconstruct::camera_residuals`, on
@@ -456,7 +457,9 @@ impl Session {
                 rig_path: rig_path.clone(),
                 markers,
                 result,
-                warnings: warnings.clone(),
+                // The capture's warnings are the capture's, said once: the other wing was fitted
+                // from the same capture.
+                warnings: if k == 0 { warnings.clone() } else { Vec::new() },
                 calibration: calibration.clone(),
                 cameras: cameras.clone(),
                 camera_residuals: camera_residuals.clone(),

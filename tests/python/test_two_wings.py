@@ -67,6 +67,18 @@ def bird(tmp_path_factory):
     return {"work": work, "fit": fit, "summary": summary, "right": right, "left": left}
 
 
+def test_the_captures_warnings_are_said_once(bird):
+    # The cameras' images made too small for what they saw: a warning about the capture, which
+    # both wings are fitted from, so said once and not again for the left wing.
+    both = bird["work"] / "both"
+    small = both / "small_images.toml"
+    small.write_text((both / "session.toml").read_text().replace("image_size = [1280, 1024]", "image_size = [640, 512]"))
+    err = wingfit("run", small, "--out", bird["work"] / "fit_small", "--progress", "none").stderr
+    said = [line for line in err.splitlines() if "outside its 640x512 image" in line]
+    # One per camera, none again as the left wing's.
+    assert len(said) == 2 and not any("left wing" in line for line in said), err
+
+
 def rms(fit_joints, truth, frames):
     t = read_joints(truth)
     return {j: float(np.sqrt(np.mean([np.sum((np.array(fit_joints[k][j]) - np.array(t[k][j])) ** 2) for k in frames]))) for _, j in ARM}
