@@ -5,7 +5,7 @@
 
 use std::io::Write;
 
-use super::num;
+use super::number::{push_num, write_rows};
 use crate::V3;
 use crate::wing::body::{BodyFrame, BodyPose};
 use crate::wing::kinematics::Angles;
@@ -13,17 +13,42 @@ use crate::wing::markers::Markers;
 use crate::wing::pose::{FramePose, JOINTS, JointStatus, Pose};
 use crate::wing::rig::Rig;
 
-fn time(fps: f64, f: usize) -> String {
-    num(f as f64 / fps)
+// The rows are rendered by `number::write_rows` (in parallel for a long take) into a buffer,
+// cell by cell with no allocation: a 200,000-frame take's tables are 600 MB of text.
+
+/// A row's first cells, `frame,time`.
+fn start_row(out: &mut Vec<u8>, fps: f64, f: usize) {
+    // Writing to a Vec cannot fail.
+    let _ = write!(out, "{f},");
+    push_num(out, f as f64 / fps);
 }
 
-fn xyz(v: Option<V3>) -> [String; 3] {
-    v.map_or([f64::NAN; 3], |v| [v.x, v.y, v.z]).map(num)
+/// `,v` for each value.
+fn cells(out: &mut Vec<u8>, values: impl IntoIterator<Item = f64>) {
+    for v in values {
+        out.push(b',');
+        push_num(out, v);
+    }
+}
+
+/// `,x,y,z`, NaN for None.
+fn xyz(out: &mut Vec<u8>, v: Option<V3>) {
+    cells(out, v.map_or([f64::NAN; 3], |v| [v.x, v.y, v.z]));
+}
+
+/// `,text`.
+fn word(out: &mut Vec<u8>, text: &str) {
+    out.push(b',');
+    out.extend_from_slice(text.as_bytes());
 }
 
 /// joints.csv: per joint `x,y,z` (NaN where the joint is unfitted), then per joint its status
 /// (`fitted`, `carried` or `unfitted`, see `JointStatus`).
-pub fn write_joints(w: &mut impl Write, fps: f64, frames: &[FramePose]) -> std::io::Result<()> {
+pub fn write_joints(
+    w: &mut (impl Write + Send),
+    fps: f64,
+    frames: &[FramePose],
+) -> std::io::Result<()> {
     let mut h = vec!["frame".to_owned(), "time".to_owned()];
     for j in JOINTS {
         for a in ["x", "y", "z"] {
@@ -32,22 +57,24 @@ pub fn write_joints(w: &mut impl Write, fps: f64, frames: &[FramePose]) -> std::
     }
     h.extend(JOINTS.map(|j| format!("{j}_status")));
     writeln!(w, "{}", h.join(","))?;
-    for (f, fr) in frames.iter().enumerate() {
-        let mut row = vec![f.to_string(), time(fps, f)];
+    write_rows(w, frames.len(), |f, out| {
+        let fr = &frames[f];
+        start_row(out, fps, f);
         for k in 0..4 {
             let placed = fr.status[k] != JointStatus::Unfitted;
-            row.extend(xyz(fr.pose.filter(|_| placed).map(|p| p.joints()[k])));
+            xyz(out, fr.pose.filter(|_| placed).map(|p| p.joints()[k]));
         }
-        row.extend(fr.status.map(|s| s.as_str().to_owned()));
-        writeln!(w, "{}", row.join(","))?;
-    }
-    Ok(())
+        for s in fr.status {
+            word(out, s.as_str());
+        }
+        out.push(b'\n');
+    })
 }
 
 /// kinematics.csv: per frame the humerus elevation and protraction and the elbow and wrist
 /// angles, degrees; NaN where the frame has no angles.
 pub fn write_kinematics(
-    w: &mut impl Write,
+    w: &mut (impl Write + Send),
     fps: f64,
     angles: &[Option<Angles>],
 ) -> std::io::Result<()> {
@@ -55,19 +82,22 @@ pub fn write_kinematics(
         w,
         "frame,time,humerus_elevation_deg,humerus_protraction_deg,elbow_deg,wrist_deg"
     )?;
-    for (f, a) in angles.iter().enumerate() {
-        let v = a.map_or([f64::NAN; 4], |a| {
-            [a.elevation_deg, a.protraction_deg, a.elbow_deg, a.wrist_deg]
-        });
-        writeln!(w, "{},{},{}", f, time(fps, f), v.map(num).join(","))?;
-    }
-    Ok(())
+    write_rows(w, angles.len(), |f, out| {
+        start_row(out, fps, f);
+        cells(
+            out,
+            angles[f].map_or([f64::NAN; 4], |a| {
+                [a.elevation_deg, a.protraction_deg, a.elbow_deg, a.wrist_deg]
+            }),
+        );
+        out.push(b'\n');
+    })
 }
 
 /// feathers.csv: per rig feather (rig order) its tip `x,y,z`, NaN where the frame has no
 /// feathers.
 pub fn write_feathers(
-    w: &mut impl Write,
+    w: &mut (impl Write + Send),
     fps: f64,
     rig: &Rig,
     feathers: &[Option<Vec<V3>>],
@@ -79,18 +109,18 @@ pub fn write_feathers(
         }
     }
     writeln!(w, "{}", h.join(","))?;
-    for (f, tips) in feathers.iter().enumerate() {
-        let mut row = vec![f.to_string(), time(fps, f)];
-        for k in 0..rig.feathers.len() {
-            row.extend(xyz(tips.as_ref().map(|t| t[k])));
+    let n = rig.feathers.len();
+    write_rows(w, feathers.len(), |f, out| {
+        start_row(out, fps, f);
+        for k in 0..n {
+            xyz(out, feathers[f].as_ref().map(|t| t[k]));
         }
-        writeln!(w, "{}", row.join(","))?;
-    }
-    Ok(())
+        out.push(b'\n');
+    })
 }
 
 /// The 3D markers by landmark, with their provenance (measured, smoothed, filled, missing).
-pub fn write_markers(w: &mut impl Write, fps: f64, m: &Markers) -> std::io::Result<()> {
+pub fn write_markers(w: &mut (impl Write + Send), fps: f64, m: &Markers) -> std::io::Result<()> {
     let names: Vec<&str> = m.landmarks().collect();
     let mut h = vec!["frame".to_owned(), "time".to_owned()];
     for n in &names {
@@ -99,21 +129,20 @@ pub fn write_markers(w: &mut impl Write, fps: f64, m: &Markers) -> std::io::Resu
         }
     }
     writeln!(w, "{}", h.join(","))?;
-    for f in 0..m.n_frames {
-        let mut row = vec![f.to_string(), time(fps, f)];
+    write_rows(w, m.n_frames, |f, out| {
+        start_row(out, fps, f);
         for n in &names {
-            row.extend(xyz(m.get(n, f)));
-            row.push(m.provenance(n, f).as_str().to_owned());
+            xyz(out, m.get(n, f));
+            word(out, m.provenance(n, f).as_str());
         }
-        writeln!(w, "{}", row.join(","))?;
-    }
-    Ok(())
+        out.push(b'\n');
+    })
 }
 
 /// The markers relative to the moving body reference, in body axes (forward, left, up): the
 /// study's "frozen" view, as if filmed in a wind tunnel.
 pub fn write_frozen(
-    w: &mut impl Write,
+    w: &mut (impl Write + Send),
     fps: f64,
     m: &Markers,
     body: &BodyFrame,
@@ -126,14 +155,13 @@ pub fn write_frozen(
         }
     }
     writeln!(w, "{}", h.join(","))?;
-    for f in 0..m.n_frames {
-        let mut row = vec![f.to_string(), time(fps, f)];
+    write_rows(w, m.n_frames, |f, out| {
+        start_row(out, fps, f);
         for n in &names {
-            row.extend(xyz(m.get(n, f).map(|p| body.frozen(&p, f))));
+            xyz(out, m.get(n, f).map(|p| body.frozen(&p, f)));
         }
-        writeln!(w, "{}", row.join(","))?;
-    }
-    Ok(())
+        out.push(b'\n');
+    })
 }
 
 /// body.csv's columns after `frame,time`: the reference's position, then the forward, left and
@@ -144,7 +172,7 @@ const BODY_COLUMNS: [&str; 4] = ["reference", "forward", "left", "up"];
 /// (metres) and the body axes (unit vectors), calibration axes. Every frame has one: the
 /// reference is on its line, or on its smoothed path held past the marker's ends.
 pub fn write_body(
-    w: &mut impl Write,
+    w: &mut (impl Write + Send),
     fps: f64,
     n_frames: usize,
     body: &BodyFrame,
@@ -154,15 +182,14 @@ pub fn write_body(
         h.extend(["x", "y", "z"].map(|a| format!("{c}_{a}")));
     }
     writeln!(w, "{}", h.join(","))?;
-    for f in 0..n_frames {
+    write_rows(w, n_frames, |f, out| {
         let b = body.pose_at(f);
-        let mut row = vec![f.to_string(), time(fps, f)];
+        start_row(out, fps, f);
         for v in [b.origin, b.forward, b.left, b.up] {
-            row.extend(xyz(Some(v)));
+            xyz(out, Some(v));
         }
-        writeln!(w, "{}", row.join(","))?;
-    }
-    Ok(())
+        out.push(b'\n');
+    })
 }
 
 /// Reads body.csv back: one body pose per frame. Err names the line whose values are not finite
@@ -212,16 +239,17 @@ pub fn read_body(path: &std::path::Path) -> crate::Result<Vec<BodyPose>> {
 
 /// The study's marker mesh per frame: area (m^2) and semi-span (m).
 pub fn write_mesh(
-    w: &mut impl Write,
+    w: &mut (impl Write + Send),
     fps: f64,
     mesh: &[Option<(f64, f64)>],
 ) -> std::io::Result<()> {
     writeln!(w, "frame,time,mesh_area_m2,mesh_span_m")?;
-    for (f, v) in mesh.iter().enumerate() {
-        let (a, s) = v.unwrap_or((f64::NAN, f64::NAN));
-        writeln!(w, "{f},{},{},{}", time(fps, f), num(a), num(s))?;
-    }
-    Ok(())
+    write_rows(w, mesh.len(), |f, out| {
+        let (a, s) = mesh[f].unwrap_or((f64::NAN, f64::NAN));
+        start_row(out, fps, f);
+        cells(out, [a, s]);
+        out.push(b'\n');
+    })
 }
 
 /// Per-frame series as `frame,time,COLUMN,...`, `values[c][f]` (NaN where None or beyond a
@@ -235,26 +263,28 @@ pub fn write_mesh(
 /// - marker_residuals.csv: per marker report.json's `marker_residuals` judge, `<landmark>_m`:
 ///   metres from its fitted place to the measured marker (`MarkerResidual::series_m`).
 pub fn write_series(
-    w: &mut impl Write,
+    w: &mut (impl Write + Send),
     fps: f64,
     n_frames: usize,
     columns: &[String],
-    values: &[impl AsRef<[Option<f64>]>],
+    values: &[impl AsRef<[Option<f64>]> + Sync],
 ) -> std::io::Result<()> {
     let mut h = vec!["frame".to_owned(), "time".to_owned()];
     h.extend(columns.iter().cloned());
     writeln!(w, "{}", h.join(","))?;
-    for f in 0..n_frames {
-        let mut row = vec![f.to_string(), time(fps, f)];
-        row.extend((0..columns.len()).map(|c| {
-            num(values
-                .get(c)
-                .and_then(|r| r.as_ref().get(f).copied().flatten())
-                .unwrap_or(f64::NAN))
-        }));
-        writeln!(w, "{}", row.join(","))?;
-    }
-    Ok(())
+    write_rows(w, n_frames, |f, out| {
+        start_row(out, fps, f);
+        cells(
+            out,
+            (0..columns.len()).map(|c| {
+                values
+                    .get(c)
+                    .and_then(|r| r.as_ref().get(f).copied().flatten())
+                    .unwrap_or(f64::NAN)
+            }),
+        );
+        out.push(b'\n');
+    })
 }
 
 /// joints.csv read back.

@@ -39,7 +39,26 @@ fn matrix(m: &Iso) -> String {
 }
 
 fn v3(v: V3) -> String {
-    format!("({}, {}, {})", v.x as f32, v.y as f32, v.z as f32)
+    format!("({}, {}, {})", F32(v.x), F32(v.y), F32(v.z))
+}
+
+/// A value as USDA's float text, rounded to f32: the shortest digits that read back to the same
+/// f32, as std's Display finds them, but by zmij, several times faster. Display spent a fifth of
+/// a long take's USDA writing on these digits (200,000 frames, 22 joints, 7 numbers each).
+/// zmij writes an integer as `1.0` (trimmed to Display's `1`) and a small or large value with an
+/// exponent (`1e-7`, where Display writes every zero), which USD reads alike.
+struct F32(f64);
+
+impl std::fmt::Display for F32 {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0 as f32;
+        if !v.is_finite() {
+            return write!(f, "{v}");
+        }
+        let mut buf = zmij::Buffer::new();
+        let s = buf.format_finite(v);
+        f.write_str(s.strip_suffix(".0").unwrap_or(s))
+    }
 }
 
 /// USD joint paths: each joint's name under its parent's path. A path's names are identifiers,
@@ -414,11 +433,7 @@ fn translation_samples(w: &mut String, sk: &Skeleton, fitted: &[usize]) -> Resul
         for j in 0..sk.joints.len() {
             let t = sk.local(g, j).translation.vector;
             let sep = if j == 0 { "" } else { ", " };
-            written(write!(
-                w,
-                "{sep}({}, {}, {})",
-                t.x as f32, t.y as f32, t.z as f32
-            ))?;
+            written(write!(w, "{sep}({}, {}, {})", F32(t.x), F32(t.y), F32(t.z)))?;
         }
         written(writeln!(w, "],"))?;
     }
@@ -464,7 +479,10 @@ fn rotation_samples(w: &mut String, sk: &Skeleton, fitted: &[usize], flips: &[bo
             written(write!(
                 w,
                 "{sep}({}, {}, {}, {})",
-                q.w as f32, q.x as f32, q.y as f32, q.z as f32
+                F32(q.w),
+                F32(q.x),
+                F32(q.y),
+                F32(q.z)
             ))?;
         }
         written(writeln!(w, "],"))?;
@@ -474,11 +492,7 @@ fn rotation_samples(w: &mut String, sk: &Skeleton, fitted: &[usize], flips: &[bo
 
 /// `v` as USDA's f32 triple, written onto `w` after `sep`.
 fn push_v3(w: &mut String, sep: &str, v: V3) -> Result<()> {
-    written(write!(
-        w,
-        "{sep}({}, {}, {})",
-        v.x as f32, v.y as f32, v.z as f32
-    ))
+    written(write!(w, "{sep}({}, {}, {})", F32(v.x), F32(v.y), F32(v.z)))
 }
 
 /// The study's marker mesh, glued to its eight markers, in the frames where all eight exist; none
