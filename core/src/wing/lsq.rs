@@ -292,9 +292,10 @@ impl Problem<'_> {
         out
     }
 
-    /// The global parameters a frame's residuals depend on.
-    fn active(&self, o: &Obs) -> Vec<usize> {
-        let mut a = vec![G_HUMERUS, G_FOREARM];
+    /// The global parameters a frame's residuals depend on, into `a`.
+    fn active(&self, o: &Obs, a: &mut Vec<usize>) {
+        a.clear();
+        a.extend([G_HUMERUS, G_FOREARM]);
         if let Some(k) = self.shoulder_marker {
             a.extend(self.joints[k].g..self.joints[k].g + 3);
         }
@@ -308,7 +309,6 @@ impl Problem<'_> {
             a.push(self.feathers[k].g);
             a.extend(self.feathers[k].plane);
         }
-        a
     }
 
     /// The take's answer for the global parameters `g`, with the `frames` they were solved with.
@@ -326,71 +326,77 @@ impl Problem<'_> {
         }
     }
 
-    /// One frame's share of the normal equations at `arm` and `g`; None when the frame has no
-    /// residual or a non-finite one.
-    fn frame_terms(&self, arm: &Arm, g: &[f64], o: &Obs, robust: &[f64]) -> Option<FrameTerms> {
-        let mut r0 = Vec::new();
+    /// One frame's share of the normal equations at `arm` and `g`, made in `s.terms`; false when
+    /// the frame has no residual or a non-finite one.
+    fn frame_terms(&self, arm: &Arm, g: &[f64], o: &Obs, robust: &[f64], s: &mut Scratch) -> bool {
+        let mut r0 = std::mem::take(&mut s.r0);
         self.residuals(arm, g, o, robust, &mut r0);
-        if r0.is_empty() {
-            return None;
+        s.r0 = r0;
+        if s.r0.is_empty() {
+            return false;
         }
-        let act = self.active(o);
-        let (jt, jg) = self.jacobians(arm, g, o, robust, &r0, &act);
-        if r0
+        self.active(o, &mut s.act);
+        self.jacobians(arm, g, o, robust, s);
+        if s.r0
             .iter()
-            .chain(jt.iter().flatten())
-            .chain(jg.iter().flatten())
+            .chain(s.jt.iter().flatten())
+            .chain(s.jg.iter())
             .any(|v| !v.is_finite())
         {
             // A degenerate frame (markers on top of each other): the smoothness term
             // carries it.
-            return None;
+            return false;
         }
-        Some(FrameTerms::of(&r0, &jt, &jg, act))
+        s.terms.make(&s.r0, &s.jt, &s.jg, &s.act, &mut s.nz);
+        true
     }
 
-    /// The Jacobians of a frame's residuals `r0`, row by row: in the arm's `NP` unknowns, and in
-    /// the global parameters `act`.
-    fn jacobians(
-        &self,
-        arm: &Arm,
-        g: &[f64],
-        o: &Obs,
-        robust: &[f64],
-        r0: &[f64],
-        act: &[usize],
-    ) -> (Vec<[f64; NP]>, Vec<Vec<f64>>) {
-        let mut r1 = Vec::new();
+    /// The Jacobians of a frame's residuals `s.r0` into `s.jt` (row by row, in the arm's `NP`
+    /// unknowns) and `s.jg` (row-major, in the global parameters `s.act`).
+    fn jacobians(&self, arm: &Arm, g: &[f64], o: &Obs, robust: &[f64], s: &mut Scratch) {
+        let Scratch {
+            r0,
+            r1,
+            jt,
+            jg,
+            gp,
+            act,
+            ..
+        } = s;
         let h = 1e-7;
         // Forward differences: the residuals are smooth, and a few extra evaluations a
         // frame cost less than the algebra of analytic derivatives through the chain.
-        let mut jt = vec![[0.0; NP]; r0.len()];
+        jt.clear();
+        jt.resize(r0.len(), [0.0; NP]);
         for p in 0..NP {
             let t = step_arm(arm, p, h);
-            self.residuals(&t, g, o, robust, &mut r1);
-            for (row, (a, b)) in jt.iter_mut().zip(r1.iter().zip(r0)) {
+            self.residuals(&t, g, o, robust, r1);
+            for (row, (a, b)) in jt.iter_mut().zip(r1.iter().zip(r0.iter())) {
                 row[p] = (a - b) / h;
             }
         }
-        let mut jg = vec![vec![0.0; act.len()]; r0.len()];
-        let mut gp = g.to_vec();
+        let na = act.len();
+        jg.clear();
+        jg.resize(r0.len() * na, 0.0);
+        gp.clear();
+        gp.extend_from_slice(g);
         let model = self.model(arm, g);
         for (q, &k) in act.iter().enumerate() {
             gp[k] += h;
             match self.owner[k] {
                 Owner::Model => {
-                    self.residuals(arm, &gp, o, robust, &mut r1);
-                    for (row, (a, b)) in jg.iter_mut().zip(r1.iter().zip(r0)) {
-                        row[q] = (a - b) / h;
+                    self.residuals(arm, gp, o, robust, r1);
+                    for (row, (a, b)) in r1.iter().zip(r0.iter()).enumerate() {
+                        jg[row * na + q] = (a - b) / h;
                     }
                 }
                 // A marker's own offset or distance moves its own rows only: the others' forward
                 // differences are exactly zero, so only its rows are evaluated again.
                 Owner::Joint(j) => {
                     if let Some(i) = o.joints.iter().position(|x| x.0 == j) {
-                        let r = self.joint_residual(&model, &gp, o, robust, i);
+                        let r = self.joint_residual(&model, gp, o, robust, i);
                         for (c, v) in r.iter().enumerate() {
-                            jg[3 * i + c][q] = (v - r0[3 * i + c]) / h;
+                            jg[(3 * i + c) * na + q] = (v - r0[3 * i + c]) / h;
                         }
                     }
                 }
@@ -402,19 +408,33 @@ impl Problem<'_> {
                                 .iter()
                                 .map(|x| 1 + usize::from(self.feathers[x.0].plane.is_some()))
                                 .sum::<usize>();
-                        let (d, p) = self.feather_residual(&model, &gp, o, robust, i);
+                        let (d, p) = self.feather_residual(&model, gp, o, robust, i);
                         if k == self.feathers[f].g {
-                            jg[row][q] = (d - r0[row]) / h;
+                            jg[row * na + q] = (d - r0[row]) / h;
                         } else if let Some(p) = p {
-                            jg[row + 1][q] = (p - r0[row + 1]) / h;
+                            jg[(row + 1) * na + q] = (p - r0[row + 1]) / h;
                         }
                     }
                 }
             }
             gp[k] = g[k];
         }
-        (jt, jg)
     }
+}
+
+/// The buffers a frame's normal-equation terms are made in, kept from frame to frame by a block
+/// of frames: a frame's dozen vectors, allocated and freed each frame and step, were a tenth of a
+/// long take's solve.
+#[derive(Default)]
+struct Scratch {
+    r0: Vec<f64>,
+    r1: Vec<f64>,
+    jt: Vec<[f64; NP]>,
+    jg: Vec<f64>,
+    gp: Vec<f64>,
+    act: Vec<usize>,
+    nz: Vec<usize>,
+    terms: FrameTerms,
 }
 
 /// Solves every frame that `init` (the analytic solve) fitted, together.
@@ -898,10 +918,9 @@ impl GaussNewton<'_> {
         let m = arms.len();
         let mut c: f64 = (0..m)
             .into_par_iter()
-            .map(|i| {
-                let mut r = Vec::new();
+            .map_init(Vec::new, |r, i| {
                 self.problem
-                    .residuals(&arms[i], g, &self.obs[i], &robust[i], &mut r);
+                    .residuals(&arms[i], g, &self.obs[i], &robust[i], r);
                 r.iter().map(|v| v * v).sum::<f64>()
             })
             .sum();
@@ -989,19 +1008,24 @@ impl GaussNewton<'_> {
                     let mut ata = Vec::with_capacity(FRAMES);
                     let mut cc = DMatrix::<f64>::zeros(ng, ng);
                     let mut gg = DVector::<f64>::zeros(ng);
+                    let mut scratch = Scratch::default();
                     for (j, (border, gt)) in border
                         .chunks_exact_mut(NP * ng)
                         .zip(gt.chunks_exact_mut(NP))
                         .enumerate()
                     {
                         let i = first + j;
-                        let Some(t) =
-                            self.problem
-                                .frame_terms(&arms[i], g, &self.obs[i], &robust[i])
-                        else {
+                        if !self.problem.frame_terms(
+                            &arms[i],
+                            g,
+                            &self.obs[i],
+                            &robust[i],
+                            &mut scratch,
+                        ) {
                             continue;
-                        };
-                        t.add_to(border, gt, &mut cc, &mut gg);
+                        }
+                        let t = &scratch.terms;
+                        t.add_to(border, gt, &scratch.act, &mut cc, &mut gg);
                         ata.push((i, t.ata));
                     }
                     FrameBlock { ata, cc, gg }
@@ -1217,11 +1241,11 @@ impl Normal {
 }
 
 /// One frame's share of the normal equations: its block of the band, its gradient, and its
-/// products with the take-wide parameters it touches (`act`).
+/// products with the take-wide parameters it touches (its `act`, kept beside it in `Scratch`).
+#[derive(Default)]
 struct FrameTerms {
     ata: [[f64; NP]; NP],
     gt: [f64; NP],
-    act: Vec<usize>,
     /// Per active global, its column against the frame's `NP` unknowns.
     border: Vec<[f64; NP]>,
     cc: Vec<f64>,
@@ -1230,42 +1254,52 @@ struct FrameTerms {
 
 impl FrameTerms {
     /// Adds the frame's share but its band block: to its rows of the border (`NP` rows of the
-    /// `ng` globals) and of the gradient, and to the globals' products and gradient.
+    /// `ng` globals) and of the gradient, and to the globals' products and gradient; `act` the
+    /// globals it was made in.
     fn add_to(
         &self,
         border: &mut [f64],
         gt: &mut [f64],
+        act: &[usize],
         cc: &mut DMatrix<f64>,
         gg: &mut DVector<f64>,
     ) {
         let ng = gg.len();
-        let na = self.act.len();
+        let na = act.len();
         for a in 0..NP {
             gt[a] += self.gt[a];
         }
-        for (qa, &ka) in self.act.iter().enumerate() {
+        for (qa, &ka) in act.iter().enumerate() {
             for a in 0..NP {
                 border[a * ng + ka] += self.border[qa][a];
             }
-            for (qb, &kb) in self.act.iter().enumerate() {
+            for (qb, &kb) in act.iter().enumerate() {
                 cc[(ka, kb)] += self.cc[qa * na + qb];
             }
             gg[ka] += self.gg[qa];
         }
     }
 
-    /// The products of a frame's residuals `r0` and Jacobians (`jt` in its arm, `jg` in the
-    /// globals `act`).
-    fn of(r0: &[f64], jt: &[[f64; NP]], jg: &[Vec<f64>], act: Vec<usize>) -> FrameTerms {
+    /// Made again from a frame's residuals `r0` and Jacobians (`jt` in its arm, `jg` row-major
+    /// in the globals `act`); `nz` is scratch.
+    fn make(
+        &mut self,
+        r0: &[f64],
+        jt: &[[f64; NP]],
+        jg: &[f64],
+        act: &[usize],
+        nz: &mut Vec<usize>,
+    ) {
         let na = act.len();
-        let mut t = FrameTerms {
-            ata: [[0.0; NP]; NP],
-            gt: [0.0; NP],
-            border: vec![[0.0; NP]; na],
-            cc: vec![0.0; na * na],
-            gg: vec![0.0; na],
-            act,
-        };
+        let t = self;
+        t.ata = [[0.0; NP]; NP];
+        t.gt = [0.0; NP];
+        t.border.clear();
+        t.border.resize(na, [0.0; NP]);
+        t.cc.clear();
+        t.cc.resize(na * na, 0.0);
+        t.gg.clear();
+        t.gg.resize(na, 0.0);
         for a in 0..NP {
             for b in a..NP {
                 t.ata[a][b] = jt.iter().map(|row| row[a] * row[b]).sum();
@@ -1275,21 +1309,19 @@ impl FrameTerms {
         // A row of `jg` is zero but in the globals that move it (the lengths, the shoulder's
         // offset and its own marker's), so the products with the global parameters are summed
         // over the non-zero entries only: a quarter of them or fewer.
-        let mut nz: Vec<usize> = Vec::with_capacity(na);
-        for ((rt, rg), r) in jt.iter().zip(jg).zip(r0) {
+        for ((rt, rg), r) in jt.iter().zip(jg.chunks_exact(na.max(1))).zip(r0) {
             nz.clear();
             nz.extend((0..na).filter(|&q| rg[q] != 0.0));
-            for &qa in &nz {
+            for &qa in nz.iter() {
                 for a in 0..NP {
                     t.border[qa][a] += rt[a] * rg[qa];
                 }
-                for &qb in &nz {
+                for &qb in nz.iter() {
                     t.cc[qa * na + qb] += rg[qa] * rg[qb];
                 }
                 t.gg[qa] -= rg[qa] * r;
             }
         }
-        t
     }
 }
 
