@@ -21,7 +21,7 @@ use crate::wing::carry::carry;
 use crate::wing::feathers::{FeatherPlan, control_points, feather_tips, insertion};
 use crate::wing::kinematics::{Angles, angles};
 use crate::wing::landmark::{ELBOW, HIP, S2_TIP, SHOULDER, WRIST, landmark_key};
-use crate::wing::lsq::{LsqOptions, solve_lsq};
+use crate::wing::lsq::{LENGTH_BOUND, LsqOptions, solve_lsq};
 use crate::wing::marker_mesh::{VERTICES, area_and_span};
 use crate::wing::markers::Markers;
 use crate::wing::outliers::{Outlier, impossible_samples};
@@ -607,7 +607,7 @@ fn strayed_lengths(fitted: &[f64; 3], measured: &[f64; 3]) -> Vec<String> {
     [BoneName::Humerus, BoneName::Forearm]
         .iter()
         .enumerate()
-        .filter(|&(k, _)| (fitted[k] - measured[k]).abs() > 0.1 * measured[k])
+        .filter(|&(k, _)| (fitted[k] - measured[k]).abs() > LENGTH_BOUND * measured[k])
         .map(|(k, b)| {
             format!(
                 "{} {:.1} mm against {:.1} mm",

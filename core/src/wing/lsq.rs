@@ -118,6 +118,18 @@ const NEGLIGIBLE_STEP: f64 = 1e-5;
 /// fit_independent -- --nocapture`, `bash bench/long_take.sh 20000`.
 const CONVERGED_GAIN: f64 = 1e-4;
 
+/// A humerus or forearm length more than this fraction off its marker distance is the markers'
+/// slide absorbed into the skeleton, not a bone: the fit refuses it (`wing::fit`) and solves the
+/// take again with the marker lengths.
+pub const LENGTH_BOUND: f64 = 0.1;
+
+/// Once a step saves less than this fraction of the cost, the lengths have settled: after it
+/// they moved by 0.05 mm at most on the takes measured (the independent birds, the starling, the
+/// sample, a 20,000-frame take). A solve whose length is then beyond `LENGTH_BOUND` stops there,
+/// since its answer will be refused: two of the five steps of the starling's first solve and of
+/// a long take's.
+const SETTLED_GAIN: f64 = 1e-2;
+
 /// How much less a gap-filled joint-marker sample counts than a measured one, as an SD factor:
 /// a spline across a gap of a third of a wingbeat can be a centimetre off.
 const FILLED_SD_FACTOR: f64 = 4.0;
@@ -901,6 +913,9 @@ impl GaussNewton<'_> {
             if !accepted || step < NEGLIGIBLE_STEP || gain < CONVERGED_GAIN {
                 break;
             }
+            if gain < SETTLED_GAIN && self.strayed(&g) {
+                break;
+            }
         }
         if arms
             .iter()
@@ -911,6 +926,14 @@ impl GaussNewton<'_> {
             return Err(Error::invalid("lsq: the solve diverged"));
         }
         Ok((arms, g, iterations))
+    }
+
+    /// Whether the humerus or forearm in `g` is more than `LENGTH_BOUND` off its start (the
+    /// marker distance).
+    fn strayed(&self, g: &[f64]) -> bool {
+        [G_HUMERUS, G_FOREARM]
+            .iter()
+            .any(|&k| (g[k] - self.g0[k]).abs() > LENGTH_BOUND * self.g0[k])
     }
 
     /// The robust cost: squared weighted residuals, smoothness and priors.
