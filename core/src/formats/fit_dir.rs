@@ -18,8 +18,8 @@ use crate::wing::rig::Rig;
 
 /// A row's first cells, `frame,time`.
 fn start_row(out: &mut Vec<u8>, fps: f64, f: usize) {
-    // Writing to a Vec cannot fail.
-    let _ = write!(out, "{f},");
+    out.extend_from_slice(itoa::Buffer::new().format(f).as_bytes());
+    out.push(b',');
     push_num(out, f as f64 / fps);
 }
 

@@ -21,7 +21,7 @@ use crate::wing::carry::carry;
 use crate::wing::feathers::{FeatherPlan, control_points, feather_tips, insertion};
 use crate::wing::kinematics::{Angles, angles};
 use crate::wing::landmark::{ELBOW, HIP, S2_TIP, SHOULDER, WRIST, landmark_key};
-use crate::wing::lsq::{LENGTH_BOUND, LsqOptions, solve_lsq};
+use crate::wing::lsq::{LENGTH_BOUND, LsqOptions, solve_lsq, strays};
 use crate::wing::marker_mesh::{VERTICES, area_and_span};
 use crate::wing::markers::Markers;
 use crate::wing::outliers::{Outlier, impossible_samples};
@@ -568,16 +568,16 @@ fn lsq_poses(
             progress,
         )
     };
-    // The bones the markers measure bound what the fit may make of them: a length more
-    // than 10% off its marker distance is the markers' slide and the body's unseen
-    // turns absorbed into the skeleton, not a bone. It is reported, and the take
-    // solved again with the marker lengths.
+    // The bones the markers measure bound what the fit may make of them: a length that
+    // `strays` (`LENGTH_BOUND` off its marker distance) is reported, and the take solved again
+    // with the marker lengths.
     let mut solved = solve(&lsq_opts);
     if let Ok(r) = &solved {
         let off = strayed_lengths(&r.lengths, &take.lengths);
         if !off.is_empty() {
             warnings.push(format!(
-                "lsq's bone lengths strayed more than 10% from the marker distances ({}): not used; the take is fitted with the marker lengths",
+                "lsq's bone lengths strayed more than {:.0}% from the marker distances ({}): not used; the take is fitted with the marker lengths",
+                LENGTH_BOUND * 100.0,
                 off.join(", ")
             ));
             lsq_opts.length_prior_fraction = 1e-6;
@@ -601,13 +601,13 @@ fn lsq_poses(
     }
 }
 
-/// The humerus and forearm whose fitted length is more than 10% off the measured one, each as
+/// The humerus and forearm whose fitted length `strays` from the measured one, each as
 /// "bone fitted mm against measured mm".
 fn strayed_lengths(fitted: &[f64; 3], measured: &[f64; 3]) -> Vec<String> {
     [BoneName::Humerus, BoneName::Forearm]
         .iter()
         .enumerate()
-        .filter(|&(k, _)| (fitted[k] - measured[k]).abs() > LENGTH_BOUND * measured[k])
+        .filter(|&(k, _)| strays(fitted[k], measured[k]))
         .map(|(k, b)| {
             format!(
                 "{} {:.1} mm against {:.1} mm",

@@ -110,9 +110,9 @@ const NEGLIGIBLE_STEP: f64 = 1e-5;
 
 /// A step that lowers the cost by less than this fraction of it ends the solve. On a long take
 /// the largest of its many frames' steps stays above `NEGLIGIBLE_STEP` for as long as the
-/// iterations last, the cost creeping down by 1e-5 of itself a step (the robust weights
+/// iterations last, the cost creeping down by 1e-5 to 2e-4 of itself a step (the robust weights
 /// reweighted each step converge linearly): a 20,000-frame independent take ran all 20 steps
-/// for 0.2% of cost after its fifth. Stopping there moved no joint of the independent birds'
+/// for 0.08% of cost after its fifth. Stopping there moved no joint of the independent birds'
 /// 150-frame takes by more than 0.01 mm, nor the 20,000-frame take's RMS against its truth,
 /// and halved that take's run (5.3 s to 3.0 s): `cargo test --release -p wingfit-core --test
 /// fit_independent -- --nocapture`, `bash bench/long_take.sh 20000`.
@@ -124,11 +124,17 @@ const CONVERGED_GAIN: f64 = 1e-4;
 pub const LENGTH_BOUND: f64 = 0.1;
 
 /// Once a step saves less than this fraction of the cost, the lengths have settled: after it
-/// they moved by 0.05 mm at most on the takes measured (the independent birds, the starling, the
+/// they moved by 0.06 mm at most on the takes measured (the independent birds, the starling, the
 /// sample, a 20,000-frame take). A solve whose length is then beyond `LENGTH_BOUND` stops there,
-/// since its answer will be refused: two of the five steps of the starling's first solve and of
-/// a long take's.
+/// since its answer will be refused: the starling's first solve stops after 3 steps, not 5, a
+/// 200,000-frame take's after 3, not 6.
 const SETTLED_GAIN: f64 = 1e-2;
+
+/// Whether a fitted humerus or forearm length is more than `LENGTH_BOUND` off the one its
+/// markers measure.
+pub fn strays(fitted: f64, measured: f64) -> bool {
+    (fitted - measured).abs() > LENGTH_BOUND * measured
+}
 
 /// How much less a gap-filled joint-marker sample counts than a measured one, as an SD factor:
 /// a spline across a gap of a third of a wingbeat can be a centimetre off.
@@ -341,9 +347,7 @@ impl Problem<'_> {
     /// One frame's share of the normal equations at `arm` and `g`, made in `s.terms`; false when
     /// the frame has no residual or a non-finite one.
     fn frame_terms(&self, arm: &Arm, g: &[f64], o: &Obs, robust: &[f64], s: &mut Scratch) -> bool {
-        let mut r0 = std::mem::take(&mut s.r0);
-        self.residuals(arm, g, o, robust, &mut r0);
-        s.r0 = r0;
+        self.residuals(arm, g, o, robust, &mut s.r0);
         if s.r0.is_empty() {
             return false;
         }
@@ -933,7 +937,7 @@ impl GaussNewton<'_> {
     fn strayed(&self, g: &[f64]) -> bool {
         [G_HUMERUS, G_FOREARM]
             .iter()
-            .any(|&k| (g[k] - self.g0[k]).abs() > LENGTH_BOUND * self.g0[k])
+            .any(|&k| strays(g[k], self.g0[k]))
     }
 
     /// The robust cost: squared weighted residuals, smoothness and priors.
