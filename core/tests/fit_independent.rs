@@ -62,22 +62,7 @@ fn case_on(
         },
     );
     adjust(&mut rig, &bird);
-    let mut xy = bird.bird.xypts.clone();
-    // As `wingfit synth` writes the session: gaps up to 30 frames filled, p = 0.5.
-    let fill = FillOptions {
-        max_gap: 30,
-        smooth: Some(0.5),
-        replace_measured: true,
-        ..Default::default()
-    };
-    fill_gaps(&mut xy, &fill, &Silent).unwrap();
-    let recon = reconstruct(&bird.bird.cameras, &xy, &Silent).unwrap();
-    let map: BTreeMap<String, String> = recon
-        .point_names
-        .iter()
-        .map(|n| (n.clone(), n.clone()))
-        .collect();
-    let markers = Markers::from_tracks(&recon, &map).unwrap();
+    let markers = markers_of(&bird);
     let fit = fit(
         &rig,
         &markers,
@@ -100,6 +85,26 @@ fn case_on(
         markers,
         fit,
     }
+}
+
+/// The bird's markers as `wingfit run` makes them from its 2D points.
+fn markers_of(bird: &IndependentBird) -> Markers {
+    let mut xy = bird.bird.xypts.clone();
+    // As `wingfit synth` writes the session: gaps up to 30 frames filled, p = 0.5.
+    let fill = FillOptions {
+        max_gap: 30,
+        smooth: Some(0.5),
+        replace_measured: true,
+        ..Default::default()
+    };
+    fill_gaps(&mut xy, &fill, &Silent).unwrap();
+    let recon = reconstruct(&bird.bird.cameras, &xy, &Silent).unwrap();
+    let map: BTreeMap<String, String> = recon
+        .point_names
+        .iter()
+        .map(|n| (n.clone(), n.clone()))
+        .collect();
+    Markers::from_tracks(&recon, &map).unwrap()
 }
 
 fn options(wind_tunnel: bool, solver: Solver) -> FitOptions {
@@ -482,6 +487,71 @@ fn a_wind_tunnel_bird_given_no_axis_faces_where_its_arm_says() {
             free.warnings
                 .iter()
                 .any(|w| w.contains("[body] forward = \"+x\""))
+        );
+    }
+}
+
+#[test]
+fn a_long_take_fitted_from_a_sample_of_its_frames() {
+    // A take longer than `lsq_sample_frames` fits its lengths and offsets on that many frames,
+    // then every frame with them held: its joints are as close to the truth as the whole take
+    // solved at once. Measured, a quarter of 16,000 frames: shoulder 0.81 against 0.86, elbow
+    // 1.10 against 1.21, wrist 1.28 against 1.24 mm RMS; the offsets, which the markers tell
+    // only to about their prior's millimetre, differ enough to move a pose by up to 2.4 mm.
+    let rig = rig();
+    let bird = fly(
+        &rig,
+        &IndependentOptions {
+            seed: 4,
+            wind_tunnel: true,
+            n_frames: 16_000,
+            ..Default::default()
+        },
+    );
+    let markers = markers_of(&bird);
+    let fit_with = |sample: usize| {
+        let opts = FitOptions {
+            lsq_sample_frames: sample,
+            ..options(true, Solver::Lsq)
+        };
+        fit(&rig, &markers, V3::z(), 500.0, &opts, &Silent).unwrap()
+    };
+    let (sampled, whole) = (fit_with(4096), fit_with(usize::MAX));
+    let case = Case {
+        name: "seed 4 wind tunnel, 16,000 frames".into(),
+        bird,
+        markers,
+        fit: whole,
+    };
+    let mut moved = 0.0f64;
+    for (a, b) in sampled.frames.iter().zip(&case.fit.frames) {
+        assert_eq!(a.pose.is_some(), b.pose.is_some());
+        if let (Some(a), Some(b)) = (a.pose, b.pose) {
+            for (x, y) in a.joints().iter().zip(b.joints()) {
+                moved = moved.max((x - y).norm());
+            }
+        }
+    }
+    // Solved otherwise, so not the same poses.
+    assert!(moved > 0.0, "the sampled solve gave the whole take's poses");
+    for k in 0..3 {
+        let (whole, _, raw) = joint_errors(&case, k);
+        let (part, max, _) = errors_of(&sampled, &case, k);
+        println!(
+            "{}: {} {:.3} mm RMS from a sample (max {:.2}), {:.3} mm solved whole, its marker {:.2}; poses moved {:.2} mm at most",
+            case.name,
+            ["shoulder", "elbow", "wrist"][k],
+            part * 1e3,
+            max * 1e3,
+            whole * 1e3,
+            raw * 1e3,
+            moved * 1e3
+        );
+        assert!(
+            part <= whole + 2e-4,
+            "{} {}: {part} m RMS from a sample, {whole} m whole",
+            case.name,
+            ["shoulder", "elbow", "wrist"][k]
         );
     }
 }

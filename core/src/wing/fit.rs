@@ -21,7 +21,7 @@ use crate::wing::carry::carry;
 use crate::wing::feathers::{FeatherPlan, control_points, feather_tips, insertion};
 use crate::wing::kinematics::{Angles, angles};
 use crate::wing::landmark::{ELBOW, HIP, S2_TIP, SHOULDER, WRIST, landmark_key};
-use crate::wing::lsq::{LENGTH_BOUND, LsqOptions, solve_lsq, strays};
+use crate::wing::lsq::{LENGTH_BOUND, LsqOptions, SAMPLE_FRAMES, solve_lsq, strays};
 use crate::wing::marker_mesh::{VERTICES, area_and_span};
 use crate::wing::markers::Markers;
 use crate::wing::outliers::{Outlier, impossible_samples};
@@ -48,6 +48,10 @@ pub struct FitOptions {
     pub max_gap: usize,
     /// Each landmark's reconstruction noise, metres, when the capture says it.
     pub noise_m: BTreeMap<&'static str, f64>,
+    /// `lsq` on a take of more frames than this fits the lengths and marker offsets on this
+    /// many of them (spread over the take), then every frame's pose with those held
+    /// (`lsq::SAMPLE_FRAMES` unless a test asks for a shorter take to be solved so).
+    pub lsq_sample_frames: usize,
 }
 
 impl FitOptions {
@@ -60,6 +64,7 @@ impl FitOptions {
             forward: None,
             max_gap: 30,
             noise_m: BTreeMap::new(),
+            lsq_sample_frames: SAMPLE_FRAMES,
         }
     }
 }
@@ -286,6 +291,7 @@ pub fn fit(
         shoulder: &shoulder,
         side: opts.side,
         lengths,
+        lsq_sample_frames: opts.lsq_sample_frames,
     };
     let Solved {
         mut frames,
@@ -455,6 +461,8 @@ struct Take<'a> {
     side: Side,
     /// The measured lengths: humerus, forearm, manus, metres.
     lengths: [f64; 3],
+    /// `FitOptions::lsq_sample_frames`.
+    lsq_sample_frames: usize,
 }
 
 /// The poses the fit keeps, with the lengths and marker offsets they were fitted with.
@@ -552,7 +560,10 @@ fn lsq_poses(
     progress: &dyn Progress,
 ) -> Solved {
     let trust = |l: &str| take.bones.reliable(l);
-    let mut lsq_opts = LsqOptions::for_wingbeat(wingbeat_hz.unwrap_or(13.0));
+    let mut lsq_opts = LsqOptions {
+        sample_frames: take.lsq_sample_frames,
+        ..LsqOptions::for_wingbeat(wingbeat_hz.unwrap_or(13.0))
+    };
     let solve = |o: &LsqOptions| {
         solve_lsq(
             take.rig,

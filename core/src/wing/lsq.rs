@@ -16,7 +16,8 @@
 //! differences in rad/s^2 with an SD scaled to the wingbeat (`acceleration_sd`). The elbow's and
 //! wrist's limits bound every step; the humerus is free. The per-frame part is banded (a frame couples with two neighbours each side) and
 //! the take-wide part is a border, so each Gauss-Newton step is a few banded solves and one small
-//! dense one (the Schur complement of the band).
+//! dense one (the Schur complement of the band). A long take (over `SAMPLE_FRAMES`) solves the
+//! take-wide part on a sample of its frames, then every frame with it held: a band alone.
 //!
 //! It owns this solve; it reads `markers` and the `rig`, and may not import `fit` (the
 //! orchestrator), which calls it.
@@ -61,6 +62,9 @@ pub struct LsqOptions {
     pub huber_k: f64,
     /// Most Gauss-Newton iterations; the solve stops sooner when a step is rejected or negligible.
     pub iterations: usize,
+    /// A take of more solved frames than this fits its take-wide parameters on this many
+    /// (`SAMPLE_FRAMES`).
+    pub sample_frames: usize,
 }
 
 impl LsqOptions {
@@ -78,6 +82,7 @@ impl LsqOptions {
             acceleration_sd: 2.0 * w * w,
             huber_k: 2.5,
             iterations: 20,
+            sample_frames: SAMPLE_FRAMES,
         }
     }
 }
@@ -163,6 +168,7 @@ struct FeatherMarker {
 
 /// One frame's observations, in right-wing body axes relative to the shoulder marker (or, for a
 /// fitted shoulder centre, to that centre).
+#[derive(Clone)]
 struct Obs {
     /// (joint marker index, position, SD)
     joints: Vec<(usize, V3, f64)>,
@@ -344,14 +350,27 @@ impl Problem<'_> {
         }
     }
 
-    /// One frame's share of the normal equations at `arm` and `g`, made in `s.terms`; false when
-    /// the frame has no residual or a non-finite one.
-    fn frame_terms(&self, arm: &Arm, g: &[f64], o: &Obs, robust: &[f64], s: &mut Scratch) -> bool {
+    /// One frame's share of the normal equations at `arm` and `g`, made in `s.terms` (in the
+    /// take-wide parameters too when `globals`); false when the frame has no residual or a
+    /// non-finite one.
+    fn frame_terms(
+        &self,
+        arm: &Arm,
+        g: &[f64],
+        o: &Obs,
+        robust: &[f64],
+        globals: bool,
+        s: &mut Scratch,
+    ) -> bool {
         self.residuals(arm, g, o, robust, &mut s.r0);
         if s.r0.is_empty() {
             return false;
         }
-        self.active(o, &mut s.act);
+        if globals {
+            self.active(o, &mut s.act);
+        } else {
+            s.act.clear();
+        }
         self.jacobians(arm, g, o, robust, s);
         if s.r0
             .iter()
@@ -508,25 +527,74 @@ pub fn solve_lsq(
         // The start is the answer: the nominal offsets and distances, the given lengths.
         return Ok(problem.fit(init.to_vec(), &g0, 0));
     }
-    let limits = Limits::of(rig);
-    let arms = take.start(&problem, &g0, &frames, &limits);
     let ws = opts.acceleration_sd.recip() * body.fps() * body.fps();
-    let solver = GaussNewton {
+    let solver = |obs, frames: &[usize], g0, fixed| GaussNewton {
         problem: &problem,
-        obs: &obs,
-        linked: linked(&frames),
+        obs,
+        linked: linked(frames),
         ws2: ws * ws,
-        g0: &g0,
+        g0,
         prior_sd: &prior_sd,
         opts,
-        limits,
+        limits: Limits::of(rig),
+        fixed,
     };
+    let limits = Limits::of(rig);
     // Counted in Gauss-Newton steps: the count jumps to the end when the solve converges early.
     progress.start("fitting (least squares)", opts.iterations as u64);
-    let solved = solver.run(arms, progress);
+    if frames.len() <= opts.sample_frames.max(WINDOWS) {
+        let arms = take.start(&problem, &g0, &frames, &limits);
+        let solved = solver(&obs, &frames, &g0, false).run(arms, progress);
+        progress.finish();
+        let (arms, g, iterations) = solved?;
+        return Ok(problem.fit(take.poses(&problem, &frames, &arms, &g), &g, iterations));
+    }
+    // A long take: the take-wide parameters from a sample of it, then every frame with them.
+    let sample = sample_windows(frames.len(), opts.sample_frames);
+    let sample_frames: Vec<usize> = sample.clone().map(|i| frames[i]).collect();
+    let sample_obs: Vec<Obs> = sample.map(|i| obs[i].clone()).collect();
+    let arms = take.start(&problem, &g0, &sample_frames, &limits);
+    let solved = solver(&sample_obs, &sample_frames, &g0, false).run(arms, progress);
     progress.finish();
-    let (arms, g, iterations) = solved?;
-    Ok(problem.fit(take.poses(&problem, &frames, &arms, &g), &g, iterations))
+    let (arms, g, sampled) = solved?;
+    if [G_HUMERUS, G_FOREARM].iter().any(|&k| strays(g[k], g0[k])) {
+        // Refused by the fit, which solves the take again with the marker lengths: its poses
+        // are not worth the whole take's solve.
+        return Ok(problem.fit(take.poses(&problem, &sample_frames, &arms, &g), &g, sampled));
+    }
+    progress.start("fitting (least squares)", opts.iterations as u64);
+    let arms = take.start(&problem, &g, &frames, &limits);
+    let solved = solver(&obs, &frames, &g, true).run(arms, progress);
+    progress.finish();
+    let (arms, _, iterations) = solved?;
+    Ok(problem.fit(
+        take.poses(&problem, &frames, &arms, &g),
+        &g,
+        sampled + iterations,
+    ))
+}
+
+/// A take of more frames than this fits its take-wide parameters (lengths, marker offsets,
+/// feather distances) on this many of them, in `WINDOWS` runs of consecutive frames spread over
+/// the take, and then each frame's pose with those held: a frame's solve is then its own six
+/// unknowns and its neighbours' smoothness, without the take-wide border that made each step of
+/// a 200,000-frame take's solve (1.2 s) more than twice as dear as it is now (0.46 s). The
+/// joints are as close to the truth either way: on a 20,000-frame independent take shoulder
+/// 1.78 -> 1.70, elbow 1.08 -> 1.04, wrist 4.90 -> 4.92 mm RMS; the offsets, which the markers
+/// tell only to about their prior's millimetre, come out differently enough to move a pose by
+/// a millimetre or two (`fit_independent::a_long_take_fitted_from_a_sample_of_its_frames`).
+pub const SAMPLE_FRAMES: usize = 8192;
+const WINDOWS: usize = 16;
+
+/// The indices, of `n` solved frames (more than `sample`), that fit the take-wide parameters:
+/// `WINDOWS` runs of `sample / WINDOWS` consecutive indices, evenly spread from the first to
+/// the last.
+fn sample_windows(n: usize, sample: usize) -> impl Iterator<Item = usize> + Clone {
+    let len = (sample / WINDOWS).max(1);
+    (0..WINDOWS).flat_map(move |k| {
+        let start = k * (n - len) / (WINDOWS - 1);
+        start..start + len
+    })
 }
 
 /// Per global parameter (`Take::globals`' order), which residuals it moves.
@@ -887,6 +955,9 @@ struct GaussNewton<'a> {
     prior_sd: &'a [f64],
     opts: &'a LsqOptions,
     limits: Limits,
+    /// Whether the take-wide parameters stay at `g0` (a long take's frames, once a sample of
+    /// them has fitted those): each frame's unknowns alone, a band without a border.
+    fixed: bool,
 }
 
 impl GaussNewton<'_> {
@@ -900,12 +971,14 @@ impl GaussNewton<'_> {
     ) -> Result<(Vec<Arm>, Vec<f64>, usize)> {
         let mut g = self.g0.to_vec();
         let mut iterations = 0;
-        let mut normal = Normal::new(arms.len(), self.problem.ng);
+        let ng = self.problem.ng;
+        let mut normal = Normal::new(arms.len(), if self.fixed { 0 } else { ng });
         for _ in 0..self.opts.iterations {
             iterations += 1;
             let robust = self.robust_weights(&arms, &g);
             self.normal_equations(&arms, &g, &robust, &mut normal);
             let (dtheta, dg) = normal.solve()?;
+            let dg = if self.fixed { DVector::zeros(ng) } else { dg };
             let (accepted, alpha, gain) =
                 self.line_search(&mut arms, &mut g, &robust, &dtheta, &dg);
             progress.advance(1);
@@ -1011,7 +1084,8 @@ impl GaussNewton<'_> {
     /// faulted in again each time.
     fn normal_equations(&self, arms: &[Arm], g: &[f64], robust: &[Vec<f64>], nq: &mut Normal) {
         let m = arms.len();
-        let ng = self.problem.ng;
+        // Without the take-wide unknowns (`fixed`) the border has no columns.
+        let ng = nq.ng;
         nq.clear();
         // Each frame's normal-equation terms, in parallel: the frames' Jacobians are independent.
         // Fixed blocks of frames write their rows of the border and the gradient in place and
@@ -1021,37 +1095,42 @@ impl GaussNewton<'_> {
         // blocks waiting to be added are a bounded part of a long take's.
         const FRAMES: usize = 256;
         const WAVE: usize = 64;
-        let waves = nq
-            .border
-            .chunks_mut(WAVE * FRAMES * NP * ng)
-            .zip(nq.gt.chunks_mut(WAVE * FRAMES * NP));
-        for (w, (border, gt)) in waves.enumerate() {
-            let blocks: Vec<FrameBlock> = border
-                .par_chunks_mut(FRAMES * NP * ng)
+        for w in 0..m.div_ceil(WAVE * FRAMES) {
+            let frames = w * WAVE * FRAMES..((w + 1) * WAVE * FRAMES).min(m);
+            let border = &mut nq.border[frames.start * NP * ng..frames.end * NP * ng];
+            let gt = &mut nq.gt[frames.start * NP..frames.end * NP];
+            // Each block's rows of the border (none without the globals).
+            let borders: Vec<&mut [f64]> = if ng == 0 {
+                (0..frames.len().div_ceil(FRAMES))
+                    .map(|_| Default::default())
+                    .collect()
+            } else {
+                border.chunks_mut(FRAMES * NP * ng).collect()
+            };
+            let blocks: Vec<FrameBlock> = borders
+                .into_par_iter()
                 .zip(gt.par_chunks_mut(FRAMES * NP))
                 .enumerate()
                 .map(|(c, (border, gt))| {
-                    let first = (w * WAVE + c) * FRAMES;
+                    let first = frames.start + c * FRAMES;
                     let mut ata = Vec::with_capacity(FRAMES);
                     let mut cc = DMatrix::<f64>::zeros(ng, ng);
                     let mut gg = DVector::<f64>::zeros(ng);
                     let mut scratch = Scratch::default();
-                    for (j, (border, gt)) in border
-                        .chunks_exact_mut(NP * ng)
-                        .zip(gt.chunks_exact_mut(NP))
-                        .enumerate()
-                    {
+                    for (j, gt) in gt.chunks_exact_mut(NP).enumerate() {
                         let i = first + j;
                         if !self.problem.frame_terms(
                             &arms[i],
                             g,
                             &self.obs[i],
                             &robust[i],
+                            !self.fixed,
                             &mut scratch,
                         ) {
                             continue;
                         }
                         let t = &scratch.terms;
+                        let border = &mut border[j * NP * ng..(j + 1) * NP * ng];
                         t.add_to(border, gt, &scratch.act, &mut cc, &mut gg);
                         ata.push((i, t.ata));
                     }
@@ -1203,6 +1282,11 @@ impl Normal {
         let ng = self.ng;
         self.band.factor_in_place()?;
         let chol = &self.band;
+        if ng == 0 {
+            let mut dtheta = self.gt.clone();
+            chol.solve(&mut dtheta);
+            return Ok((dtheta, DVector::zeros(0)));
+        }
         // Schur complement of the band: (C - B^T A^-1 B) dg = gg - B^T A^-1 gt. With
         // A = L D L^T and Y = L^-1 B, B^T A^-1 B = Y^T D^-1 Y: one forward pass over the border,
         // in place, where solving A against each of its columns took a forward and a backward
