@@ -129,12 +129,29 @@ pub fn render(
     if let Some(kind) = points_file(format) {
         return Ok(mocap::to_points_file(fit, kind)?.0);
     }
+    let sk = skeleton_for(fit, format, bilateral)?;
+    Ok(match format {
+        Format::Glb => gltf::to_glb(fit, &sk, opts)?,
+        Format::Gltf => gltf::to_gltf(fit, &sk, opts)?.into_bytes(),
+        Format::Usda => usd::to_usda(fit, &sk)?.into_bytes(),
+        Format::Bvh => bvh::to_bvh(fit, &sk)?.into_bytes(),
+        // Written above, without a skeleton.
+        Format::Trc | Format::C3d => Vec::new(),
+    })
+}
+
+/// The skeleton a format is made from: its up axis, and the bird `bilateral` asks for.
+pub fn skeleton_for(
+    fit: &FitDir,
+    format: Format,
+    bilateral: Bilateral,
+) -> Result<skeleton::Skeleton> {
     let axes = match format {
         Format::Usda => skeleton::Axes::ZUp,
         _ => skeleton::Axes::YUp,
     };
     let sk = skeleton::build(fit, axes)?;
-    let sk = match bilateral {
+    Ok(match bilateral {
         Bilateral::None => sk,
         Bilateral::Mirror => bird::full_bird(fit, sk),
         Bilateral::Fitted => {
@@ -148,21 +165,17 @@ pub fn render(
             let other = skeleton::build(other, axes)?;
             bird::with_fitted_wing(fit, sk, &other)?
         }
-    };
-    Ok(match format {
-        Format::Glb => gltf::to_glb(fit, &sk, opts)?,
-        Format::Gltf => gltf::to_gltf(fit, &sk, opts)?.into_bytes(),
-        Format::Usda => usd::to_usda(fit, &sk)?.into_bytes(),
-        Format::Bvh => bvh::to_bvh(fit, &sk)?.into_bytes(),
-        // Written above, without a skeleton.
-        Format::Trc | Format::C3d => Vec::new(),
     })
 }
 
-/// The fit's USDA (`render`'s `Format::Usda`) written to `w` as it is made, not held in memory.
-pub fn write_usda(fit: &FitDir, w: &mut dyn std::io::Write) -> std::io::Result<()> {
-    let sk = skeleton::build(fit, skeleton::Axes::ZUp).map_err(std::io::Error::other)?;
-    usd::write_usda(w, fit, &sk).map_err(std::io::Error::other)
+/// The fit's USDA (`render`'s `Format::Usda`) written to `w` as it is made, not held in memory:
+/// a long take's is hundreds of MB.
+pub fn write_usda(
+    fit: &FitDir,
+    sk: &skeleton::Skeleton,
+    w: &mut (dyn std::io::Write + Send),
+) -> std::io::Result<()> {
+    usd::write_usda(w, fit, sk).map_err(std::io::Error::other)
 }
 
 /// The fastest clip rate: above any camera's, so a bound on the keys a clip can have.
@@ -250,17 +263,32 @@ pub fn run(a: Args) -> Result<()> {
             "--bilateral applies to glb, gltf, usda and bvh exports: a TRC or C3D holds measured and fitted points, and the full bird's drawn body and tail are neither"
         );
     }
-    let (bytes, left_out) = match points_file(a.format) {
-        Some(kind) => mocap::to_points_file(&fit, kind)?,
-        None => (render(&fit, a.format, &opts, a.bilateral)?, 0),
-    };
     let mut out = Outputs::reading(fit.inputs().iter().map(|p| p.as_path()));
-    out.add(&a.out, |w| {
-        w.extend_from_slice(&bytes);
-        Ok(())
-    })?;
+    let (entry, left_out) = match (a.format, points_file(a.format)) {
+        (Format::Usda, _) => {
+            let sk = skeleton_for(&fit, Format::Usda, a.bilateral)?;
+            (out.add_streamed(&a.out, |w| write_usda(&fit, &sk, w))?, 0)
+        }
+        (_, Some(kind)) => {
+            let (bytes, left_out) = mocap::to_points_file(&fit, kind)?;
+            let entry = out.add(&a.out, |w| {
+                *w = bytes;
+                Ok(())
+            })?;
+            (entry, left_out)
+        }
+        (_, None) => {
+            let bytes = render(&fit, a.format, &opts, a.bilateral)?;
+            let entry = out.add(&a.out, |w| {
+                *w = bytes;
+                Ok(())
+            })?;
+            (entry, 0)
+        }
+    };
+    let size = entry.bytes;
     out.commit()?;
-    outln!("wrote {} ({} bytes)", a.out.display(), bytes.len());
+    outln!("wrote {} ({size} bytes)", a.out.display());
     if left_out > 0 {
         eprintln!(
             "warning: TRC cannot flag filled samples: {left_out} filled marker samples were written as gaps (the C3D export keeps them, flagged)"

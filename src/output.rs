@@ -424,12 +424,12 @@ impl Outputs {
         Ok(Staged { entry, path, tmp })
     }
 
-    /// Renders one file with `f` and writes it.
+    /// Renders one file with `f` and writes it: its manifest entry.
     pub fn add(
         &mut self,
         path: impl Into<PathBuf>,
         f: impl FnOnce(&mut Vec<u8>) -> std::io::Result<()>,
-    ) -> Result<()> {
+    ) -> Result<&Entry> {
         let path = path.into();
         self.check(&path)?;
         let mut buf = Vec::new();
@@ -439,15 +439,16 @@ impl Outputs {
         }
         let s = self.write(path, &buf)?;
         self.files.push(s);
-        Ok(())
+        Ok(&self.files[self.files.len() - 1].entry)
     }
 
-    /// Writes one file as `f` renders it, without holding it in memory (`write_with`).
+    /// Writes one file as `f` renders it, without holding it in memory (`write_with`): its
+    /// manifest entry.
     pub fn add_streamed(
         &mut self,
         path: impl Into<PathBuf>,
         f: impl FnOnce(&mut Sink) -> std::io::Result<()>,
-    ) -> Result<()> {
+    ) -> Result<&Entry> {
         let path = path.into();
         self.check(&path)?;
         if !matches!(self.mode, Mode::Folder { .. }) {
@@ -455,7 +456,7 @@ impl Outputs {
         }
         let s = self.write_with(path, f)?;
         self.files.push(s);
-        Ok(())
+        Ok(&self.files[self.files.len() - 1].entry)
     }
 
     /// Takes a file written by `write` (from a worker thread, say).

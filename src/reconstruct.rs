@@ -138,7 +138,8 @@ fn add_xypts(out: &mut Outputs, prefix: &str, t: &Tracks2d) -> Result<()> {
     })?;
     out.add_streamed(format!("{prefix}xyprovenance.csv"), |w| {
         provenance::write_2d(w, t)
-    })
+    })?;
+    Ok(())
 }
 
 pub fn run_fill(a: FillArgs, progress: &dyn Progress) -> Result<()> {

@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use wingfit_core::pipeline::RunOptions;
+use wingfit_core::pipeline::{FitFile, RunOptions};
 use wingfit_core::progress::Progress;
 use wingfit_core::session::{Session, Solver};
 
@@ -97,8 +97,8 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     }
     let inputs = fitted.inputs();
     out.also_reading(inputs.iter().map(|p| p.as_path()))?;
-    // Each file is written as it is rendered and its bytes handed over, not copied: a long take's
-    // files are hundreds of MB.
+    // The tables are written as they are rendered, never held whole (a long take's are hundreds
+    // of MB), each round of rows written and hashed while the next renders.
     // The other wing's folder gets a manifest of its own as well, so that it reads, exports and
     // reports on its own (`wingfit export OUT/left_wing`).
     let other_dir = fitted
@@ -108,14 +108,22 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     let mut other_files = Vec::new();
     // Counted in outputs: the fit directory's tables, wing.glb, wing.usda, the report(s).
     progress.start("writing outputs", 4);
-    fitted.each_fit_dir_file(|name, bytes| {
+    fitted.each_fit_dir_file(|name, file| {
+        let path = a.out.join(&name);
+        let entry = match file {
+            FitFile::Bytes(bytes) => out.add(path, |w| {
+                *w = bytes;
+                Ok(())
+            })?,
+            FitFile::Render(render) => out.add_streamed(path, |w| render(w))?,
+        };
         if let Some(rest) = other_dir.as_deref().and_then(|d| name.strip_prefix(d)) {
-            other_files.push(Entry::of(rest, &bytes));
+            other_files.push(Entry {
+                name: rest.to_owned(),
+                ..entry.clone()
+            });
         }
-        out.add(a.out.join(&name), |w| {
-            *w = bytes;
-            Ok(())
-        })
+        anyhow::Ok(())
     })?;
     // What is printed at the end is made now, so that the fit can be let go of while the
     // exports run: a long take's is hundreds of MB, and the exports read the files back.
@@ -159,8 +167,10 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     })?;
     progress.advance(1);
     // Written as it is made: a long take's USDA is the largest file of the run.
+    let sk = crate::export::skeleton_for(&fit_dir, Format::Usda, Bilateral::None)
+        .context("exporting wing.usda")?;
     out.add_streamed(a.out.join("wing.usda"), |w| {
-        crate::export::write_usda(&fit_dir, w)
+        crate::export::write_usda(&fit_dir, &sk, w)
     })
     .context("exporting wing.usda")?;
     progress.advance(1);

@@ -324,6 +324,28 @@ pub struct Run {
     pub other_wing: Option<Box<Run>>,
 }
 
+/// A file of the fit directory as `each_fit_dir_file` hands it over.
+pub enum FitFile<'a> {
+    /// A small file, whole.
+    Bytes(Vec<u8>),
+    /// A table, written by this to the writer it is given.
+    Render(&'a (dyn Fn(&mut (dyn std::io::Write + Send)) -> std::io::Result<()> + Sync)),
+}
+
+impl FitFile<'_> {
+    /// The file's bytes, rendered if it is a table.
+    pub fn into_bytes(self) -> Result<Vec<u8>> {
+        match self {
+            FitFile::Bytes(b) => Ok(b),
+            FitFile::Render(f) => {
+                let mut b = Vec::new();
+                f(&mut b).map_err(|e| Error::invalid(format!("rendering the fit: {e}")))?;
+                Ok(b)
+            }
+        }
+    }
+}
+
 /// The folder, inside a fit directory, of the other wing's fit directory (`left_wing` or
 /// `right_wing`), when the session fitted both wings.
 pub fn other_wing_dir(side: crate::wing::Side) -> String {
@@ -754,23 +776,24 @@ impl Run {
     /// reconstructed here from 2D tracks.
     pub fn fit_dir_files(&self) -> Result<Vec<(String, Vec<u8>)>> {
         let mut files = Vec::new();
-        self.each_fit_dir_file(|name, bytes| {
-            files.push((name, bytes));
+        self.each_fit_dir_file(|name, file| {
+            files.push((name, file.into_bytes()?));
             Ok::<(), Error>(())
         })?;
         Ok(files)
     }
 
-    /// `fit_dir_files`, each file passed to `put` as soon as it is rendered, so that a caller
-    /// that writes them need not hold them all (a long take's are hundreds of MB together).
+    /// `fit_dir_files`, each file passed to `put` in turn, the tables as renderers that write
+    /// to the caller's writer: a long take's are hundreds of MB, which a caller writing them to
+    /// disk need not hold, and whose writing (and hashing) overlaps their rendering.
     pub fn each_fit_dir_file<E: From<Error>>(
         &self,
-        mut put: impl FnMut(String, Vec<u8>) -> std::result::Result<(), E>,
+        mut put: impl FnMut(String, FitFile) -> std::result::Result<(), E>,
     ) -> std::result::Result<(), E> {
         self.wing_files(&mut put)?;
         if let Some(o) = &self.other_wing {
             let dir = other_wing_dir(o.result.side);
-            o.wing_files(&mut |name, bytes| put(format!("{dir}/{name}"), bytes))?;
+            o.wing_files(&mut |name, file| put(format!("{dir}/{name}"), file))?;
         }
         Ok(())
     }
@@ -778,42 +801,37 @@ impl Run {
     /// `each_fit_dir_file` of this wing alone.
     fn wing_files<E: From<Error>>(
         &self,
-        put: &mut dyn FnMut(String, Vec<u8>) -> std::result::Result<(), E>,
+        put: &mut dyn FnMut(String, FitFile) -> std::result::Result<(), E>,
     ) -> std::result::Result<(), E> {
         let fps = self.session.fps;
         let r = &self.result;
-        let render = |f: &dyn Fn(&mut Vec<u8>) -> std::io::Result<()>| -> Result<Vec<u8>> {
-            let mut b = Vec::new();
-            f(&mut b).map_err(|e| Error::invalid(format!("rendering the fit: {e}")))?;
-            Ok(b)
-        };
         put(
             "joints.csv".to_owned(),
-            render(&|w| fit_dir::write_joints(w, fps, &r.frames))?,
+            FitFile::Render(&|mut w| fit_dir::write_joints(&mut w, fps, &r.frames)),
         )?;
         put(
             "kinematics.csv".into(),
-            render(&|w| fit_dir::write_kinematics(w, fps, &r.angles))?,
+            FitFile::Render(&|mut w| fit_dir::write_kinematics(&mut w, fps, &r.angles)),
         )?;
         put(
             "feathers.csv".into(),
-            render(&|w| fit_dir::write_feathers(w, fps, &self.rig, &r.feathers))?,
+            FitFile::Render(&|mut w| fit_dir::write_feathers(&mut w, fps, &self.rig, &r.feathers)),
         )?;
         put(
             "markers.csv".into(),
-            render(&|w| fit_dir::write_markers(w, fps, &self.markers))?,
+            FitFile::Render(&|mut w| fit_dir::write_markers(&mut w, fps, &self.markers)),
         )?;
         put(
             "frozen.csv".into(),
-            render(&|w| fit_dir::write_frozen(w, fps, &self.markers, &r.body))?,
+            FitFile::Render(&|mut w| fit_dir::write_frozen(&mut w, fps, &self.markers, &r.body)),
         )?;
         put(
             "body.csv".into(),
-            render(&|w| fit_dir::write_body(w, fps, r.frames.len(), &r.body))?,
+            FitFile::Render(&|mut w| fit_dir::write_body(&mut w, fps, r.frames.len(), &r.body)),
         )?;
         put(
             "mesh.csv".into(),
-            render(&|w| fit_dir::write_mesh(w, fps, &r.mesh))?,
+            FitFile::Render(&|mut w| fit_dir::write_mesh(&mut w, fps, &r.mesh)),
         )?;
         if !self.cameras.is_empty() && self.camera_residuals.len() == self.cameras.len() {
             let names: Vec<String> = self
@@ -823,9 +841,15 @@ impl Run {
                 .collect();
             put(
                 "residuals.csv".into(),
-                render(&|w| {
-                    fit_dir::write_series(w, fps, r.frames.len(), &names, &self.camera_residuals)
-                })?,
+                FitFile::Render(&|mut w| {
+                    fit_dir::write_series(
+                        &mut w,
+                        fps,
+                        r.frames.len(),
+                        &names,
+                        &self.camera_residuals,
+                    )
+                }),
             )?;
         }
         let judged: Vec<_> = r
@@ -837,7 +861,9 @@ impl Run {
         let series: Vec<&[Option<f64>]> = judged.iter().map(|m| m.series_m.as_slice()).collect();
         put(
             "marker_residuals.csv".into(),
-            render(&|w| fit_dir::write_series(w, fps, r.frames.len(), &names, &series))?,
+            FitFile::Render(&|mut w| {
+                fit_dir::write_series(&mut w, fps, r.frames.len(), &names, &series)
+            }),
         )?;
         // The rig goes with the fit, so that the fit directory can be exported on its own.
         let read = |p: &Path| {
@@ -846,10 +872,10 @@ impl Run {
                 error,
             })
         };
-        put("rig.toml".into(), read(&self.rig_path)?)?;
+        put("rig.toml".into(), FitFile::Bytes(read(&self.rig_path)?))?;
         let rig_dir = self.rig_path.parent().unwrap_or(Path::new("."));
         for f in self.rig.meshes.files() {
-            put(f.to_owned(), read(&rig_dir.join(f))?)?;
+            put(f.to_owned(), FitFile::Bytes(read(&rig_dir.join(f))?))?;
         }
         // The session's cameras, for the exporters' camera nodes and prims.
         if !self.session.cameras.is_empty() && !self.cameras.is_empty() {
@@ -860,12 +886,12 @@ impl Run {
             let mut text = serde_json::to_string_pretty(&reports)
                 .map_err(|e| Error::invalid(format!("cameras.json: {e}")))?;
             text.push('\n');
-            put("cameras.json".into(), text.into_bytes())?;
+            put("cameras.json".into(), FitFile::Bytes(text.into_bytes()))?;
         }
         let mut json = serde_json::to_string_pretty(&self.report())
             .map_err(|e| Error::invalid(format!("report.json: {e}")))?;
         json.push('\n');
-        put("report.json".into(), json.into_bytes())?;
+        put("report.json".into(), FitFile::Bytes(json.into_bytes()))?;
         Ok(())
     }
 

@@ -39,26 +39,39 @@ fn matrix(m: &Iso) -> String {
 }
 
 fn v3(v: V3) -> String {
-    format!("({}, {}, {})", F32(v.x), F32(v.y), F32(v.z))
+    let mut s = String::new();
+    push_tuple(&mut s, "", &[v.x, v.y, v.z]);
+    s
 }
 
-/// A value as USDA's float text, rounded to f32: the shortest digits that read back to the same
-/// f32, as std's Display finds them, but by zmij, several times faster. Display spent a fifth of
-/// a long take's USDA writing on these digits (200,000 frames, 22 joints, 7 numbers each).
-/// zmij writes an integer as `1.0` (trimmed to Display's `1`) and a small or large value with an
-/// exponent (`1e-7`, where Display writes every zero), which USD reads alike.
-struct F32(f64);
-
-impl std::fmt::Display for F32 {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let v = self.0 as f32;
-        if !v.is_finite() {
-            return write!(f, "{v}");
-        }
-        let mut buf = zmij::Buffer::new();
-        let s = buf.format_finite(v);
-        f.write_str(s.strip_suffix(".0").unwrap_or(s))
+/// `v` as USDA's float text, rounded to f32, pushed onto `w`: the shortest digits that read
+/// back to the same f32, as std's Display finds them, but by zmij and without the formatting
+/// machinery, several times faster (Display spent a fifth of a long take's USDA writing on
+/// these digits: 200,000 frames, 22 joints, 7 numbers each). zmij writes an integer as `1.0`
+/// (trimmed to Display's `1`) and a small or large value with an exponent (`1e-7`, where
+/// Display writes every zero), which USD reads alike.
+fn push_f32(w: &mut String, v: f64) {
+    let v = v as f32;
+    if !v.is_finite() {
+        w.push_str(&v.to_string());
+        return;
     }
+    let mut buf = zmij::Buffer::new();
+    let s = buf.format_finite(v);
+    w.push_str(s.strip_suffix(".0").unwrap_or(s));
+}
+
+/// A tuple of f32s, `(a, b, c)`, pushed onto `w` after `sep`.
+fn push_tuple(w: &mut String, sep: &str, v: &[f64]) {
+    w.push_str(sep);
+    w.push('(');
+    for (k, &x) in v.iter().enumerate() {
+        if k > 0 {
+            w.push_str(", ");
+        }
+        push_f32(w, x);
+    }
+    w.push(')');
 }
 
 /// USD joint paths: each joint's name under its parent's path. A path's names are identifiers,
@@ -181,7 +194,11 @@ pub fn to_usda(fit: &FitDir, sk: &Skeleton) -> Result<String> {
 
 /// `to_usda`'s text written to `out` as it is made, never held whole: the per-frame samples are
 /// formatted in parallel, a few blocks of frames at a time, and passed on in frame order.
-pub fn write_usda(out: &mut dyn std::io::Write, fit: &FitDir, sk: &Skeleton) -> Result<()> {
+pub fn write_usda(
+    out: &mut (dyn std::io::Write + Send),
+    fit: &FitDir,
+    sk: &Skeleton,
+) -> Result<()> {
     let n = fit.joints.len();
     let fitted: Vec<usize> = (0..n).filter(|&f| sk.frames[f].is_some()).collect();
     let (start, end) = match (fitted.first(), fitted.last()) {
@@ -229,7 +246,7 @@ pub fn write_usda(out: &mut dyn std::io::Write, fit: &FitDir, sk: &Skeleton) -> 
 /// The text being written: what is not yet passed to `out`.
 struct Usda<'a> {
     text: String,
-    out: &'a mut dyn std::io::Write,
+    out: &'a mut (dyn std::io::Write + Send),
 }
 
 impl Usda<'_> {
@@ -241,7 +258,8 @@ impl Usda<'_> {
     }
 
     /// Writes the lines of items `0..n`, as `render` writes those of a range of them, in order:
-    /// ranges of `BLOCK` items are rendered in parallel, `AT_ONCE` of them at a time.
+    /// ranges of `BLOCK` items are rendered in parallel, `AT_ONCE` of them at a time, each
+    /// group written (and hashed, by an output's writer) while the next one renders.
     fn lines(
         &mut self,
         n: usize,
@@ -250,24 +268,34 @@ impl Usda<'_> {
         const BLOCK: usize = 256;
         const AT_ONCE: usize = 64;
         self.flush()?;
-        for group in (0..n).step_by(BLOCK * AT_ONCE) {
-            let starts: Vec<usize> = (group..n.min(group + BLOCK * AT_ONCE))
+        let group = |first: usize| -> Vec<Result<String>> {
+            (first..n.min(first + BLOCK * AT_ONCE))
                 .step_by(BLOCK)
-                .collect();
-            let parts: Vec<Result<String>> = starts
+                .collect::<Vec<usize>>()
                 .into_par_iter()
                 .map(|a| {
                     let mut s = String::new();
                     render(a..n.min(a + BLOCK), &mut s)?;
                     Ok(s)
                 })
-                .collect();
+                .collect()
+        };
+        fn write(out: &mut (dyn std::io::Write + Send), parts: Vec<Result<String>>) -> Result<()> {
             for part in parts {
-                self.text = part?;
-                self.flush()?;
+                out.write_all(part?.as_bytes())
+                    .map_err(|e| Error::Invalid(format!("writing USDA: {e}")))?;
             }
+            Ok(())
         }
-        Ok(())
+        let out = &mut *self.out;
+        let mut pending = Vec::new();
+        for first in (0..n).step_by(BLOCK * AT_ONCE) {
+            let parts = std::mem::take(&mut pending);
+            let (written, next) = rayon::join(|| write(out, parts), || group(first));
+            written?;
+            pending = next;
+        }
+        write(out, pending)
     }
 }
 
@@ -433,7 +461,7 @@ fn translation_samples(w: &mut String, sk: &Skeleton, fitted: &[usize]) -> Resul
         for j in 0..sk.joints.len() {
             let t = sk.local(g, j).translation.vector;
             let sep = if j == 0 { "" } else { ", " };
-            written(write!(w, "{sep}({}, {}, {})", F32(t.x), F32(t.y), F32(t.z)))?;
+            push_tuple(w, sep, &[t.x, t.y, t.z]);
         }
         written(writeln!(w, "],"))?;
     }
@@ -476,14 +504,7 @@ fn rotation_samples(w: &mut String, sk: &Skeleton, fitted: &[usize], flips: &[bo
             }
             let sep = if j == 0 { "" } else { ", " };
             // USD writes quaternions real part first.
-            written(write!(
-                w,
-                "{sep}({}, {}, {}, {})",
-                F32(q.w),
-                F32(q.x),
-                F32(q.y),
-                F32(q.z)
-            ))?;
+            push_tuple(w, sep, &[q.w, q.x, q.y, q.z]);
         }
         written(writeln!(w, "],"))?;
     }
@@ -491,8 +512,8 @@ fn rotation_samples(w: &mut String, sk: &Skeleton, fitted: &[usize], flips: &[bo
 }
 
 /// `v` as USDA's f32 triple, written onto `w` after `sep`.
-fn push_v3(w: &mut String, sep: &str, v: V3) -> Result<()> {
-    written(write!(w, "{sep}({}, {}, {})", F32(v.x), F32(v.y), F32(v.z)))
+fn push_v3(w: &mut String, sep: &str, v: V3) {
+    push_tuple(w, sep, &[v.x, v.y, v.z]);
 }
 
 /// The study's marker mesh, glued to its eight markers, in the frames where all eight exist; none
@@ -526,7 +547,7 @@ fn marker_mesh(u: &mut Usda, fit: &FitDir) -> Result<()> {
             written(write!(w, "            {f}: ["))?;
             for (k, l) in verts.iter().enumerate() {
                 if let Some(p) = fit.markers.get(l, f) {
-                    push_v3(w, if k == 0 { "" } else { ", " }, p)?;
+                    push_v3(w, if k == 0 { "" } else { ", " }, p);
                 }
             }
             written(writeln!(w, "],"))?;
@@ -634,7 +655,7 @@ fn markers(u: &mut Usda, fit: &FitDir) -> Result<()> {
             written(write!(w, "            {f}: ["))?;
             for (i, k) in present(f).enumerate() {
                 if let Some(p) = fit.markers.get(names[k], f) {
-                    push_v3(w, if i == 0 { "" } else { ", " }, p)?;
+                    push_v3(w, if i == 0 { "" } else { ", " }, p);
                 }
             }
             written(writeln!(w, "],"))?;
