@@ -249,11 +249,17 @@ impl Problem<'_> {
         robust: &[f64],
         i: usize,
     ) -> [f64; 3] {
+        let (_, p, sd) = o.joints[i];
+        let r = (self.joint_prediction(model, g, o, i) - p) * (robust[i] / sd);
+        [r.x, r.y, r.z]
+    }
+
+    /// Where the arm's `model` puts joint observation `i`'s marker.
+    fn joint_prediction(&self, model: &([V3; 4], V3), g: &[f64], o: &Obs, i: usize) -> V3 {
         let &([s, e, w, m], n) = model;
-        let (k, p, sd) = o.joints[i];
-        let jm = &self.joints[k];
+        let jm = &self.joints[o.joints[i].0];
         let off = V3::new(g[jm.g], g[jm.g + 1], g[jm.g + 2]);
-        let pred = match jm.place {
+        match jm.place {
             // The shoulder marker defines the origin: its residual is zero by construction.
             Placement::Body => s + off,
             Placement::Bone(b, at) => {
@@ -266,9 +272,51 @@ impl Problem<'_> {
                 let y = nz.cross(&x);
                 a + (z - a) * at + x * off.x + y * off.y + nz * off.z
             }
+        }
+    }
+
+    /// The derivatives of a frame's residuals (in `residuals`' order) in the arm frame's turns
+    /// about the body's x, y and z axes (`step_arm`'s first three unknowns), into `jt`'s first
+    /// three columns. Every joint, bone point and the arm plane's normal turn with the frame
+    /// about the shoulder, so these are cross products, where forward differences cost a
+    /// residual evaluation each (a third of a long take's solve).
+    fn rotation_columns(&self, c: &Arm, g: &[f64], o: &Obs, robust: &[f64], jt: &mut [[f64; NP]]) {
+        let model = self.model(c, g);
+        let ([s, ..], n) = model;
+        let mut rows = jt.iter_mut();
+        let mut put = |d: V3| {
+            if let Some(row) = rows.next() {
+                row[..3].copy_from_slice(d.as_slice());
+            }
         };
-        let r = (pred - p) * (robust[i] / sd);
-        [r.x, r.y, r.z]
+        for i in 0..o.joints.len() {
+            let (k, _, sd) = o.joints[i];
+            // A marker on the body does not turn with the arm.
+            let v = match self.joints[k].place {
+                Placement::Body => V3::zeros(),
+                Placement::Bone(..) => self.joint_prediction(&model, g, o, i) - s,
+            };
+            let c = robust[i] / sd;
+            // d(pred)/d(theta_k) = e_k x v: row r of column k is (e_k x v)_r.
+            let cols = [V3::x().cross(&v), V3::y().cross(&v), V3::z().cross(&v)];
+            for r in 0..3 {
+                put(V3::new(cols[0][r], cols[1][r], cols[2][r]) * c);
+            }
+        }
+        for i in 0..o.feathers.len() {
+            let (k, p) = o.feathers[i];
+            let fm = &self.feathers[k];
+            let (a, z) = bone_ends(fm.bone, model.0);
+            let ins = a + (z - a) * fm.at;
+            let w = robust[o.joints.len() + i];
+            let q = p - ins;
+            // The insertion moves by e_k x (ins - s): the distance |q| by -e_k . ((ins - s) x q)/|q|,
+            // the height q . n by e_k . (n x (p - s)).
+            put(-(ins - s).cross(&q) * (w / q.norm()));
+            if fm.plane.is_some() {
+                put(n.cross(&(p - s)) * w);
+            }
+        }
     }
 
     /// The residual of feather observation `i` of `o` at the arm's `model`: its distance row,
@@ -399,11 +447,13 @@ impl Problem<'_> {
             ..
         } = s;
         let h = 1e-7;
-        // Forward differences: the residuals are smooth, and a few extra evaluations a
-        // frame cost less than the algebra of analytic derivatives through the chain.
+        // The frame's turns by cross products; the angles by forward differences: the residuals
+        // are smooth, and three evaluations a frame cost less than the algebra of analytic
+        // derivatives through the chain.
         jt.clear();
         jt.resize(r0.len(), [0.0; NP]);
-        for p in 0..NP {
+        self.rotation_columns(arm, g, o, robust, jt);
+        for p in 3..NP {
             let t = step_arm(arm, p, h);
             self.residuals(&t, g, o, robust, r1);
             for (row, (a, b)) in jt.iter_mut().zip(r1.iter().zip(r0.iter())) {
@@ -975,12 +1025,12 @@ impl GaussNewton<'_> {
         let mut normal = Normal::new(arms.len(), if self.fixed { 0 } else { ng });
         for _ in 0..self.opts.iterations {
             iterations += 1;
-            let robust = self.robust_weights(&arms, &g);
+            let (robust, before) = self.robust_weights(&arms, &g);
             self.normal_equations(&arms, &g, &robust, &mut normal);
             let (dtheta, dg) = normal.solve()?;
             let dg = if self.fixed { DVector::zeros(ng) } else { dg };
             let (accepted, alpha, gain) =
-                self.line_search(&mut arms, &mut g, &robust, &dtheta, &dg);
+                self.line_search(&mut arms, &mut g, &robust, before, &dtheta, &dg);
             progress.advance(1);
             let step = dtheta
                 .iter()
@@ -1015,8 +1065,7 @@ impl GaussNewton<'_> {
 
     /// The robust cost: squared weighted residuals, smoothness and priors.
     fn cost(&self, arms: &[Arm], g: &[f64], robust: &[Vec<f64>]) -> f64 {
-        let m = arms.len();
-        let mut c: f64 = (0..m)
+        let data: f64 = (0..arms.len())
             .into_par_iter()
             .map_init(Vec::new, |r, i| {
                 self.problem
@@ -1024,8 +1073,13 @@ impl GaussNewton<'_> {
                 r.iter().map(|v| v * v).sum::<f64>()
             })
             .sum();
+        data + self.regular(arms, g)
+    }
+
+    /// The cost's smoothness and prior terms.
+    fn regular(&self, arms: &[Arm], g: &[f64]) -> f64 {
         // The smoothness terms in parallel, summed in frame order.
-        let smooth: Vec<f64> = (0..m)
+        let smooth: Vec<f64> = (0..arms.len())
             .into_par_iter()
             .filter(|&i| self.linked[i])
             .map(|i| {
@@ -1035,6 +1089,7 @@ impl GaussNewton<'_> {
                     .sum::<f64>()
             })
             .collect();
+        let mut c = 0.0;
         for s in smooth {
             c += self.ws2 * s;
         }
@@ -1047,8 +1102,10 @@ impl GaussNewton<'_> {
     }
 
     /// Per frame and observation, the factor its residual is weighted by: Huber's, and for a
-    /// feather marker its inverse SD too.
-    fn robust_weights(&self, arms: &[Arm], g: &[f64]) -> Vec<Vec<f64>> {
+    /// feather marker its inverse SD too; and the cost at `arms` and `g` with these weights,
+    /// from the same residuals (an observation's weighted square is its Huber weight squared
+    /// times its squared size in SDs), where `cost` would evaluate them all again.
+    fn robust_weights(&self, arms: &[Arm], g: &[f64]) -> (Vec<Vec<f64>>, f64) {
         let opts = self.opts;
         let huber = |s: f64| {
             if s <= opts.huber_k {
@@ -1057,24 +1114,30 @@ impl GaussNewton<'_> {
                 (opts.huber_k / s).sqrt()
             }
         };
-        (0..arms.len())
+        let (weights, data): (Vec<Vec<f64>>, Vec<f64>) = (0..arms.len())
             .into_par_iter()
             .map(|i| {
                 let o = &self.obs[i];
                 let sc = self.problem.scaled(&arms[i], g, o, opts.feather_sd_m);
-                sc.iter()
+                let mut cost = 0.0;
+                let w = sc
+                    .iter()
                     .enumerate()
                     .map(|(k, &s)| {
                         let w = huber(s);
+                        cost += (w * s).powi(2);
                         if k < o.joints.len() {
                             w
                         } else {
                             w / opts.feather_sd_m
                         }
                     })
-                    .collect()
+                    .collect();
+                (w, cost)
             })
-            .collect()
+            .unzip();
+        let cost = data.iter().sum::<f64>() + self.regular(arms, g);
+        (weights, cost)
     }
 
     /// The damped normal equations of one step at `arms` and `g`.
@@ -1190,18 +1253,18 @@ impl GaussNewton<'_> {
 
     /// Backtracks along the step on the same robust weights (a projected Gauss-Newton step can
     /// overshoot), halving it up to five times. Moves `arms` and `g` to the first point no costlier
-    /// than the start: whether one was found, the fraction of the step taken, and the fraction of
-    /// the cost the move saved (0 when none was found).
+    /// than the start (whose cost is `before`): whether one was found, the fraction of the step
+    /// taken, and the fraction of the cost the move saved (0 when none was found).
     fn line_search(
         &self,
         arms: &mut Vec<Arm>,
         g: &mut Vec<f64>,
         robust: &[Vec<f64>],
+        before: f64,
         dtheta: &[f64],
         dg: &DVector<f64>,
     ) -> (bool, f64, f64) {
         let m = arms.len();
-        let before = self.cost(arms, g, robust);
         let mut alpha = 1.0;
         for _ in 0..5 {
             let t2: Vec<Arm> = (0..m)
@@ -1499,5 +1562,96 @@ mod tests {
         let got = nearest(&[None, a, None, None, None, b, None]);
         assert_eq!(got, vec![a, a, a, a, b, b, b]);
         assert_eq!(nearest(&[None, None]), vec![None, None]);
+    }
+
+    #[test]
+    fn the_frames_turns_are_differentiated_as_differences_find_them() {
+        // A shoulder marker, markers on the humerus, forearm and manus off their bones, a
+        // primary's and a secondary's (with its height) marker, noisy observations of them all.
+        let joints = [
+            (SHOULDER, Placement::Body),
+            (ELBOW, Placement::Bone(BoneName::Humerus, 1.0)),
+            (WRIST, Placement::Bone(BoneName::Forearm, 1.0)),
+            (MANUS, Placement::Bone(BoneName::Manus, 0.7)),
+        ]
+        .iter()
+        .enumerate()
+        .map(|(k, &(landmark, place))| JointMarker {
+            landmark,
+            place,
+            g: 2 + 3 * k,
+        })
+        .collect::<Vec<_>>();
+        let feathers = [
+            FeatherMarker {
+                landmark: "p9_tip",
+                bone: BoneName::Manus,
+                at: 0.9,
+                g: 14,
+                plane: None,
+            },
+            FeatherMarker {
+                landmark: "s2_tip",
+                bone: BoneName::Forearm,
+                at: 0.3,
+                g: 15,
+                plane: Some(16),
+            },
+        ];
+        let g = [
+            0.028, 0.031, 0.001, -0.002, 0.0005, 0.002, 0.001, -0.001, -0.001, 0.002, 0.001,
+            0.0015, -0.002, 0.001, 0.07, 0.05, 0.004,
+        ];
+        let problem = Problem {
+            joints: &joints,
+            feathers: &feathers,
+            manus: 0.019,
+            shoulder_marker: Some(0),
+            ng: g.len(),
+            owner: owners(&joints, &feathers, Some(0), g.len()),
+        };
+        let arm = Arm {
+            frame: nalgebra::Rotation3::from_euler_angles(0.3, -0.5, 1.1),
+            elbow: 1.9,
+            wrist: 2.4,
+            pronation: 0.4,
+        };
+        let model = problem.model(&arm, &g);
+        let jitter = |v: V3, k: f64| v + V3::new(0.002, -0.001, 0.0015) * k;
+        let obs = Obs {
+            joints: (1..4)
+                .map(|k| {
+                    let o = Obs {
+                        joints: vec![(k, V3::zeros(), 1.0)],
+                        feathers: vec![],
+                    };
+                    let p = problem.joint_prediction(&model, &g, &o, 0);
+                    (k, jitter(p, k as f64), 0.001)
+                })
+                .collect(),
+            feathers: vec![
+                (0, jitter(model.0[3] + V3::new(0.01, -0.06, 0.01), 1.0)),
+                (1, jitter(model.0[1] + V3::new(-0.04, -0.03, 0.005), -1.0)),
+            ],
+        };
+        let robust = [1.0, 0.8, 0.6, 200.0, 150.0];
+        let mut r0 = Vec::new();
+        problem.residuals(&arm, &g, &obs, &robust, &mut r0);
+        assert_eq!(r0.len(), 12);
+        let mut jt = vec![[0.0; NP]; r0.len()];
+        problem.rotation_columns(&arm, &g, &obs, &robust, &mut jt);
+        let h = 1e-7;
+        let mut r1 = Vec::new();
+        for p in 0..3 {
+            problem.residuals(&step_arm(&arm, p, h), &g, &obs, &robust, &mut r1);
+            for (row, (a, b)) in r1.iter().zip(&r0).enumerate() {
+                let fd = (a - b) / h;
+                assert!(
+                    (jt[row][p] - fd).abs() <= 1e-4 * fd.abs().max(1.0),
+                    "row {row}, turn {p}: {} against {fd} by differences",
+                    jt[row][p]
+                );
+            }
+        }
     }
 }

@@ -15,16 +15,32 @@ use crate::wing::landmark::landmark_key;
 pub struct Markers {
     /// Frames in the take: every track has this many samples, frames indexed from 0.
     pub n_frames: usize,
-    tracks: BTreeMap<&'static str, (Vec<Option<V3>>, Vec<Provenance>)>,
+    /// By landmark name, in name order. A dozen tracks looked up per frame by every part of the
+    /// fit: a map's string comparisons were a few percent of a long take's run, so a lookup
+    /// first tries the landmark's own `&'static str` (`landmark_key`'s, which callers pass) by
+    /// address, and compares names only when it is another copy of the name.
+    tracks: Vec<(&'static str, Track)>,
 }
+
+type Track = (Vec<Option<V3>>, Vec<Provenance>);
 
 impl Markers {
     /// No landmarks yet, over `n_frames` frames.
     pub fn new(n_frames: usize) -> Self {
         Markers {
             n_frames,
-            tracks: BTreeMap::new(),
+            tracks: Vec::new(),
         }
+    }
+
+    fn track(&self, landmark: &str) -> Option<&Track> {
+        let same =
+            |k: &str| std::ptr::eq(k.as_ptr(), landmark.as_ptr()) && k.len() == landmark.len();
+        self.tracks
+            .iter()
+            .find(|(k, _)| same(k))
+            .or_else(|| self.tracks.iter().find(|(k, _)| *k == landmark))
+            .map(|(_, t)| t)
     }
 
     /// From reconstructed tracks and the session's map of capture point -> landmark, scaled to
@@ -69,7 +85,7 @@ impl Markers {
                 .iter()
                 .map(|(_, n, p)| if *n > 0 { *p } else { Provenance::Missing })
                 .collect();
-            m.tracks.insert(l, (pos, prov));
+            m.insert(l, pos, prov);
         }
         Ok(m)
     }
@@ -77,42 +93,40 @@ impl Markers {
     /// Sets (or replaces) a landmark's track: positions in metres and provenance, each
     /// `n_frames` long.
     pub fn insert(&mut self, landmark: &'static str, pos: Vec<Option<V3>>, prov: Vec<Provenance>) {
-        self.tracks.insert(landmark, (pos, prov));
+        match self.tracks.binary_search_by(|(k, _)| (*k).cmp(landmark)) {
+            Ok(i) => self.tracks[i].1 = (pos, prov),
+            Err(i) => self.tracks.insert(i, (landmark, (pos, prov))),
+        }
     }
 
     /// The landmark's position in frame `f`, metres; None when the landmark has no track, the
     /// frame has no sample, or `f` is past the end.
     pub fn get(&self, landmark: &str, f: usize) -> Option<V3> {
-        self.tracks
-            .get(landmark)
+        self.track(landmark)
             .and_then(|t| t.0.get(f).copied().flatten())
     }
 
     /// How frame `f`'s sample came about; `Missing` for a landmark without a track. `f` must be
     /// under `n_frames`.
     pub fn provenance(&self, landmark: &str, f: usize) -> Provenance {
-        self.tracks
-            .get(landmark)
-            .map_or(Provenance::Missing, |t| t.1[f])
+        self.track(landmark).map_or(Provenance::Missing, |t| t.1[f])
     }
 
     /// A landmark's whole track: positions and provenance, one per frame (empty when absent), for
     /// loops over frames that would otherwise look the landmark up at every frame.
     pub fn series(&self, landmark: &str) -> (&[Option<V3>], &[Provenance]) {
-        self.tracks
-            .get(landmark)
+        self.track(landmark)
             .map_or((&[][..], &[][..]), |t| (&t.0[..], &t.1[..]))
     }
 
     /// Frames where the landmark has a position (0 without a track).
     pub fn count(&self, landmark: &str) -> usize {
-        self.tracks
-            .get(landmark)
+        self.track(landmark)
             .map_or(0, |t| t.0.iter().flatten().count())
     }
 
     /// The landmarks with a track, by name, including any whose track has no samples.
     pub fn landmarks(&self) -> impl Iterator<Item = &'static str> + '_ {
-        self.tracks.keys().copied()
+        self.tracks.iter().map(|(k, _)| *k)
     }
 }
