@@ -279,7 +279,7 @@ impl Problem<'_> {
     /// about the body's x, y and z axes (`step_arm`'s first three unknowns), into `jt`'s first
     /// three columns. Every joint, bone point and the arm plane's normal turn with the frame
     /// about the shoulder, so these are cross products, where forward differences cost a
-    /// residual evaluation each (a third of a long take's solve).
+    /// residual evaluation each (three of a step's ten).
     fn rotation_columns(&self, c: &Arm, g: &[f64], o: &Obs, robust: &[f64], jt: &mut [[f64; NP]]) {
         let model = self.model(c, g);
         let ([s, ..], n) = model;
@@ -529,7 +529,10 @@ struct Scratch {
 /// trusts a landmark's marker, `side` is the wing fitted, and `overrides` replaces a joint
 /// marker's nominal offset and its prior SD (landmark, offset, SD per axis; right-wing bone or
 /// body frame, metres). Frames `init` has no pose for, or whose shoulder cannot be placed, are
-/// returned as `init` has them. Err when a step's equations cannot be solved (for one, the
+/// returned as `init` has them. A take of more than `opts.sample_frames` frames whose sample
+/// puts the humerus or forearm beyond `LENGTH_BOUND` of its marker distance is solved on the
+/// sample alone (the other frames `init`'s): `wing::fit` refuses such lengths and solves again
+/// with the marker lengths. Err when a step's equations cannot be solved (for one, the
 /// take-wide parameters are not determined) or the solve diverges.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_lsq(

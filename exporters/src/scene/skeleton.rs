@@ -25,6 +25,7 @@
 
 use glam::{DQuat, DVec3};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use rayon::prelude::*;
 use wingfit_core::V3;
 use wingfit_core::capture::Provenance;
 use wingfit_core::wing::Pose;
@@ -416,30 +417,34 @@ fn pose_frames(fit: &FitDir, axes: Axes) -> Posed {
         .flatten()
         .find_map(|p| dorsal(fit.side, &converted(axes, p)))
         .unwrap_or_else(|| dvec(axes.up()));
-    let mut frames = Vec::with_capacity(fit.joints.len());
-    for (k, pose) in fit.joints.iter().enumerate() {
-        let Some(p) = pose else {
-            frames.push(None);
-            continue;
-        };
-        let q = converted(axes, p);
-        // A straight arm has no plane: keep the last one, which the wing cannot have left in a frame.
-        if let Some(n) = dorsal(fit.side, &q) {
-            normal = n;
-        }
-        let tips: Option<Vec<DVec3>> = fit.feathers[k]
-            .as_ref()
-            .map(|t| t.iter().map(|p| dvec(axes.convert(*p))).collect());
-        let body = body_frame(axes, &fit.body[k]);
-        frames.push(Some(pose_frame(
-            &fit.rig,
-            body,
-            &q,
-            tips.as_deref(),
-            normal,
-        )));
-    }
-    frames
+    // A straight arm has no plane: it keeps the last one, which the wing cannot have left in a
+    // frame. A chain through the frames, made first, so that the frames are posed in parallel.
+    let normals: Vec<DVec3> = fit
+        .joints
+        .iter()
+        .map(|pose| {
+            if let Some(n) = pose
+                .as_ref()
+                .and_then(|p| dorsal(fit.side, &converted(axes, p)))
+            {
+                normal = n;
+            }
+            normal
+        })
+        .collect();
+    fit.joints
+        .par_iter()
+        .zip(&normals)
+        .enumerate()
+        .map(|(k, (pose, &normal))| {
+            let q = converted(axes, pose.as_ref()?);
+            let tips: Option<Vec<DVec3>> = fit.feathers[k]
+                .as_ref()
+                .map(|t| t.iter().map(|p| dvec(axes.convert(*p))).collect());
+            let body = body_frame(axes, &fit.body[k]);
+            Some(pose_frame(&fit.rig, body, &q, tips.as_deref(), normal))
+        })
+        .collect()
 }
 
 /// Sets the bones' lengths from the first fitted frame (the fit's lengths, which it holds over
@@ -575,7 +580,7 @@ pub fn build(fit: &FitDir, axes: Axes) -> Result<Skeleton> {
     // Each frame's intermediate pose is let go of as it is converted: a long take holds the two
     // side by side otherwise (hundreds of MB).
     let frames = posed
-        .into_iter()
+        .into_par_iter()
         .map(|f| {
             let (mut g, feathers) = f?;
             for (i, fe) in feathers.iter().enumerate() {
