@@ -594,8 +594,8 @@ pub fn solve_lsq(
     };
     let limits = Limits::of(rig);
     // Counted in Gauss-Newton steps: the count jumps to the end when the solve converges early.
-    progress.start("fitting (least squares)", opts.iterations as u64);
     if frames.len() <= opts.sample_frames.max(WINDOWS) {
+        progress.start("fitting (least squares)", opts.iterations as u64);
         let arms = take.start(&problem, &g0, &frames, &limits);
         let solved = solver(&obs, &frames, &g0, false).run(arms, progress);
         progress.finish();
@@ -606,6 +606,10 @@ pub fn solve_lsq(
     let sample = sample_windows(frames.len(), opts.sample_frames);
     let sample_frames: Vec<usize> = sample.clone().map(|i| frames[i]).collect();
     let sample_obs: Vec<Obs> = sample.map(|i| obs[i].clone()).collect();
+    progress.start(
+        "fitting lengths and offsets (least squares)",
+        opts.iterations as u64,
+    );
     let arms = take.start(&problem, &g0, &sample_frames, &limits);
     let solved = solver(&sample_obs, &sample_frames, &g0, false).run(arms, progress);
     progress.finish();
