@@ -275,33 +275,43 @@ impl Problem<'_> {
         }
     }
 
-    /// The derivatives of a frame's residuals (in `residuals`' order) in the arm frame's turns
-    /// about the body's x, y and z axes (`step_arm`'s first three unknowns), into `jt`'s first
-    /// three columns. Every joint, bone point and the arm plane's normal turn with the frame
-    /// about the shoulder, so these are cross products, where forward differences cost a
-    /// residual evaluation each (three of a step's ten).
-    fn rotation_columns(&self, c: &Arm, g: &[f64], o: &Obs, robust: &[f64], jt: &mut [[f64; NP]]) {
+    /// A frame's residuals (as `residuals` makes them) into `r`, and their derivatives in the arm
+    /// frame's turns about the body's x, y and z axes (`step_arm`'s first three unknowns) into
+    /// the first three columns of `jt`, a row per residual (the other columns zero). Every joint,
+    /// bone point and the arm plane's normal turn with the frame about the shoulder, so these
+    /// are cross products of what the residuals are made of, where forward differences cost a
+    /// residual evaluation each.
+    fn rows_and_turns(
+        &self,
+        c: &Arm,
+        g: &[f64],
+        o: &Obs,
+        robust: &[f64],
+        r: &mut Vec<f64>,
+        jt: &mut Vec<[f64; NP]>,
+    ) {
+        r.clear();
+        jt.clear();
         let model = self.model(c, g);
         let ([s, ..], n) = model;
-        let mut rows = jt.iter_mut();
-        let mut put = |d: V3| {
-            if let Some(row) = rows.next() {
-                row[..3].copy_from_slice(d.as_slice());
-            }
+        let mut push = |value: f64, turn: V3| {
+            r.push(value);
+            jt.push([turn.x, turn.y, turn.z, 0.0, 0.0, 0.0]);
         };
         for i in 0..o.joints.len() {
-            let (k, _, sd) = o.joints[i];
-            // A marker on the body does not turn with the arm.
+            let (k, p, sd) = o.joints[i];
+            let pred = self.joint_prediction(&model, g, o, i);
+            let c = robust[i] / sd;
+            // A marker on the body does not turn with the arm; one on a bone moves by
+            // e_k x (pred - s), so row x of column k is (e_k x v)_x.
             let v = match self.joints[k].place {
                 Placement::Body => V3::zeros(),
-                Placement::Bone(..) => self.joint_prediction(&model, g, o, i) - s,
+                Placement::Bone(..) => pred - s,
             };
-            let c = robust[i] / sd;
-            // d(pred)/d(theta_k) = e_k x v: row r of column k is (e_k x v)_r.
-            let cols = [V3::x().cross(&v), V3::y().cross(&v), V3::z().cross(&v)];
-            for r in 0..3 {
-                put(V3::new(cols[0][r], cols[1][r], cols[2][r]) * c);
-            }
+            let d = (pred - p) * c;
+            push(d.x, V3::new(0.0, v.z, -v.y) * c);
+            push(d.y, V3::new(-v.z, 0.0, v.x) * c);
+            push(d.z, V3::new(v.y, -v.x, 0.0) * c);
         }
         for i in 0..o.feathers.len() {
             let (k, p) = o.feathers[i];
@@ -310,11 +320,12 @@ impl Problem<'_> {
             let ins = a + (z - a) * fm.at;
             let w = robust[o.joints.len() + i];
             let q = p - ins;
+            let (dist, height) = self.feather_residual(&model, g, o, robust, i);
             // The insertion moves by e_k x (ins - s): the distance |q| by -e_k . ((ins - s) x q)/|q|,
             // the height q . n by e_k . (n x (p - s)).
-            put(-(ins - s).cross(&q) * (w / q.norm()));
-            if fm.plane.is_some() {
-                put(n.cross(&(p - s)) * w);
+            push(dist, -(ins - s).cross(&q) * (w / q.norm()));
+            if let Some(h) = height {
+                push(h, n.cross(&(p - s)) * w);
             }
         }
     }
@@ -410,7 +421,7 @@ impl Problem<'_> {
         globals: bool,
         s: &mut Scratch,
     ) -> bool {
-        self.residuals(arm, g, o, robust, &mut s.r0);
+        self.rows_and_turns(arm, g, o, robust, &mut s.r0, &mut s.jt);
         if s.r0.is_empty() {
             return false;
         }
@@ -435,7 +446,8 @@ impl Problem<'_> {
     }
 
     /// The Jacobians of a frame's residuals `s.r0` into `s.jt` (row by row, in the arm's `NP`
-    /// unknowns) and `s.jg` (row-major, in the global parameters `s.act`).
+    /// unknowns; its turns' columns already made with the residuals, `rows_and_turns`) and `s.jg`
+    /// (row-major, in the global parameters `s.act`).
     fn jacobians(&self, arm: &Arm, g: &[f64], o: &Obs, robust: &[f64], s: &mut Scratch) {
         let Scratch {
             r0,
@@ -447,12 +459,8 @@ impl Problem<'_> {
             ..
         } = s;
         let h = 1e-7;
-        // The frame's turns by cross products; the angles by forward differences: the residuals
-        // are smooth, and three evaluations a frame cost less than the algebra of analytic
-        // derivatives through the chain.
-        jt.clear();
-        jt.resize(r0.len(), [0.0; NP]);
-        self.rotation_columns(arm, g, o, robust, jt);
+        // The angles by forward differences: the residuals are smooth, and three evaluations a
+        // frame cost less than the algebra of analytic derivatives through the chain.
         for p in 3..NP {
             let t = step_arm(arm, p, h);
             self.residuals(&t, g, o, robust, r1);
@@ -581,6 +589,7 @@ pub fn solve_lsq(
         return Ok(problem.fit(init.to_vec(), &g0, 0));
     }
     let ws = opts.acceleration_sd.recip() * body.fps() * body.fps();
+    let limits = Limits::of(rig);
     let solver = |obs, frames: &[usize], g0, fixed| GaussNewton {
         problem: &problem,
         obs,
@@ -589,10 +598,9 @@ pub fn solve_lsq(
         g0,
         prior_sd: &prior_sd,
         opts,
-        limits: Limits::of(rig),
+        limits,
         fixed,
     };
-    let limits = Limits::of(rig);
     // Counted in Gauss-Newton steps: the count jumps to the end when the solve converges early.
     if frames.len() <= opts.sample_frames.max(WINDOWS) {
         progress.start("fitting (least squares)", opts.iterations as u64);
@@ -968,6 +976,7 @@ fn nearest(v: &[Option<V3>]) -> Vec<Option<V3>> {
 /// The rig's bounds on the elbow and the wrist, radians. The humerus is free (the arm frame is a
 /// rotation), and the pronation is unbounded and unwrapped across frames, so that a turn through
 /// +-180 degrees is no jump.
+#[derive(Clone, Copy)]
 struct Limits {
     elbow: [f64; 2],
     wrist: [f64; 2],
@@ -1645,8 +1654,9 @@ mod tests {
         let mut r0 = Vec::new();
         problem.residuals(&arm, &g, &obs, &robust, &mut r0);
         assert_eq!(r0.len(), 12);
-        let mut jt = vec![[0.0; NP]; r0.len()];
-        problem.rotation_columns(&arm, &g, &obs, &robust, &mut jt);
+        let (mut rows, mut jt) = (Vec::new(), Vec::new());
+        problem.rows_and_turns(&arm, &g, &obs, &robust, &mut rows, &mut jt);
+        assert_eq!(rows, r0, "the residuals as `residuals` makes them");
         let h = 1e-7;
         let mut r1 = Vec::new();
         for p in 0..3 {
