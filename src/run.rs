@@ -126,7 +126,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         anyhow::Ok(())
     })?;
     // What is printed at the end is made now, so that the fit can be let go of while the
-    // exports run: a long take's is hundreds of MB, and the exports read the files back.
+    // exports run: a long take's is hundreds of MB.
     let summary = {
         let report = fitted.report();
         if a.json {
@@ -149,14 +149,15 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
             s
         }
     };
-    drop(fitted);
+    // The exports are made from what the files just written read back as (`Tables::of_fit`),
+    // as `wingfit export` makes them, without reading a long take's tables back.
+    let tables = fitted.into_tables();
     progress.advance(1);
-    // wing.glb and wing.usda are made from the files just written, as `wingfit export` makes them.
     let staging = out
         .staging()
         .context("the fit directory is built aside")?
         .to_owned();
-    let mut fit_dir = wingfit_export::scene::fitdir::FitDir::read(&staging)
+    let mut fit_dir = wingfit_export::scene::fitdir::FitDir::read_with(&staging, Some(tables))
         .context("reading back the fit directory")?;
     fit_dir.path = a.out.clone();
     let glb = render(&fit_dir, Format::Glb, &Default::default(), Bilateral::None)

@@ -768,6 +768,13 @@ impl Run {
         v
     }
 
+    /// This wing's joints, feathers, markers and body as the exporters would read them back from
+    /// its fit directory's files (`fit_dir::Tables::of_fit`), the run let go of.
+    pub fn into_tables(self) -> fit_dir::Tables {
+        let r = self.result;
+        fit_dir::Tables::of_fit(&r.frames, &self.rig, r.feathers, self.markers, &r.body)
+    }
+
     /// The fit directory's files (name, bytes), all but wing.glb and wing.usda (the exporters
     /// make them from these) and the manifest (written with them): the CSVs, report.json (with
     /// an `uncertainty` section when `uncertainty` is Some), a copy of the rig and its meshes,
@@ -969,5 +976,67 @@ mod tests {
         // The run keeps the same numbers.
         assert_eq!(run.camera_residuals.len(), 2);
         assert_eq!(run.camera_residuals[0][5].unwrap_or(f64::NAN), rows[5][2]);
+    }
+
+    #[test]
+    fn the_tables_a_run_hands_its_exports_are_those_its_files_read_back_as() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../examples/sample/session.toml"
+        );
+        let mut session = Session::load(path.as_ref()).unwrap();
+        // Gaps longer than the filler takes, so that markers go missing and frames unfitted.
+        session.max_gap = 0;
+        let mut run = session.run(&RunOptions::default(), &Silent).unwrap();
+        // And what the files cannot hold as the fit does: a posed frame whose manus tip is
+        // unfitted (NaN in joints.csv, held in the exports), a frame with a NaN feather tip.
+        let posed: Vec<usize> = (0..run.result.frames.len())
+            .filter(|&f| run.result.frames[f].pose.is_some() && run.result.feathers[f].is_some())
+            .collect();
+        run.result.frames[posed[3]].status[3] = crate::wing::JointStatus::Unfitted;
+        if let Some(t) = run.result.feathers[posed[5]].as_mut() {
+            t[2].x = f64::NAN;
+        }
+        let dir = tempfile::tempdir().unwrap();
+        for (name, bytes) in run.fit_dir_files().unwrap() {
+            let p = dir.path().join(name);
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            std::fs::write(p, bytes).unwrap();
+        }
+        let read = |f: &str| dir.path().join(f);
+        let (feather_names, feathers) = fit_dir::read_feathers(&read("feathers.csv")).unwrap();
+        let from_files = fit_dir::Tables {
+            joints: fit_dir::read_joints(&read("joints.csv")).unwrap(),
+            feather_names,
+            feathers,
+            markers: fit_dir::read_markers(&read("markers.csv")).unwrap(),
+            body: fit_dir::read_body(&read("body.csv")).unwrap(),
+        };
+        let unfitted = from_files
+            .joints
+            .poses
+            .iter()
+            .filter(|p| p.is_none())
+            .count();
+        let missing = from_files
+            .markers
+            .landmarks()
+            .map(|l| {
+                from_files
+                    .markers
+                    .series(l)
+                    .0
+                    .iter()
+                    .filter(|p| p.is_none())
+                    .count()
+            })
+            .sum::<usize>();
+        assert!(
+            unfitted > 0 && missing > 0,
+            "{unfitted} frames unfitted, {missing} samples missing"
+        );
+        let held = from_files.joints.poses[posed[3]].unwrap().manus_tip;
+        assert!(held.iter().all(|x| x.is_finite()) && from_files.feathers[posed[5]].is_none());
+        assert!(from_files == run.into_tables());
     }
 }

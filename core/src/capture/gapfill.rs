@@ -168,7 +168,7 @@ fn fill_series(
     // A spline value that is not finite (a track of absurd values) fills nothing: a sample is
     // never flagged filled or smoothed with NaN in it.
     let value = |f: usize| -> Option<[f64; 2]> {
-        let v = [spline.eval(0, f as f64)?, spline.eval(1, f as f64)?];
+        let v: [f64; 2] = spline.eval_columns(f as f64)?;
         v.iter().all(|x| x.is_finite()).then_some(v)
     };
     for &(start, len) in &to_fill {

@@ -135,16 +135,29 @@ impl SmoothingSpline {
     /// The value of column `col` at `t`, which must lie in [x_1, x_n]: a smoothing spline says
     /// nothing about the world outside its data, so this never extrapolates.
     pub fn eval(&self, col: usize, t: f64) -> Option<f64> {
+        self.pick(t, [col]).map(|[v]| v)
+    }
+
+    /// The values of columns 0..N at `t` (as `eval` gives each): the knot span and its basis
+    /// are found once for all of them, which is most of an evaluation's cost.
+    pub fn eval_columns<const N: usize>(&self, t: f64) -> Option<[f64; N]> {
+        self.pick(t, std::array::from_fn(|c| c))
+    }
+
+    /// The values of the columns `cols` at `t`.
+    fn pick<const N: usize>(&self, t: f64, cols: [usize; N]) -> Option<[f64; N]> {
         let (a, b) = (self.x[0], self.x[self.x.len() - 1]);
         if !(t >= a && t <= b) {
             return None;
         }
         match &self.kind {
-            Kind::Cubic(cols) => {
+            Kind::Cubic(coefs) => {
                 let i = interval(&self.x, t);
-                let [c3, c2, c1, c0] = cols[col][i];
                 let s = t - self.x[i];
-                Some(((c3 * s + c2) * s + c1) * s + c0)
+                Some(cols.map(|col| {
+                    let [c3, c2, c1, c0] = coefs[col][i];
+                    ((c3 * s + c2) * s + c1) * s + c0
+                }))
             }
             Kind::BSpline {
                 degree,
@@ -154,12 +167,12 @@ impl SmoothingSpline {
                 let span = find_span(knots, *degree, t);
                 let mut ders = [[0.0; 6]; 1];
                 basis_ders(knots, *degree, span, t, 0, &mut ders);
-                let c = &coefs[col];
-                Some(
+                Some(cols.map(|col| {
+                    let c = &coefs[col];
                     (0..=*degree)
                         .map(|j| ders[0][j] * c[span - degree + j])
-                        .sum(),
-                )
+                        .sum()
+                }))
             }
         }
     }

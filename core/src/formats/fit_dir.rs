@@ -288,12 +288,113 @@ pub fn write_series(
 }
 
 /// joints.csv read back.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Joints {
     /// One pose per frame, None where the frame was not fitted. A manus tip that joints.csv leaves
     /// unfitted is held as `pose::hold_manus` holds it (its status says so).
     pub poses: Vec<Option<Pose>>,
     /// Per frame, the status of the shoulder, elbow, wrist and manus tip.
     pub status: Vec<[JointStatus; 4]>,
+}
+
+impl Joints {
+    /// What `read_joints` reads from the joints.csv that `write_joints` writes of `frames`,
+    /// without the file: a run exports from its fit in memory what `wingfit export` exports
+    /// from the directory.
+    pub fn of_frames(frames: &[FramePose]) -> Joints {
+        Joints::of_rows(frames.iter().map(|fr| {
+            let nan = V3::repeat(f64::NAN);
+            let joints: [V3; 4] = std::array::from_fn(|k| {
+                let placed = fr.status[k] != JointStatus::Unfitted;
+                fr.pose.filter(|_| placed).map_or(nan, |p| p.joints()[k])
+            });
+            (joints, fr.status)
+        }))
+    }
+
+    /// The rows of joints.csv (NaN where a joint is unfitted) as the exports take them: a frame
+    /// is fitted when its shoulder, elbow and wrist are, and an unplaced manus tip is held.
+    fn of_rows(rows: impl Iterator<Item = ([V3; 4], [JointStatus; 4])>) -> Joints {
+        let (mut poses, mut status): (Vec<Option<Pose>>, Vec<[JointStatus; 4]>) = rows
+            .map(|(p, st)| {
+                let fitted = (0..3)
+                    .all(|k| st[k] != JointStatus::Unfitted && p[k].iter().all(|x| x.is_finite()));
+                let pose = fitted.then_some(Pose {
+                    shoulder: p[0],
+                    elbow: p[1],
+                    wrist: p[2],
+                    manus_tip: p[3],
+                });
+                (pose, st)
+            })
+            .unzip();
+        // A manus tip that was not placed is NaN in the file; the exports need one in every
+        // fitted frame.
+        for (pose, st) in poses.iter_mut().zip(&mut status) {
+            if pose.is_some_and(|p| !p.manus_tip.iter().all(|x| x.is_finite())) {
+                st[3] = JointStatus::Unfitted;
+            }
+        }
+        let manus = poses
+            .iter()
+            .zip(&status)
+            .filter(|(_, s)| s[3] != JointStatus::Unfitted)
+            .filter_map(|(p, _)| p.map(|p| (p.manus_tip - p.wrist).norm()))
+            .next()
+            .unwrap_or(0.02);
+        crate::wing::pose::hold_manus(&mut poses, &status, manus);
+        Joints { poses, status }
+    }
+}
+
+/// The large tables of a fit directory as the exporters read them (`read_joints`,
+/// `read_feathers`, `read_markers`, `read_body`): what a run hands its exports in memory
+/// instead of reading back a long take's hundreds of MB it has just written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tables {
+    /// joints.csv's poses and statuses.
+    pub joints: Joints,
+    /// feathers.csv's feathers, in the rig's order.
+    pub feather_names: Vec<String>,
+    /// feathers.csv's tips per frame.
+    pub feathers: FeatherTips,
+    /// markers.csv's markers.
+    pub markers: Markers,
+    /// body.csv's body per frame.
+    pub body: Vec<BodyPose>,
+}
+
+impl Tables {
+    /// What the readers read from the files that `write_joints`, `write_feathers`,
+    /// `write_markers` and `write_body` write of these values.
+    pub fn of_fit(
+        frames: &[FramePose],
+        rig: &Rig,
+        feathers: FeatherTips,
+        markers: Markers,
+        body: &BodyFrame,
+    ) -> Tables {
+        let n = rig.feathers.len();
+        let feathers = feathers
+            .into_iter()
+            .map(|t| t.filter(|t| t.len() == n).and_then(finite_tips))
+            .collect();
+        Tables {
+            joints: Joints::of_frames(frames),
+            feather_names: rig.feathers.iter().map(|f| f.name.clone()).collect(),
+            feathers,
+            markers: markers.finite(),
+            body: (0..frames.len()).map(|f| body.pose_at(f)).collect(),
+        }
+    }
+}
+
+/// A frame's tips when every one is finite, as feathers.csv reads back: one NaN tip unfits the
+/// frame.
+fn finite_tips(tips: Vec<V3>) -> Option<Vec<V3>> {
+    tips.iter()
+        .all(|p| p.iter().all(|v| v.is_finite()))
+        .then_some(tips)
 }
 
 /// Reads joints.csv back. A frame is fitted when its shoulder, elbow and wrist are.
@@ -317,8 +418,7 @@ pub fn read_joints(path: &std::path::Path) -> crate::Result<Joints> {
         ));
     }
     let bad = |line: usize, msg: String| crate::Error::parse(path, Some(line), None, msg);
-    let mut poses = Vec::new();
-    let mut status = Vec::new();
+    let mut rows = Vec::new();
     for (i, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let cells: Vec<&str> = line.split(',').collect();
         if cells.len() != want.len() {
@@ -329,41 +429,26 @@ pub fn read_joints(path: &std::path::Path) -> crate::Result<Joints> {
         }
         let mut v = [0.0; 12];
         for (k, c) in cells[2..14].iter().enumerate() {
-            v[k] = c
-                .parse::<f64>()
-                .map_err(|_| bad(i + 2, format!("`{c}` is not a number")))?;
+            v[k] = number(c).ok_or_else(|| bad(i + 2, format!("`{c}` is not a number")))?;
         }
         let mut st = [JointStatus::Unfitted; 4];
         for (k, c) in cells[14..].iter().enumerate() {
             st[k] = JointStatus::parse(c)
                 .ok_or_else(|| bad(i + 2, format!("`{c}` is not a joint status")))?;
         }
-        let p = |k: usize| V3::new(v[3 * k], v[3 * k + 1], v[3 * k + 2]);
-        let fitted =
-            (0..3).all(|k| st[k] != JointStatus::Unfitted && p(k).iter().all(|x| x.is_finite()));
-        poses.push(fitted.then(|| Pose {
-            shoulder: p(0),
-            elbow: p(1),
-            wrist: p(2),
-            manus_tip: p(3),
-        }));
-        status.push(st);
+        let p: [V3; 4] = std::array::from_fn(|k| V3::new(v[3 * k], v[3 * k + 1], v[3 * k + 2]));
+        rows.push((p, st));
     }
-    // A manus tip that was not placed is NaN in the file; the exports need one in every fitted frame.
-    for (pose, st) in poses.iter_mut().zip(&mut status) {
-        if pose.is_some_and(|p| !p.manus_tip.iter().all(|x| x.is_finite())) {
-            st[3] = JointStatus::Unfitted;
-        }
-    }
-    let manus = poses
-        .iter()
-        .zip(&status)
-        .filter(|(_, s)| s[3] != JointStatus::Unfitted)
-        .filter_map(|(p, _)| p.map(|p| (p.manus_tip - p.wrist).norm()))
-        .next()
-        .unwrap_or(0.02);
-    crate::wing::pose::hold_manus(&mut poses, &status, manus);
-    Ok(Joints { poses, status })
+    Ok(Joints::of_rows(rows.into_iter()))
+}
+
+/// A cell's number as `str::parse::<f64>` reads it (`NaN` included), by fast-float2 where it
+/// reads the cell (both round correctly; std has the rest): a long take's joints.csv and
+/// markers.csv are hundreds of MB, and the standard parser was most of reading them back.
+fn number(cell: &str) -> Option<f64> {
+    fast_float2::parse::<f64, _>(cell)
+        .ok()
+        .or_else(|| cell.parse().ok())
 }
 
 /// Feather tips per frame (None where not fitted).
@@ -400,13 +485,12 @@ pub fn read_feathers(path: &std::path::Path) -> crate::Result<(Vec<String>, Feat
         .rows
         .iter()
         .map(|r| {
-            let tips: Vec<V3> = r[2..]
-                .chunks(3)
-                .map(|c| V3::new(c[0], c[1], c[2]))
-                .collect();
-            tips.iter()
-                .all(|p| p.iter().all(|v| v.is_finite()))
-                .then_some(tips)
+            finite_tips(
+                r[2..]
+                    .chunks(3)
+                    .map(|c| V3::new(c[0], c[1], c[2]))
+                    .collect(),
+            )
         })
         .collect();
     Ok((names, rows))
@@ -452,10 +536,8 @@ pub fn read_markers(path: &std::path::Path) -> crate::Result<Markers> {
             ));
         }
         for (k, c) in cells[2..].chunks(4).enumerate() {
-            let num = |s: &str| {
-                s.parse::<f64>()
-                    .map_err(|_| bad(i + 2, &format!("`{s}` is not a number")))
-            };
+            let num =
+                |s: &str| number(s).ok_or_else(|| bad(i + 2, &format!("`{s}` is not a number")));
             let p = V3::new(num(c[0])?, num(c[1])?, num(c[2])?);
             let pv = crate::capture::tracks::Provenance::parse(c[3])
                 .ok_or_else(|| bad(i + 2, &format!("`{}` is not a provenance", c[3])))?;

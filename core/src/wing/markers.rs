@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::wing::landmark::landmark_key;
 
 /// 3D markers by rig landmark, in metres. Dorsal duplicates are merged with their ventral twin.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Markers {
     /// Frames in the take: every track has this many samples, frames indexed from 0.
     pub n_frames: usize,
@@ -123,6 +123,17 @@ impl Markers {
     pub fn count(&self, landmark: &str) -> usize {
         self.track(landmark)
             .map_or(0, |t| t.0.iter().flatten().count())
+    }
+
+    /// The markers with every position that is not finite taken out (its provenance kept), as
+    /// markers.csv reads back.
+    pub fn finite(mut self) -> Markers {
+        for (_, (pos, _)) in &mut self.tracks {
+            for p in pos.iter_mut() {
+                *p = p.filter(|v| v.iter().all(|x| x.is_finite()));
+            }
+        }
+        self
     }
 
     /// The landmarks with a track, by name, including any whose track has no samples.

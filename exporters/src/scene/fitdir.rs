@@ -92,6 +92,14 @@ impl FitDir {
     /// written, before the manifest exists). Err names the file that is missing, unreadable or
     /// inconsistent with the others.
     pub fn read(dir: &Path) -> Result<FitDir> {
+        FitDir::read_with(dir, None)
+    }
+
+    /// `read`, with this wing's joints, feathers, markers and body given (`Tables::of_fit`, what
+    /// `read` would read from the files of those values) rather than read: a run hands its exports
+    /// the fit in memory, not the hundreds of MB of a long take's tables read back. The other
+    /// wing, the rig, report.json and the cameras are read from the directory as by `read`.
+    pub fn read_with(dir: &Path, tables: Option<fit_dir::Tables>) -> Result<FitDir> {
         check_complete(dir)?;
         let (head, side) = fit_dir::read_report_head(&dir.join("report.json"))?;
         let fps = head.fps;
@@ -115,13 +123,29 @@ impl FitDir {
         }
         let meshes = crate::scene::mesh::MeshSet::load(dir, &rig.meshes)?;
         let cameras = read_cameras(dir)?;
-        let fit_dir::Joints {
-            poses: joints,
-            status: joint_status,
-        } = fit_dir::read_joints(&dir.join("joints.csv"))?;
-        let (feather_names, feathers) = fit_dir::read_feathers(&dir.join("feathers.csv"))?;
-        let markers = fit_dir::read_markers(&dir.join("markers.csv"))?;
-        let body = fit_dir::read_body(&dir.join("body.csv"))?;
+        let fit_dir::Tables {
+            joints:
+                fit_dir::Joints {
+                    poses: joints,
+                    status: joint_status,
+                },
+            feather_names,
+            feathers,
+            markers,
+            body,
+        } = match tables {
+            Some(t) => t,
+            None => {
+                let (feather_names, feathers) = fit_dir::read_feathers(&dir.join("feathers.csv"))?;
+                fit_dir::Tables {
+                    joints: fit_dir::read_joints(&dir.join("joints.csv"))?,
+                    feather_names,
+                    feathers,
+                    markers: fit_dir::read_markers(&dir.join("markers.csv"))?,
+                    body: fit_dir::read_body(&dir.join("body.csv"))?,
+                }
+            }
+        };
         let other_wing = match &head.other_wing {
             None => None,
             Some(o) => {

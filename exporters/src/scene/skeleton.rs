@@ -669,11 +669,35 @@ impl Skeleton {
     /// one frame of `frames`, or `bind`.
     pub fn local(&self, globals: &[Iso], j: usize) -> Iso {
         match self.joints[j].parent {
-            Some(p) => Rigid::from_iso(&globals[p])
-                .inverse()
-                .then(Rigid::from_iso(&globals[j]))
-                .to_iso(),
+            Some(p) => without_noise(
+                Rigid::from_iso(&globals[p])
+                    .inverse()
+                    .then(Rigid::from_iso(&globals[j]))
+                    .to_iso(),
+            ),
             None => globals[j],
         }
     }
+}
+
+/// Below this, a local transform's component is the rounding of composing one transform with
+/// another's inverse (a joint on its parent's axis comes out 1e-18 m off it), not a value: a
+/// picometre, a rotation of 2e-12 rad.
+const NOISE: f64 = 1e-12;
+
+/// `t` with its translation's and rotation's components within `NOISE` of zero made zero: the
+/// text exports write such noise as 14 characters (`-8.6736174e-19`), which was a sixth of a long
+/// take's wing.usda, where a zero is one.
+fn without_noise(mut t: Iso) -> Iso {
+    let snap = |v: &mut f64| {
+        if v.abs() < NOISE {
+            *v = 0.0;
+        }
+    };
+    t.translation.vector.iter_mut().for_each(snap);
+    let mut q = *t.rotation.quaternion();
+    q.coords.iter_mut().for_each(snap);
+    // Zeroing components of at most 1e-12 changes the norm by 1e-24: still a unit quaternion.
+    t.rotation = UnitQuaternion::new_unchecked(q);
+    t
 }
