@@ -1359,13 +1359,15 @@ impl Normal {
     /// The step: the per-frame unknowns' (frame-major) and the take-wide ones'.
     fn solve(&mut self) -> Result<(Vec<f64>, DVector<f64>)> {
         let ng = self.ng;
-        self.band.factor_in_place()?;
-        let chol = &self.band;
         if ng == 0 {
+            // A long take's every frame with the take-wide unknowns held: the band alone, in
+            // halves on two threads.
             let mut dtheta = self.gt.clone();
-            chol.solve(&mut dtheta);
+            self.band.solve_in_halves(&mut dtheta)?;
             return Ok((dtheta, DVector::zeros(0)));
         }
+        self.band.factor_in_place()?;
+        let chol = &self.band;
         // Schur complement of the band: (C - B^T A^-1 B) dg = gg - B^T A^-1 gt. With
         // A = L D L^T and Y = L^-1 B, B^T A^-1 B = Y^T D^-1 Y: one forward pass over the border,
         // in place, where solving A against each of its columns took a forward and a backward
