@@ -5,6 +5,8 @@
 
 use std::collections::BTreeMap;
 
+use rayon::prelude::*;
+
 use crate::V3;
 use crate::capture::tracks::{Provenance, Tracks3d};
 use crate::error::{Error, Result};
@@ -49,9 +51,8 @@ impl Markers {
     /// Errs when the map names a point the capture lacks or a landmark wingfit does not know.
     pub fn from_tracks(t: &Tracks3d, map: &BTreeMap<String, String>) -> Result<Markers> {
         let scale = t.units.metres_per_unit();
-        let mut m = Markers::new(t.n_frames);
-        // Sum of positions and counts per landmark and frame, to average ventral and dorsal twins.
-        let mut acc: BTreeMap<&'static str, Vec<(V3, usize, Provenance)>> = BTreeMap::new();
+        // The capture's points of each landmark (a ventral marker and its dorsal twin).
+        let mut points: BTreeMap<&'static str, Vec<usize>> = BTreeMap::new();
         for (point, landmark) in map {
             let p = t
                 .point_names
@@ -65,26 +66,36 @@ impl Markers {
                 })?;
             let l = landmark_key(landmark)
                 .ok_or_else(|| Error::invalid(format!("unknown landmark `{landmark}`")))?;
-            let a = acc
-                .entry(l)
-                .or_insert_with(|| vec![(V3::zeros(), 0, Provenance::Measured); t.n_frames]);
-            for (f, s) in t.series(p).iter().enumerate() {
-                if s.is_present() {
-                    a[f].0 += V3::from(s.xyz) * scale;
-                    a[f].1 += 1;
-                    a[f].2 = a[f].2.combine(s.provenance);
-                }
-            }
+            points.entry(l).or_default().push(p);
         }
-        for (l, a) in acc {
-            let pos = a
-                .iter()
-                .map(|(s, n, _)| (*n > 0).then(|| s / *n as f64))
-                .collect();
-            let prov = a
-                .iter()
-                .map(|(_, n, p)| if *n > 0 { *p } else { Provenance::Missing })
-                .collect();
+        // Each landmark's track on its own thread: a long take's are 200,000 frames each.
+        let tracks: Vec<(&'static str, Track)> = points
+            .into_par_iter()
+            .map(|(l, ps)| {
+                // Sum of positions and count per frame, and the weaker provenance of the two.
+                let mut a = vec![(V3::zeros(), 0usize, Provenance::Measured); t.n_frames];
+                for p in ps {
+                    for (f, s) in t.series(p).iter().enumerate() {
+                        if s.is_present() {
+                            a[f].0 += V3::from(s.xyz) * scale;
+                            a[f].1 += 1;
+                            a[f].2 = a[f].2.combine(s.provenance);
+                        }
+                    }
+                }
+                let pos = a
+                    .iter()
+                    .map(|(s, n, _)| (*n > 0).then(|| s / *n as f64))
+                    .collect();
+                let prov = a
+                    .iter()
+                    .map(|(_, n, p)| if *n > 0 { *p } else { Provenance::Missing })
+                    .collect();
+                (l, (pos, prov))
+            })
+            .collect();
+        let mut m = Markers::new(t.n_frames);
+        for (l, (pos, prov)) in tracks {
             m.insert(l, pos, prov);
         }
         Ok(m)

@@ -646,7 +646,9 @@ pub fn correct_offsets(
         if off == V3::zeros() || markers.count(l) == 0 {
             continue;
         }
+        // Every frame of a long take, in parallel.
         let (pos, prov): (Vec<Option<V3>>, Vec<_>) = (0..markers.n_frames)
+            .into_par_iter()
             .map(|f| {
                 let p = markers.get(l, f).map(|p| match poses[f].pose {
                     Some(q) => match dorsal(&q, side) {

@@ -7,6 +7,8 @@
 
 use serde::Serialize;
 
+use rayon::prelude::*;
+
 use crate::V3;
 use crate::capture::tracks::Provenance;
 use crate::wing::body::BodyFrame;
@@ -104,7 +106,7 @@ pub fn marker_residuals(
     frames: &[FramePose],
     offsets: &[(&'static str, Placement, V3)],
     feathers: &[Option<Vec<V3>>],
-    noise: &dyn Fn(&str) -> Option<f64>,
+    noise: &(dyn Fn(&str) -> Option<f64> + Sync),
 ) -> (Vec<MarkerResidual>, Vec<String>) {
     let fit = Fit {
         markers,
@@ -112,10 +114,14 @@ pub fn marker_residuals(
         side,
         frames,
     };
-    let mut out = Vec::new();
-    let mut warnings = Vec::new();
-    for &(l, place, off) in offsets {
-        let (r, warning) = fit.joint(l, place, off, noise(l));
+    // Each joint marker's series on its own thread: a long take's are 200,000 frames each.
+    let joints: Vec<(MarkerResidual, Option<String>)> = offsets
+        .par_iter()
+        .map(|&(l, place, off)| fit.joint(l, place, off, noise(l)))
+        .collect();
+    let mut warnings: Vec<String> = Vec::new();
+    let mut out: Vec<MarkerResidual> = Vec::new();
+    for (r, warning) in joints {
         warnings.extend(warning);
         out.push(r);
     }

@@ -470,21 +470,60 @@ fn translation_samples(w: &mut String, sk: &Skeleton, fitted: &[usize]) -> Resul
 
 /// Per fitted frame and joint (frame-major), whether the joint's quaternion is written negated:
 /// each in the hemisphere of its previous sample, one rotation either sign, but an interpolation
-/// of the components between opposite signs swings around. A chain through the frames, so made
-/// in one pass before the samples are written in parallel.
+/// of the components between opposite signs swings around. Whether a joint turns over between
+/// two frames is found for every frame in parallel; the chain through the frames is then a
+/// pass over those answers.
 fn hemisphere_flips(sk: &Skeleton, fitted: &[usize]) -> Vec<bool> {
     let nj = sk.joints.len();
+    // Each fitted frame's predecessor: the last fitted frame before it that has a skeleton.
+    let mut before: Vec<Option<usize>> = Vec::with_capacity(fitted.len());
+    let mut last = None;
+    for &f in fitted {
+        before.push(last);
+        if sk.frames[f].is_some() {
+            last = Some(f);
+        }
+    }
+    // Per frame and joint, the sign of the quaternion's dot product with its predecessor's:
+    // Some(true) negative, Some(false) positive, None zero, not a number, or no predecessor.
+    let turns: Vec<Option<bool>> = fitted
+        .par_iter()
+        .zip(&before)
+        .flat_map_iter(|(&f, b)| {
+            let pair = sk.frames[f]
+                .as_ref()
+                .zip(b.and_then(|b| sk.frames[b].as_ref()));
+            (0..nj).map(move |j| {
+                let (g, p) = pair?;
+                let d = sk
+                    .local(p, j)
+                    .rotation
+                    .coords
+                    .dot(&sk.local(g, j).rotation.coords);
+                if d < 0.0 {
+                    Some(true)
+                } else if d > 0.0 {
+                    Some(false)
+                } else {
+                    None
+                }
+            })
+        })
+        .collect();
     let mut flips = vec![false; fitted.len() * nj];
-    let mut prev: Vec<Option<nalgebra::Vector4<f64>>> = vec![None; nj];
+    let mut negated = vec![false; nj];
     for (i, &f) in fitted.iter().enumerate() {
-        let Some(g) = &sk.frames[f] else { continue };
-        for (j, p) in prev.iter_mut().enumerate() {
-            let mut q = sk.local(g, j).rotation.coords;
-            if p.is_some_and(|p| p.dot(&q) < 0.0) {
-                q = -q;
-                flips[i * nj + j] = true;
-            }
-            *p = Some(q);
+        if sk.frames[f].is_none() {
+            continue;
+        }
+        for (j, neg) in negated.iter_mut().enumerate() {
+            // Written negated when it points away from its predecessor as written.
+            *neg = match turns[i * nj + j] {
+                Some(true) => !*neg,
+                Some(false) => *neg,
+                None => false,
+            };
+            flips[i * nj + j] = *neg;
         }
     }
     flips
