@@ -152,6 +152,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     // The exports are made from what the files just written read back as (`Tables::of_fit`),
     // as `wingfit export` makes them, without reading a long take's tables back.
     let tables = fitted.into_tables();
+    release_freed_memory();
     progress.advance(1);
     let staging = out
         .staging()
@@ -214,6 +215,17 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         outln!("wrote {}", a.out.display());
     }
     Ok(())
+}
+
+/// Hands the memory the fit freed back to the system. glibc keeps freed blocks for reuse, and
+/// the fit's are spread through heaps its worker threads made, between the tables the exports
+/// still need: without this a 200,000-frame run held 60-90 MB more while it wrote wing.usda.
+fn release_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim has no preconditions; it only returns free memory to the system.
+    unsafe {
+        libc::malloc_trim(0);
+    }
 }
 
 /// What a user reads after a run, onto `s`: frames fitted, warnings, bones, body, markers and
