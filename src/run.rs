@@ -161,24 +161,30 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     let mut fit_dir = wingfit_export::scene::fitdir::FitDir::read_with(&staging, Some(tables))
         .context("reading back the fit directory")?;
     fit_dir.path = a.out.clone();
+    // Written as it is made: a long take's USDA is the largest file of the run.
+    {
+        let sk = crate::export::skeleton_for(&fit_dir, Format::Usda, Bilateral::None)
+            .context("exporting wing.usda")?;
+        out.add_streamed(a.out.join("wing.usda"), |w| {
+            crate::export::write_usda(&fit_dir, &sk, w)
+        })
+        .context("exporting wing.usda")?;
+    }
+    progress.advance(1);
     let glb = render(&fit_dir, Format::Glb, &Default::default(), Bilateral::None)
         .context("exporting wing.glb")?;
-    out.add(a.out.join("wing.glb"), |w| {
-        *w = glb;
-        Ok(())
-    })?;
-    progress.advance(1);
-    // Written as it is made: a long take's USDA is the largest file of the run.
-    let sk = crate::export::skeleton_for(&fit_dir, Format::Usda, Bilateral::None)
-        .context("exporting wing.usda")?;
-    out.add_streamed(a.out.join("wing.usda"), |w| {
-        crate::export::write_usda(&fit_dir, &sk, w)
-    })
-    .context("exporting wing.usda")?;
-    progress.advance(1);
     let other_fit = fit_dir.other_wing.take();
-    let html =
-        crate::report::render_staged(fit_dir, &staging, &session).context("writing report.html")?;
+    // wing.glb is written (and hashed) on a thread of its own while the report renders: each
+    // is work for one core, and a long take's glb is 100 MB.
+    let (glb_written, html) = std::thread::scope(|s| {
+        let writing = s.spawn(|| out.write(a.out.join("wing.glb"), &glb));
+        let html = crate::report::render_staged(fit_dir, &staging, &session);
+        (writing.join(), html)
+    });
+    out.push(glb_written.unwrap_or_else(|panic| std::panic::resume_unwind(panic))?);
+    drop(glb);
+    progress.advance(1);
+    let html = html.context("writing report.html")?;
     out.add(a.out.join("report.html"), |w| {
         *w = html.into_bytes();
         Ok(())
