@@ -486,28 +486,37 @@ fn hemisphere_flips(sk: &Skeleton, fitted: &[usize]) -> Vec<bool> {
     }
     // Per frame and joint, the sign of the quaternion's dot product with its predecessor's:
     // Some(true) negative, Some(false) positive, None zero, not a number, or no predecessor.
+    // In runs of frames, each frame's rotations computed once and kept for its successor.
+    const RUN: usize = 1024;
+    let rotations = |f: Option<usize>| -> Option<Vec<nalgebra::Vector4<f64>>> {
+        let g = sk.frames[f?].as_ref()?;
+        Some((0..nj).map(|j| sk.local(g, j).rotation.coords).collect())
+    };
     let turns: Vec<Option<bool>> = fitted
-        .par_iter()
-        .zip(&before)
-        .flat_map_iter(|(&f, b)| {
-            let pair = sk.frames[f]
-                .as_ref()
-                .zip(b.and_then(|b| sk.frames[b].as_ref()));
-            (0..nj).map(move |j| {
-                let (g, p) = pair?;
-                let d = sk
-                    .local(p, j)
-                    .rotation
-                    .coords
-                    .dot(&sk.local(g, j).rotation.coords);
-                if d < 0.0 {
-                    Some(true)
-                } else if d > 0.0 {
-                    Some(false)
-                } else {
-                    None
+        .par_chunks(RUN)
+        .zip(before.par_chunks(RUN))
+        .flat_map_iter(|(frames, before)| {
+            let mut prev = rotations(before[0]);
+            let mut out = Vec::with_capacity(frames.len() * nj);
+            for &f in frames {
+                let here = rotations(Some(f));
+                let p = prev.take();
+                for j in 0..nj {
+                    out.push(here.as_ref().zip(p.as_ref()).and_then(|(q, p)| {
+                        let d = p[j].dot(&q[j]);
+                        if d < 0.0 {
+                            Some(true)
+                        } else if d > 0.0 {
+                            Some(false)
+                        } else {
+                            None
+                        }
+                    }));
                 }
-            })
+                // A frame without a skeleton is no one's predecessor.
+                prev = here.or(p);
+            }
+            out
         })
         .collect();
     let mut flips = vec![false; fitted.len() * nj];
