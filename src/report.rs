@@ -12,7 +12,7 @@ use wingfit_core::session::{Input, Session};
 use wingfit_export::raster::footage::Footage;
 use wingfit_export::raster::overlay;
 use wingfit_export::raster::view::View;
-use wingfit_export::report::{self, OverlayFrame, ReportData};
+use wingfit_export::report::{self, Fit, OverlayFrame, ReportData};
 use wingfit_export::scene::fitdir::FitDir;
 use wingfit_export::scene::skeleton::{self, Axes};
 
@@ -126,7 +126,7 @@ fn draw_overlays(session: &Session, fit: &FitDir) -> Result<Vec<OverlayFrame>> {
 
 /// The report of `fit`, the fit directory being built at `staging` (no manifest yet), for
 /// `wingfit run`.
-pub fn render_staged(fit: FitDir, staging: &Path, session: &Session) -> Result<String> {
+pub fn render_staged(fit: Fit<'_>, staging: &Path, session: &Session) -> Result<String> {
     let data = ReportData::of_fit(fit, staging).context("reading back the fit directory")?;
     let (frames, note) = overlay_frames(Some(session), &data.fit);
     if let Some(n) = &note

@@ -12,8 +12,9 @@ use wingfit_core::session::{Session, Solver};
 
 use wingfit_core::formats::manifest::{Entry, FIT_MANIFEST, Manifest};
 
-use crate::export::{Bilateral, Format, render};
+use crate::export::{Bilateral, Format};
 use crate::output::Outputs;
+use wingfit_export::report::Fit;
 
 /// A line of the summary, onto a String.
 macro_rules! summary_line {
@@ -171,18 +172,30 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         .context("exporting wing.usda")?;
     }
     progress.advance(1);
-    let glb = render(&fit_dir, Format::Glb, &Default::default(), Bilateral::None)
-        .context("exporting wing.glb")?;
     let other_fit = fit_dir.other_wing.take();
-    // wing.glb is written (and hashed) on a thread of its own while the report renders: each
-    // is work for one core, and a long take's glb is 100 MB.
+    let glb = {
+        let sk = crate::export::skeleton_for(&fit_dir, Format::Glb, Bilateral::None)
+            .context("exporting wing.glb")?;
+        wingfit_export::interchange::gltf::Glb::of(&fit_dir, &sk, &Default::default())
+            .context("exporting wing.glb")?
+    };
+    // wing.glb is written (and hashed) on a thread of its own while report.html renders: each
+    // is one core's work, and a long take's glb is 100 MB.
     let (glb_written, html) = std::thread::scope(|s| {
-        let writing = s.spawn(|| out.write(a.out.join("wing.glb"), &glb));
-        let html = crate::report::render_staged(fit_dir, &staging, &session);
+        let writing = s.spawn(|| {
+            out.write_with(a.out.join("wing.glb"), |w| {
+                glb.write_to(w).map_err(std::io::Error::other)
+            })
+        });
+        let html = crate::report::render_staged(Fit::Lent(&fit_dir), &staging, &session);
         (writing.join(), html)
     });
-    out.push(glb_written.unwrap_or_else(|panic| std::panic::resume_unwind(panic))?);
     drop(glb);
+    out.push(
+        glb_written
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            .context("exporting wing.glb")?,
+    );
     progress.advance(1);
     let html = html.context("writing report.html")?;
     out.add(a.out.join("report.html"), |w| {
@@ -191,7 +204,7 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
     })?;
     if let (Some(dir), Some(other)) = (&other_dir, other_fit) {
         // The other wing's report, then its manifest, last in its folder.
-        let html = crate::report::render_staged(*other, &staging.join(dir), &session)
+        let html = crate::report::render_staged(Fit::Own(other), &staging.join(dir), &session)
             .context("writing the other wing's report.html")?;
         other_files.push(Entry::of("report.html", html.as_bytes()));
         out.add(a.out.join(dir).join("report.html"), |w| {

@@ -84,9 +84,11 @@ fn bench_export(c: &mut Criterion) {
     });
     g.bench_function("report of 5,000 frames", |b| {
         b.iter(|| {
-            let data =
-                wingfit_export::report::ReportData::of_fit(FitDir::read(d).expect("fit dir"), d)
-                    .expect("report data");
+            let data = wingfit_export::report::ReportData::of_fit(
+                wingfit_export::report::Fit::Own(Box::new(FitDir::read(d).expect("fit dir"))),
+                d,
+            )
+            .expect("report data");
             wingfit_export::report::render(&data, &[], None).expect("report")
         })
     });

@@ -708,31 +708,50 @@ fn scene_extras(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> json::Extras
 /// The fit as a binary glTF (.glb): the JSON chunk, padded with spaces to 4 bytes, then the
 /// binary chunk. Y up, metres; see the module's description for its content.
 pub fn to_glb(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<Vec<u8>> {
-    let (mut root, bin) = document(fit, sk, opts)?;
-    root.push(json::Buffer {
-        byte_length: USize64(bin.len() as u64),
-        extensions: None,
-        extras: Default::default(),
-        name: None,
-        uri: None,
-    });
-    let text = json::serialize::to_string(&root)
-        .map_err(|e| Error::Invalid(format!("glTF serialisation: {e}")))?;
-    let mut text = text.into_bytes();
-    while !text.len().is_multiple_of(4) {
-        text.push(b' ');
+    let mut out = Vec::new();
+    Glb::of(fit, sk, opts)?.write_to(&mut out)?;
+    Ok(out)
+}
+
+/// A glb made and not yet written: its JSON and binary chunks, which `write_to` writes as they
+/// are, not copied into a file-sized buffer first (a long take's is 100 MB), and without the
+/// skeleton it was made from.
+pub struct Glb(gltf::binary::Glb<'static>);
+
+impl Glb {
+    /// `to_glb`'s file, to write.
+    pub fn of(fit: &FitDir, sk: &Skeleton, opts: &ClipOptions) -> Result<Glb> {
+        let (mut root, bin) = document(fit, sk, opts)?;
+        root.push(json::Buffer {
+            byte_length: USize64(bin.len() as u64),
+            extensions: None,
+            extras: Default::default(),
+            name: None,
+            uri: None,
+        });
+        let text = json::serialize::to_string(&root)
+            .map_err(|e| Error::Invalid(format!("glTF serialisation: {e}")))?;
+        let mut text = text.into_bytes();
+        while !text.len().is_multiple_of(4) {
+            text.push(b' ');
+        }
+        Ok(Glb(gltf::binary::Glb {
+            header: gltf::binary::Header {
+                magic: *b"glTF",
+                version: 2,
+                length: (12 + 8 + text.len() + 8 + bin.len()) as u32,
+            },
+            json: std::borrow::Cow::Owned(text),
+            bin: Some(std::borrow::Cow::Owned(bin)),
+        }))
     }
-    let glb = gltf::binary::Glb {
-        header: gltf::binary::Header {
-            magic: *b"glTF",
-            version: 2,
-            length: (12 + 8 + text.len() + 8 + bin.len()) as u32,
-        },
-        json: std::borrow::Cow::Owned(text),
-        bin: Some(std::borrow::Cow::Owned(bin)),
-    };
-    glb.to_vec()
-        .map_err(|e| Error::Invalid(format!("writing the glb: {e}")))
+
+    /// Writes the file to `w`.
+    pub fn write_to(&self, w: &mut dyn std::io::Write) -> Result<()> {
+        self.0
+            .to_writer(w)
+            .map_err(|e| Error::Invalid(format!("writing the glb: {e}")))
+    }
 }
 
 /// glTF JSON with the binary data embedded as a base64 data URI: one self-contained file.

@@ -24,10 +24,29 @@ use crate::{Error, Result};
 /// A numeric CSV of the fit directory: column names and rows.
 pub type Table = (Vec<String>, Vec<Vec<f64>>);
 
+/// The fit a report draws: its own, read for it (`ReportData::load`), or lent by a caller that
+/// exports the same fit meanwhile (`wingfit run`).
+pub enum Fit<'a> {
+    /// Read for the report.
+    Own(Box<FitDir>),
+    /// The caller's.
+    Lent(&'a FitDir),
+}
+
+impl std::ops::Deref for Fit<'_> {
+    type Target = FitDir;
+    fn deref(&self) -> &FitDir {
+        match self {
+            Fit::Own(f) => f,
+            Fit::Lent(f) => f,
+        }
+    }
+}
+
 /// What the report reads of a fit directory.
-pub struct ReportData {
+pub struct ReportData<'a> {
     /// The fit directory's joints, markers, feathers and rig.
-    pub fit: FitDir,
+    pub fit: Fit<'a>,
     /// report.json, whole.
     pub report: Value,
     /// kinematics.csv: the joint angles per frame.
@@ -50,17 +69,17 @@ pub struct OverlayFrame {
     pub png: Vec<u8>,
 }
 
-impl ReportData {
+impl<'a> ReportData<'a> {
     /// Reads a fit directory for its report, checking it against its manifest. Err names the
     /// file that is missing or from another wingfit (a report.json of another `report_version`).
-    pub fn load(dir: &Path) -> Result<ReportData> {
-        ReportData::of_fit(FitDir::load(dir)?, dir)
+    pub fn load(dir: &Path) -> Result<ReportData<'static>> {
+        ReportData::of_fit(Fit::Own(Box::new(FitDir::load(dir)?)), dir)
     }
 
     /// The report's data of `fit`, read from `dir`: report.json whole and the CSVs the figures
     /// draw. `wingfit run` passes the fit directory it has just read back from its staging
     /// folder, so that nothing is read twice.
-    pub fn of_fit(fit: FitDir, dir: &Path) -> Result<ReportData> {
+    pub fn of_fit(fit: Fit<'a>, dir: &Path) -> Result<ReportData<'a>> {
         let report_path = dir.join("report.json");
         let text = std::fs::read_to_string(&report_path).map_err(|e| Error::Input {
             path: report_path.clone(),
