@@ -140,18 +140,25 @@ pub fn render(
     })
 }
 
-/// The skeleton a format is made from: its up axis, and the bird `bilateral` asks for.
+/// The axes a format's skeleton is in: USD's Z up (the capture's), glTF's and BVH's Y up.
+pub fn axes_of(format: Format) -> skeleton::Axes {
+    match format {
+        Format::Usda => skeleton::Axes::ZUp,
+        _ => skeleton::Axes::YUp,
+    }
+}
+
+/// The skeleton a format is made from: the bird `bilateral` asks for, built in the capture's
+/// axes and turned into the format's (`Skeleton::in_axes`), so that `wingfit run` makes the
+/// glb's from the usda's and gets what this makes.
 pub fn skeleton_for(
     fit: &FitDir,
     format: Format,
     bilateral: Bilateral,
 ) -> Result<skeleton::Skeleton> {
-    let axes = match format {
-        Format::Usda => skeleton::Axes::ZUp,
-        _ => skeleton::Axes::YUp,
-    };
+    let axes = skeleton::Axes::ZUp;
     let sk = skeleton::build(fit, axes)?;
-    Ok(match bilateral {
+    let sk = match bilateral {
         Bilateral::None => sk,
         Bilateral::Mirror => bird::full_bird(fit, sk),
         Bilateral::Fitted => {
@@ -165,7 +172,8 @@ pub fn skeleton_for(
             let other = skeleton::build(other, axes)?;
             bird::with_fitted_wing(fit, sk, &other)?
         }
-    })
+    };
+    Ok(sk.in_axes(axes_of(format)))
 }
 
 /// The fit's USDA (`render`'s `Format::Usda`) written to `w` as it is made, not held in memory:

@@ -163,19 +163,17 @@ pub fn run(a: Args, progress: &dyn Progress) -> Result<()> {
         .context("reading back the fit directory")?;
     fit_dir.path = a.out.clone();
     // Written as it is made: a long take's USDA is the largest file of the run.
-    {
-        let sk = crate::export::skeleton_for(&fit_dir, Format::Usda, Bilateral::None)
-            .context("exporting wing.usda")?;
-        out.add_streamed(a.out.join("wing.usda"), |w| {
-            crate::export::write_usda(&fit_dir, &sk, w)
-        })
+    let sk = crate::export::skeleton_for(&fit_dir, Format::Usda, Bilateral::None)
         .context("exporting wing.usda")?;
-    }
+    out.add_streamed(a.out.join("wing.usda"), |w| {
+        crate::export::write_usda(&fit_dir, &sk, w)
+    })
+    .context("exporting wing.usda")?;
     progress.advance(1);
     let other_fit = fit_dir.other_wing.take();
+    // The glb's skeleton is the usda's turned into its axes, as `skeleton_for` makes it.
     let glb = {
-        let sk = crate::export::skeleton_for(&fit_dir, Format::Glb, Bilateral::None)
-            .context("exporting wing.glb")?;
+        let sk = sk.in_axes(crate::export::axes_of(Format::Glb));
         wingfit_export::interchange::gltf::Glb::of(&fit_dir, &sk, &Default::default())
             .context("exporting wing.glb")?
     };

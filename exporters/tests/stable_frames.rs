@@ -206,3 +206,66 @@ fn a_straight_arm_keeps_the_last_plane() {
     let z = |k: usize| globals(&sk, k, 1) * V3::z();
     assert!(z(51).dot(&z(50)) > 0.999, "{:?} vs {:?}", z(51), z(50));
 }
+
+#[test]
+fn a_skeleton_turned_into_y_up_is_the_one_built_there() {
+    use wingfit_export::scene::bird::full_bird;
+    // The wing alone, and the full bird (its mirrored wing and tail), which is made in the
+    // skeleton's axes too.
+    for (side, full) in [
+        (Side::Right, false),
+        (Side::Left, false),
+        (Side::Right, true),
+    ] {
+        let fit = fit_dir(side);
+        let (built, turned) = if full {
+            let bird = |axes| full_bird(&fit, skeleton::build(&fit, axes).expect("skeleton"));
+            (bird(Axes::YUp), bird(Axes::ZUp).in_axes(Axes::YUp))
+        } else {
+            let z_up = skeleton::build(&fit, Axes::ZUp).expect("skeleton");
+            (
+                skeleton::build(&fit, Axes::YUp).expect("skeleton"),
+                z_up.in_axes(Axes::YUp),
+            )
+        };
+        assert_eq!(turned.axes, Axes::YUp);
+        let (mut far, mut turn, mut n) = (0.0f64, 0.0f64, 0);
+        let pairs = built
+            .frames
+            .iter()
+            .zip(&turned.frames)
+            .filter_map(|(a, b)| a.as_ref().zip(b.as_ref()))
+            .chain(std::iter::once((&built.bind, &turned.bind)));
+        for (a, b) in pairs {
+            for (x, y) in a.iter().zip(b) {
+                far = far.max((x.translation.vector - y.translation.vector).norm());
+                turn = turn.max(x.rotation.angle_to(&y.rotation));
+                n += 1;
+            }
+        }
+        assert!(n > 100, "{n} transforms compared");
+        println!(
+            "{side:?} (full bird {full}): {n} transforms, within {far:.1e} m and {turn:.1e} rad"
+        );
+        assert!(far < 1e-12 && turn < 1e-9, "{side:?}: {far} m, {turn} rad");
+        if full {
+            continue;
+        }
+        // And back.
+        let back = turned.in_axes(Axes::ZUp);
+        let again = skeleton::build(&fit, Axes::ZUp).expect("skeleton");
+        let f = again
+            .frames
+            .iter()
+            .position(Option::is_some)
+            .expect("a frame");
+        let (a, b) = (
+            again.frames[f].as_ref().unwrap(),
+            back.frames[f].as_ref().unwrap(),
+        );
+        assert!(a.iter().zip(b).all(|(x, y)| {
+            (x.translation.vector - y.translation.vector).norm() < 1e-12
+                && x.rotation.angle_to(&y.rotation) < 1e-9
+        }));
+    }
+}

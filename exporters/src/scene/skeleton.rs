@@ -657,6 +657,36 @@ pub fn fitted_markers(fit: &FitDir, sk: &Skeleton) -> Vec<FittedMarker> {
 }
 
 impl Skeleton {
+    /// The skeleton in `axes`, every global transform turned by the rotation between its axes
+    /// and those (`y_up` or its inverse): what `build` in `axes` makes, to rounding (a test holds
+    /// them within 1e-12), for the price of a product per joint and frame. `wingfit run` and
+    /// `wingfit export` make the glb's skeleton so from the usda's.
+    pub fn in_axes(mut self, axes: Axes) -> Skeleton {
+        if axes == self.axes {
+            return self;
+        }
+        // y_up, (x, y, z) -> (x, z, -y), is a quarter turn about +X.
+        let quarter = UnitQuaternion::from_axis_angle(&V3::x_axis(), -std::f64::consts::FRAC_PI_2);
+        let (r, place): (_, fn(V3) -> V3) = match axes {
+            Axes::YUp => (quarter, y_up),
+            Axes::ZUp => (quarter.inverse(), |p| V3::new(p.x, -p.z, p.y)),
+        };
+        // The translations by the map itself, which is exact (a signed permutation).
+        let turn = |g: &mut Iso| {
+            *g = Iso::from_parts(
+                Translation3::from(place(g.translation.vector)),
+                r * g.rotation,
+            );
+        };
+        self.frames
+            .par_iter_mut()
+            .flatten()
+            .for_each(|f| f.iter_mut().for_each(turn));
+        self.bind.iter_mut().for_each(turn);
+        self.axes = axes;
+        self
+    }
+
     /// A fitted marker's position in frame `f`, in the skeleton's axes.
     pub fn marker_at(&self, m: &FittedMarker, f: usize) -> Option<V3> {
         let g = self.frames.get(f)?.as_ref()?;
