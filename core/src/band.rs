@@ -314,11 +314,9 @@ fn last_rows_forward(a: &[f64], n: usize, bw: usize, c: &[f64]) -> Vec<f64> {
     let mut w = c.to_vec();
     for r in 0..bw {
         let i = n - bw + r;
+        // Both rows are among the last bw, so within the band of each other.
         for q in 0..r {
             let k = n - bw + q;
-            if i - k > bw {
-                continue;
-            }
             let u = a[k * s + (i - k)];
             for col in 0..bw {
                 w[r * bw + col] -= u * w[q * bw + col];

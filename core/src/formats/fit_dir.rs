@@ -5,7 +5,7 @@
 
 use std::io::Write;
 
-use super::number::{push_num, write_rows};
+use super::number::{cell_value, push_num, write_rows};
 use crate::V3;
 use crate::wing::body::{BodyFrame, BodyPose};
 use crate::wing::kinematics::Angles;
@@ -374,10 +374,9 @@ impl Tables {
         markers: Markers,
         body: &BodyFrame,
     ) -> Tables {
-        let n = rig.feathers.len();
         let feathers = feathers
             .into_iter()
-            .map(|t| t.filter(|t| t.len() == n).and_then(finite_tips))
+            .map(|t| t.and_then(finite_tips))
             .collect();
         Tables {
             joints: Joints::of_frames(frames),
@@ -429,7 +428,8 @@ pub fn read_joints(path: &std::path::Path) -> crate::Result<Joints> {
         }
         let mut v = [0.0; 12];
         for (k, c) in cells[2..14].iter().enumerate() {
-            v[k] = number(c).ok_or_else(|| bad(i + 2, format!("`{c}` is not a number")))?;
+            v[k] = cell_value(c.as_bytes())
+                .ok_or_else(|| bad(i + 2, format!("`{c}` is not a number")))?;
         }
         let mut st = [JointStatus::Unfitted; 4];
         for (k, c) in cells[14..].iter().enumerate() {
@@ -440,15 +440,6 @@ pub fn read_joints(path: &std::path::Path) -> crate::Result<Joints> {
         rows.push((p, st));
     }
     Ok(Joints::of_rows(rows.into_iter()))
-}
-
-/// A cell's number as `str::parse::<f64>` reads it (`NaN` included), by fast-float2 where it
-/// reads the cell (both round correctly; std has the rest): a long take's joints.csv and
-/// markers.csv are hundreds of MB, and the standard parser was most of reading them back.
-fn number(cell: &str) -> Option<f64> {
-    fast_float2::parse::<f64, _>(cell)
-        .ok()
-        .or_else(|| cell.parse().ok())
 }
 
 /// Feather tips per frame (None where not fitted).
@@ -536,8 +527,10 @@ pub fn read_markers(path: &std::path::Path) -> crate::Result<Markers> {
             ));
         }
         for (k, c) in cells[2..].chunks(4).enumerate() {
-            let num =
-                |s: &str| number(s).ok_or_else(|| bad(i + 2, &format!("`{s}` is not a number")));
+            let num = |s: &str| {
+                cell_value(s.as_bytes())
+                    .ok_or_else(|| bad(i + 2, &format!("`{s}` is not a number")))
+            };
             let p = V3::new(num(c[0])?, num(c[1])?, num(c[2])?);
             let pv = crate::capture::tracks::Provenance::parse(c[3])
                 .ok_or_else(|| bad(i + 2, &format!("`{}` is not a provenance", c[3])))?;

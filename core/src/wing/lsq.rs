@@ -249,8 +249,7 @@ impl Problem<'_> {
         robust: &[f64],
         i: usize,
     ) -> [f64; 3] {
-        let (_, p, sd) = o.joints[i];
-        let r = (self.joint_prediction(model, g, o, i) - p) * (robust[i] / sd);
+        let r = joint_row(self.joint_prediction(model, g, o, i), o, robust, i);
         [r.x, r.y, r.z]
     }
 
@@ -299,7 +298,7 @@ impl Problem<'_> {
             jt.push([turn.x, turn.y, turn.z, 0.0, 0.0, 0.0]);
         };
         for i in 0..o.joints.len() {
-            let (k, p, sd) = o.joints[i];
+            let (k, _, sd) = o.joints[i];
             let pred = self.joint_prediction(&model, g, o, i);
             let c = robust[i] / sd;
             // A marker on the body does not turn with the arm; one on a bone moves by
@@ -308,7 +307,7 @@ impl Problem<'_> {
                 Placement::Body => V3::zeros(),
                 Placement::Bone(..) => pred - s,
             };
-            let d = (pred - p) * c;
+            let d = joint_row(pred, o, robust, i);
             push(d.x, V3::new(0.0, v.z, -v.y) * c);
             push(d.y, V3::new(-v.z, 0.0, v.x) * c);
             push(d.z, V3::new(v.y, -v.x, 0.0) * c);
@@ -696,6 +695,13 @@ struct Take<'a> {
     init: &'a [FramePose],
     opts: &'a LsqOptions,
     overrides: &'a [(&'static str, V3, V3)],
+}
+
+/// Joint observation `i`'s residual rows when its marker is predicted at `pred`: the miss in
+/// the marker's SDs, robustly weighted.
+fn joint_row(pred: V3, o: &Obs, robust: &[f64], i: usize) -> V3 {
+    let (_, p, sd) = o.joints[i];
+    (pred - p) * (robust[i] / sd)
 }
 
 /// The take-wide unknowns: their markers, start values and prior SDs.
