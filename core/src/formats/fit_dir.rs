@@ -302,12 +302,10 @@ impl Joints {
     /// without the file: a run exports from its fit in memory what `wingfit export` exports
     /// from the directory.
     pub fn of_frames(frames: &[FramePose]) -> Joints {
+        // The file has NaN for an unfitted joint; `of_rows` reads a joint by its status, and
+        // holds an unfitted manus tip over whatever the row has, so the pose goes in as it is.
         Joints::of_rows(frames.iter().map(|fr| {
-            let nan = V3::repeat(f64::NAN);
-            let joints: [V3; 4] = std::array::from_fn(|k| {
-                let placed = fr.status[k] != JointStatus::Unfitted;
-                fr.pose.filter(|_| placed).map_or(nan, |p| p.joints()[k])
-            });
+            let joints = fr.pose.map_or([V3::repeat(f64::NAN); 4], |p| p.joints());
             (joints, fr.status)
         }))
     }
