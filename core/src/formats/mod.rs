@@ -78,7 +78,7 @@ pub fn read_3d(
         if !bytes.starts_with(TRC_MAGIC) {
             refuse_other(path, &bytes)?;
         }
-        let text = decode(path, bytes)?;
+        let text = decode(path, bytes.into_vec())?;
         match mocap::points_format(&text, columns) {
             Some(format) => mocap::read_points(path, &text, format, columns, csv_unit)?,
             None => {
@@ -133,22 +133,67 @@ pub fn set_input_limit(bytes: u64) {
     INPUT_LIMIT.store(bytes, Ordering::Relaxed);
 }
 
+/// An input file's bytes, read once. A large regular file is mapped rather than copied: reading
+/// it meant a buffer of its size faulted in, zeroed and filled by the kernel's copy (about a
+/// third of `wingfit reconstruct`'s system time on a 135 MB xypts), where a mapping shares the
+/// page cache's own pages. Cloning shares the bytes.
+#[derive(Clone)]
+pub struct Input(std::sync::Arc<Held>);
+
+enum Held {
+    Read(Vec<u8>),
+    /// The file's pages, mapped read-only. wingfit never writes an input; another program that
+    /// truncates the file while it is read ends the process with SIGBUS, as it would ripgrep's,
+    /// which maps its large inputs for the same reason.
+    Mapped(memmap2::Mmap),
+}
+
+impl std::ops::Deref for Input {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match &*self.0 {
+            Held::Read(v) => v,
+            Held::Mapped(m) => m,
+        }
+    }
+}
+
+impl From<Vec<u8>> for Input {
+    fn from(v: Vec<u8>) -> Self {
+        Input(std::sync::Arc::new(Held::Read(v)))
+    }
+}
+
+impl Input {
+    /// The bytes as a vector: without a copy when they were read and are not shared.
+    pub fn into_vec(self) -> Vec<u8> {
+        match std::sync::Arc::try_unwrap(self.0) {
+            Ok(Held::Read(v)) => v,
+            Ok(held) => Input(std::sync::Arc::new(held)).to_vec(),
+            Err(shared) => Input(shared).to_vec(),
+        }
+    }
+}
+
 thread_local! {
-    /// An input already in memory, read in place of its path (see `with_text`).
-    static IN_MEMORY: RefCell<Option<(PathBuf, Vec<u8>)>> = const { RefCell::new(None) };
+    /// An input already in memory, read in place of its path (see `with_bytes`).
+    static IN_MEMORY: RefCell<Option<(PathBuf, Input)>> = const { RefCell::new(None) };
 }
 
 /// Runs `f` with `path` read from `bytes` instead of the file system: for a reader of a stream
 /// that cannot be read twice (`wingfit info` on a pipe), and for the fuzz tests.
-pub fn with_bytes<T>(path: &Path, bytes: Vec<u8>, f: impl FnOnce() -> T) -> T {
-    let before = IN_MEMORY.with(|m| m.replace(Some((path.to_owned(), bytes))));
+pub fn with_bytes<T>(path: &Path, bytes: impl Into<Input>, f: impl FnOnce() -> T) -> T {
+    let before = IN_MEMORY.with(|m| m.replace(Some((path.to_owned(), bytes.into()))));
     let out = f();
     IN_MEMORY.with(|m| *m.borrow_mut() = before);
     out
 }
 
+/// Files from this size on are mapped (see `Input`); a smaller one costs more to map than to read.
+const MAP_FROM: u64 = 32 << 20;
+
 /// The bytes of an input file, read once, up to the input limit.
-pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
+pub fn read_bytes(path: &Path) -> Result<Input> {
     if let Some(b) = IN_MEMORY.with(|m| {
         m.borrow()
             .as_ref()
@@ -162,40 +207,8 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
         error,
     };
     let limit = INPUT_LIMIT.load(Ordering::Relaxed);
-    let file = std::fs::File::open(path).map_err(io)?;
-    if file.metadata().is_ok_and(|m| m.is_dir()) {
-        return Err(Error::parse(path, None, None, "is a folder, not a file"));
-    }
-    // Sized once from the file's length: growing by doubling would copy a large file twice.
-    let meta = file.metadata().ok();
-    let size = meta.as_ref().map_or(0, |m| m.len()).min(limit + 1);
-    let in_pieces =
-        meta.is_some_and(|m| m.is_file()) && size >= PARALLEL_READ_FROM && size <= limit;
-    let capacity = if in_pieces {
-        64 << 10
-    } else {
-        size.saturating_add(1)
-    };
-    let mut bytes = Vec::with_capacity(usize::try_from(capacity).unwrap_or(0));
-    // The first block tells a binary file (or /dev/zero) from text before the rest is read.
-    (&file).take(64 << 10).read_to_end(&mut bytes).map_err(io)?;
-    // A file wingfit reads none of (an image, an archive) is named from its first block; C3D
-    // and TRC files are read whole.
-    if sniff(&bytes).is_some() && !c3d::is_c3d(&bytes) && !bytes.starts_with(TRC_MAGIC) {
-        return Ok(bytes);
-    }
-    if in_pieces {
-        bytes = read_in_pieces(&file, bytes, size).map_err(io)?;
-    }
-    // The rest (all of a small file or a pipe; what a large file gained since its length was
-    // taken), up to the limit.
-    let read = bytes.len() as u64;
-    (&file)
-        .take((limit + 1).saturating_sub(read))
-        .read_to_end(&mut bytes)
-        .map_err(io)?;
-    if bytes.len() as u64 > limit {
-        return Err(Error::parse(
+    let too_large = || {
+        Error::parse(
             path,
             None,
             None,
@@ -203,42 +216,46 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
                 "is larger than the input limit of {} MB (raise it with --max-input-mb)",
                 limit >> 20
             ),
-        ));
+        )
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let meta = file.metadata().ok();
+    if meta.as_ref().is_some_and(|m| m.is_dir()) {
+        return Err(Error::parse(path, None, None, "is a folder, not a file"));
     }
-    Ok(bytes)
+    let size = meta.as_ref().map_or(0, |m| m.len());
+    if meta.as_ref().is_some_and(|m| m.is_file()) && size >= MAP_FROM {
+        if size > limit {
+            return Err(too_large());
+        }
+        // SAFETY: the map is read-only and wingfit never writes its inputs (see `Held::Mapped`).
+        // A file system that cannot map falls back to reading below.
+        if let Ok(map) = unsafe { memmap2::Mmap::map(&file) } {
+            return Ok(Input(std::sync::Arc::new(Held::Mapped(map))));
+        }
+    }
+    // Sized once from the file's length: growing by doubling would copy a large file twice.
+    let capacity = size.min(limit).saturating_add(1);
+    let mut bytes = Vec::with_capacity(usize::try_from(capacity).unwrap_or(0));
+    // The first block tells a binary file (or /dev/zero) from text before the rest is read: a
+    // file wingfit reads none of (an image, an archive) is named from it; C3D and TRC files are
+    // read whole.
+    (&file).take(64 << 10).read_to_end(&mut bytes).map_err(io)?;
+    if sniff(&bytes).is_some() && !c3d::is_c3d(&bytes) && !bytes.starts_with(TRC_MAGIC) {
+        return Ok(bytes.into());
+    }
+    // The rest (all of a small file, or a pipe), up to the limit.
+    let read = bytes.len() as u64;
+    (&file)
+        .take((limit + 1).saturating_sub(read))
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > limit {
+        return Err(too_large());
+    }
+    Ok(bytes.into())
 }
 
-/// Files from this size on are read in pieces on every core.
-const PARALLEL_READ_FROM: u64 = 32 << 20;
-/// About how much of a file one piece is.
-const READ_PIECE: usize = 4 << 20;
-
-/// A regular file of `size` bytes whose first bytes are `head`, read to `size` in pieces on
-/// every core, each at its own offset: the kernel's copy into memory (and the faulting-in of
-/// the fresh pages it copies to) is most of the time of reading a file from the page cache,
-/// and one thread does it at a few GB/s. The buffer is allocated zeroed, which for this size is
-/// pages the system zeroes only when first written, here by the copy. The file position is left
-/// at `size`.
-fn read_in_pieces(file: &std::fs::File, head: Vec<u8>, size: u64) -> std::io::Result<Vec<u8>> {
-    use rayon::prelude::*;
-    use std::io::{Seek, SeekFrom};
-    use std::os::unix::fs::FileExt;
-    let total = usize::try_from(size).map_err(std::io::Error::other)?;
-    let mut bytes = vec![0u8; total];
-    let at = head.len().min(total);
-    bytes[..at].copy_from_slice(&head[..at]);
-    bytes[at..]
-        .par_chunks_mut(READ_PIECE)
-        .enumerate()
-        .try_for_each(|(k, piece)| file.read_exact_at(piece, (at + k * READ_PIECE) as u64))?;
-    // `head` may hold more than `size` bytes of a file that grew between the two looks.
-    bytes.extend_from_slice(&head[at..]);
-    let mut f = file;
-    f.seek(SeekFrom::Start(bytes.len() as u64))?;
-    Ok(bytes)
-}
-
-/// How a TRC file begins.
 const TRC_MAGIC: &[u8] = b"PathFileType";
 
 /// What a file that is not one of the text tables wingfit reads appears to be, from its first
@@ -291,7 +308,7 @@ pub fn sniff(bytes: &[u8]) -> Option<&'static str> {
 pub(crate) fn read_text(path: &Path) -> Result<String> {
     let bytes = read_bytes(path)?;
     refuse_other(path, &bytes)?;
-    decode(path, bytes)
+    decode(path, bytes.into_vec())
 }
 
 /// Err when `bytes` are not one of the text tables wingfit reads (see `sniff`).

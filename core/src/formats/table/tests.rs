@@ -206,9 +206,9 @@ fn the_first_bad_row_of_a_large_file_is_the_one_named() {
 }
 
 #[test]
-fn a_file_read_in_pieces_is_the_file_and_its_bad_cell_keeps_its_line() {
-    // Over 32 MB, so that the file is read in pieces on every core; CRLF and blank lines, and
-    // the bad cell near the end, far past the first piece and the first block.
+fn a_mapped_file_is_the_file_and_its_bad_cell_keeps_its_line() {
+    // Over 32 MB, so that the file is mapped rather than read; CRLF and blank lines, and
+    // the bad cell near the end, far past the first block.
     let r = 77_000;
     let text = big(80_000, |k| {
         (k == r).then(|| "1,".repeat(20) + "oops" + &",2".repeat(19))
@@ -218,7 +218,7 @@ fn a_file_read_in_pieces_is_the_file_and_its_bad_cell_keeps_its_line() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("big_xypts.csv");
     std::fs::write(&path, &text).unwrap();
-    assert!(crate::formats::read_bytes(&path).unwrap() == text.as_bytes());
+    assert!(*crate::formats::read_bytes(&path).unwrap() == *text.as_bytes());
     let e = read(&path, true).err().unwrap().to_string();
     assert_eq!(
         e,
