@@ -64,8 +64,8 @@ pub struct SmoothingSpline {
 
 #[derive(Debug, Clone)]
 enum Kind {
-    /// Piecewise cubic: per column, per interval, (c3, c2, c1, c0) in powers of (x - x_i).
-    Cubic(Vec<Vec<[f64; 4]>>),
+    /// Piecewise cubic, per column as de Boor's algorithm leaves it (see `Cubic`).
+    Cubic(Vec<Cubic>),
     /// B-spline coefficients per column on `knots`.
     BSpline {
         degree: usize,
@@ -151,11 +151,12 @@ impl SmoothingSpline {
             return None;
         }
         match &self.kind {
-            Kind::Cubic(coefs) => {
+            Kind::Cubic(columns) => {
                 let i = interval(&self.x, t);
+                let h = self.x[i + 1] - self.x[i];
                 let s = t - self.x[i];
                 Some(cols.map(|col| {
-                    let [c3, c2, c1, c0] = coefs[col][i];
+                    let [c3, c2, c1, c0] = columns[col].piece(self.p, i, h);
                     ((c3 * s + c2) * s + c1) * s + c0
                 }))
             }
@@ -184,29 +185,60 @@ fn interval(x: &[f64], t: f64) -> usize {
     i.saturating_sub(1).min(x.len() - 2)
 }
 
+/// One column of a cubic smoothing spline: at each site its smoothed value and the unknown of
+/// de Boor's system (0 at the two ends), from which a piece's coefficients follow. A gap fill
+/// looks at a few pieces of a long track, so they are not all worked out and stored (four
+/// numbers a site, written once and mostly never read).
+#[derive(Debug, Clone)]
+struct Cubic {
+    values: Vec<f64>,
+    u: Vec<f64>,
+}
+
+impl Cubic {
+    /// Piece `i` (of width `h`) at smoothing `p`: (c3, c2, c1, c0) in powers of (x - x_i).
+    #[inline]
+    fn piece(&self, p: f64, i: usize, h: f64) -> [f64; 4] {
+        let (a, b) = (p * self.u[i], p * self.u[i + 1]);
+        [
+            (b - a) / h,
+            3.0 * a,
+            (self.values[i + 1] - self.values[i]) / h - h * (2.0 * a + b),
+            self.values[i],
+        ]
+    }
+}
+
 /// de Boor's cubic smoothing spline, as csaps computes it.
-fn cubic(x: &[f64], ys: &[&[f64]], w: Option<&[f64]>, p: f64) -> Result<Vec<Vec<[f64; 4]>>> {
+fn cubic(x: &[f64], ys: &[&[f64]], w: Option<&[f64]>, p: f64) -> Result<Vec<Cubic>> {
     let n = x.len();
     let h: Vec<f64> = x.windows(2).map(|s| s[1] - s[0]).collect();
     let slopes = |y: &[f64]| -> Vec<f64> { (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect() };
     if n == 2 {
+        // The line through the two points, its unknowns 0.
         return Ok(ys
             .iter()
-            .map(|y| vec![[0.0, 0.0, slopes(y)[0], y[0]]])
+            .map(|y| Cubic {
+                values: y.to_vec(),
+                u: vec![0.0; 2],
+            })
             .collect());
     }
     let wi = |j: usize| 1.0 / w.map_or(1.0, |w| w[j]);
     let m = n - 2;
     // A = 6 (1 - p) Q^T W^-1 Q + p R, pentadiagonal, stored as its three upper diagonals. It
-    // depends only on the sites, so it is factored once for all columns.
+    // depends only on the sites, so it is factored once for all columns. Q's rows are worked out
+    // once: each enters three of A's entries.
     let pp = 6.0 * (1.0 - p);
-    let q = |i: usize| [1.0 / h[i], -(1.0 / h[i] + 1.0 / h[i + 1]), 1.0 / h[i + 1]];
+    let q: Vec<[f64; 3]> = (0..m)
+        .map(|i| [1.0 / h[i], -(1.0 / h[i] + 1.0 / h[i + 1]), 1.0 / h[i + 1]])
+        .collect();
     let mut band = Band::new(m, 2);
     for i in 0..m {
-        let qi = q(i);
+        let qi = q[i];
         for d in 0..=2usize.min(m - 1 - i) {
             let j = i + d;
-            let qj = q(j);
+            let qj = q[j];
             // Rows i and j of Q^T overlap on columns j..i+2.
             let mut s = 0.0;
             for col in j..=i + 2 {
@@ -225,26 +257,25 @@ fn cubic(x: &[f64], ys: &[&[f64]], w: Option<&[f64]>, p: f64) -> Result<Vec<Vec<
         .iter()
         .map(|y| {
             let slope = slopes(y);
-            let mut u: Vec<f64> = (0..m).map(|i| slope[i + 1] - slope[i]).collect();
-            band.solve(&mut u);
-            // Padded second-derivative-like unknowns, then the smoothed values at the sites.
-            let uu = |j: usize| if j == 0 || j == n - 1 { 0.0 } else { u[j - 1] };
-            let d1: Vec<f64> = (0..n - 1).map(|i| (uu(i + 1) - uu(i)) / h[i]).collect();
-            let dd1 = |j: usize| if j == 0 || j == n { 0.0 } else { d1[j - 1] };
-            let yi: Vec<f64> = (0..n)
-                .map(|j| y[j] - pp * wi(j) * (dd1(j + 1) - dd1(j)))
-                .collect();
-            (0..n - 1)
-                .map(|i| {
-                    let (a, b) = (p * uu(i), p * uu(i + 1));
-                    [
-                        (b - a) / h[i],
-                        3.0 * a,
-                        (yi[i + 1] - yi[i]) / h[i] - h[i] * (2.0 * a + b),
-                        yi[i],
-                    ]
-                })
-                .collect()
+            let mut u = Vec::with_capacity(n);
+            u.push(0.0);
+            u.extend((0..m).map(|i| slope[i + 1] - slope[i]));
+            band.solve(&mut u[1..]);
+            u.push(0.0);
+            // The smoothed values at the sites: y - 6 (1 - p) W^-1 Q u, each site's difference
+            // of the slopes of u on either side (0 beyond the ends).
+            let mut values = Vec::with_capacity(n);
+            let mut before = 0.0;
+            for j in 0..n {
+                let after = if j + 1 < n {
+                    (u[j + 1] - u[j]) / h[j]
+                } else {
+                    0.0
+                };
+                values.push(y[j] - pp * wi(j) * (after - before));
+                before = after;
+            }
+            Cubic { values, u }
         })
         .collect())
 }
