@@ -10,7 +10,7 @@ use crate::V3;
 use crate::error::Result;
 use crate::wing::body::BodyFrame;
 use crate::wing::markers::Markers;
-use crate::wing::nurbs::Nurbs;
+use crate::wing::nurbs::{Nurbs, PolylineBasis};
 use crate::wing::pose::Pose;
 use crate::wing::rig::{BoneName, CurveKind, Rig, SHOULDER_POINT, Side};
 
@@ -61,6 +61,9 @@ pub struct FeatherPlan {
     /// the curve, in feather order: on an interpolating curve it aims at its own marker, and the
     /// feathers between two marked ones are spread evenly along the curve between them.
     pub marked: Vec<(usize, usize)>,
+    /// The clamped curve's basis along its length, the same in every frame (None when the rig's
+    /// curve cannot be built; each frame then says why).
+    pub clamped: Option<PolylineBasis>,
 }
 
 impl FeatherPlan {
@@ -82,10 +85,14 @@ impl FeatherPlan {
             .collect();
         marked.sort();
         marked.dedup_by_key(|m| m.0);
+        let controls = vec![V3::zeros(); rig.curve.control.len()];
         FeatherPlan {
             kind: rig.curve.kind,
             lengths: rig.feathers.iter().map(|f| f.length).collect(),
             marked,
+            clamped: Nurbs::clamped(rig.curve.degree, controls, None)
+                .ok()
+                .map(|c| c.polyline_basis()),
         }
     }
 }
@@ -131,13 +138,17 @@ pub fn feather_tips(
             })
             .collect()
     };
+    let clamped = || -> Result<_> {
+        let c = Nurbs::clamped(rig.curve.degree, controls.clone(), None)?;
+        Ok(match &plan.clamped {
+            Some(basis) => c.measure_on(basis),
+            None => c.measure(),
+        })
+    };
     let (m, fr) = match plan.kind {
-        CurveKind::Control => (
-            Nurbs::clamped(rig.curve.degree, controls.clone(), None)?.measure(),
-            (0..n).map(even).collect::<Vec<f64>>(),
-        ),
+        CurveKind::Control => (clamped()?, (0..n).map(even).collect::<Vec<f64>>()),
         CurveKind::Anchored => {
-            let m = Nurbs::clamped(rig.curve.degree, controls.clone(), None)?.measure();
+            let m = clamped()?;
             let marked = plan
                 .marked
                 .iter()

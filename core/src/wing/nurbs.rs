@@ -135,8 +135,55 @@ impl Nurbs {
     /// length is then off by about 1e-5 of itself and its points by a few micrometres on a bird's
     /// wing. One measure serves every look-up along the curve in a frame.
     pub fn measure(&self) -> Measured {
-        let pts: Vec<V3> = (0..=POLYLINE)
-            .map(|i| self.eval(i as f64 / POLYLINE as f64))
+        self.measure_on(&self.polyline_basis())
+    }
+
+    /// The basis of this curve's knots and weights at the polyline's parameters (see
+    /// `PolylineBasis`).
+    pub fn polyline_basis(&self) -> PolylineBasis {
+        let k = self.degree;
+        let at: Vec<(usize, [f64; 6], f64)> = (0..=POLYLINE)
+            .map(|i| {
+                let u = (i as f64 / POLYLINE as f64).clamp(0.0, 1.0);
+                let span = find_span(&self.knots, k, u);
+                let mut ders = [[0.0; 6]; 1];
+                basis_ders(&self.knots, k, span, u, 0, &mut ders);
+                let mut b = [0.0; 6];
+                let mut den = 0.0;
+                for j in 0..=k {
+                    b[j] = ders[0][j] * self.weights[span - k + j];
+                    den += b[j];
+                }
+                (span, b, den)
+            })
+            .collect();
+        PolylineBasis {
+            degree: k,
+            knots: self.knots.clone(),
+            weights: self.weights.clone(),
+            at,
+        }
+    }
+
+    /// `measure`, with the basis at the polyline's parameters taken from `basis` when it was
+    /// made for a curve of these knots and weights (and worked out otherwise). The points are
+    /// those `eval` gives, bit for bit.
+    pub fn measure_on(&self, basis: &PolylineBasis) -> Measured {
+        if basis.degree != self.degree || basis.knots != self.knots || basis.weights != self.weights
+        {
+            return self.measure();
+        }
+        let k = self.degree;
+        let pts: Vec<V3> = basis
+            .at
+            .iter()
+            .map(|(span, b, den)| {
+                let mut num = V3::zeros();
+                for j in 0..=k {
+                    num += self.points[span - k + j] * b[j];
+                }
+                num / *den
+            })
             .collect();
         let mut cum = vec![0.0; POLYLINE + 1];
         for i in 1..=POLYLINE {
@@ -144,6 +191,18 @@ impl Nurbs {
         }
         Measured { pts, cum }
     }
+}
+
+/// A curve's B-spline basis at the polyline's even parameters: each one's knot span, its basis
+/// functions times their weights, and their sum. It depends on the knots and weights alone, so
+/// the clamped curves of a take (one degree, one number of control points) share one, and
+/// measuring a frame's curve is then a weighted sum of its control points at each parameter.
+#[derive(Debug, Clone)]
+pub struct PolylineBasis {
+    degree: usize,
+    knots: Vec<f64>,
+    weights: Vec<f64>,
+    at: Vec<(usize, [f64; 6], f64)>,
 }
 
 /// A curve sampled at even parameters, with the cumulative length at each sample.
@@ -243,6 +302,29 @@ mod tests {
             assert!(f[0] == 0.0 && (f[4] - 1.0).abs() < 1e-12 && f.windows(2).all(|w| w[1] > w[0]));
         }
         assert!(Nurbs::interpolating(3, &[V3::zeros(), V3::zeros(), V3::x(), V3::y()]).is_err());
+    }
+
+    #[test]
+    fn a_shared_basis_measures_as_the_curve_itself_does() {
+        let pts = |k: f64| -> Vec<V3> {
+            (0..6)
+                .map(|i| V3::new(0.01 * i as f64, (k + i as f64).sin() * 0.02, 0.003 * k))
+                .collect()
+        };
+        let basis = Nurbs::clamped(3, pts(0.0), None).unwrap().polyline_basis();
+        for k in [1.0, 2.5] {
+            let c = Nurbs::clamped(3, pts(k), None).unwrap();
+            let (shared, own) = (c.measure_on(&basis), c.measure());
+            // Bit for bit what `eval` gives, at every sample.
+            for (i, p) in shared.pts.iter().enumerate() {
+                assert_eq!(*p, c.eval(i as f64 / POLYLINE as f64));
+            }
+            assert_eq!(shared.cum, own.cum);
+        }
+        // A basis made for other knots is not used.
+        let other = Nurbs::clamped(2, pts(1.0), None).unwrap();
+        let m = other.measure_on(&basis);
+        assert_eq!(m.pts[17], other.eval(17.0 / POLYLINE as f64));
     }
 
     #[test]
