@@ -22,6 +22,7 @@ use crate::scene::rigid::RigidMesh;
 use crate::scene::skeleton::{Iso, Skeleton};
 use crate::{Error, Result};
 use wingfit_core::V3;
+use wingfit_core::capture::Provenance;
 
 fn matrix(m: &Iso) -> String {
     // USD matrices are row-major with row vectors: rows are the axes, then the translation.
@@ -568,7 +569,10 @@ fn push_v3(w: &mut String, sep: &str, v: V3) {
 /// when no frame has all eight.
 fn marker_mesh(u: &mut Usda, fit: &FitDir) -> Result<()> {
     let verts = wingfit_core::wing::marker_mesh::VERTICES;
-    let complete = |f: usize| verts.iter().all(|l| fit.markers.get(l, f).is_some());
+    // Each vertex's track looked up once, not by name at every frame.
+    let tracks: Vec<&[Option<V3>]> = verts.iter().map(|l| fit.markers.series(l).0).collect();
+    let at = |k: usize, f: usize| tracks[k].get(f).copied().flatten();
+    let complete = |f: usize| (0..verts.len()).all(|k| at(k, f).is_some());
     if !(0..fit.markers.n_frames).any(complete) {
         return Ok(());
     }
@@ -593,8 +597,8 @@ fn marker_mesh(u: &mut Usda, fit: &FitDir) -> Result<()> {
     u.lines(fit.markers.n_frames, |r, w| {
         for f in r.filter(|&f| complete(f)) {
             written(write!(w, "            {f}: ["))?;
-            for (k, l) in verts.iter().enumerate() {
-                if let Some(p) = fit.markers.get(l, f) {
+            for k in 0..verts.len() {
+                if let Some(p) = at(k, f) {
                     push_v3(w, if k == 0 { "" } else { ", " }, p);
                 }
             }
@@ -691,9 +695,12 @@ fn markers(u: &mut Usda, fit: &FitDir) -> Result<()> {
     ))?;
     let n = fit.markers.n_frames;
     // Each frame's points, their ids and their provenance: the markers present in it.
-    let names = &names[..];
-    let present =
-        move |f: usize| (0..names.len()).filter(move |&k| fit.markers.get(names[k], f).is_some());
+    // Each landmark's track looked up once, not by name at every frame.
+    let tracks: Vec<(&[Option<V3>], &[Provenance])> =
+        names.iter().map(|l| fit.markers.series(l)).collect();
+    let tracks = &tracks[..];
+    let at = move |k: usize, f: usize| tracks[k].0.get(f).copied().flatten();
+    let present = move |f: usize| (0..tracks.len()).filter(move |&k| at(k, f).is_some());
     written(writeln!(
         u.text,
         "        point3f[] points.timeSamples = {{"
@@ -702,7 +709,7 @@ fn markers(u: &mut Usda, fit: &FitDir) -> Result<()> {
         for f in r {
             written(write!(w, "            {f}: ["))?;
             for (i, k) in present(f).enumerate() {
-                if let Some(p) = fit.markers.get(names[k], f) {
+                if let Some(p) = at(k, f) {
                     push_v3(w, if i == 0 { "" } else { ", " }, p);
                 }
             }
@@ -733,7 +740,7 @@ fn markers(u: &mut Usda, fit: &FitDir) -> Result<()> {
             written(write!(w, "            {f}: ["))?;
             for (i, k) in present(f).enumerate() {
                 let sep = if i == 0 { "" } else { ", " };
-                let pv = fit.markers.provenance(names[k], f).as_str();
+                let pv = tracks[k].1[f].as_str();
                 written(write!(w, "{sep}\"{pv}\""))?;
             }
             written(writeln!(w, "],"))?;
