@@ -319,6 +319,12 @@ fn the_bands_cover_the_independent_birds_true_angles() {
 /// component has mean 0 and SD sqrt(E[r^2]/3) = sqrt((5^3 - 1^3) / (3 * 4 * 3)) mm = 1.86 mm
 /// (1.9 with the 0.5 mm skin slide), where the default rig says 1 mm ventral, SD 1 mm.
 fn rig_stating_the_independent_offsets(dir: &Path) -> PathBuf {
+    rig_with_joint_markers(dir, Some("[0.0, 0.0, 0.0]"), 0.0019)
+}
+
+/// The default rig with each joint marker's offset set to `offset` (its own nominal one when
+/// None) and doubted by `sd_m` per component.
+fn rig_with_joint_markers(dir: &Path, offset: Option<&str>, sd_m: f64) -> PathBuf {
     let text = std::fs::read_to_string(rig_path()).unwrap();
     let mut out = String::new();
     let mut joint_marker = false;
@@ -329,13 +335,17 @@ fn rig_stating_the_independent_offsets(dir: &Path) -> PathBuf {
                 .any(|l| line.ends_with(l));
         }
         if joint_marker && line.starts_with("offset = ") {
-            out.push_str("offset = [0.0, 0.0, 0.0]\noffset_sd = 0.0019\n");
+            out.push_str(&match offset {
+                Some(o) => format!("offset = {o}\n"),
+                None => format!("{line}\n"),
+            });
+            out.push_str(&format!("offset_sd = {sd_m}\n"));
             continue;
         }
         out.push_str(line);
         out.push('\n');
     }
-    assert_eq!(out.matches("offset_sd = 0.0019").count(), 4);
+    assert_eq!(out.matches("offset_sd = ").count(), 4);
     let path = dir.join("rig.toml");
     std::fs::write(&path, out).unwrap();
     path
@@ -368,11 +378,21 @@ fn the_bands_cover_the_independent_birds_when_the_rig_states_their_offsets() {
 /// each bootstrapped on its own: pooled, per angle, the share of frames whose truth is inside the
 /// band and the band's median width over the RMS error (3.9 for a 95% band of a Gaussian error).
 fn takes_of_one_flight(name: &str, bird: &mut Bird, takes: usize) -> [(f64, f64); 4] {
+    takes_of_one_flight_on(&rig_path(), name, bird, takes)
+}
+
+/// `takes_of_one_flight`, each take bootstrapped on the rig at `rig`.
+fn takes_of_one_flight_on(
+    rig: &Path,
+    name: &str,
+    bird: &mut Bird,
+    takes: usize,
+) -> [(f64, f64); 4] {
     let mut rng = ChaCha8Rng::seed_from_u64(15);
     let mut all = Vec::new();
     for take in 0..takes {
         refilm(bird, 0.5, &mut rng);
-        all.push(measure(&format!("{name}, take {take}"), bird, Noise::Residual).1);
+        all.push(measure_on(rig, &format!("{name}, take {take}"), bird, Noise::Residual).1);
     }
     std::array::from_fn(|k| {
         let (inside, n, ss) = all.iter().fold((0, 0, 0.0), |(i, n, ss), f| {
@@ -429,5 +449,23 @@ fn the_bands_match_the_spread_of_fresh_noise_on_one_flight() {
         // 51.4, 75.4, 85.2 and 93.2%. The humerus's bands are narrower than its error.
         assert!(ratio > 1.8, "{}: {ratio}", NAMES[k]);
         assert!(coverage >= 0.6, "{}: {coverage}", NAMES[k]);
+    }
+}
+
+#[test]
+fn the_bands_are_calibrated_when_the_rig_doubts_its_markers_rightly() {
+    // The study generator's bird wears its markers exactly where the rig says, so a rig that
+    // says so (its nominal offsets, doubted by 0.2 mm) is right about them, and the bands carry
+    // the noise alone. Measured over 10 takes: covered 92.8% (elevation), 92.6% (protraction),
+    // 93.7% (elbow), 96.4% (wrist), at 4.03, 3.78, 3.94 and 4.27x the RMS error (3.9x for a
+    // Gaussian's 95% band). With the default rig's 1 mm doubt the wrist's band is 7x.
+    let dir = tempfile::tempdir().unwrap();
+    let rig_file = rig_with_joint_markers(dir.path(), None, 0.0002);
+    let mut bird = fly(&Rig::load(&rig_file).unwrap(), &BirdOptions::default());
+    let figures =
+        takes_of_one_flight_on(&rig_file, "study bird, rig doubting 0.2 mm", &mut bird, 10);
+    for (k, (coverage, ratio)) in figures.into_iter().enumerate() {
+        assert!(coverage >= 0.9, "{}: {coverage}", NAMES[k]);
+        assert!((3.0..5.0).contains(&ratio), "{}: {ratio}", NAMES[k]);
     }
 }
