@@ -169,7 +169,7 @@ impl Input {
     pub fn into_vec(self) -> Vec<u8> {
         match std::sync::Arc::try_unwrap(self.0) {
             Ok(Held::Read(v)) => v,
-            Ok(held) => Input(std::sync::Arc::new(held)).to_vec(),
+            Ok(Held::Mapped(m)) => m.to_vec(),
             Err(shared) => Input(shared).to_vec(),
         }
     }
