@@ -394,6 +394,24 @@ fn info_reads_a_pipe_once_and_refuses_a_device_at_once() {
             "--max-input-mb",
         ],
     );
+    // From 32 MB on a file is mapped rather than read: over the limit it is refused the same
+    // way, and a file that is not text is still named for what it is before its size is.
+    let mapped = dir.path().join("mapped.csv");
+    std::fs::write(&mapped, xy.repeat((33 << 20) / xy.len() + 1)).unwrap();
+    refused(
+        &["info", "--max-input-mb", "16", mapped.to_str().unwrap()],
+        dir.path(),
+        &["mapped.csv", "larger than the input limit of 16 MB"],
+    );
+    let h5 = dir.path().join("tracks.h5");
+    let mut bytes = b"\x89HDF\r\n\x1a\n".to_vec();
+    bytes.resize(33 << 20, 0);
+    std::fs::write(&h5, bytes).unwrap();
+    refused(
+        &["info", "--max-input-mb", "16", h5.to_str().unwrap()],
+        dir.path(),
+        &["tracks.h5", "HDF5"],
+    );
 }
 
 #[test]

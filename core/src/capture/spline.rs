@@ -199,11 +199,16 @@ impl Cubic {
     /// Piece `i` (of width `h`) at smoothing `p`: (c3, c2, c1, c0) in powers of (x - x_i).
     #[inline]
     fn piece(&self, p: f64, i: usize, h: f64) -> [f64; 4] {
+        let slope = (self.values[i + 1] - self.values[i]) / h;
+        // Two sites: the line through them, whatever h is (h * 0 is NaN for an infinite h).
+        if self.u.len() == 2 {
+            return [0.0, 0.0, slope, self.values[i]];
+        }
         let (a, b) = (p * self.u[i], p * self.u[i + 1]);
         [
             (b - a) / h,
             3.0 * a,
-            (self.values[i + 1] - self.values[i]) / h - h * (2.0 * a + b),
+            slope - h * (2.0 * a + b),
             self.values[i],
         ]
     }
@@ -496,6 +501,19 @@ mod tests {
         let s = SmoothingSpline::fit(&x, &[&y], None, Degree::Cubic, Some(1.0)).unwrap();
         for (xi, yi) in x.iter().zip(&y) {
             assert!((s.eval(0, *xi).unwrap() - yi).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn two_sites_are_the_line_through_them_however_far_apart() {
+        for x in [[0.0, 2.0], [-1e308, 1e308]] {
+            let s =
+                SmoothingSpline::fit(&x, &[&[1.0, 3.0]], None, Degree::Cubic, Some(0.5)).unwrap();
+            let mid = s.eval(0, 0.5 * x[0] + 0.5 * x[1]).unwrap();
+            assert!(
+                mid.is_finite() && (1.0..=3.0).contains(&mid),
+                "{x:?}: {mid}"
+            );
         }
     }
 

@@ -225,12 +225,14 @@ pub fn read_bytes(path: &Path) -> Result<Input> {
     }
     let size = meta.as_ref().map_or(0, |m| m.len());
     if meta.as_ref().is_some_and(|m| m.is_file()) && size >= MAP_FROM {
-        if size > limit {
-            return Err(too_large());
-        }
         // SAFETY: the map is read-only and wingfit never writes its inputs (see `Held::Mapped`).
         // A file system that cannot map falls back to reading below.
         if let Ok(map) = unsafe { memmap2::Mmap::map(&file) } {
+            // As below: a file that is not text is named, however large, before the limit.
+            let named = sniff(&map).is_some() && !c3d::is_c3d(&map) && !map.starts_with(TRC_MAGIC);
+            if !named && map.len() as u64 > limit {
+                return Err(too_large());
+            }
             return Ok(Input(std::sync::Arc::new(Held::Mapped(map))));
         }
     }

@@ -135,7 +135,7 @@ impl Nurbs {
     /// length is then off by about 1e-5 of itself and its points by a few micrometres on a bird's
     /// wing. One measure serves every look-up along the curve in a frame.
     pub fn measure(&self) -> Measured {
-        self.measure_on(&self.polyline_basis())
+        self.measure_with(&self.polyline_basis())
     }
 
     /// The basis of this curve's knots and weights at the polyline's parameters (see
@@ -169,10 +169,19 @@ impl Nurbs {
     /// made for a curve of these knots and weights (and worked out otherwise). The points are
     /// those `eval` gives, bit for bit.
     pub fn measure_on(&self, basis: &PolylineBasis) -> Measured {
-        if basis.degree != self.degree || basis.knots != self.knots || basis.weights != self.weights
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        if basis.degree == self.degree
+            && bits(&basis.knots) == bits(&self.knots)
+            && bits(&basis.weights) == bits(&self.weights)
         {
-            return self.measure();
+            self.measure_with(basis)
+        } else {
+            self.measure()
         }
+    }
+
+    /// `measure` on `basis`, which must be this curve's.
+    fn measure_with(&self, basis: &PolylineBasis) -> Measured {
         let k = self.degree;
         let pts: Vec<V3> = basis
             .at
@@ -325,6 +334,16 @@ mod tests {
         let other = Nurbs::clamped(2, pts(1.0), None).unwrap();
         let m = other.measure_on(&basis);
         assert_eq!(m.pts[17], other.eval(17.0 / POLYLINE as f64));
+        // Knots that are not numbers (infinite points' centripetal parameters) measure once, as
+        // NaN, rather than never matching their own basis.
+        let wild: Vec<V3> = [0.0, 1.0, -1.0, 1.0, -1.0, 1.0]
+            .iter()
+            .map(|&s| {
+                V3::new(s * f64::INFINITY, 0.0, 0.0).map(|c| if c.is_nan() { 0.0 } else { c })
+            })
+            .collect();
+        let (c, _) = Nurbs::interpolating(3, &wild).unwrap();
+        assert!(c.measure().length().is_nan());
     }
 
     #[test]
