@@ -458,7 +458,9 @@ fn the_bands_are_calibrated_when_the_rig_doubts_its_markers_rightly() {
     // says so (its nominal offsets, doubted by 0.2 mm) is right about them, and the bands carry
     // the noise alone. Measured over 10 takes: covered 92.8% (elevation), 92.6% (protraction),
     // 93.7% (elbow), 96.4% (wrist), at 4.03, 3.78, 3.94 and 4.27x the RMS error (3.9x for a
-    // Gaussian's 95% band). With the default rig's 1 mm doubt the wrist's band is 7x.
+    // Gaussian's 95% band). With the default rig's 1 mm doubt the wrist's band is 7x. This
+    // bird is the fit's own model: the test checks how the bands carry the noise, and says
+    // nothing of the model's accuracy, which the independent birds' tests measure.
     let dir = tempfile::tempdir().unwrap();
     let rig_file = rig_with_joint_markers(dir.path(), None, 0.0002);
     let mut bird = fly(&Rig::load(&rig_file).unwrap(), &BirdOptions::default());

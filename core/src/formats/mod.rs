@@ -229,8 +229,7 @@ pub fn read_bytes(path: &Path) -> Result<Input> {
         // A file system that cannot map falls back to reading below.
         if let Ok(map) = unsafe { memmap2::Mmap::map(&file) } {
             // As below: a file that is not text is named, however large, before the limit.
-            let named = sniff(&map).is_some() && !c3d::is_c3d(&map) && !map.starts_with(TRC_MAGIC);
-            if !named && map.len() as u64 > limit {
+            if !named_on_sight(&map) && map.len() as u64 > limit {
                 return Err(too_large());
             }
             return Ok(Input(std::sync::Arc::new(Held::Mapped(map))));
@@ -243,7 +242,7 @@ pub fn read_bytes(path: &Path) -> Result<Input> {
     // file wingfit reads none of (an image, an archive) is named from it; C3D and TRC files are
     // read whole.
     (&file).take(64 << 10).read_to_end(&mut bytes).map_err(io)?;
-    if sniff(&bytes).is_some() && !c3d::is_c3d(&bytes) && !bytes.starts_with(TRC_MAGIC) {
+    if named_on_sight(&bytes) {
         return Ok(bytes.into());
     }
     // The rest (all of a small file, or a pipe), up to the limit.
@@ -259,6 +258,12 @@ pub fn read_bytes(path: &Path) -> Result<Input> {
 }
 
 const TRC_MAGIC: &[u8] = b"PathFileType";
+
+/// Whether a file starting with `head` is one wingfit reads none of, which its readers refuse
+/// by name (see `sniff`): C3D and TRC files, which `sniff` names too, are read.
+fn named_on_sight(head: &[u8]) -> bool {
+    sniff(head).is_some() && !c3d::is_c3d(head) && !head.starts_with(TRC_MAGIC)
+}
 
 /// What a file that is not one of the text tables wingfit reads appears to be, from its first
 /// bytes: so that a C3D or TRC file is named, not reported as a parse error on line 1.
