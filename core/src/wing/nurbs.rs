@@ -135,7 +135,11 @@ impl Nurbs {
     /// length is then off by about 1e-5 of itself and its points by a few micrometres on a bird's
     /// wing. One measure serves every look-up along the curve in a frame.
     pub fn measure(&self) -> Measured {
-        self.measure_with(&self.polyline_basis())
+        Measured::of(
+            (0..=POLYLINE)
+                .map(|i| self.eval(i as f64 / POLYLINE as f64))
+                .collect(),
+        )
     }
 
     /// The basis of this curve's knots and weights at the polyline's parameters (see
@@ -169,36 +173,29 @@ impl Nurbs {
     /// made for a curve of these knots and weights (and worked out otherwise). The points are
     /// those `eval` gives, bit for bit.
     pub fn measure_on(&self, basis: &PolylineBasis) -> Measured {
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        if basis.degree == self.degree
-            && bits(&basis.knots) == bits(&self.knots)
-            && bits(&basis.weights) == bits(&self.weights)
+        let same = |a: &[f64], b: &[f64]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+        };
+        if basis.degree != self.degree
+            || !same(&basis.knots, &self.knots)
+            || !same(&basis.weights, &self.weights)
         {
-            self.measure_with(basis)
-        } else {
-            self.measure()
+            return self.measure();
         }
-    }
-
-    /// `measure` on `basis`, which must be this curve's.
-    fn measure_with(&self, basis: &PolylineBasis) -> Measured {
         let k = self.degree;
-        let pts: Vec<V3> = basis
-            .at
-            .iter()
-            .map(|(span, b, den)| {
-                let mut num = V3::zeros();
-                for j in 0..=k {
-                    num += self.points[span - k + j] * b[j];
-                }
-                num / *den
-            })
-            .collect();
-        let mut cum = vec![0.0; POLYLINE + 1];
-        for i in 1..=POLYLINE {
-            cum[i] = cum[i - 1] + (pts[i] - pts[i - 1]).norm();
-        }
-        Measured { pts, cum }
+        Measured::of(
+            basis
+                .at
+                .iter()
+                .map(|(span, b, den)| {
+                    let mut num = V3::zeros();
+                    for j in 0..=k {
+                        num += self.points[span - k + j] * b[j];
+                    }
+                    num / *den
+                })
+                .collect(),
+        )
     }
 }
 
@@ -221,6 +218,15 @@ pub struct Measured {
 }
 
 impl Measured {
+    /// The polyline through `pts`, the curve at even parameters, with its cumulative lengths.
+    fn of(pts: Vec<V3>) -> Measured {
+        let mut cum = vec![0.0; POLYLINE + 1];
+        for i in 1..=POLYLINE {
+            cum[i] = cum[i - 1] + (pts[i] - pts[i - 1]).norm();
+        }
+        Measured { pts, cum }
+    }
+
     /// The curve's length (the polyline's), in the control points' units.
     pub fn length(&self) -> f64 {
         self.cum[POLYLINE]
